@@ -1,0 +1,221 @@
+"""The command line: python -m addon {render,compare,bench,stress,demo} ...
+
+Every user error is one line on stderr and exit code 2; outputs are written to a
+temporary file and renamed, so a failure never leaves a half-written file.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from .core.errors import SDFError
+
+EXIT_USAGE = 2
+DEFAULT_METHOD = "sphere"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line (no usage dump) and exit code 2."""
+
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.exit(EXIT_USAGE)
+
+
+class UsageError(SDFError):
+    pass
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 960x540, got '{text}'") from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise argparse.ArgumentTypeError(f"size {w}x{h} is outside 1x1 .. 16384x16384")
+    return w, h
+
+
+def _check_output(path: str | None, exts: tuple[str, ...], what: str) -> Path | None:
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() not in exts:
+        raise UsageError(f"{what} {p}: unsupported extension '{p.suffix}'; use {' or '.join(exts)}")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"{what} {p}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise UsageError(f"{what} {p}: the folder {parent} is not writable")
+    if p.is_dir():
+        raise UsageError(f"{what} {p}: is a folder")
+    return p
+
+
+def _add_trace_options(ap: argparse.ArgumentParser) -> None:
+    from .gpu import methods
+    ap.add_argument("--method", default=DEFAULT_METHOD, choices=methods.available(),
+                    help=f"tracing method (default: {DEFAULT_METHOD}); sphere is the ground truth")
+    ap.add_argument("--spp", type=int, choices=(1, 4, 16), help="samples per pixel (default: the preset's)")
+    sh = ap.add_mutually_exclusive_group()
+    sh.add_argument("--shadows", dest="shadows", action="store_true", default=None, help="soft shadows on")
+    sh.add_argument("--no-shadows", dest="shadows", action="store_false", help="soft shadows off")
+    ap.add_argument("--max-steps", type=int, help="primary-ray step limit")
+    ap.add_argument("--hit-eps", type=float, help="hit threshold as a fraction of the pixel footprint")
+
+
+def _settings(args):
+    from .gpu.settings import TraceSettings, method_defaults
+    base = method_defaults(args.method)
+    changes = {}
+    for key in ("max_steps", "hit_eps"):
+        v = getattr(args, key, None)
+        if v is not None:
+            changes[key] = v
+    return base.with_(**changes) if changes else base.validated()
+
+
+def _load_scene(args):
+    from .core import preset
+    if args.no_blender:
+        return preset.load(args.preset)
+    try:
+        from .blender import headless
+    except ImportError as e:
+        raise UsageError(f"Blender's bpy module is not importable ({e}); run `make venv`, or pass --no-blender") from None
+    scene = headless.load_preset(args.preset)
+    if args.blend:
+        headless.save_blend(args.blend)
+    return scene
+
+
+def _apply_overrides(scene, args):
+    changes = {}
+    if args.spp is not None:
+        changes["spp"] = args.spp
+    if args.shadows is not None:
+        changes["shadows"] = args.shadows
+    return scene.with_render(**changes) if changes else scene
+
+
+def cmd_render(args) -> int:
+    from .core.fileio import atomic_write_text
+    from .core.imagefile import write_frame
+    from .gpu.renderer import Renderer
+    out = _check_output(args.out, (".exr", ".png"), "--out")
+    stats_path = _check_output(args.stats, (".json",), "--stats")
+    if args.blend:
+        _check_output(args.blend, (".blend",), "--blend")
+    settings = _settings(args)
+    scene = _apply_overrides(_load_scene(args), args)
+    frame = Renderer().render(scene, settings, size=args.size)
+    write_frame(out, frame)
+    if stats_path:
+        atomic_write_text(stats_path, frame.stats_json() + "\n")
+    st = frame.stats
+    print(f"{st['method']} {st['width']}x{st['height']} spp {st['spp']}: {st['frame_ms']:.1f} ms, "
+          f"{st['steps_per_pixel']:.2f} steps/px -> {out}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .core.imagefile import read_image
+    from .eval.metrics import compare
+    ref = read_image(args.ref)
+    test = read_image(args.test)
+    if ref["rgb"].shape != test["rgb"].shape:
+        raise UsageError(f"{args.test}: size {test['rgb'].shape[1]}x{test['rgb'].shape[0]} differs from "
+                         f"{args.ref}: {ref['rgb'].shape[1]}x{ref['rgb'].shape[0]}")
+    m = compare(ref["rgb"], test["rgb"], ref.get("Z"), test.get("Z"))
+    if args.json:
+        print(json.dumps({k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in m.items()}
+                         | {"psnr_infinite": math.isinf(m["psnr"])}, indent=2))
+    else:
+        psnr = "inf" if math.isinf(m["psnr"]) else f"{m['psnr']:.2f}"
+        line = f"PSNR {psnr} dB  SSIM {m['ssim']:.5f}  FLIP {m['flip']:.6f}"
+        if "missed_pixels" in m:
+            line += f"  missed {m['missed_pixels']} px ({100 * m['missed_fraction']:.4f}%)"
+        else:
+            line += "  missed: n/a (needs EXR files with Z)"
+        print(line)
+    return 0
+
+
+def cmd_demo(args) -> int:
+    """preset -> headless Blender -> accelerated render; PSNR against the ground truth."""
+    from .core.fileio import atomic_write_text
+    from .core.imagefile import write_exr, write_png
+    from .eval.metrics import compare_frames
+    from .gpu.renderer import Renderer
+    from .gpu.settings import ground_truth, method_defaults
+    out_dir = Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    args.no_blender = False
+    args.blend = None
+    scene = _load_scene(args)
+    size = args.size or scene.render.size
+    r = Renderer()
+    test = r.render(scene, method_defaults(args.method), size=size)
+    ref = r.render(scene, ground_truth(), size=size)
+    write_png(out_dir / "demo.png", test.rgba)
+    write_exr(out_dir / "demo.exr", test.rgba, test.depth, test.steps)
+    m = compare_frames(ref, test)
+    stats = dict(test.stats, ground_truth=ref.stats, metrics=m)
+    atomic_write_text(out_dir / "demo.json", json.dumps(stats, indent=2, default=str) + "\n")
+    st = test.stats
+    psnr = "inf" if math.isinf(m["psnr"]) else f"{m['psnr']:.1f}"
+    print(f"{st['method']} {st['width']}x{st['height']}: {st['frame_ms']:.0f} ms, {st['steps_per_pixel']:.1f} "
+          f"steps/px ({ref.stats['steps_per_pixel'] / st['steps_per_pixel']:.2f}x fewer than sphere), "
+          f"PSNR {psnr} dB vs sphere [{st['device']}] -> {out_dir}/demo.png, demo.exr")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="python -m addon", description="Fast SDF Preview: render, compare, benchmark, stress.")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("render", help="render a preset to EXR or PNG")
+    r.add_argument("--preset", required=True, help="preset name (presets/NAME.json) or path to a preset file")
+    r.add_argument("--blend", help="also save the Blender scene built from the preset to this .blend file")
+    r.add_argument("--size", type=_size, help="WIDTHxHEIGHT (default: the preset's resolution)")
+    r.add_argument("--out", required=True, help="output image, .exr (R G B A Z steps) or .png")
+    r.add_argument("--stats", help="write the frame's stats JSON here")
+    r.add_argument("--no-blender", action="store_true", help="build the scene model directly, without bpy")
+    _add_trace_options(r)
+    r.set_defaults(func=cmd_render)
+
+    c = sub.add_parser("compare", help="PSNR, SSIM, FLIP and missed-surface pixels of TEST against REF")
+    c.add_argument("ref")
+    c.add_argument("test")
+    c.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    c.set_defaults(func=cmd_compare)
+
+    d = sub.add_parser("demo", help="what `make demo` runs")
+    d.add_argument("--preset", default="primitives")
+    d.add_argument("--size", type=_size)
+    d.add_argument("--out-dir", default="out")
+    d.add_argument("--method", default=DEFAULT_METHOD)
+    d.set_defaults(func=cmd_demo, spp=None, shadows=None)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except SDFError as e:
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        sys.stderr.write(f"error: {msg}\n")
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

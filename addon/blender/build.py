@@ -1,0 +1,179 @@
+"""Scene model -> Blender data: SDF empties (the hierarchy is the operator tree), camera, lights, world."""
+from __future__ import annotations
+
+import bpy
+
+from ..core import catalog
+from ..core.scene import Node, Scene
+from .properties import set_param_values
+
+PRESET_NAME_KEY = "sdf_preset_name"     # scene custom property: the preset a scene was built from
+ORDER_KEY = "sdf_order"                 # light custom property: its position in the preset
+
+
+def _collection(name: str, scene) -> bpy.types.Collection:
+    coll = bpy.data.collections.new(name)
+    scene.collection.children.link(coll)
+    return coll
+
+
+def display_for(node_kind: str, params: dict) -> tuple[str, float]:
+    spec = catalog.get(node_kind)
+    dtype, size_fn = spec.display
+    try:
+        size = float(size_fn(params))
+    except (KeyError, TypeError, ValueError):
+        size = 1.0
+    return dtype, max(size, 1e-3)
+
+
+def new_sdf_empty(name: str, kind: str, params: dict | None = None, collection=None) -> bpy.types.Object:
+    """An empty that is an SDF node of `kind`, drawn with a display type that matches its shape."""
+    spec = catalog.get(kind)
+    values = spec.validate_params(params or {}, f"object '{name}'")
+    obj = bpy.data.objects.new(name, None)
+    obj.sdf.kind = kind
+    set_param_values(obj, values)
+    obj.empty_display_type, obj.empty_display_size = display_for(kind, values)
+    if collection is not None:
+        collection.objects.link(obj)
+    return obj
+
+
+def _apply_transform(obj, t):
+    if t.matrix_override is not None:
+        import mathutils
+        obj.matrix_basis = mathutils.Matrix([t.matrix_override[i * 4:i * 4 + 4] for i in range(4)])
+    else:
+        obj.rotation_mode = "XYZ"
+        obj.location = t.location
+        obj.rotation_euler = t.rotation_euler
+        obj.scale = t.scale
+
+
+def _build_node(node: Node, parent, order: int, coll, made: list) -> None:
+    obj = new_sdf_empty(node.name, node.kind, node.param_dict, coll)
+    made.append(obj)
+    if parent is not None:
+        obj.parent = parent                 # matrix_parent_inverse stays identity: local = TRS
+    obj.sdf.order = order
+    _apply_transform(obj, node.transform)
+    m = node.material
+    obj.sdf.color = m.color
+    obj.sdf.roughness = m.roughness
+    obj.sdf.checker_color = m.checker_color
+    obj.sdf.checker_size = m.checker_size
+    for i, child in enumerate(node.children):
+        _build_node(child, obj, i, coll, made)
+
+
+def build_scene(model: Scene, scene=None, collection_name: str | None = None) -> list:
+    """Create the model's objects in `scene` (default: the context scene). Returns the new objects.
+
+    Camera, lights, world and render settings of the scene are set from the model. On an
+    error half way, everything created so far is removed again: the scene is untouched.
+    """
+    scene = scene or bpy.context.scene
+    made: list = []
+    coll = None
+    try:
+        coll = _collection(collection_name or model.name, scene)
+        for i, root in enumerate(model.objects):
+            _build_node(root, None, i, coll, made)
+        made.append(_build_camera(model, scene, coll))
+        for i, li in enumerate(model.lights):
+            obj = _build_light(li, coll)
+            obj[ORDER_KEY] = i
+            made.append(obj)
+        _apply_world(model, scene)
+        _apply_render(model, scene)
+        scene[PRESET_NAME_KEY] = model.name
+    except Exception:
+        for obj in made:
+            data = obj.data
+            bpy.data.objects.remove(obj)
+            if data is not None and data.users == 0:
+                (bpy.data.cameras if isinstance(data, bpy.types.Camera) else bpy.data.lights).remove(data)
+        if coll is not None:
+            bpy.data.collections.remove(coll)
+        raise
+    return made
+
+
+def _build_camera(model: Scene, scene, coll):
+    c = model.camera
+    cam = bpy.data.cameras.new(f"{model.name} Camera")
+    cam.type = c.type
+    cam.lens = c.lens
+    cam.ortho_scale = c.ortho_scale
+    cam.sensor_width = c.sensor_width
+    cam.sensor_height = c.sensor_height
+    cam.sensor_fit = c.sensor_fit
+    cam.shift_x = c.shift_x
+    cam.shift_y = c.shift_y
+    cam.clip_start = c.clip_start
+    cam.clip_end = c.clip_end
+    obj = bpy.data.objects.new(f"{model.name} Camera", cam)
+    obj.rotation_mode = "XYZ"
+    obj.location = c.location
+    obj.rotation_euler = c.rotation_euler
+    coll.objects.link(obj)
+    scene.camera = obj
+    return obj
+
+
+def _build_light(li, coll):
+    light = bpy.data.lights.new(li.name, li.type)
+    light.color = li.color
+    light.energy = li.energy
+    light.use_shadow = li.cast_shadows
+    if li.type == "SUN":
+        light.angle = li.angle
+    elif li.type in ("POINT", "SPOT"):
+        light.shadow_soft_size = li.radius
+        if li.type == "SPOT":
+            light.spot_size = li.spot_size
+            light.spot_blend = li.spot_blend
+    else:
+        light.shape = li.shape
+        light.size = li.size
+        light.size_y = li.size_y
+    obj = bpy.data.objects.new(li.name, light)
+    obj.rotation_mode = "XYZ"
+    obj.location = li.location
+    obj.rotation_euler = li.rotation_euler
+    coll.objects.link(obj)
+    return obj
+
+
+def world_background(world):
+    """The Background node of a world's node tree, if it has one."""
+    tree = getattr(world, "node_tree", None)
+    if tree is None:
+        return None
+    for node in tree.nodes:
+        if node.bl_idname == "ShaderNodeBackground":
+            return node
+    return None
+
+
+def _apply_world(model: Scene, scene):
+    if scene.world is None:
+        scene.world = bpy.data.worlds.new("World")
+    w = scene.world
+    w.color = model.world.color
+    bg = world_background(w)
+    if bg is not None:
+        bg.inputs["Color"].default_value = (*model.world.color, 1.0)
+        bg.inputs["Strength"].default_value = model.world.strength
+
+
+def _apply_render(model: Scene, scene):
+    r = model.render
+    scene.render.resolution_x, scene.render.resolution_y = r.resolution
+    scene.render.resolution_percentage = r.resolution_percentage
+    s = scene.sdf_preview
+    s.spp = str(r.spp)
+    s.shadows = r.shadows
+    s.ambient_occlusion = r.ambient_occlusion
+    s.fog_density = r.fog_density

@@ -1,0 +1,157 @@
+"""Blender data -> scene model: SDF empties, lights, the camera (or the viewport's view), the world.
+
+Transforms are read as Blender stores them: an object parented without a parent-inverse
+(as presets build them) gives its location, rotation and scale directly, so a preset
+round-trips bit for bit; any other parenting is resolved from the world matrices.
+"""
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from ..core import catalog
+from ..core.mathutil import affine_inverse, decompose_trs, trs_matrix
+from ..core.scene import (Camera, Light, Material, Node, RenderSettings, Scene, Transform, World, f32, f32v)
+from .build import ORDER_KEY, PRESET_NAME_KEY, world_background
+from .properties import param_values
+
+
+def _matrix(m) -> np.ndarray:
+    return np.array([list(row) for row in m], dtype=np.float64)
+
+
+def _is_identity(m) -> bool:
+    return bool(np.allclose(_matrix(m), np.eye(4), atol=0.0, rtol=0.0))
+
+
+def is_sdf(obj) -> bool:
+    return obj.type == "EMPTY" and getattr(obj, "sdf", None) is not None and obj.sdf.kind != "NONE"
+
+
+def _sdf_parent(obj):
+    p = obj.parent
+    while p is not None and not is_sdf(p):
+        p = p.parent
+    return p
+
+
+def _transform(obj, parent) -> Transform:
+    direct = obj.parent is parent and _is_identity(obj.matrix_parent_inverse) and obj.rotation_mode == "XYZ"
+    if direct:
+        return Transform(f32v(obj.location), f32v(obj.rotation_euler), f32v(obj.scale))
+    world = _matrix(obj.matrix_world)
+    local = world if parent is None else affine_inverse(_matrix(parent.matrix_world)) @ world
+    loc, rot, scale = decompose_trs(local)
+    if np.allclose(trs_matrix(loc, rot, scale), local, atol=1e-6 * max(1.0, float(np.abs(local).max()))):
+        return Transform(f32v(loc), f32v(rot), f32v(scale))
+    return Transform(matrix_override=tuple(float(v) for v in local.ravel()))
+
+
+def _material(obj) -> Material:
+    s = obj.sdf
+    return Material(color=f32v(s.color), roughness=f32(s.roughness), checker_color=f32v(s.checker_color),
+                    checker_size=f32(s.checker_size))
+
+
+def _params(obj) -> tuple:
+    spec = catalog.get(obj.sdf.kind)
+    values = param_values(obj)
+    out = []
+    for p in spec.params:
+        v = values[p.name]
+        if p.type in ("float",):
+            v = f32(v)
+        elif p.type == "vec3":
+            v = f32v(v)
+        out.append((p.name, v))
+    return tuple(out)
+
+
+def sdf_objects(scene) -> list:
+    return [o for o in scene.objects if is_sdf(o) and not o.hide_render]
+
+
+def extract_nodes(scene) -> tuple[Node, ...]:
+    objs = sdf_objects(scene)
+    members = set(o.name for o in objs)
+    children: dict[str | None, list] = {}
+    for o in objs:
+        parent = _sdf_parent(o)
+        if parent is not None and (parent.name not in members or
+                                   catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
+            parent = None               # primitives take no operands: their children stand alone
+        children.setdefault(parent.name if parent else None, []).append((o, parent))
+
+    def build(obj, parent) -> Node:
+        kids = sorted(children.get(obj.name, []), key=lambda e: (e[0].sdf.order, e[0].name))
+        return Node(name=obj.name, kind=obj.sdf.kind, params=_params(obj), transform=_transform(obj, parent),
+                    material=_material(obj), children=tuple(build(c, obj) for c, _ in kids))
+
+    roots = sorted(children.get(None, []), key=lambda e: (e[0].sdf.order, e[0].name))
+    return tuple(build(o, None) for o, _ in roots)
+
+
+def _camera(scene, view_matrix=None) -> Camera:
+    obj = scene.camera
+    if obj is None or obj.type != "CAMERA":
+        if view_matrix is not None:
+            # the 3D viewport's view: its inverse view matrix is the camera frame
+            m = affine_inverse(np.asarray(view_matrix, dtype=np.float64))
+            return Camera(matrix_override=tuple(float(v) for v in m.ravel()))
+        return Camera()
+    c = obj.data
+    kw = dict(type=c.type if c.type in ("PERSP", "ORTHO") else "PERSP", lens=f32(c.lens),
+              ortho_scale=f32(c.ortho_scale), sensor_width=f32(c.sensor_width), sensor_height=f32(c.sensor_height),
+              sensor_fit=c.sensor_fit, shift_x=f32(c.shift_x), shift_y=f32(c.shift_y),
+              clip_start=f32(c.clip_start), clip_end=f32(c.clip_end))
+    if obj.parent is None and obj.rotation_mode == "XYZ":
+        return Camera(location=f32v(obj.location), rotation_euler=f32v(obj.rotation_euler), **kw)
+    return Camera(matrix_override=tuple(float(v) for v in _matrix(obj.matrix_world).ravel()), **kw)
+
+
+def _light(obj) -> Light:
+    li = obj.data
+    kw = dict(type=li.type, name=obj.name, color=f32v(li.color), energy=f32(li.energy),
+              cast_shadows=bool(li.use_shadow))
+    if li.type == "SUN":
+        kw["angle"] = f32(li.angle)
+    elif li.type in ("POINT", "SPOT"):
+        kw["radius"] = f32(li.shadow_soft_size)
+        if li.type == "SPOT":
+            kw.update(spot_size=f32(li.spot_size), spot_blend=f32(li.spot_blend))
+    else:
+        kw.update(size=f32(li.size), size_y=f32(li.size_y), shape=li.shape)
+    if obj.parent is None and obj.rotation_mode == "XYZ":
+        kw.update(location=f32v(obj.location), rotation_euler=f32v(obj.rotation_euler))
+    else:
+        kw["matrix_override"] = tuple(float(v) for v in _matrix(obj.matrix_world).ravel())
+    return Light(**kw)
+
+
+def _world(scene) -> World:
+    w = scene.world
+    if w is None:
+        return World(color=(0.0, 0.0, 0.0))
+    bg = world_background(w)
+    if bg is not None and not bg.inputs["Color"].is_linked:
+        return World(color=f32v(bg.inputs["Color"].default_value[:3]),
+                     strength=f32(bg.inputs["Strength"].default_value))
+    return World(color=f32v(w.color))
+
+
+def _render(scene) -> RenderSettings:
+    r = scene.render
+    s = scene.sdf_preview
+    return RenderSettings(resolution=(int(r.resolution_x), int(r.resolution_y)),
+                          resolution_percentage=int(r.resolution_percentage), spp=int(s.spp),
+                          shadows=bool(s.shadows), ambient_occlusion=bool(s.ambient_occlusion),
+                          fog_density=f32(s.fog_density))
+
+
+def extract_scene(scene=None, view_matrix=None) -> Scene:
+    scene = scene or bpy.context.scene
+    lights = tuple(_light(o) for o in sorted(scene.objects, key=lambda o: (o.get(ORDER_KEY, 1 << 30), o.name))
+                   if o.type == "LIGHT" and not o.hide_render and o.data.type in ("SUN", "POINT", "SPOT", "AREA"))
+    name = scene.get(PRESET_NAME_KEY, scene.name)
+    return Scene(name=str(name), camera=_camera(scene, view_matrix), lights=lights, world=_world(scene),
+                 render=_render(scene), objects=extract_nodes(scene))

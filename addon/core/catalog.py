@@ -1,0 +1,184 @@
+"""The node catalog: every SDF node kind described once (parameters, GLSL, numpy twin, bounds).
+
+A kind is one `NodeKind` entry. Everything else is derived from it: preset
+validation, the generated GLSL `map()`, Blender's properties, panels and Add menu,
+the numpy reference evaluator and the tests.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from .errors import PresetError
+
+PRIMITIVE = "primitive"     # a leaf shape in its own local space
+COMBINE = "combine"         # n-ary: union, subtraction, intersection and smooth forms
+DOMAIN = "domain"           # folds or warps space for its operands (repeat, twist, ...)
+MODIFIER = "modifier"       # changes the distance of its operands (round, onion, ...)
+CATEGORIES = (PRIMITIVE, COMBINE, DOMAIN, MODIFIER)
+
+_FLOAT_SIZES = {"float": 1, "int": 1, "bool": 1, "vec3": 3, "ivec3": 3, "bvec3": 3}
+_BASE_TYPES = {"float": "float", "vec3": "float", "int": "int", "ivec3": "int", "bool": "bool", "bvec3": "bool"}
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of a node kind: its type, default, valid range and unit."""
+
+    name: str
+    type: str                      # float, int, bool, vec3, ivec3, bvec3
+    default: Any
+    min: float | None = None
+    max: float | None = None
+    unit: str = ""                 # "m", "rad", "rad/m", "" (count or ratio)
+    description: str = ""
+
+    def __post_init__(self):
+        if self.type not in _FLOAT_SIZES:
+            raise ValueError(f"unknown parameter type {self.type!r}")
+
+    @property
+    def size(self) -> int:
+        return _FLOAT_SIZES[self.type]
+
+    @property
+    def is_vector(self) -> bool:
+        return self.size == 3
+
+    def validate(self, value: Any, where: str) -> Any:
+        """Return the value normalised (tuple for vectors), or raise PresetError naming `where`."""
+        if self.is_vector:
+            if not isinstance(value, (list, tuple)) or len(value) != 3:
+                raise PresetError(f"{where}: '{self.name}' must be a list of 3 numbers, got {value!r}")
+            return tuple(self._scalar(v, f"{where}: '{self.name}'") for v in value)
+        return self._scalar(value, f"{where}: '{self.name}'")
+
+    def _scalar(self, v: Any, where: str):
+        base = _BASE_TYPES[self.type]
+        if base == "bool":
+            if not isinstance(v, bool):
+                raise PresetError(f"{where} must be true or false, got {v!r}")
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise PresetError(f"{where} must be a number, got {v!r}")
+        if not math.isfinite(v):
+            raise PresetError(f"{where} must be finite, got {v!r}")
+        if base == "int":
+            if float(v) != int(v):
+                raise PresetError(f"{where} must be a whole number, got {v!r}")
+            v = int(v)
+        else:
+            v = float(v)
+        if self.min is not None and v < self.min:
+            raise PresetError(f"{where} is {v!r}, below its minimum {self.min!r}{self._unit()}")
+        if self.max is not None and v > self.max:
+            raise PresetError(f"{where} is {v!r}, above its maximum {self.max!r}{self._unit()}")
+        return v
+
+    def _unit(self) -> str:
+        return f" {self.unit}" if self.unit else ""
+
+    def as_floats(self, value: Any) -> list[float]:
+        if self.is_vector:
+            return [float(v) for v in value]
+        return [float(value)]
+
+
+@dataclass(frozen=True)
+class NodeKind:
+    """Everything the project knows about one kind of node."""
+
+    name: str
+    category: str
+    label: str
+    description: str
+    params: tuple[Param, ...]
+    glsl: str                       # template: {p} the point, {d} the operand distance, {a} {b}, {name} params
+    exact: bool
+    weakness: str = ""              # where the field is weak, e.g. "underestimates far away"
+    reference: Callable | None = None
+    # Lipschitz constant of the node's field given its params and the local bound of its
+    # operands ((lo, hi) or None when unbounded); the generated map multiplies by 1/L.
+    lipschitz: Callable[[dict, tuple | None], float] | None = None
+    # Local axis-aligned bound of a primitive: (lo, hi) 3-tuples, or None when unbounded.
+    aabb: Callable[[dict], tuple | None] | None = None
+    # Operators: the bound of the node's result from its operands' bounds (numpy (lo, hi)
+    # pairs or None), in the node's own frame (domain) or its parent's (combine, modifier).
+    bound_op: Callable[[dict, list], tuple | None] | None = None
+    glsl_material: str = ""         # combine kinds: the SdfM form of the operator
+    min_children: int = 0
+    max_children: int | None = 0
+    display: tuple[str, Callable[[dict], float]] = ("PLAIN_AXES", lambda p: 1.0)
+    # primitives, domain operators and spatial modifiers evaluate in their own frame;
+    # combination operators and pure distance modifiers pass the point through
+    has_space: bool = True
+    lib: str = "lib/sdf.glsl"
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+    def param(self, name: str) -> Param:
+        for p in self.params:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    def defaults(self) -> dict[str, Any]:
+        return {p.name: p.default for p in self.params}
+
+    def validate_params(self, params: dict, where: str) -> dict[str, Any]:
+        if not isinstance(params, dict):
+            raise PresetError(f"{where}: 'params' must be an object, got {params!r}")
+        unknown = sorted(set(params) - set(self.param_names))
+        if unknown:
+            raise PresetError(
+                f"{where}: unknown parameter '{unknown[0]}' for kind '{self.name}' "
+                f"(known: {', '.join(self.param_names) or 'none'})")
+        out = self.defaults()
+        for p in self.params:
+            if p.name in params:
+                out[p.name] = p.validate(params[p.name], where)
+        return out
+
+    def step_factor(self, params: dict, operand_aabb: tuple | None = None) -> float:
+        if self.lipschitz is None:
+            return 1.0
+        lip = float(self.lipschitz(params, operand_aabb))
+        return 1.0 / max(lip, 1.0)
+
+
+_KINDS: dict[str, NodeKind] = {}
+
+
+def register(kind: NodeKind) -> NodeKind:
+    if kind.name in _KINDS:
+        raise ValueError(f"node kind {kind.name!r} registered twice")
+    if kind.category not in CATEGORIES:
+        raise ValueError(f"unknown category {kind.category!r}")
+    _KINDS[kind.name] = kind
+    return kind
+
+
+def _ensure_loaded():
+    if not _KINDS:
+        from .kinds import primitives, operators  # noqa: F401  (registers the kinds)
+
+
+def get(name: str, where: str = "") -> NodeKind:
+    _ensure_loaded()
+    try:
+        return _KINDS[name]
+    except KeyError:
+        prefix = f"{where}: " if where else ""
+        raise PresetError(f"{prefix}unknown kind '{name}' (known kinds: {', '.join(sorted(_KINDS))})") from None
+
+
+def kinds(category: str | None = None) -> list[NodeKind]:
+    _ensure_loaded()
+    return [k for k in _KINDS.values() if category is None or k.category == category]
+
+
+def names(category: str | None = None) -> list[str]:
+    return [k.name for k in kinds(category)]

@@ -1,0 +1,260 @@
+"""Scene tree -> GLSL: `map()`, `mapMat()` and the pre-pass `mapPre()`, holding only the used kinds.
+
+Values (inverse transforms, parameters, materials, lights) are not in the source: they
+live in a float texture, each node at a fixed texel offset baked into the code. Moving
+an empty or changing a radius re-packs the data and uploads it; only a change of
+structure (kinds, tree shape, counts, enabled features) changes the source and so the
+topology hash that keys the program cache.
+
+Same-kind leaf siblings under a union-like parent are laid out contiguously, and runs of
+LOOP_MIN or more are emitted as one loop, so a thousand spheres compile like one.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
+from .flatten import DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, flatten, pack_nodes
+from .lights import pack_lights
+from .scene import Scene
+
+LOOP_MIN = 4
+MAP_VARIANTS = ("map", "mapMat", "mapPre")
+
+
+@dataclass
+class _Group:
+    """A run of same-kind primitive siblings laid out with a constant stride."""
+    members: list[FlatNode]
+
+    @property
+    def base(self) -> int:
+        return self.members[0].base
+
+    @property
+    def stride(self) -> int:
+        return self.members[0].texel_count
+
+
+class _Emitter:
+    def __init__(self, variant: str):
+        self.variant = variant
+        self.lines: list[str] = []
+        self.n = 0
+        self.material = variant == "mapMat"
+        self.inflated = variant == "mapPre"
+
+    def var(self, prefix: str) -> str:
+        self.n += 1
+        return f"{prefix}{self.n}"
+
+    def line(self, s: str, indent: int = 1):
+        self.lines.append("    " * indent + s)
+
+    # -- expressions
+    @staticmethod
+    def D(base_expr: str, offset: int) -> str:
+        return f"D({base_expr} + {offset})" if not base_expr.isdigit() else f"D({int(base_expr) + offset})"
+
+    def param_exprs(self, fn: FlatNode, base_expr: str) -> dict[str, str]:
+        out = {}
+        for name, (texel, swz) in fn.param_texels.items():
+            out[name] = f"{self.D(base_expr, texel - fn.base)}.{swz}"
+        return out
+
+    def prim_call(self, fn: FlatNode, point: str, base_expr: str) -> str:
+        return fn.spec.glsl.format(p=point, **self.param_exprs(fn, base_expr))
+
+    # -- the value type and combination in this variant
+    @property
+    def vtype(self) -> str:
+        return "SdfM" if self.material else "float"
+
+    @property
+    def empty(self) -> str:
+        return "SdfM(1e30, vec4(0.0))" if self.material else "1e30"
+
+    def union(self, a: str, b: str) -> str:
+        return f"opUnionM({a}, {b})" if self.material else f"min({a}, {b})"
+
+    def dist(self, v: str) -> str:
+        return f"{v}.d" if self.material else v
+
+
+def _primitive_value(em: _Emitter, fn: FlatNode, parent_point: str, base_expr: str, q: str) -> tuple[str, str]:
+    """Statement computing q and the expression of the primitive's value."""
+    fac = em.D(base_expr, LAYOUT["NODE_FACTOR"])
+    xform = f"xf({parent_point}, {base_expr})"
+    if em.inflated:
+        stmt = f"vec3 {q} = {xform} * {fac}.z;"
+        d = f"{em.prim_call(fn, q, base_expr)} * ({fac}.x * {fac}.y)"
+    else:
+        stmt = f"vec3 {q} = {xform};"
+        d = f"{em.prim_call(fn, q, base_expr)} * {fac}.x"
+    if em.material:
+        return stmt, f"SdfM({d}, nodeMaterial({base_expr}, {q}))"
+    return stmt, d
+
+
+def _emit_group(em: _Emitter, g: _Group, point: str, indent: int) -> str:
+    acc = em.var("g")
+    em.line(f"{em.vtype} {acc} = {em.empty};", indent)
+    em.line(f"for (int i = 0; i < {len(g.members)}; i++) {{  // {len(g.members)} x {g.members[0].spec.name}",
+            indent)
+    em.line(f"int b = {g.base} + i * {g.stride};", indent + 1)
+    stmt, value = _primitive_value(em, g.members[0], point, "b", "q")
+    em.line(stmt, indent + 1)
+    em.line(f"{acc} = {em.union(acc, value)};", indent + 1)
+    em.line("}", indent)
+    return acc
+
+
+def _emit_union_of(em: _Emitter, kids: list[FlatNode], point: str, indent: int, union_like: bool) -> list[str]:
+    """Emit kids; returns the value variables (grouped runs already folded)."""
+    values: list[str] = []
+    if union_like:
+        runs: dict[str, list[FlatNode]] = {}
+        for k in kids:
+            if k.category == PRIMITIVE:
+                runs.setdefault(k.spec.name, []).append(k)
+        done: set[int] = set()
+        for name, members in runs.items():
+            if len(members) >= LOOP_MIN:
+                values.append(_emit_group(em, _Group(members), point, indent))
+                done.update(m.index for m in members)
+        kids = [k for k in kids if k.index not in done]
+    for k in kids:
+        values.append(_emit_node(em, k, point, indent))
+    return values
+
+
+def _fold_union(em: _Emitter, values: list[str], indent: int) -> str:
+    if len(values) == 1:
+        return values[0]
+    acc = em.var("u")
+    em.line(f"{em.vtype} {acc} = {values[0]};", indent)
+    for v in values[1:]:
+        em.line(f"{acc} = {em.union(acc, v)};", indent)
+    return acc
+
+
+def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
+    live = fn.live_children
+    cat = fn.category
+    if cat == PRIMITIVE:
+        q = em.var("p")
+        stmt, value = _primitive_value(em, fn, point, str(fn.base), q)
+        em.line(stmt, indent)
+        v = em.var("d")
+        em.line(f"{em.vtype} {v} = {value};", indent)
+        return v
+    params = em.param_exprs(fn, str(fn.base))
+    if cat == COMBINE:
+        values = (_emit_union_of(em, live, point, indent, fn.spec.name == "union"))
+        acc = em.var("c")
+        em.line(f"{em.vtype} {acc} = {values[0]};", indent)
+        template = fn.spec.glsl_material if em.material else fn.spec.glsl
+        for v in values[1:]:
+            em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
+        return acc
+    if cat == DOMAIN:
+        q = em.var("p")
+        inner_point = f"xf({point}, {fn.base})"
+        em.line(f"vec3 {q} = {fn.spec.glsl.format(p=inner_point, **params)};", indent)
+        inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
+        fac = f"{em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
+        v = em.var("d")
+        if em.material:
+            em.line(f"SdfM {v} = SdfM({inner}.d * {fac}, {inner}.m);", indent)
+        else:
+            em.line(f"float {v} = {inner} * {fac};", indent)
+        return v
+    if cat == MODIFIER:
+        inner = _fold_union(em, _emit_union_of(em, live, point, indent, True), indent)
+        v = em.var("d")
+        expr = fn.spec.glsl.format(d=em.dist(inner), p=point, **params)
+        if em.material:
+            em.line(f"SdfM {v} = SdfM({expr}, {inner}.m);", indent)
+        else:
+            em.line(f"float {v} = {expr};", indent)
+        return v
+    raise AssertionError(cat)
+
+
+def generate_function(flat: FlatScene, variant: str) -> str:
+    em = _Emitter(variant)
+    ret = "SdfM" if em.material else "float"
+    live = flat.live_roots
+    if live:
+        values = _emit_union_of(em, live, "p", 1, True)
+        result = _fold_union(em, values, 1)
+    else:
+        result = em.empty
+    body = "\n".join(em.lines)
+    return f"{ret} {variant}(vec3 p) {{\n{body}\n    return {result};\n}}\n"
+
+
+@dataclass
+class GeneratedScene:
+    """The generated GLSL of one scene structure and everything needed to pack its data."""
+
+    flat: FlatScene
+    functions: dict[str, str]
+    defines: dict[str, int]
+    topology: str
+    light_base: int
+    texels: int
+    kinds_used: tuple[str, ...] = field(default=())
+
+    def source(self, variants=("map", "mapMat")) -> str:
+        return "\n".join(self.functions[v] for v in variants)
+
+    def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:
+        """(rows, DATA_WIDTH, 4) float32 texture data: nodes, then lights."""
+        nodes = pack_nodes(self.flat, inflation)
+        lights = pack_lights(scene)
+        total = self.texels
+        rows = max(1, -(-total // DATA_WIDTH))
+        data = np.zeros((rows * DATA_WIDTH, 4), dtype=np.float32)
+        data[:len(nodes)] = nodes[:self.flat.data_texels] if self.flat.data_texels else 0.0
+        data[self.light_base:self.light_base + len(lights)] = lights
+        return data.reshape(rows, DATA_WIDTH, 4)
+
+
+def structure_defines(scene: Scene) -> dict[str, int]:
+    """Compile-time switches derived from the scene's features (not from its values)."""
+    lights = scene.lights
+    types = {li.type for li in lights}
+    r = scene.render
+    shadows = r.shadows and any(li.cast_shadows for li in lights)
+    flat_materials = all(not n.material.has_checker for n in scene.walk())
+    return {
+        "NUM_LIGHTS": len(lights),
+        "HAS_SUN": int("SUN" in types),
+        "HAS_POINT": int("POINT" in types),
+        "HAS_SPOT": int("SPOT" in types),
+        "HAS_AREA": int("AREA" in types),
+        "SHADOWS": int(shadows),
+        "AO": int(r.ambient_occlusion),
+        "FOG": int(r.fog_density > 0.0),
+        "CHECKER": int(not flat_materials),
+    }
+
+
+def generate(scene: Scene) -> GeneratedScene:
+    flat = flatten(scene)
+    functions = {v: generate_function(flat, v) for v in MAP_VARIANTS}
+    light_base = flat.data_texels
+    texels = light_base + LIGHT_TEXELS * len(scene.lights)
+    defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,
+               **structure_defines(scene)}
+    h = hashlib.sha1()
+    for v in MAP_VARIANTS:
+        h.update(functions[v].encode())
+    h.update(repr(sorted(defines.items())).encode())
+    kinds_used = tuple(sorted({fn.spec.name for fn in flat.nodes}))
+    return GeneratedScene(flat=flat, functions=functions, defines=defines, topology=h.hexdigest()[:16],
+                          light_base=light_base, texels=texels, kinds_used=kinds_used)

@@ -1,0 +1,235 @@
+"""Flatten a scene tree for evaluation: composite transforms, distance factors, bounds, layout.
+
+Shared by the GLSL generator and the numpy reference evaluator, so both evaluate the
+same field. A node with its own frame (primitives, domain operators) evaluates the
+point in that frame: `q = inverse(composite) * p`, where the composite is the node's
+transform relative to its nearest framed ancestor (combination operators and distance
+modifiers pass the point through, so their transforms only place their children). The
+node's distance is multiplied by its *distance factor*: the smallest singular value of
+the composite (a correct bound under non-uniform scale) times the catalog's step factor
+(1/L for a node whose field is steeper than 1).
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import catalog
+from .catalog import DOMAIN, MODIFIER, PRIMITIVE, NodeKind
+from .bounds import Aabb, transform_aabb, union_bounds
+from .mathutil import affine_inverse, min_singular_value
+from .scene import Node, Scene
+
+# Texel layout of a node's block in the data texture (one texel = 4 floats). The GLSL
+# side receives these as defines, so the two never disagree.
+LAYOUT = {
+    "NODE_XFORM": 0,      # 3 texels: rows of the inverse composite (3x4 affine)
+    "NODE_FACTOR": 3,     # x: distance factor, y: pre-pass inflation s, z: 1/s
+    "NODE_MAT": 4,        # primitives: rgb colour + roughness; then checker rgb + size
+}
+FRAME_TEXELS = 4          # transform rows + factor texel
+MATERIAL_TEXELS = 2
+LIGHT_TEXELS = 4
+DATA_WIDTH = 1024         # texels per row of the data texture
+
+
+
+@dataclass
+class FlatNode:
+    index: int
+    node: Node
+    spec: NodeKind
+    world: np.ndarray
+    composite: np.ndarray | None          # framed nodes: transform relative to the framed ancestor
+    inv_composite: np.ndarray | None
+    dist_factor: float
+    children: list["FlatNode"] = field(default_factory=list)
+    bound: Aabb | None = None             # in the framed ancestor's coordinates; None: unbounded
+    local_bound: Aabb | None = None       # framed nodes: in their own frame (before the composite)
+    base: int = -1                        # first texel of the node's block
+    param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
+
+    @property
+    def category(self) -> str:
+        return self.spec.category
+
+    @property
+    def is_empty(self) -> bool:
+        """Operators without operands contribute nothing to the field."""
+        return self.category != PRIMITIVE and not self.live_children
+
+    @property
+    def live_children(self) -> list["FlatNode"]:
+        return [c for c in self.children if not c.is_empty]
+
+    @property
+    def texel_count(self) -> int:
+        n = FRAME_TEXELS if self.spec.has_space else 0
+        if self.category == PRIMITIVE:
+            n += MATERIAL_TEXELS
+        return n + param_texel_count(self.spec)
+
+
+def param_texel_count(spec: NodeKind) -> int:
+    vec = sum(1 for p in spec.params if p.is_vector)
+    scalars = sum(1 for p in spec.params if not p.is_vector)
+    return vec + (scalars + 3) // 4
+
+
+def param_slots(spec: NodeKind) -> dict[str, tuple[int, str]]:
+    """Each parameter's texel (relative to the first parameter texel) and swizzle."""
+    slots: dict[str, tuple[int, str]] = {}
+    t = 0
+    for p in spec.params:
+        if p.is_vector:
+            slots[p.name] = (t, "xyz")
+            t += 1
+    for i, p in enumerate(q for q in spec.params if not q.is_vector):
+        slots[p.name] = (t + i // 4, "xyzw"[i % 4])
+    return slots
+
+
+def param_offset(spec: NodeKind) -> int:
+    n = FRAME_TEXELS if spec.has_space else 0
+    return n + (MATERIAL_TEXELS if spec.category == PRIMITIVE else 0)
+
+
+@dataclass
+class FlatScene:
+    roots: list[FlatNode]
+    nodes: list[FlatNode]                 # pre-order
+    data_texels: int                      # texels used by nodes (lights follow)
+    bound: Aabb | None                    # world bound of everything
+
+    @property
+    def live_roots(self) -> list[FlatNode]:
+        return [r for r in self.roots if not r.is_empty]
+
+
+def flatten(scene: Scene) -> FlatScene:
+    nodes: list[FlatNode] = []
+    counter = itertools.count()
+
+    def visit(node: Node, parent_world: np.ndarray, frame_world: np.ndarray) -> FlatNode:
+        spec = catalog.get(node.kind)
+        world = parent_world @ node.transform.matrix()
+        fn = FlatNode(index=next(counter), node=node, spec=spec, world=world,
+                      composite=None, inv_composite=None, dist_factor=1.0)
+        nodes.append(fn)
+        if spec.has_space:
+            fn.composite = affine_inverse(frame_world) @ world
+            fn.inv_composite = affine_inverse(fn.composite)
+            child_frame = world
+        else:
+            child_frame = frame_world
+        fn.children = [visit(c, world, child_frame) for c in node.children]
+        _bound_and_factor(fn)
+        return fn
+
+    identity = np.eye(4)
+    roots = [visit(n, identity, identity) for n in scene.objects]
+    live = [r for r in roots if not r.is_empty]
+    flat = FlatScene(roots=roots, nodes=nodes, data_texels=0, bound=union_bounds([r.bound for r in live]))
+    layout(flat)
+    return flat
+
+
+# ---- data layout --------------------------------------------------------------------
+
+UNION_LIKE = (DOMAIN, MODIFIER)   # operators whose operands are unioned before they act
+
+
+def _is_union_like(fn: FlatNode | None) -> bool:
+    return fn is None or fn.category in UNION_LIKE or fn.spec.name == "union"
+
+
+def layout(flat: FlatScene) -> None:
+    """Assign texel bases: each node's block, then its primitive children grouped by kind."""
+    nxt = 0
+
+    def place(fn: FlatNode):
+        nonlocal nxt
+        fn.base = nxt
+        nxt += fn.texel_count
+        _fix_param_texels(fn)
+
+    def visit_children(parent: FlatNode | None, kids: list[FlatNode]):
+        if _is_union_like(parent):
+            order: dict[str, list[FlatNode]] = {}
+            for k in kids:
+                if k.category == PRIMITIVE:
+                    order.setdefault(k.spec.name, []).append(k)
+            for members in order.values():
+                for m in members:
+                    place(m)
+            for k in kids:
+                if k.category != PRIMITIVE:
+                    visit(k)
+        else:
+            for k in kids:
+                visit(k)
+
+    def visit(fn: FlatNode):
+        place(fn)
+        visit_children(fn, fn.children)
+
+    visit_children(None, flat.roots)
+    flat.data_texels = nxt
+
+
+def _fix_param_texels(fn: FlatNode) -> None:
+    off = param_offset(fn.spec)
+    fn.param_texels = {k: (fn.base + off + t, sw) for k, (t, sw) in param_slots(fn.spec).items()}
+
+
+
+def _bound_and_factor(fn: FlatNode) -> None:
+    live = fn.live_children
+    a = fn.node.param_dict
+    if fn.category == PRIMITIVE:
+        fn.local_bound = _as_box(fn.spec.aabb(a)) if fn.spec.aabb else None
+        fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, fn.local_bound)
+        fn.bound = transform_aabb(fn.composite, fn.local_bound)
+        return
+    child_bounds = [c.bound for c in live]
+    own = fn.spec.bound_op(a, child_bounds) if live else None
+    if fn.spec.has_space:
+        inner = union_bounds(child_bounds) if live else None
+        fn.local_bound = own
+        fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, inner)
+        fn.bound = transform_aabb(fn.composite, own)
+    else:
+        fn.bound = own
+
+
+def _as_box(b) -> Aabb | None:
+    if b is None:
+        return None
+    return np.asarray(b[0], dtype=np.float64), np.asarray(b[1], dtype=np.float64)
+
+
+# ---- packing ------------------------------------------------------------------------
+
+def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np.ndarray:
+    """The node part of the data texture: (data_texels, 4) float32."""
+    data = np.zeros((max(flat.data_texels, 1), 4), dtype=np.float64)
+    inflation = inflation or {}
+    for fn in flat.nodes:
+        b = fn.base
+        if fn.spec.has_space:
+            data[b:b + 3, :] = fn.inv_composite[:3, :]
+            s = inflation.get(fn.index, 1.0)
+            data[b + 3] = (fn.dist_factor, s, 1.0 / s, 0.0)
+        if fn.category == PRIMITIVE:
+            m = fn.node.material
+            data[b + 4] = (*m.color, m.roughness)
+            data[b + 5] = (*m.checker_color, m.checker_size)
+        a = fn.node.param_dict
+        for p in fn.spec.params:
+            texel, swz = fn.param_texels[p.name]
+            vals = p.as_floats(a[p.name])
+            for i, v in enumerate(vals):
+                data[texel, "xyzw".index(swz[i])] = v
+    return data.astype(np.float32)

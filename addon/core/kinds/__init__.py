@@ -1,0 +1,1 @@
+"""Node kinds registered into the catalog, one module per category group."""

@@ -1,0 +1,263 @@
+"""Operator node kinds: combinations, domain operators and distance modifiers.
+
+Combination kinds fold their operands pairwise, left to right (subtraction: the first
+operand minus all the others). Domain and modifier kinds union their operands first.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..bounds import expand, intersect_bounds, union_bounds
+from ..catalog import COMBINE, DOMAIN, MODIFIER, NodeKind, Param, register
+
+# ---- numpy twins -------------------------------------------------------------
+
+
+def op_smooth_union(a, b, k):
+    k = max(k, 1e-12)
+    h = np.maximum(k - np.abs(a - b), 0.0) / k
+    return np.minimum(a, b) - h * h * k * 0.25
+
+
+def op_smooth_subtraction(a, b, k):
+    return -op_smooth_union(-a, b, k)
+
+
+def op_smooth_intersection(a, b, k):
+    return -op_smooth_union(-a, -b, k)
+
+
+def op_repeat(p, spacing, count):
+    s = np.asarray(spacing, dtype=np.float64)
+    n = np.asarray(count, dtype=np.float64)
+    on = (s > 1e-30).astype(np.float64)
+    ss = np.where(on > 0, s, 1.0)
+    h = 0.5 * (n - 1.0)
+    id_endless = np.round(p / ss)
+    id_limited = np.clip(np.round(p / ss + h), 0.0, np.maximum(n - 1.0, 0.0)) - h
+    ids = np.where(n >= 0.5, id_limited, id_endless)
+    return p - ss * ids * on
+
+
+def op_mirror(p, axes):
+    ax = np.asarray(axes, dtype=bool)
+    return np.where(ax, np.abs(p), p)
+
+
+def op_polar_repeat(p, count):
+    n = max(float(count), 1.0)
+    sector = 2.0 * math.pi / n
+    a = np.arctan2(p[:, 1], p[:, 0]) + 0.5 * sector
+    a = a - sector * np.floor(a / sector) - 0.5 * sector
+    r = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2)
+    return np.stack([r * np.cos(a), r * np.sin(a), p[:, 2]], axis=-1)
+
+
+def op_elongate(p, size):
+    e = 0.5 * np.asarray(size, dtype=np.float64)
+    return p - np.clip(p, -e, e)
+
+
+def op_twist(p, rate):
+    a = rate * p[:, 2]
+    c, s = np.cos(a), np.sin(a)
+    return np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1], p[:, 2]], axis=-1)
+
+
+def op_bend(p, rate):
+    a = rate * p[:, 0]
+    c, s = np.cos(a), np.sin(a)
+    return np.stack([c * p[:, 0] + s * p[:, 2], p[:, 1], -s * p[:, 0] + c * p[:, 2]], axis=-1)
+
+
+# Radius assumed for a warp whose operand is unbounded (a plane): the step factor is then
+# only valid within this distance of the warp's axis.
+UNBOUNDED_WARP_RADIUS = 10.0
+
+
+def _warp_lipschitz(rate: float, rho: float) -> float:
+    """Largest singular value of the Jacobian of a twist or bend at distance rho from its axis."""
+    c = abs(rate) * rho
+    return 0.5 * (c + math.sqrt(c * c + 4.0))
+
+
+def _max_radius(aabb, axes) -> float:
+    if aabb is None:
+        return UNBOUNDED_WARP_RADIUS
+    lo, hi = aabb
+    return math.sqrt(sum(max(abs(float(lo[i])), abs(float(hi[i]))) ** 2 for i in axes))
+
+
+# ---- bounds of operator results (numpy (lo, hi) pairs, None = unbounded) ----------
+
+def _bound_union(a, boxes):
+    return expand(union_bounds(boxes), a.get("k", 0.0))
+
+
+def _bound_subtraction(a, boxes):
+    return expand(boxes[0], a.get("k", 0.0))
+
+
+def _bound_intersection(a, boxes):
+    return intersect_bounds(boxes)
+
+
+def _radial(box):
+    lo, hi = box
+    return float(np.sqrt(np.maximum(lo[:2] ** 2, hi[:2] ** 2).sum()))
+
+
+def _bound_repeat(a, boxes):
+    inner = union_bounds(boxes)
+    if inner is None:
+        return None
+    s = np.asarray(a["spacing"], dtype=np.float64)
+    n = np.asarray(a["count"], dtype=np.float64)
+    on = s > 1e-30
+    if np.any(on & (n < 0.5)):
+        return None                      # endless along some axis
+    reach = np.where(on, 0.5 * (np.maximum(n, 1.0) - 1.0) * s, 0.0)
+    return inner[0] - reach, inner[1] + reach
+
+
+def _bound_mirror(a, boxes):
+    inner = union_bounds(boxes)
+    if inner is None:
+        return None
+    ax = np.asarray(a["axes"], dtype=bool)
+    m = np.maximum(np.abs(inner[0]), np.abs(inner[1]))
+    return np.where(ax, -m, inner[0]), np.where(ax, m, inner[1])
+
+
+def _bound_around_z(a, boxes):
+    inner = union_bounds(boxes)
+    if inner is None:
+        return None
+    r = _radial(inner)
+    return np.array([-r, -r, inner[0][2]]), np.array([r, r, inner[1][2]])
+
+
+def _bound_elongate(a, boxes):
+    return expand(union_bounds(boxes), 0.5 * np.asarray(a["size"], dtype=np.float64))
+
+
+def _bound_ball(a, boxes):
+    inner = union_bounds(boxes)
+    if inner is None:
+        return None
+    r = float(np.linalg.norm(np.maximum(np.abs(inner[0]), np.abs(inner[1]))))
+    return np.full(3, -r), np.full(3, r)
+
+
+# ---- combination operators ------------------------------------------------------
+
+def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params=(), exact=True, weakness=""):
+    return register(NodeKind(
+        name=name, category=COMBINE, label=label, description=description, params=tuple(params),
+        glsl=glsl, glsl_material=glsl_m, exact=exact, weakness=weakness, reference=reference,
+        bound_op=bound_op,
+        min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
+
+
+_K = Param("k", "float", 0.25, 0.0, 1e3, "m", "blend radius")
+
+_combine("union", "Union", "Everything in any operand.",
+         "opUnion({a}, {b})", "opUnionM({a}, {b})", lambda a, b: np.minimum(a, b), _bound_union,
+         exact=False, weakness="exact outside the shapes, a bound inside where they overlap")
+_combine("subtraction", "Subtraction", "The first operand minus all the others.",
+         "opSubtraction({a}, {b})", "opSubtractionM({a}, {b})", lambda a, b: np.maximum(a, -b), _bound_subtraction,
+         exact=False, weakness="a bound: underestimates near the cut")
+_combine("intersection", "Intersection", "What all operands share.",
+         "opIntersection({a}, {b})", "opIntersectionM({a}, {b})", lambda a, b: np.maximum(a, b), _bound_intersection,
+         exact=False, weakness="a bound: underestimates outside near edges")
+_combine("smooth_union", "Smooth Union", "A union blended over a radius k.",
+         "opSmoothUnion({a}, {b}, {k})", "opSmoothUnionM({a}, {b}, {k})",
+         lambda a, b, k: op_smooth_union(a, b, k), _bound_union, params=(_K,),
+         exact=False, weakness="a bound inside the blend region")
+_combine("smooth_subtraction", "Smooth Subtraction", "A subtraction blended over a radius k.",
+         "opSmoothSubtraction({a}, {b}, {k})", "opSmoothSubtractionM({a}, {b}, {k})",
+         lambda a, b, k: op_smooth_subtraction(a, b, k), _bound_subtraction, params=(_K,),
+         exact=False, weakness="a bound inside the blend region")
+_combine("smooth_intersection", "Smooth Intersection", "An intersection blended over a radius k.",
+         "opSmoothIntersection({a}, {b}, {k})", "opSmoothIntersectionM({a}, {b}, {k})",
+         lambda a, b, k: op_smooth_intersection(a, b, k), _bound_intersection, params=(_K,),
+         exact=False, weakness="a bound inside the blend region")
+
+
+# ---- domain operators -------------------------------------------------------------
+
+def _domain(name, label, description, params, glsl, reference, bound_op, exact=True, weakness="",
+            lipschitz=None, display=("PLAIN_AXES", lambda p: 0.5)):
+    return register(NodeKind(
+        name=name, category=DOMAIN, label=label, description=description, params=tuple(params),
+        glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
+        bound_op=bound_op,
+        min_children=1, max_children=None, has_space=True, display=display))
+
+
+_domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axis repeats endlessly.",
+        [Param("spacing", "vec3", (2.0, 2.0, 0.0), 0.0, 1e4, "m", "cell size per axis; 0 means no repetition"),
+         Param("count", "ivec3", (0, 0, 0), 0, 1_000_000, "", "cells per axis; 0 means endless")],
+        "opRepeat({p}, {spacing}, {count})",
+        lambda p, spacing, count: op_repeat(p, spacing, count), _bound_repeat,
+        exact=False, weakness="exact only while the operands stay inside their cell",
+        display=("ARROWS", lambda a: 0.5 * max(max(a["spacing"]), 0.5)))
+
+_domain("mirror", "Mirror", "Mirrors the operands across the local planes x=0, y=0, z=0 that are on.",
+        [Param("axes", "bvec3", (True, False, False), None, None, "", "mirror across x=0, y=0, z=0")],
+        "opMirror({p}, {axes})",
+        lambda p, axes: op_mirror(p, axes), _bound_mirror,
+        exact=False, weakness="exact for operands on the positive side of each plane",
+        display=("ARROWS", lambda a: 0.5))
+
+_domain("polar_repeat", "Polar Repeat", "Copies of the operands around the local Z axis; place them along +X.",
+        [Param("count", "int", 6, 1, 4096, "", "copies around the axis")],
+        "opPolarRepeat({p}, {count})",
+        lambda p, count: op_polar_repeat(p, count), _bound_around_z,
+        exact=False, weakness="exact only while the operands stay inside their sector",
+        display=("CIRCLE", lambda a: 0.5))
+
+_domain("elongate", "Elongate", "Stretches the operands by inserting straight sections of the given lengths.",
+        [Param("size", "vec3", (0.5, 0.0, 0.0), 0.0, 1e4, "m", "inserted length per axis")],
+        "opElongate({p}, {size})",
+        lambda p, size: op_elongate(p, size), _bound_elongate,
+        exact=True, display=("ARROWS", lambda a: 0.5))
+
+_domain("twist", "Twist", "Twists the operands around the local Z axis.",
+        [Param("rate", "float", 1.0, -1e3, 1e3, "rad/m", "twist per metre along Z")],
+        "opTwist({p}, {rate})",
+        lambda p, rate: op_twist(p, rate), _bound_around_z,
+        exact=False, weakness="steeper than 1 away from the axis: step factor from the operand's bound",
+        lipschitz=lambda a, aabb: _warp_lipschitz(a["rate"], _max_radius(aabb, (0, 1))),
+        display=("SINGLE_ARROW", lambda a: 1.0))
+
+_domain("bend", "Bend", "Bends the local X axis towards +Z.",
+        [Param("rate", "float", 0.5, -1e3, 1e3, "rad/m", "bend per metre along X")],
+        "opBend({p}, {rate})",
+        lambda p, rate: op_bend(p, rate), _bound_ball,
+        exact=False, weakness="steeper than 1 away from the origin: step factor from the operand's bound",
+        lipschitz=lambda a, aabb: _warp_lipschitz(a["rate"], _max_radius(aabb, (0, 2))),
+        display=("SINGLE_ARROW", lambda a: 1.0))
+
+
+# ---- distance modifiers -------------------------------------------------------------
+
+def _modifier(name, label, description, params, glsl, reference, grow, exact=True, weakness=""):
+    return register(NodeKind(
+        name=name, category=MODIFIER, label=label, description=description, params=tuple(params),
+        glsl=glsl, exact=exact, weakness=weakness, reference=reference,
+        bound_op=lambda a, boxes: expand(union_bounds(boxes), grow(a)),
+        min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
+
+
+_modifier("round", "Round", "Grows the operands' surface outward by a radius, rounding edges.",
+          [Param("radius", "float", 0.05, 0.0, 1e3, "m", "how far the surface grows")],
+          "opRound({d}, {radius})", lambda d, radius: d - radius, lambda a: a["radius"],
+          exact=False, weakness="exact for exact convex operands")
+_modifier("onion", "Onion", "Turns the operands into a shell of the given thickness.",
+          [Param("thickness", "float", 0.05, 0.0, 1e3, "m", "wall thickness")],
+          "opOnion({d}, {thickness})", lambda d, thickness: np.abs(d) - 0.5 * thickness,
+          lambda a: 0.5 * a["thickness"],
+          exact=True)

@@ -1,0 +1,411 @@
+"""Presets: the JSON scene format of the contract, validated, loaded into and saved from Scene.
+
+Every error names the file, the key and the value. Unknown keys are errors, so are
+out-of-range and non-finite numbers. Writing goes to a temporary file that is renamed
+over the target, so a failure never leaves a half-written preset.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import catalog
+from .errors import PresetError
+from .fileio import atomic_write_text
+from .mathutil import decompose_trs
+from .scene import (LIGHT_TYPES, Camera, Light, Material, Node, RenderSettings, Scene, Transform,
+                    World, f32)
+
+FORMAT = "sdf-preview-preset"
+VERSION = 1
+PRESET_DIR = Path(__file__).resolve().parents[2] / "presets"
+
+_TOP_KEYS = {"format", "version", "name", "description", "camera", "render", "world", "lights", "objects"}
+_CAMERA_KEYS = {"location", "rotation_euler", "type", "lens", "ortho_scale", "sensor_width",
+                "sensor_height", "sensor_fit", "shift_x", "shift_y", "clip_start", "clip_end"}
+_RENDER_KEYS = {"resolution", "resolution_percentage", "spp", "shadows", "ambient_occlusion", "fog_density"}
+_WORLD_KEYS = {"color", "strength"}
+_LIGHT_COMMON = {"type", "name", "color", "energy", "cast_shadows"}
+_LIGHT_KEYS = {
+    "SUN": _LIGHT_COMMON | {"rotation_euler", "angle", "location"},
+    "POINT": _LIGHT_COMMON | {"location", "radius"},
+    "SPOT": _LIGHT_COMMON | {"location", "rotation_euler", "radius", "spot_size", "spot_blend"},
+    "AREA": _LIGHT_COMMON | {"location", "rotation_euler", "size", "size_y", "shape"},
+}
+_OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent"}
+_MATERIAL_KEYS = {"color", "roughness", "checker_color", "checker_size"}
+_AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+SPP_CHOICES = (1, 4, 16)
+MAX_RESOLUTION = 16384
+
+
+def resolve(name_or_path: str | os.PathLike) -> Path:
+    """A path to an existing file, or the name of a preset in presets/ (with or without .json)."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    for cand in (PRESET_DIR / f"{name_or_path}.json", PRESET_DIR / str(name_or_path)):
+        if cand.is_file():
+            return cand
+    known = ", ".join(sorted(q.stem for q in PRESET_DIR.glob("*.json")))
+    raise PresetError(f"preset '{name_or_path}' not found: no such file, and no presets/{p.stem}.json "
+                      f"(built-in presets: {known})")
+
+
+def load(name_or_path: str | os.PathLike) -> Scene:
+    path = resolve(name_or_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise PresetError(f"{path}: cannot read the preset: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise PresetError(f"{path}: not a UTF-8 text file; a preset is JSON") from None
+    return loads(text, str(path))
+
+
+def loads(text: str, source: str = "<preset>") -> Scene:
+    try:
+        data = json.loads(text, parse_constant=_reject_constant(source))
+    except json.JSONDecodeError as e:
+        what = "truncated JSON" if e.pos >= len(text.rstrip()) else "malformed JSON"
+        raise PresetError(f"{source}:{e.lineno}:{e.colno}: {what}: {e.msg}") from None
+    return from_dict(data, source)
+
+
+def _reject_constant(source):
+    def reject(name):
+        raise PresetError(f"{source}: non-finite number {name} is not allowed in a preset")
+    return reject
+
+
+# ---- validation helpers -----------------------------------------------------------
+
+class _V:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, msg: str):
+        raise PresetError(f"{self.source}: {where}: {msg}")
+
+    def obj(self, value, where, allowed: set[str], required=()):
+        if not isinstance(value, dict):
+            self.fail(where, f"must be an object, got {_short(value)}")
+        unknown = sorted(set(value) - allowed)
+        if unknown:
+            self.fail(where, f"unknown key '{unknown[0]}' (allowed: {', '.join(sorted(allowed))})")
+        for r in required:
+            if r not in value:
+                self.fail(where, f"missing key '{r}'")
+        return value
+
+    def num(self, value, where, lo=None, hi=None, integer=False):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(where, f"must be a number, got {_short(value)}")
+        if not math.isfinite(value):
+            self.fail(where, f"must be finite, got {value!r}")
+        if integer:
+            if float(value) != int(value):
+                self.fail(where, f"must be a whole number, got {value!r}")
+            value = int(value)
+        if lo is not None and value < lo:
+            self.fail(where, f"is {value!r}, below the minimum {lo!r}")
+        if hi is not None and value > hi:
+            self.fail(where, f"is {value!r}, above the maximum {hi!r}")
+        return value if integer else f32(value)
+
+    def vec(self, value, where, n=3, lo=None, hi=None):
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            self.fail(where, f"must be a list of {n} numbers, got {_short(value)}")
+        return tuple(self.num(v, f"{where}[{i}]", lo, hi) for i, v in enumerate(value))
+
+    def boolean(self, value, where):
+        if not isinstance(value, bool):
+            self.fail(where, f"must be true or false, got {_short(value)}")
+        return value
+
+    def string(self, value, where, choices=None):
+        if not isinstance(value, str) or not value:
+            self.fail(where, f"must be a non-empty string, got {_short(value)}")
+        if choices is not None and value not in choices:
+            self.fail(where, f"is '{value}', expected one of {', '.join(choices)}")
+        return value
+
+
+def _short(v) -> str:
+    s = json.dumps(v) if not isinstance(v, float) or math.isfinite(v) else repr(v)
+    return s if len(s) <= 40 else s[:37] + "..."
+
+
+def from_dict(data: Any, source: str = "<preset>") -> Scene:
+    v = _V(source)
+    v.obj(data, "top level", _TOP_KEYS, required=("format", "version", "camera", "objects"))
+    if data["format"] != FORMAT:
+        v.fail("format", f"is {_short(data['format'])}, expected \"{FORMAT}\"")
+    if data["version"] != VERSION:
+        v.fail("version", f"is {_short(data['version'])}; this add-on reads version {VERSION}")
+    name = v.string(data.get("name", Path(source).stem or "Untitled"), "name")
+    camera = _camera(v, data["camera"])
+    render = _render(v, data.get("render", {}))
+    world = _world(v, data.get("world", {}))
+    lights_raw = data.get("lights", [])
+    if not isinstance(lights_raw, list):
+        v.fail("lights", f"must be a list, got {_short(lights_raw)}")
+    lights = tuple(_light(v, raw, i) for i, raw in enumerate(lights_raw))
+    objects = _objects(v, data["objects"])
+    return Scene(name=name, camera=camera, lights=lights, world=world, render=render, objects=objects)
+
+
+def _camera(v: _V, raw) -> Camera:
+    v.obj(raw, "camera", _CAMERA_KEYS)
+    c = Camera()
+    kw = {}
+    if "location" in raw:
+        kw["location"] = v.vec(raw["location"], "camera.location")
+    if "rotation_euler" in raw:
+        kw["rotation_euler"] = v.vec(raw["rotation_euler"], "camera.rotation_euler")
+    if "type" in raw:
+        kw["type"] = v.string(raw["type"], "camera.type", ("PERSP", "ORTHO"))
+    if "sensor_fit" in raw:
+        kw["sensor_fit"] = v.string(raw["sensor_fit"], "camera.sensor_fit", ("AUTO", "HORIZONTAL", "VERTICAL"))
+    ranges = {"lens": (1.0, 5000.0), "ortho_scale": (1e-6, 1e6), "sensor_width": (1.0, 100.0),
+              "sensor_height": (1.0, 100.0), "shift_x": (-10.0, 10.0), "shift_y": (-10.0, 10.0),
+              "clip_start": (1e-6, 1e6), "clip_end": (1e-6, 1e8)}
+    for key, (lo, hi) in ranges.items():
+        if key in raw:
+            kw[key] = v.num(raw[key], f"camera.{key}", lo, hi)
+    cam = Camera(**{**c.__dict__, **kw})
+    if cam.clip_end <= cam.clip_start:
+        v.fail("camera.clip_end", f"is {cam.clip_end}, must be greater than clip_start {cam.clip_start}")
+    return cam
+
+
+def _render(v: _V, raw) -> RenderSettings:
+    v.obj(raw, "render", _RENDER_KEYS)
+    kw = {}
+    if "resolution" in raw:
+        res = raw["resolution"]
+        if not isinstance(res, (list, tuple)) or len(res) != 2:
+            v.fail("render.resolution", f"must be [width, height], got {_short(res)}")
+        kw["resolution"] = tuple(v.num(x, f"render.resolution[{i}]", 1, MAX_RESOLUTION, integer=True)
+                                 for i, x in enumerate(res))
+    if "resolution_percentage" in raw:
+        kw["resolution_percentage"] = v.num(raw["resolution_percentage"], "render.resolution_percentage",
+                                            1, 1000, integer=True)
+    if "spp" in raw:
+        spp = v.num(raw["spp"], "render.spp", 1, 16, integer=True)
+        if spp not in SPP_CHOICES:
+            v.fail("render.spp", f"is {spp}, expected one of 1, 4, 16")
+        kw["spp"] = spp
+    for key in ("shadows", "ambient_occlusion"):
+        if key in raw:
+            kw[key] = v.boolean(raw[key], f"render.{key}")
+    if "fog_density" in raw:
+        kw["fog_density"] = v.num(raw["fog_density"], "render.fog_density", 0.0, 100.0)
+    return RenderSettings(**kw)
+
+
+def _world(v: _V, raw) -> World:
+    v.obj(raw, "world", _WORLD_KEYS)
+    kw = {}
+    if "color" in raw:
+        kw["color"] = v.vec(raw["color"], "world.color", lo=0.0, hi=1e4)
+    if "strength" in raw:
+        kw["strength"] = v.num(raw["strength"], "world.strength", 0.0, 1e4)
+    return World(**kw)
+
+
+def _light(v: _V, raw, i: int) -> Light:
+    where = f"lights[{i}]"
+    if not isinstance(raw, dict):
+        v.fail(where, f"must be an object, got {_short(raw)}")
+    if "type" not in raw:
+        v.fail(where, "missing key 'type'")
+    ltype = v.string(raw["type"], f"{where}.type", LIGHT_TYPES)
+    v.obj(raw, f"{where} ({ltype})", _LIGHT_KEYS[ltype])
+    kw: dict[str, Any] = {"type": ltype, "name": raw.get("name", f"{ltype.title()}{i}")}
+    if "name" in raw:
+        v.string(raw["name"], f"{where}.name")
+    for key in ("location", "rotation_euler"):
+        if key in raw:
+            kw[key] = v.vec(raw[key], f"{where}.{key}")
+    if "color" in raw:
+        kw["color"] = v.vec(raw["color"], f"{where}.color", lo=0.0, hi=1e4)
+    ranges = {"energy": (0.0, 1e9), "angle": (0.0, math.pi), "radius": (0.0, 1e4),
+              "spot_size": (math.radians(1.0), math.pi), "spot_blend": (0.0, 1.0),
+              "size": (0.0, 1e4), "size_y": (0.0, 1e4)}
+    for key, (lo, hi) in ranges.items():
+        if key in raw:
+            kw[key] = v.num(raw[key], f"{where}.{key}", lo, hi)
+    if "shape" in raw:
+        kw["shape"] = v.string(raw["shape"], f"{where}.shape", _AREA_SHAPES)
+    if "cast_shadows" in raw:
+        kw["cast_shadows"] = v.boolean(raw["cast_shadows"], f"{where}.cast_shadows")
+    return Light(**kw)
+
+
+def _material(v: _V, raw, where) -> Material:
+    v.obj(raw, where, _MATERIAL_KEYS)
+    kw = {}
+    if "color" in raw:
+        kw["color"] = v.vec(raw["color"], f"{where}.color", lo=0.0, hi=1.0)
+    if "checker_color" in raw:
+        kw["checker_color"] = v.vec(raw["checker_color"], f"{where}.checker_color", lo=0.0, hi=1.0)
+    if "roughness" in raw:
+        kw["roughness"] = v.num(raw["roughness"], f"{where}.roughness", 0.0, 1.0)
+    if "checker_size" in raw:
+        kw["checker_size"] = v.num(raw["checker_size"], f"{where}.checker_size", 0.0, 1e4)
+    return Material(**kw)
+
+
+def _objects(v: _V, raw) -> tuple[Node, ...]:
+    if not isinstance(raw, list):
+        v.fail("objects", f"must be a list, got {_short(raw)}")
+    entries = []
+    names: dict[str, int] = {}
+    for i, o in enumerate(raw):
+        where = f"objects[{i}]"
+        v.obj(o, where, _OBJECT_KEYS, required=("name", "kind"))
+        name = v.string(o["name"], f"{where}.name")
+        where = f"objects[{i}] '{name}'"
+        if name in names:
+            v.fail(where, f"duplicate name (also objects[{names[name]}])")
+        names[name] = i
+        try:
+            spec = catalog.get(v.string(o["kind"], f"{where}.kind"))
+        except PresetError as e:
+            v.fail(f"{where}.kind", str(e))
+        try:
+            params = spec.validate_params(o.get("params", {}), f"{where}.params")
+        except PresetError as e:
+            raise PresetError(f"{v.source}: {e}") from None
+        transform = Transform(
+            location=v.vec(o.get("location", [0, 0, 0]), f"{where}.location"),
+            rotation_euler=v.vec(o.get("rotation_euler", [0, 0, 0]), f"{where}.rotation_euler"),
+            scale=v.vec(o.get("scale", [1, 1, 1]), f"{where}.scale", lo=-1e6, hi=1e6))
+        material = _material(v, o.get("material", {}), f"{where}.material")
+        parent = o.get("parent")
+        if parent is not None:
+            v.string(parent, f"{where}.parent")
+        entries.append((name, spec, params, transform, material, parent, where))
+
+    children: dict[str | None, list[str]] = {}
+    for name, spec, params, transform, material, parent, where in entries:
+        if parent is not None and parent not in names:
+            v.fail(f"{where}.parent", f"names '{parent}', which is not an object of this preset")
+        if parent == name:
+            v.fail(f"{where}.parent", "an object cannot be its own parent")
+        children.setdefault(parent, []).append(name)
+    by_name = {e[0]: e for e in entries}
+
+    for name, spec, *_rest in entries:
+        kids = children.get(name, [])
+        where = by_name[name][6]
+        if spec.category == catalog.PRIMITIVE and kids:
+            v.fail(where, f"is a primitive ('{spec.name}') but has children ({', '.join(kids)}); "
+                          f"only operators take operands")
+
+    def build(name: str, stack: tuple[str, ...]) -> Node:
+        if name in stack:
+            v.fail(by_name[name][6], f"parent cycle: {' -> '.join(stack + (name,))}")
+        _, spec, params, transform, material, _parent, _where = by_name[name]
+        kids = tuple(build(c, stack + (name,)) for c in children.get(name, []))
+        return Node(name=name, kind=spec.name,
+                    params=tuple((p.name, params[p.name]) for p in spec.params),
+                    transform=transform, material=material, children=kids)
+
+    roots = tuple(build(n, ()) for n in children.get(None, []))
+    reached = {n.name for r in roots for n in r.walk()}
+    missing = [e[0] for e in entries if e[0] not in reached]
+    if missing:
+        v.fail(by_name[missing[0]][6], "is part of a parent cycle and never reached from a root")
+    return roots
+
+
+# ---- writing ------------------------------------------------------------------------
+
+def _clean(x):
+    """Shortest decimal that round-trips through float32: what the user typed, not 0.1000000015."""
+    if isinstance(x, bool) or isinstance(x, int):
+        return x
+    if isinstance(x, float):
+        val = float(str(np.float32(x)))
+        return int(val) if val.is_integer() and abs(val) < 1e15 else val
+    if isinstance(x, (list, tuple)):
+        return [_clean(e) for e in x]
+    if isinstance(x, dict):
+        return {k: _clean(e) for k, e in x.items()}
+    return x
+
+
+def to_dict(scene: Scene) -> dict:
+    cam = scene.camera
+    camera = {"location": list(cam.location), "rotation_euler": list(cam.rotation_euler), "type": cam.type,
+              "lens": cam.lens, "ortho_scale": cam.ortho_scale, "sensor_width": cam.sensor_width,
+              "sensor_height": cam.sensor_height, "sensor_fit": cam.sensor_fit, "shift_x": cam.shift_x,
+              "shift_y": cam.shift_y, "clip_start": cam.clip_start, "clip_end": cam.clip_end}
+    if cam.matrix_override is not None:
+        loc, rot, _ = decompose_trs(cam.matrix())
+        camera["location"], camera["rotation_euler"] = list(loc), list(rot)
+    r = scene.render
+    render = {"resolution": list(r.resolution), "resolution_percentage": r.resolution_percentage,
+              "spp": r.spp, "shadows": r.shadows, "ambient_occlusion": r.ambient_occlusion,
+              "fog_density": r.fog_density}
+    world = {"color": list(scene.world.color), "strength": scene.world.strength}
+    lights = [_light_dict(li) for li in scene.lights]
+    objects: list[dict] = []
+
+    def emit(node: Node, parent: str | None):
+        spec = node.spec
+        t = node.transform
+        loc, rot, scale = (t.location, t.rotation_euler, t.scale) if t.matrix_override is None \
+            else decompose_trs(t.matrix())
+        o = {"name": node.name, "kind": node.kind}
+        if parent is not None:
+            o["parent"] = parent
+        if spec.params:
+            o["params"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in node.params}
+        o.update({"location": list(loc), "rotation_euler": list(rot), "scale": list(scale)})
+        if spec.category == catalog.PRIMITIVE:
+            m = node.material
+            o["material"] = {"color": list(m.color), "roughness": m.roughness}
+            if m.has_checker:
+                o["material"].update(checker_color=list(m.checker_color), checker_size=m.checker_size)
+        objects.append(o)
+        for c in node.children:
+            emit(c, node.name)
+
+    for root in scene.objects:
+        emit(root, None)
+    return _clean({"format": FORMAT, "version": VERSION, "name": scene.name, "camera": camera,
+                   "render": render, "world": world, "lights": lights, "objects": objects})
+
+
+def _light_dict(li: Light) -> dict:
+    d = {"type": li.type, "name": li.name, "color": list(li.color), "energy": li.energy,
+         "cast_shadows": li.cast_shadows}
+    loc, rot = li.location, li.rotation_euler
+    if li.matrix_override is not None:
+        loc, rot, _ = decompose_trs(li.matrix())
+    if li.type == "SUN":
+        d.update(rotation_euler=list(rot), angle=li.angle)
+    elif li.type == "POINT":
+        d.update(location=list(loc), radius=li.radius)
+    elif li.type == "SPOT":
+        d.update(location=list(loc), rotation_euler=list(rot), radius=li.radius,
+                 spot_size=li.spot_size, spot_blend=li.spot_blend)
+    else:
+        d.update(location=list(loc), rotation_euler=list(rot), size=li.size, size_y=li.size_y, shape=li.shape)
+    return d
+
+
+def dumps(scene: Scene) -> str:
+    return json.dumps(to_dict(scene), indent=2) + "\n"
+
+
+def save(scene: Scene, path: str | os.PathLike) -> Path:
+    return atomic_write_text(Path(path), dumps(scene))

@@ -1,0 +1,57 @@
+"""The numpy evaluator of a whole scene: the same field as the generated GLSL, in float64.
+
+It mirrors codegen's emission node for node (frames, distance factors, the pre-pass
+inflation), so it is the oracle for GLSL tests, bounds tests and the CPU-side checks
+(is the camera inside a solid?).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
+from .flatten import FlatNode, FlatScene, flatten
+from .mathutil import transform_points
+from .scene import Scene
+
+EMPTY = 1e30
+
+
+def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, float] | None = None) -> np.ndarray:
+    """Distances at (N, 3) world points; `inflation` maps node index -> pre-pass scale s."""
+    flat = scene_or_flat if isinstance(scene_or_flat, FlatScene) else flatten(scene_or_flat)
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    live = flat.live_roots
+    if not live:
+        return np.full(len(p), EMPTY)
+    return _union([evaluate_node(r, p, inflation) for r in live])
+
+
+def _union(ds):
+    out = ds[0]
+    for d in ds[1:]:
+        out = np.minimum(out, d)
+    return out
+
+
+def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | None = None) -> np.ndarray:
+    a = fn.node.param_dict
+    cat = fn.category
+    live = fn.live_children
+    if cat == PRIMITIVE:
+        q = transform_points(fn.inv_composite, p)
+        s = (inflation or {}).get(fn.index, 1.0)
+        if s != 1.0:
+            return fn.spec.reference(q / s, **a) * (fn.dist_factor * s)
+        return fn.spec.reference(q, **a) * fn.dist_factor
+    if cat == COMBINE:
+        ds = [evaluate_node(c, p, inflation) for c in live]
+        out = ds[0]
+        for d in ds[1:]:
+            out = fn.spec.reference(out, d, **a)
+        return out
+    if cat == DOMAIN:
+        q = fn.spec.reference(transform_points(fn.inv_composite, p), **a)
+        return _union([evaluate_node(c, q, inflation) for c in live]) * fn.dist_factor
+    if cat == MODIFIER:
+        return fn.spec.reference(_union([evaluate_node(c, p, inflation) for c in live]), **a)
+    raise AssertionError(cat)

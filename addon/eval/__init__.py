@@ -1,0 +1,1 @@
+"""Metrics, benchmark and stress suite. No bpy."""

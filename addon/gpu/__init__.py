@@ -1,0 +1,1 @@
+"""moderngl passes and the renderer. No bpy."""

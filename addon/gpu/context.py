@@ -1,0 +1,33 @@
+"""The standalone OpenGL 4.1+ context (EGL on Linux), with an error that says what to install."""
+from __future__ import annotations
+
+import sys
+
+from ..core.errors import RenderError
+
+GL_REQUIRE = 410
+
+
+def create_context():
+    """A headless moderngl context; raises RenderError naming what is missing."""
+    try:
+        import moderngl
+    except ImportError as e:
+        raise RenderError(f"moderngl is not importable ({e}); run `make venv` or `pip install moderngl glcontext`") from None
+    kwargs = {"standalone": True, "require": GL_REQUIRE}
+    if sys.platform.startswith("linux"):
+        kwargs["backend"] = "egl"
+    try:
+        return moderngl.create_context(**kwargs)
+    except Exception as e:  # glcontext raises plain Exceptions with the loader's message
+        hint = ("install an EGL driver: a GPU driver, or Mesa's software one "
+                "(Debian/Ubuntu: apt install libegl1 libgl1-mesa-dri)") if sys.platform.startswith("linux") \
+            else "update the graphics driver (OpenGL 4.1 or later is needed)"
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise RenderError(f"no OpenGL {GL_REQUIRE // 100}.{GL_REQUIRE % 100 // 10} context could be created "
+                          f"({msg}); {hint}") from None
+
+
+def renderer_string(ctx) -> str:
+    info = ctx.info
+    return f"{info.get('GL_RENDERER', '?')} ({info.get('GL_VERSION', '?')})"

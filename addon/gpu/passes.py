@@ -1,0 +1,63 @@
+"""Render passes with declared inputs and outputs, and methods as checked graphs of passes.
+
+A pass names the textures it reads (inputs) and writes (outputs, with their channel
+count and size relative to the frame), the shader it runs, and the defines, include
+aliases and uniforms it derives from the settings. A method is a list of passes; the
+graph is checked when built: every input must be written by an earlier pass.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+from ..core.errors import RenderError
+from .settings import TraceSettings
+
+
+@dataclass(frozen=True)
+class Output:
+    name: str
+    components: int = 4
+    # the pass's size: frame size divided by this factor (rounded up), from the settings
+    divisor: Callable[[TraceSettings], int] = lambda s: 1
+
+
+@dataclass(frozen=True)
+class Pass:
+    name: str
+    fragment: str                                   # shader file under shaders/
+    inputs: tuple[str, ...] = ()
+    outputs: tuple[Output, ...] = ()
+    defines: Callable[[TraceSettings], dict] = lambda s: {}
+    aliases: Callable[[TraceSettings], dict] = lambda s: {}
+    uniforms: Callable[[TraceSettings], dict] = lambda s: {}
+    map_variants: tuple[str, ...] = ("map", "mapMat")
+
+    def divisor(self, settings: TraceSettings) -> int:
+        divs = {o.divisor(settings) for o in self.outputs}
+        if len(divs) != 1:
+            raise RenderError(f"pass {self.name}: outputs of different sizes")
+        return divs.pop()
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    passes: tuple[Pass, ...]
+    description: str = ""
+    final: str = "main"                             # the pass whose outputs are the frame
+    extras: dict = field(default_factory=dict)
+
+    def check(self) -> "Method":
+        written: set[str] = set()
+        for p in self.passes:
+            for i in p.inputs:
+                if i not in written:
+                    raise RenderError(f"method {self.name}: pass {p.name} reads '{i}', which no earlier pass writes")
+            for o in p.outputs:
+                if o.name in written:
+                    raise RenderError(f"method {self.name}: '{o.name}' is written twice")
+                written.add(o.name)
+        if not any(p.name == self.final for p in self.passes):
+            raise RenderError(f"method {self.name}: no final pass '{self.final}'")
+        return self

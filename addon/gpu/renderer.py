@@ -1,0 +1,318 @@
+"""The renderer: program cache keyed by topology, data upload, pass execution, read-back, stats.
+
+Moving an empty or changing a value re-packs and uploads the data texture; a program is
+compiled only for a (pass, defines, topology) it has not seen. Large passes are drawn in
+tiles so that no single draw call runs long enough to trip a GPU driver's watchdog.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import codegen
+from ..core.camera import camera_frame, view_plane
+from ..core.errors import RenderError
+from ..core.flatten import DATA_WIDTH
+from ..core.scene import Scene
+from . import methods
+from .context import create_context, renderer_string
+from .frame import Frame
+from .passes import Method, Output, Pass
+from .settings import TraceSettings
+from .shaders import build_source, compile_program
+
+_PROGRAM_COMPILES = 0          # programs compiled so far in this process (the contract's counter)
+
+
+def program_compiles() -> int:
+    return _PROGRAM_COMPILES
+
+
+def _uniform_name(texture_name: str) -> str:
+    return "u" + "".join(part.title() for part in texture_name.split("_"))
+
+
+def _set(prog, name: str, value) -> None:
+    """Set a uniform if the program still has it (the compiler drops unused ones)."""
+    try:
+        u = prog[name]
+    except KeyError:
+        return
+    if isinstance(value, np.ndarray):
+        value = tuple(value.astype(np.float32).ravel(order="F")) if value.ndim == 2 else tuple(value.tolist())
+    u.value = value
+
+
+@dataclass
+class _Program:
+    program: object
+    vao: object
+    compile_ms: float
+
+
+class Renderer:
+    """Owns one GL context and everything allocated in it. Not thread-safe: one per thread."""
+
+    def __init__(self, ctx=None):
+        self.ctx = ctx if ctx is not None else create_context()
+        self.device = renderer_string(self.ctx)
+        self._programs: dict[tuple, _Program] = {}
+        self._data_tex = None
+        self._data_ubo = None
+        # uniform blocks hold at most this many vec4 (64 KiB on most drivers)
+        self.max_ubo_texels = int(self.ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384)) // 16
+        self._targets: dict[tuple, tuple] = {}     # (pass, size) -> (fbo, {name: texture})
+        self.last_compile_ms = 0.0
+
+    # ---- resources -----------------------------------------------------------------
+
+    def release(self) -> None:
+        for p in self._programs.values():
+            p.vao.release()
+            p.program.release()
+        self._programs.clear()
+        self._release_targets()
+        if self._data_tex is not None:
+            self._data_tex.release()
+            self._data_tex = None
+        if self._data_ubo is not None:
+            self._data_ubo.release()
+            self._data_ubo = None
+
+    def _release_targets(self):
+        for fbo, texs in self._targets.values():
+            fbo.release()
+            for t in texs.values():
+                t.release()
+        self._targets.clear()
+
+    def gl_object_count(self) -> int:
+        """Programs, textures and framebuffers this renderer holds (for leak checks)."""
+        n = 2 * len(self._programs) + (self._data_tex is not None) + (self._data_ubo is not None)
+        for _fbo, texs in self._targets.values():
+            n += 1 + len(texs)
+        return n
+
+    def ubo_texels(self, gen: codegen.GeneratedScene) -> int:
+        """Size of the uniform block for this scene's data, or 0 when it must go to a texture."""
+        n = max(64, -(-gen.texels // 64) * 64)
+        return n if n <= self.max_ubo_texels else 0
+
+    def _program(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> _Program:
+        global _PROGRAM_COMPILES
+        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), **p.defines(settings)}
+        aliases = p.aliases(settings)
+        key = (p.fragment, tuple(sorted(defines.items())), tuple(sorted(aliases.items())), p.map_variants,
+               gen.topology)
+        prog = self._programs.get(key)
+        if prog is not None:
+            return prog
+        defines.setdefault("DATA_WIDTH_LOG2", DATA_WIDTH.bit_length() - 1)
+        virtual = {"generated/map.glsl": gen.source(p.map_variants)}
+        vert = build_source("passes/fullscreen.vert", defines)
+        frag = build_source(p.fragment, defines, virtual=virtual, aliases=aliases)
+        t0 = time.perf_counter()
+        program = compile_program(self.ctx, vert, frag)
+        ms = (time.perf_counter() - t0) * 1e3
+        _PROGRAM_COMPILES += 1
+        prog = _Program(program, self.ctx.vertex_array(program, []), ms)
+        self._programs[key] = prog
+        self.last_compile_ms += ms
+        return prog
+
+    def _upload(self, data: np.ndarray, ubo_texels: int) -> None:
+        if ubo_texels:
+            flat = np.zeros((ubo_texels, 4), dtype=np.float32)
+            n = min(ubo_texels, data.shape[0] * data.shape[1])
+            flat[:n] = data.reshape(-1, 4)[:n]
+            if self._data_ubo is None or self._data_ubo.size != flat.nbytes:
+                if self._data_ubo is not None:
+                    self._data_ubo.release()
+                self._data_ubo = self.ctx.buffer(reserve=flat.nbytes)
+            self._data_ubo.write(flat.tobytes())
+            return
+        rows = data.shape[0]
+        if self._data_tex is None or self._data_tex.size != (DATA_WIDTH, rows):
+            if self._data_tex is not None:
+                self._data_tex.release()
+            self._data_tex = self.ctx.texture((DATA_WIDTH, rows), 4, dtype="f4")
+            self._data_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        self._data_tex.write(np.ascontiguousarray(data, dtype=np.float32).tobytes())
+
+    def _target(self, p: Pass, size: tuple[int, int]):
+        key = (p.name, tuple(o.name for o in p.outputs), size)
+        if key not in self._targets:
+            # frames of another size are not coming back soon: keep the cache small
+            stale = [k for k in self._targets if k[0] == p.name and k[2] != size]
+            for k in stale:
+                fbo, texs = self._targets.pop(k)
+                fbo.release()
+                for t in texs.values():
+                    t.release()
+            texs = {o.name: self.ctx.texture(size, o.components, dtype="f4") for o in p.outputs}
+            for t in texs.values():
+                t.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+            fbo = self.ctx.framebuffer(color_attachments=list(texs.values()))
+            self._targets[key] = (fbo, texs)
+        return self._targets[key]
+
+    # ---- rendering -----------------------------------------------------------------
+
+    def render(self, scene: Scene, settings: TraceSettings | None = None,
+               size: tuple[int, int] | None = None, method: Method | None = None) -> Frame:
+        settings = (settings or TraceSettings()).validated()
+        method = method or methods.get(settings.method)
+        width, height = size or scene.render.size
+        if width < 1 or height < 1:
+            raise RenderError(f"frame size {width}x{height} is empty")
+        gen = codegen.generate(scene)
+        prep = method.extras.get("prepare")
+        inflation = prep(scene, gen, settings) if prep else None
+        data = gen.pack(scene, inflation)
+
+        self.last_compile_ms = 0.0
+        compiles_before = _PROGRAM_COMPILES
+        programs = [self._program(p, settings, gen) for p in method.passes]
+        compile_ms = self.last_compile_ms
+
+        common = self._common_uniforms(scene, settings, gen, width, height)
+        self.ctx.finish()
+        t0 = time.perf_counter()
+        ubo_texels = self.ubo_texels(gen)
+        self._upload(data, ubo_texels)
+        textures: dict[str, object] = {}
+        pass_ms: dict[str, float] = {}
+        for p, prog in zip(method.passes, programs):
+            tp = time.perf_counter()
+            self._execute(p, prog, settings, common, textures, width, height)
+            self.ctx.finish()
+            pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
+        frame_ms = (time.perf_counter() - t0) * 1e3
+        return self._read_frame(scene, settings, method, textures, width, height, frame_ms, pass_ms,
+                                compile_ms, _PROGRAM_COMPILES - compiles_before, gen)
+
+    def _common_uniforms(self, scene: Scene, s: TraceSettings, gen, width: int, height: int) -> dict:
+        cam = scene.camera
+        vp = view_plane(cam, width, height)
+        w = scene.world
+        bound = gen.flat.bound
+        if bound is not None:
+            shadow_tmax = float(np.linalg.norm(bound[1] - bound[0])) * 1.01 + 1e-3
+        else:
+            shadow_tmax = float(cam.clip_end)
+        return {
+            "uCamToWorld": camera_frame(cam).astype(np.float32),
+            "uViewplane": vp.as_uniform(),
+            "uFrameSize": (float(width), float(height)),
+            "uOrtho": int(vp.ortho),
+            "uClip": (float(cam.clip_start), float(cam.clip_end)),
+            "uWorldColor": tuple(float(c) * w.strength for c in w.color),
+            "uFogDensity": float(scene.render.fog_density),
+            "uShadowMaxSteps": int(s.shadow_max_steps),
+            "uShadowTMax": shadow_tmax,
+            "uShadowHardnessMax": float(s.shadow_hardness_max),
+            "uSppSide": {1: 1, 4: 2, 16: 4}.get(scene.render.spp, 1),
+            "uZero": 0,
+        }
+
+    def _execute(self, p: Pass, prog: _Program, s: TraceSettings, common: dict, textures: dict,
+                 width: int, height: int) -> None:
+        div = p.divisor(s)
+        size = (-(-width // div), -(-height // div))
+        fbo, outs = self._target(p, size)
+        program = prog.program
+        for k, v in {**common, **p.uniforms(s)}.items():
+            _set(program, k, v)
+        if "SceneData" in program:
+            program["SceneData"].binding = 0
+            self._data_ubo.bind_to_uniform_block(0)
+        else:
+            self._data_tex.use(location=0)
+            _set(program, "uData", 0)
+        for unit, name in enumerate(p.inputs, start=1):
+            textures[name].use(location=unit)
+            _set(program, _uniform_name(name), unit)
+        fbo.use()
+        tile = s.tile_size
+        tiles = [(x, y, min(tile, size[0] - x), min(tile, size[1] - y))
+                 for y in range(0, size[1], tile) for x in range(0, size[0], tile)]
+        for i, rect in enumerate(tiles):
+            self.ctx.viewport = rect
+            prog.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
+            if len(tiles) > 1:
+                self.ctx.finish()
+        textures.update(outs)
+
+    def evaluate(self, scene: Scene, points: np.ndarray, variant: str = "map",
+                 inflation: dict[int, float] | None = None) -> np.ndarray:
+        """The generated GLSL field at (N, 3) points: (N,) distances, or (N, 4) d+rgb for mapMat."""
+        pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        n = len(pts)
+        width = min(n, 1024)
+        rows = -(-n // width)
+        buf = np.zeros((rows * width, 4), dtype=np.float32)
+        buf[:n, :3] = pts
+        gen = codegen.generate(scene)
+        probe = Pass(name="probe", fragment="passes/probe.frag", inputs=("points",),
+                     outputs=(Output("value", 4),), map_variants=codegen.MAP_VARIANTS)
+        prog = self._program(probe, TraceSettings(), gen)
+        self._upload(gen.pack(scene, inflation), self.ubo_texels(gen))
+        points_tex = self.ctx.texture((width, rows), 4, buf.tobytes(), dtype="f4")
+        try:
+            textures = {"points": points_tex}
+            common = {"uVariant": {"map": 0, "mapMat": 1, "mapPre": 2}[variant], "uZero": 0}
+            self._execute(probe, prog, TraceSettings(), common, textures, width, rows)
+            out = self._read(textures["value"]).reshape(-1, 4)[:n]
+        finally:
+            points_tex.release()
+        return out if variant == "mapMat" else out[:, 0].copy()
+
+    @staticmethod
+    def _read(tex) -> np.ndarray:
+        w, h = tex.size
+        return np.frombuffer(tex.read(), dtype=np.float32).reshape(h, w, tex.components).copy()
+
+    def _read_frame(self, scene, s, method, textures, width, height, frame_ms, pass_ms, compile_ms,
+                    compiles, gen) -> Frame:
+        color = self._read(textures["color"])
+        aux = self._read(textures["aux"])
+        low: dict[str, np.ndarray] = {}
+        prepass_steps = 0.0
+        for p in method.passes:
+            if p.name == method.final:
+                continue
+            for o in p.outputs:
+                arr = self._read(textures[o.name])
+                low[o.name] = arr
+        for name in method.extras.get("prepass_step_outputs", ()):
+            tex_name, channel = name
+            prepass_steps += float(low[tex_name][..., channel].astype(np.float64).sum())
+        primary = float(aux[..., 1].astype(np.float64).sum())
+        shadow = float(aux[..., 2].astype(np.float64).sum())
+        total = prepass_steps + primary + shadow
+        pixels = width * height
+        rgba = color
+        stats = {
+            "method": method.name,
+            "width": width,
+            "height": height,
+            "spp": scene.render.spp,
+            "frame_ms": round(frame_ms, 3),
+            "steps": {"prepass": prepass_steps, "primary": primary, "shadow": shadow, "total": total},
+            "steps_per_pixel": total / pixels,
+            "program_compiles": _PROGRAM_COMPILES,
+            "device": self.device,
+            "compiles_this_frame": compiles,
+            "compile_ms": round(compile_ms, 3),
+            "pass_ms": {k: round(v, 3) for k, v in pass_ms.items()},
+            "step_limit_samples": int(aux[..., 3].sum()),
+            "nan_pixels": int(np.count_nonzero(~np.isfinite(rgba).all(axis=-1))),
+            "node_count": len(gen.flat.nodes),
+            "topology": gen.topology,
+            "settings": s.to_dict(),
+            "shadows": bool(gen.defines["SHADOWS"]),
+        }
+        return Frame(rgba=rgba, depth=aux[..., 0].copy(), steps=aux[..., 1].copy(),
+                     shadow_steps=aux[..., 2].copy(), step_limit=aux[..., 3].copy(), stats=stats, low=low)

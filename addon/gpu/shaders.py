@@ -1,0 +1,112 @@
+"""GLSL sources from shaders/: #include with a depth guard, injected defines, and compile
+errors mapped back to the file and line they came from (moderngl-window's ShaderSource idea).
+
+Generated code is served as virtual files (e.g. "generated/map.glsl"); aliases let a pass
+include "trace/method.glsl" and get the method's own file.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..core.errors import ShaderCompileError
+
+SHADER_DIR = Path(__file__).resolve().parents[2] / "shaders"
+VERSION_LINE = "#version 410 core"
+MAX_INCLUDE_DEPTH = 8
+_INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
+# Mesa: "0:42(7): error: ..."; NVIDIA: "0(42) : error C1008: ..."; others: "ERROR: 0:42: ..."
+_ERROR_PATTERNS = (
+    re.compile(r"^\s*\d+:(\d+)\(\d+\):\s*(.*)$"),
+    re.compile(r"^\s*\d+\((\d+)\)\s*:\s*(.*)$"),
+    re.compile(r"^\s*(?:ERROR|WARNING):\s*\d+:(\d+):\s*(.*)$"),
+)
+
+
+@dataclass
+class ShaderSource:
+    """One stage's final text, with the origin (file, line) of every line."""
+    text: str
+    origins: list[tuple[str, int]] = field(default_factory=list)
+
+    def origin(self, line: int) -> tuple[str, int]:
+        if 1 <= line <= len(self.origins):
+            return self.origins[line - 1]
+        return ("<unknown>", line)
+
+
+def _display_name(name: str) -> str:
+    return name if name.startswith("generated/") else f"shaders/{name}"
+
+
+def build_source(entry: str, defines: dict[str, object] | None = None,
+                 virtual: dict[str, str] | None = None, aliases: dict[str, str] | None = None,
+                 shader_dir: Path = SHADER_DIR) -> ShaderSource:
+    virtual = virtual or {}
+    aliases = aliases or {}
+    lines: list[str] = [VERSION_LINE]
+    origins: list[tuple[str, int]] = [("<version>", 1)]
+    for key, value in (defines or {}).items():
+        lines.append(f"#define {key} {int(value) if isinstance(value, bool) else value}")
+        origins.append(("<defines>", len(lines)))
+
+    def read(name: str) -> str:
+        if name in virtual:
+            return virtual[name]
+        path = shader_dir / name
+        try:
+            return path.read_text(encoding="utf-8")
+        except OSError:
+            raise ShaderCompileError(f"{_display_name(name)}: shader file not found") from None
+
+    def add(name: str, depth: int, stack: tuple[str, ...]):
+        if depth > MAX_INCLUDE_DEPTH:
+            raise ShaderCompileError(f"{_display_name(name)}: includes nested deeper than {MAX_INCLUDE_DEPTH} "
+                                     f"({' -> '.join(stack)})")
+        for number, line in enumerate(read(name).splitlines(), start=1):
+            if line.strip().startswith("#version"):
+                raise ShaderCompileError(f"{_display_name(name)}:{number}: #version is added by the loader; "
+                                         f"remove it from the file")
+            m = _INCLUDE.match(line)
+            if m:
+                target = aliases.get(m.group(1), m.group(1))
+                if target in stack:
+                    raise ShaderCompileError(f"{_display_name(name)}:{number}: include cycle through {target}")
+                add(target, depth + 1, stack + (target,))
+                continue
+            lines.append(line)
+            origins.append((_display_name(name), number))
+
+    add(entry, 0, (entry,))
+    return ShaderSource("\n".join(lines) + "\n", origins)
+
+
+def map_errors(log: str, source: ShaderSource, stage: str) -> tuple[str, list[str]]:
+    """Rewrite a driver's compile log into 'shaders/FILE.glsl:LINE: message' lines."""
+    out: list[str] = []
+    for raw in log.splitlines():
+        raw = raw.strip()
+        if not raw or set(raw) <= {"="} or raw in ("GLSL Compiler failed", stage):
+            continue
+        for pat in _ERROR_PATTERNS:
+            m = pat.match(raw)
+            if m:
+                file, line = source.origin(int(m.group(1)))
+                out.append(f"{file}:{line}: {m.group(2).strip()}")
+                break
+    if not out:
+        out = [f"{stage}: {line.strip()}" for line in log.splitlines() if line.strip()][:5]
+    return out[0] if out else f"{stage}: compile failed", out
+
+
+def compile_program(ctx, vertex: ShaderSource, fragment: ShaderSource):
+    """Compile and link; a failure raises ShaderCompileError whose message is the first mapped error."""
+    try:
+        return ctx.program(vertex_shader=vertex.text, fragment_shader=fragment.text)
+    except Exception as e:  # moderngl.Error carries the driver log
+        log = str(e)
+        stage, src = ("vertex_shader", vertex) if "vertex_shader\n" in log and "fragment_shader\n" not in log \
+            else ("fragment_shader", fragment)
+        first, all_lines = map_errors(log, src, stage)
+        raise ShaderCompileError(first, all_lines) from None

@@ -1,0 +1,90 @@
+// Shared by every pass: the scene data texture, node frames and materials, camera rays.
+// Layout constants (NODE_XFORM, NODE_FACTOR, NODE_MAT, DATA_WIDTH_LOG2, LIGHT_BASE, ...)
+// are injected as defines by addon/core/codegen.py, the one place that defines them.
+
+uniform int uZero;         // always 0: keeps loops around map() from being unrolled
+
+// Scene data: a uniform block when it fits the driver's limit (DATA_UBO texels), else a
+// float texture. The renderer picks; fetches from the block are the cheaper of the two.
+#if DATA_UBO
+layout(std140) uniform SceneData { vec4 uNodes[DATA_UBO]; };
+vec4 D(int i) { return uNodes[i]; }
+#else
+uniform sampler2D uData;   // RGBA32F, DATA_WIDTH texels per row
+vec4 D(int i) { return texelFetch(uData, ivec2(i & (DATA_WIDTH - 1), i >> DATA_WIDTH_LOG2), 0); }
+#endif
+
+// A point in the frame of the node whose block starts at texel b.
+vec3 xf(vec3 p, int b) {
+    vec4 h = vec4(p, 1.0);
+    return vec3(dot(D(b + NODE_XFORM), h), dot(D(b + NODE_XFORM + 1), h), dot(D(b + NODE_XFORM + 2), h));
+}
+
+// Colour (rgb) and roughness (a) of the primitive at b, at local point q.
+vec4 nodeMaterial(int b, vec3 q) {
+    vec4 base = D(b + NODE_MAT);
+#if CHECKER
+    vec4 checker = D(b + NODE_MAT + 1);   // rgb, square size (0: off)
+    if (checker.w > 0.0) {
+        // the quarter-square shift in z keeps a checkered plane at z = 0 off a boundary
+        vec3 cell = floor(q / checker.w + vec3(0.0, 0.0, 0.25));
+        if (mod(cell.x + cell.y + cell.z, 2.0) >= 1.0) base.rgb = checker.rgb;
+    }
+#endif
+    return base;
+}
+
+// ---- camera (Blender's model; the view plane is computed in addon/core/camera.py)
+
+uniform mat4 uCamToWorld;   // orthonormal camera frame: looks down -Z, +Y up
+uniform vec4 uViewplane;    // xmin, ymin, width, height: at unit distance (PERSP) or in metres (ORTHO)
+uniform vec2 uFrameSize;    // full-resolution frame, pixels
+uniform int uOrtho;
+uniform vec2 uClip;         // clip start and end along the view axis
+
+struct Ray {
+    vec3 ro;
+    vec3 rd;
+    float tmin;
+    float tmax;
+    float fp0;      // footprint(t) = fp0 + fp1 * t: the width of one full-resolution pixel at t
+    float fp1;
+    float zscale;   // camera-space depth = t * zscale
+};
+
+// The ray through a point of the frame given in full-resolution pixel units (0..W, 0..H).
+Ray cameraRay(vec2 pixel) {
+    vec2 xy = uViewplane.xy + pixel / uFrameSize * uViewplane.zw;
+    float pixelSize = uViewplane.z / uFrameSize.x;
+    Ray r;
+    if (uOrtho != 0) {
+        r.ro = (uCamToWorld * vec4(xy, 0.0, 1.0)).xyz;
+        r.rd = normalize(mat3(uCamToWorld) * vec3(0.0, 0.0, -1.0));
+        r.tmin = uClip.x;
+        r.tmax = uClip.y;
+        r.fp0 = pixelSize;
+        r.fp1 = 0.0;
+        r.zscale = 1.0;
+    } else {
+        vec3 dc = normalize(vec3(xy, -1.0));
+        float cosv = -dc.z;
+        r.ro = uCamToWorld[3].xyz;
+        r.rd = normalize(mat3(uCamToWorld) * dc);
+        r.tmin = uClip.x / cosv;
+        r.tmax = uClip.y / cosv;
+        r.fp0 = 0.0;
+        r.fp1 = pixelSize;
+        r.zscale = cosv;
+    }
+    return r;
+}
+
+float footprint(Ray r, float t) { return r.fp0 + r.fp1 * t; }
+
+// Result of a primary trace: status 0 miss, 1 hit, 2 step limit reached.
+struct Trace {
+    float t;
+    float steps;
+    int status;
+    float side;     // -1 when the ray started inside a solid (it then finds the inner surface)
+};

@@ -1,0 +1,26 @@
+// Soft shadows by the improved penumbra estimate (after Quilez and Aaltonen): the
+// distance to the ray's closest approach is estimated from two consecutive unbounding
+// spheres, which removes the banding of the plain k * h / t estimate.
+
+uniform int uShadowMaxSteps;
+
+// Soft shadow toward a light at distance tmax; k is the hardness (distance over light
+// radius, or 1 / tan of a sun's half angle). Counts its evaluations into steps.
+float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
+    float res = 1.0;
+    float ph = 1e20;
+    float t = tmin;
+    for (int i = 0; i < uShadowMaxSteps; i++) {
+        if (t >= tmax) break;
+        float h = map(ro + rd * t);
+        steps += 1.0;
+        if (h < eps) return 0.0;
+        float y = h * h / (2.0 * ph);
+        float d = sqrt(max(0.0, h * h - y * y));
+        res = min(res, k * d / max(1e-12, t - y));
+        ph = h;
+        t += h;
+    }
+    res = clamp(res, 0.0, 1.0);
+    return res * res * (3.0 - 2.0 * res);
+}

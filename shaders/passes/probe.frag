@@ -1,0 +1,23 @@
+// Evaluates the scene's distance at points read from a texture: the GLSL side of the
+// tests that compare every node kind with its numpy twin. One output texel per point.
+
+#include "lib/common.glsl"
+#include "lib/sdf.glsl"
+#include "generated/map.glsl"
+
+uniform sampler2D uPoints;   // xyz per texel
+uniform int uVariant;        // 0: map, 1: mapMat (distance), 2: mapPre
+
+layout(location = 0) out vec4 outValue;   // distance, then mapMat's rgb
+
+void main() {
+    vec3 p = texelFetch(uPoints, ivec2(gl_FragCoord.xy), 0).xyz;
+    if (uVariant == 1) {
+        SdfM m = mapMat(p);
+        outValue = vec4(m.d, m.m.rgb);
+    } else if (uVariant == 2) {
+        outValue = vec4(mapPre(p), 0.0, 0.0, 0.0);
+    } else {
+        outValue = vec4(map(p), 0.0, 0.0, 0.0);
+    }
+}

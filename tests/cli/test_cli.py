@@ -1,0 +1,154 @@
+"""The command line of the contract: render, compare; every bad input is one line and exit code 2."""
+import contextlib
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from addon.__main__ import main
+from addon.core.imagefile import EXR_CHANNELS, read_image
+
+BAD = Path(__file__).resolve().parents[1] / "fixtures" / "bad_presets"
+EXPECTED = json.loads((BAD / "expected.json").read_text())
+STATS_KEYS = {"method", "width", "height", "spp", "frame_ms", "steps", "steps_per_pixel", "program_compiles", "device"}
+
+
+def run_main(*argv):
+    err, out = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as e:
+            code = e.code
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_render_exr_and_stats_through_blender(cli, tmp_path):
+    exr, stats = tmp_path / "x.exr", tmp_path / "s.json"
+    r = cli("render", "--preset", "primitives", "--method", "sphere", "--size", "64x36", "--out", exr, "--stats", stats)
+    assert r.returncode == 0, r.stderr
+    import OpenImageIO as oiio
+    spec = oiio.ImageInput.open(str(exr)).spec()
+    assert tuple(spec.channelnames) == EXR_CHANNELS and (spec.width, spec.height) == (64, 36)
+    s = json.loads(stats.read_text())
+    assert STATS_KEYS <= set(s)
+    assert set(s["steps"]) >= {"prepass", "primary", "shadow", "total"}
+    assert s["steps"]["total"] == pytest.approx(s["steps"]["prepass"] + s["steps"]["primary"] + s["steps"]["shadow"])
+    assert s["steps_per_pixel"] == pytest.approx(s["steps"]["total"] / (64 * 36))
+    img = read_image(exr)
+    assert img["steps"].sum() == pytest.approx(s["steps"]["primary"])
+    sky = img["Z"] >= 1e10
+    assert sky.any() and (~sky).any()
+
+
+def test_png_and_direct_path_agree(tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    assert run_main("render", "--preset", "primitives", "--method", "sphere", "--size", "48x27", "--out", a)[0] == 0
+    assert run_main("render", "--preset", "primitives", "--method", "sphere", "--size", "48x27", "--out", b,
+                    "--no-blender")[0] == 0
+    assert np.array_equal(read_image(a)["rgb"], read_image(b)["rgb"])
+    code, out, _ = run_main("compare", a, b, "--json")
+    assert code == 0 and json.loads(out)["psnr_infinite"] is True
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_bad_preset_exit_2_one_line(tmp_path, name):
+    out = tmp_path / "x.png"
+    code, _, err = run_main("render", "--preset", BAD / name, "--no-blender", "--out", out)
+    assert code == 2
+    assert err.count("\n") == 1 and EXPECTED[name] in err and name in err
+    assert not out.exists()
+
+
+def test_bad_preset_through_blender_is_one_line_too(cli, tmp_path):
+    r = cli("render", "--preset", BAD / "unknown_kind.json", "--out", tmp_path / "x.png")
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "unknown kind 'blob'" in r.stderr
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--method", "warp"], "invalid choice: 'warp'"),
+    (["--size", "64by36"], "size must be WIDTHxHEIGHT"),
+    (["--size", "0x36"], "outside 1x1"),
+    (["--spp", "3"], "invalid choice: 3"),
+    (["--out", "x.jpg"], "unsupported extension '.jpg'"),
+    (["--out", "/no/such/folder/x.png"], "does not exist"),
+    (["--stats", "/no/such/folder/s.json"], "does not exist"),
+    (["--preset", "no_such_preset"], "preset 'no_such_preset' not found"),
+    (["--max-steps", "0"], "max_steps = 0 is out of range"),
+])
+def test_bad_arguments_exit_2_one_line(tmp_path, args, fragment):
+    argv = ["render", "--preset", "primitives", "--no-blender", "--size", "8x8", "--out", tmp_path / "x.png"]
+    for i in range(0, len(args), 2):
+        if args[i] in argv:
+            argv[argv.index(args[i]) + 1] = args[i + 1]
+        else:
+            argv += args[i:i + 2]
+    code, _, err = run_main(*argv)
+    assert code == 2, err
+    assert err.count("\n") == 1 and fragment in err
+
+
+def _unwritable_folder(tmp_path):
+    """A folder this process cannot write into (root ignores modes, but not /proc)."""
+    if os.geteuid() == 0:
+        return Path("/proc/self")
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    return locked
+
+
+def test_unwritable_output_is_refused_and_existing_files_stay(tmp_path):
+    folder = _unwritable_folder(tmp_path)
+    code, _, err = run_main("render", "--preset", "primitives", "--no-blender", "--size", "8x8", "--out", folder / "x.png")
+    assert code == 2 and err.count("\n") == 1 and "not writable" in err
+    target = tmp_path / "keep.png"
+    target.write_bytes(b"precious")
+    # a render that fails half way (a bad preset) never touches the existing output
+    code, _, _ = run_main("render", "--preset", BAD / "truncated.json", "--no-blender", "--out", target)
+    assert code == 2 and target.read_bytes() == b"precious"
+
+
+def test_failed_write_leaves_no_partial_file(tmp_path):
+    from addon.core.errors import OutputError
+    from addon.core.fileio import atomic_write
+    target = tmp_path / "out.exr"
+    target.write_bytes(b"old")
+
+    def explode(tmp):
+        tmp.write_bytes(b"half")
+        raise OSError(28, "No space left on device")
+    with pytest.raises(OutputError, match="No space left"):
+        atomic_write(target, explode)
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.exr"]
+    if os.geteuid() == 0 and Path("/sys").is_dir():
+        with pytest.raises(OutputError, match="cannot write into /sys"):
+            atomic_write(Path("/sys/x.exr"), lambda tmp: None)
+
+
+def test_compare_reports_all_metrics(tmp_path):
+    ref, test = tmp_path / "ref.exr", tmp_path / "test.exr"
+    run_main("render", "--preset", "primitives", "--method", "sphere", "--no-blender", "--size", "40x24", "--out", ref)
+    run_main("render", "--preset", "primitives", "--method", "sphere", "--no-blender", "--size", "40x24", "--out", test,
+             "--max-steps", "8")
+    code, out, _ = run_main("compare", ref, test, "--json")
+    m = json.loads(out)
+    assert code == 0 and {"psnr", "ssim", "flip", "missed_pixels"} <= set(m)
+    assert m["missed_pixels"] > 0 and m["psnr"] < 60
+    code, out, _ = run_main("compare", ref, test)
+    assert code == 0 and "PSNR" in out and "missed" in out
+
+
+@pytest.mark.parametrize("files, fragment", [
+    (("missing.exr", "missing.exr"), "no such file"),
+    (("notimage.exr", "notimage.exr"), "cannot read as an image"),
+])
+def test_compare_bad_files(tmp_path, files, fragment):
+    (tmp_path / "notimage.exr").write_text("not an image")
+    code, _, err = run_main("compare", *(tmp_path / f for f in files))
+    assert code == 2 and err.count("\n") == 1 and fragment in err
