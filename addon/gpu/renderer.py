@@ -213,6 +213,7 @@ class Renderer:
             "uShadowMaxSteps": int(s.shadow_max_steps),
             "uShadowTMax": shadow_tmax,
             "uShadowHardnessMax": float(s.shadow_hardness_max),
+            "uAODistance": float(s.ao_distance),
             "uSppSide": {1: 1, 4: 2, 16: 4}.get(scene.render.spp, 1),
             "uZero": 0,
         }

@@ -16,6 +16,7 @@ class TraceSettings:
     hit_eps: float = 0.05            # hit threshold as a fraction of the pixel footprint
     shadow_max_steps: int = 256
     shadow_hardness_max: float = 1e4
+    ao_distance: float = 0.5         # metres the ambient occlusion looks out along the normal
     tile_size: int = 1024            # largest square drawn by one call (GPU watchdogs)
 
     def validated(self) -> "TraceSettings":
@@ -25,6 +26,7 @@ class TraceSettings:
         _range(self, "hit_eps", 1e-6, 100.0)
         _range(self, "shadow_max_steps", 1, 1_000_000)
         _range(self, "tile_size", 16, 1 << 15)
+        _range(self, "ao_distance", 1e-4, 1e4)
         return self
 
     def with_(self, **changes) -> "TraceSettings":

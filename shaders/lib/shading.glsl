@@ -24,15 +24,19 @@ vec3 calcNormal(vec3 p, float h) {
     return safeNormalize(n);
 }
 
+// Ambient occlusion from five samples along the normal, out to uAODistance metres: a
+// point in a right-angled corner comes out at about one half.
+uniform float uAODistance;
+
 float ambientOcclusion(vec3 p, vec3 n) {
     float occ = 0.0;
     float weight = 1.0;
     for (int i = uZero; i < 5; i++) {
-        float h = 0.01 + 0.12 * float(i) / 4.0;
+        float h = uAODistance * (0.02 + 0.98 * float(i) / 4.0);
         occ += (h - map(p + h * n)) * weight;
         weight *= 0.95;
     }
-    return clamp(1.0 - 3.0 * occ, 0.0, 1.0);
+    return clamp(1.0 - 0.2 * occ / uAODistance, 0.0, 1.0);
 }
 
 // One light's contribution: direction to it, distance, irradiance at normal incidence, hardness.

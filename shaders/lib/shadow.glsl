@@ -17,7 +17,9 @@ float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, i
         if (h < eps) return 0.0;
         float y = h * h / (2.0 * ph);
         float d = sqrt(max(0.0, h * h - y * y));
-        res = min(res, k * d / max(1e-12, t - y));
+        // the closest approach the two spheres imply lies behind the ray's origin when the
+        // ray leaves a surface head-on: fall back to the plain h / t estimate there
+        res = min(res, (t - y > 0.0) ? k * d / (t - y) : k * h / t);
         ph = h;
         t += h;
     }
