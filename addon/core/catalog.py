@@ -114,6 +114,12 @@ class NodeKind:
     # combination operators and pure distance modifiers pass the point through
     has_space: bool = True
     lib: str = "lib/sdf.glsl"
+    # Warps (twist, bend) are Lipschitz-bounded only inside the region their operands fill:
+    # `warp` gives that region as a cylinder (radius, lo, hi along its axis, margin) from the
+    # operands' bound, packed in one texel; outside it the field is the distance to the
+    # cylinder (opWarpBound). `warp_axes` orders the frame's axes so the cylinder's is last.
+    warp: Callable[[dict, tuple | None], tuple[float, float, float, float]] | None = None
+    warp_axes: tuple[int, int, int] = (0, 1, 2)
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -163,7 +169,7 @@ def register(kind: NodeKind) -> NodeKind:
 
 def _ensure_loaded():
     if not _KINDS:
-        from .kinds import primitives, operators  # noqa: F401  (registers the kinds)
+        from .kinds import operators, primitives, procedural  # noqa: F401  (registers the kinds)
 
 
 def get(name: str, where: str = "") -> NodeKind:

@@ -161,21 +161,33 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
             em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
         return acc
     if cat == DOMAIN:
+        local = em.var("p")
         q = em.var("p")
-        inner_point = f"xf({point}, {fn.base})"
-        em.line(f"vec3 {q} = {fn.spec.glsl.format(p=inner_point, **params)};", indent)
+        em.line(f"vec3 {local} = xf({point}, {fn.base});", indent)
+        em.line(f"vec3 {q} = {fn.spec.glsl.format(p=local, **params)};", indent)
         inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
         fac = f"{em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
+        d = f"{em.dist(inner)} * {fac}"
+        if fn.spec.warp:
+            swizzle = "".join("xyz"[i] for i in fn.spec.warp_axes)
+            d = f"opWarpBound({d}, {local}.{swizzle}, D({fn.warp_texel}))"
         v = em.var("d")
         if em.material:
-            em.line(f"SdfM {v} = SdfM({inner}.d * {fac}, {inner}.m);", indent)
+            em.line(f"SdfM {v} = SdfM({d}, {inner}.m);", indent)
         else:
-            em.line(f"float {v} = {inner} * {fac};", indent)
+            em.line(f"float {v} = {d};", indent)
         return v
     if cat == MODIFIER:
-        inner = _fold_union(em, _emit_union_of(em, live, point, indent, True), indent)
+        if fn.spec.has_space:        # a modifier with a frame of its own (flutes): operands in that frame
+            q = em.var("p")
+            em.line(f"vec3 {q} = xf({point}, {fn.base});", indent)
+            inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
+            fac = f" * {em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
+        else:
+            q, fac = point, ""
+            inner = _fold_union(em, _emit_union_of(em, live, point, indent, True), indent)
         v = em.var("d")
-        expr = fn.spec.glsl.format(d=em.dist(inner), p=point, **params)
+        expr = fn.spec.glsl.format(d=em.dist(inner), p=q, **params) + fac
         if em.material:
             em.line(f"SdfM {v} = SdfM({expr}, {inner}.m);", indent)
         else:
@@ -205,12 +217,13 @@ class GeneratedScene:
     functions: dict[str, str]
     defines: dict[str, int]
     topology: str
+    includes: str
     light_base: int
     texels: int
     kinds_used: tuple[str, ...] = field(default=())
 
     def source(self, variants=("map", "mapMat")) -> str:
-        return "\n".join(self.functions[v] for v in variants)
+        return self.includes + "\n".join(self.functions[v] for v in variants)
 
     def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:
         """(rows, DATA_WIDTH, 4) float32 texture data: nodes, then lights."""
@@ -246,15 +259,17 @@ def structure_defines(scene: Scene) -> dict[str, int]:
 
 def generate(scene: Scene) -> GeneratedScene:
     flat = flatten(scene)
+    libs = sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"})
+    includes = "".join(f'#include "{lib}"\n' for lib in libs)
     functions = {v: generate_function(flat, v) for v in MAP_VARIANTS}
     light_base = flat.data_texels
     texels = light_base + LIGHT_TEXELS * len(scene.lights)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,
                **structure_defines(scene)}
-    h = hashlib.sha1()
+    h = hashlib.sha1(includes.encode())
     for v in MAP_VARIANTS:
         h.update(functions[v].encode())
     h.update(repr(sorted(defines.items())).encode())
     kinds_used = tuple(sorted({fn.spec.name for fn in flat.nodes}))
     return GeneratedScene(flat=flat, functions=functions, defines=defines, topology=h.hexdigest()[:16],
-                          light_base=light_base, texels=texels, kinds_used=kinds_used)
+                          includes=includes, light_base=light_base, texels=texels, kinds_used=kinds_used)

@@ -48,6 +48,7 @@ class FlatNode:
     children: list["FlatNode"] = field(default_factory=list)
     bound: Aabb | None = None             # in the framed ancestor's coordinates; None: unbounded
     local_bound: Aabb | None = None       # framed nodes: in their own frame (before the composite)
+    warp_values: tuple | None = None      # warps: the cylinder their step factor holds in
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
 
@@ -69,7 +70,11 @@ class FlatNode:
         n = FRAME_TEXELS if self.spec.has_space else 0
         if self.category == PRIMITIVE:
             n += MATERIAL_TEXELS
-        return n + param_texel_count(self.spec)
+        return n + param_texel_count(self.spec) + (1 if self.spec.warp else 0)
+
+    @property
+    def warp_texel(self) -> int:
+        return self.base + param_offset(self.spec) + param_texel_count(self.spec)
 
 
 def param_texel_count(spec: NodeKind) -> int:
@@ -197,6 +202,8 @@ def _bound_and_factor(fn: FlatNode) -> None:
     own = fn.spec.bound_op(a, child_bounds) if live else None
     if fn.spec.has_space:
         inner = union_bounds(child_bounds) if live else None
+        if fn.spec.warp:
+            fn.warp_values = tuple(float(v) for v in fn.spec.warp(a, inner))
         fn.local_bound = own
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
@@ -226,6 +233,8 @@ def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np
             m = fn.node.material
             data[b + 4] = (*m.color, m.roughness)
             data[b + 5] = (*m.checker_color, m.checker_size)
+        if fn.warp_values is not None:
+            data[fn.warp_texel] = fn.warp_values
         a = fn.node.param_dict
         for p in fn.spec.params:
             texel, swz = fn.param_texels[p.name]

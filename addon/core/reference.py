@@ -10,6 +10,7 @@ import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
 from .flatten import FlatNode, FlatScene, flatten
+from .kinds.operators import op_warp_bound
 from .mathutil import transform_points
 from .scene import Scene
 
@@ -50,8 +51,16 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
             out = fn.spec.reference(out, d, **a)
         return out
     if cat == DOMAIN:
-        q = fn.spec.reference(transform_points(fn.inv_composite, p), **a)
-        return _union([evaluate_node(c, q, inflation) for c in live]) * fn.dist_factor
+        local = transform_points(fn.inv_composite, p)
+        q = fn.spec.reference(local, **a)
+        d = _union([evaluate_node(c, q, inflation) for c in live]) * fn.dist_factor
+        if fn.warp_values is not None:
+            d = op_warp_bound(d, local[:, list(fn.spec.warp_axes)], fn.warp_values)
+        return d
     if cat == MODIFIER:
+        if fn.spec.has_space:
+            q = transform_points(fn.inv_composite, p)
+            d = _union([evaluate_node(c, q, inflation) for c in live])
+            return fn.spec.reference(d, q, **a) * fn.dist_factor
         return fn.spec.reference(_union([evaluate_node(c, p, inflation) for c in live]), **a)
     raise AssertionError(cat)

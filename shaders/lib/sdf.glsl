@@ -292,7 +292,17 @@ vec3 opTwist(vec3 p, float rate) {
     return vec3(c * p.x - s * p.y, s * p.x + c * p.y, p.z);
 }
 
-// BOUND. Bend the X axis towards +Z by `rate` radians per metre (step factor as twist).
+// A warp's step factor holds only inside the cylinder its operands fill (axis Z, radius
+// b.x, z in [b.y, b.z], grown by the margin b.w): outside it, the distance to the cylinder
+// plus the margin, which never exceeds the distance to the operands.
+float opWarpBound(float d, vec3 p, vec4 b) {
+    vec2 w = vec2(length(p.xy) - b.x, abs(p.z - 0.5 * (b.y + b.z)) - 0.5 * (b.z - b.y));
+    float outside = min(max(w.x, w.y), 0.0) + length(max(w, 0.0));
+    return (outside > 0.0) ? outside + b.w : max(d, outside);
+}
+
+// BOUND. Bend the X axis towards +Z by `rate` radians per metre (Lipschitz 1 + rate r at
+// distance r from the Y axis: step factor from the operand's bound, as for twist).
 vec3 opBend(vec3 p, float rate) {
     float a = rate * p.x;
     float c = cos(a), s = sin(a);
@@ -305,3 +315,12 @@ vec3 opBend(vec3 p, float rate) {
 float opRound(float d, float r) { return d - r; }
 // EXACT. A shell of thickness t around the surface.
 float opOnion(float d, float t) { return abs(d) - 0.5 * t; }
+
+// BOUND (step factor from the catalog). Vertical grooves around Z: the surface moves in
+// by depth * (0.5 + 0.5 sin(count * angle)), fading to nothing towards the axis inside
+// `radius` so that the slope stays bounded.
+float opFlutes(float d, vec3 p, float count, float depth, float radius) {
+    float rho = length(p.xy);
+    float a = atan(p.y, p.x);
+    return d + depth * min(1.0, rho / max(radius, 1e-12)) * (0.5 + 0.5 * sin(count * a));
+}

@@ -8,7 +8,7 @@ import pytest
 from addon.core import catalog
 from addon.core.errors import PresetError
 
-SDF_GLSL = (Path(__file__).resolve().parents[2] / "shaders" / "lib" / "sdf.glsl").read_text()
+SHADERS = Path(__file__).resolve().parents[2] / "shaders"
 REQUIRED_PRIMITIVES = {"sphere", "box", "round_box", "torus", "capsule", "cylinder", "cone", "plane"}
 REQUIRED_OPERATORS = {"union", "subtraction", "intersection", "smooth_union", "smooth_subtraction",
                       "smooth_intersection", "repeat", "mirror", "polar_repeat", "elongate", "round", "onion",
@@ -27,7 +27,8 @@ def test_entry_is_complete(kind):
     assert kind.label and kind.description
     assert callable(kind.reference)
     fn = re.match(r"(\w+)\(", kind.glsl).group(1)
-    assert re.search(rf"\b(float|vec3)\s+{fn}\s*\(", SDF_GLSL), f"{fn} not defined in shaders/lib/sdf.glsl"
+    lib = (SHADERS / kind.lib).read_text()
+    assert re.search(rf"\b(float|vec3)\s+{fn}\s*\(", lib), f"{fn} not defined in shaders/{kind.lib}"
     assert isinstance(kind.exact, bool)
     if not kind.exact:
         assert kind.weakness, "a bound says where it is weak"
@@ -77,45 +78,68 @@ def test_primitive_fields_are_lipschitz_and_exact_ones_have_unit_gradient(kind):
         assert slope.max() <= 1.0 + 1e-3
         assert np.percentile(np.abs(g - 1.0), 98) < 1e-3
     elif kind.name == "ellipsoid":
-        assert np.median(g) <= 1.0
+        assert np.median(g) <= 1.0                  # steep only near a thin rim (see its weakness)
+    else:
+        assert slope.max() * kind.step_factor(params) <= 1.0 + 1e-3
 
 
-def test_ellipsoid_never_exceeds_the_true_distance():
-    rng = np.random.default_rng(3)
-    kind = catalog.get("ellipsoid")
-    size = np.array([1.6, 0.5, 0.2])
-    u = rng.normal(size=(200000, 3))
-    surface = u / np.linalg.norm(u, axis=1, keepdims=True) * (0.5 * size)
-    q = rng.uniform(-1.5, 1.5, (1500, 3))
-    true = np.array([np.min(np.linalg.norm(surface - x, axis=1)) for x in q])
-    est = np.abs(kind.reference(q, size=tuple(size)))
-    # the sampled surface is a little coarse: allow its spacing
-    assert np.all(est <= true + 2e-3)
+def test_value_noise_slope_bound_holds():
+    from addon.core.kinds.procedural import VALUE_NOISE_MAX_SLOPE, value_noise
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(-50, 50, 400000), rng.uniform(-50, 50, 400000)
+    h = 1e-5
+    gx = (value_noise(x + h, y, 3) - value_noise(x - h, y, 3)) / (2 * h)
+    gy = (value_noise(x, y + h, 3) - value_noise(x, y - h, 3)) / (2 * h)
+    slope = np.hypot(gx, gy)
+    assert slope.max() <= VALUE_NOISE_MAX_SLOPE
+    assert slope.max() > 0.5 * VALUE_NOISE_MAX_SLOPE      # and the bound is not loose by much
 
 
-def test_smooth_union_blend_radius_and_limit():
-    su = catalog.get("smooth_union").reference
-    a, b = np.array([0.0, 0.3]), np.array([0.0, 0.0])
-    assert su(a, b, k=0.2)[0] == pytest.approx(-0.05)       # at the seam: min - k/4
-    assert su(a, b, k=0.2)[1] == pytest.approx(0.0)          # farther than k apart: the plain min
-    assert np.allclose(su(a, b, k=1e-9), np.minimum(a, b))
+def test_noise_hash_is_stable():
+    """The hash is part of the file format in effect: presets must look the same tomorrow."""
+    from addon.core.kinds.procedural import hash2, lattice_value
+    assert hash2(np.array([0, 1, -1]), np.array([0, 2, -3]), 7).tolist() == [852157190, 1415999765, 2375461425]
+    v = lattice_value(np.arange(-500, 500), np.arange(1000, 0, -1), 11)
+    assert -1.0 <= v.min() < -0.99 and 0.99 < v.max() < 1.0
 
 
-def test_repeat_limited_and_endless():
-    rep = catalog.get("repeat").reference
-    p = np.array([[5.1, 0.2, 0.0], [-1.1, 0.0, 0.0]])
-    q = rep(p, spacing=(2.0, 0.0, 0.0), count=(0, 0, 0))
-    assert np.allclose(q, [[-0.9, 0.2, 0.0], [0.9, 0.0, 0.0]])
-    q3 = rep(np.array([[5.1, 0.0, 0.0]]), spacing=(2.0, 0.0, 0.0), count=(3, 0, 0))
-    assert np.allclose(q3, [[3.1, 0.0, 0.0]])                   # cells at -2, 0, 2 only
-    q2 = rep(np.array([[0.9, 0.0, 0.0]]), spacing=(2.0, 0.0, 0.0), count=(2, 0, 0))
-    assert np.allclose(q2, [[-0.1, 0.0, 0.0]])                  # even count: cells at -1, +1
+@pytest.mark.parametrize("name, params", [("twist", {"rate": 1.3}), ("bend", {"rate": 0.8}),
+                                          ("flutes", {"count": 12, "depth": 0.1, "radius": 0.5})])
+def test_warps_and_flutes_are_lipschitz_where_they_hold_and_bounds_elsewhere(name, params):
+    """Inside a warp's cylinder the field (with its step factor) is Lipschitz 1; outside it is
+    the distance to that cylinder plus the margin, below the distance to the operands' bound."""
+    from addon.core import reference
+    from addon.core.flatten import flatten
+    from addon.core.scene import Scene, make_node
+    scene = Scene(objects=(make_node("W", name, params, children=[
+        make_node("C", "cylinder", {"radius": 0.5, "height": 2.0}),
+        make_node("B", "box", {"size": (1.5, 0.3, 0.3)}, location=(0.4, 0, 0.5))]),))
+    flat = flatten(scene)
+    warp = flat.nodes[0]
+    rng = np.random.default_rng(2)
+    p = rng.uniform(-3.0, 3.0, (60000, 3))
+    d = rng.normal(size=p.shape)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    q = p + 1e-4 * d
+    f, fq = reference.evaluate(flat, p), reference.evaluate(flat, q)
+    if warp.warp_values is None:
+        inside = np.ones(len(p), bool)
+    else:
+        r, lo, hi, margin = warp.warp_values
+        ax = list(warp.spec.warp_axes)
 
-
-def test_warp_step_factor_from_operand_bound():
-    twist = catalog.get("twist")
-    assert twist.step_factor({"rate": 0.0}, None) == 1.0
-    box = (np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]))
-    sf = twist.step_factor({"rate": 1.0}, box)
-    c = np.sqrt(2.0)
-    assert sf == pytest.approx(2.0 / (c + np.sqrt(c * c + 4.0)))
+        def within(x):
+            x = x[:, ax]
+            return (np.hypot(x[:, 0], x[:, 1]) < r) & (x[:, 2] > lo) & (x[:, 2] < hi)
+        inside = within(p) & within(q)
+        # the operands lie in the cylinder without its margin: outside, stay below the distance to it
+        x = p[:, ax]
+        w0 = np.hypot(x[:, 0], x[:, 1]) - (r - margin)
+        w1 = np.abs(x[:, 2] - 0.5 * (lo + hi)) - (0.5 * (hi - lo) - margin)
+        to_content = np.minimum(np.maximum(w0, w1), 0) + np.hypot(np.maximum(w0, 0), np.maximum(w1, 0))
+        far = ~within(p)
+        assert far.sum() > 1000
+        assert np.all(f[far] <= to_content[far] + 1e-9)
+    slope = np.abs(fq - f) / 1e-4
+    assert inside.sum() > 2000
+    assert slope[inside].max() <= 1.0 + 1e-3

@@ -18,6 +18,7 @@ OPERATOR_PARAMS = {
     "repeat": {"spacing": (1.7, 0.0, 2.1), "count": (0, 0, 3)}, "mirror": {"axes": (True, False, True)},
     "polar_repeat": {"count": 5}, "elongate": {"size": (0.8, 0.0, 0.4)}, "twist": {"rate": 0.9},
     "bend": {"rate": 0.6}, "round": {"radius": 0.15}, "onion": {"thickness": 0.1},
+    "flutes": {"count": 11, "depth": 0.2, "radius": 0.6},
 }
 
 

@@ -66,28 +66,55 @@ def op_twist(p, rate):
     return np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1], p[:, 2]], axis=-1)
 
 
+def op_warp_bound(d, p, bound):
+    """Numpy twin of opWarpBound: the warped field inside the cylinder, the distance to it outside."""
+    r, lo, hi, margin = bound
+    if r >= UNBOUNDED:
+        return d
+    rho = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2)
+    c, hh = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    dx = rho - r
+    dz = np.abs(p[:, 2] - c) - hh
+    outside = np.minimum(np.maximum(dx, dz), 0.0) + np.sqrt(np.maximum(dx, 0.0) ** 2 + np.maximum(dz, 0.0) ** 2)
+    return np.where(outside > 0.0, outside + margin, np.maximum(d, outside))
+
+
 def op_bend(p, rate):
     a = rate * p[:, 0]
     c, s = np.cos(a), np.sin(a)
     return np.stack([c * p[:, 0] + s * p[:, 2], p[:, 1], -s * p[:, 0] + c * p[:, 2]], axis=-1)
 
 
-# Radius assumed for a warp whose operand is unbounded (a plane): the step factor is then
-# only valid within this distance of the warp's axis.
-UNBOUNDED_WARP_RADIUS = 10.0
+UNBOUNDED = 1e30        # a warp whose operands are unbounded (a plane) has no region to clamp to
 
 
-def _warp_lipschitz(rate: float, rho: float) -> float:
-    """Largest singular value of the Jacobian of a twist or bend at distance rho from its axis."""
+def _twist_lipschitz(rate: float, rho: float) -> float:
+    """Largest singular value of a twist's Jacobian, I + u e_z^T with u (length rate * rho) normal to e_z."""
     c = abs(rate) * rho
     return 0.5 * (c + math.sqrt(c * c + 4.0))
 
 
-def _max_radius(aabb, axes) -> float:
+def _bend_lipschitz(rate: float, rho: float) -> float:
+    """A bend's Jacobian is a rotation times I + u e_x^T with |u| = rate * rho in any direction: 1 + |u|."""
+    return 1.0 + abs(rate) * rho
+
+
+def warp_cylinder(aabb, radial_axes, axis) -> tuple[float, float, float, float]:
+    """The cylinder (radius, lo, hi, margin) around `axis` holding the box, grown by a margin."""
     if aabb is None:
-        return UNBOUNDED_WARP_RADIUS
+        return (UNBOUNDED, -UNBOUNDED, UNBOUNDED, 0.0)
     lo, hi = aabb
-    return math.sqrt(sum(max(abs(float(lo[i])), abs(float(hi[i]))) ** 2 for i in axes))
+    r = math.sqrt(sum(max(abs(float(lo[i])), abs(float(hi[i]))) ** 2 for i in radial_axes))
+    margin = 0.1 * r + 1e-3
+    return (r + margin, float(lo[axis]) - margin, float(hi[axis]) + margin, margin)
+
+
+def _twist_cylinder(a, aabb):
+    return warp_cylinder(aabb, (0, 1), 2)
+
+
+def _bend_cylinder(a, aabb):
+    return warp_cylinder(aabb, (0, 2), 1)
 
 
 # ---- bounds of operator results (numpy (lo, hi) pairs, None = unbounded) ----------
@@ -189,11 +216,11 @@ _combine("smooth_intersection", "Smooth Intersection", "An intersection blended 
 # ---- domain operators -------------------------------------------------------------
 
 def _domain(name, label, description, params, glsl, reference, bound_op, exact=True, weakness="",
-            lipschitz=None, display=("PLAIN_AXES", lambda p: 0.5)):
+            lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5)):
     return register(NodeKind(
         name=name, category=DOMAIN, label=label, description=description, params=tuple(params),
         glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
-        bound_op=bound_op,
+        bound_op=bound_op, warp=warp, warp_axes=warp_axes,
         min_children=1, max_children=None, has_space=True, display=display))
 
 
@@ -229,16 +256,20 @@ _domain("twist", "Twist", "Twists the operands around the local Z axis.",
         [Param("rate", "float", 1.0, -1e3, 1e3, "rad/m", "twist per metre along Z")],
         "opTwist({p}, {rate})",
         lambda p, rate: op_twist(p, rate), _bound_around_z,
-        exact=False, weakness="steeper than 1 away from the axis: step factor from the operand's bound",
-        lipschitz=lambda a, aabb: _warp_lipschitz(a["rate"], _max_radius(aabb, (0, 1))),
+        exact=False, weakness="steeper than 1 away from the axis: step factor from the operands' bound, "
+                               "outside which the field is the distance to that bound",
+        lipschitz=lambda a, aabb: _twist_lipschitz(a["rate"], _twist_cylinder(a, aabb)[0]),
+        warp=_twist_cylinder, warp_axes=(0, 1, 2),
         display=("SINGLE_ARROW", lambda a: 1.0))
 
 _domain("bend", "Bend", "Bends the local X axis towards +Z.",
         [Param("rate", "float", 0.5, -1e3, 1e3, "rad/m", "bend per metre along X")],
         "opBend({p}, {rate})",
         lambda p, rate: op_bend(p, rate), _bound_ball,
-        exact=False, weakness="steeper than 1 away from the origin: step factor from the operand's bound",
-        lipschitz=lambda a, aabb: _warp_lipschitz(a["rate"], _max_radius(aabb, (0, 2))),
+        exact=False, weakness="steeper than 1 away from the Y axis: step factor from the operands' bound, "
+                               "outside which the field is the distance to that bound",
+        lipschitz=lambda a, aabb: _bend_lipschitz(a["rate"], _bend_cylinder(a, aabb)[0]),
+        warp=_bend_cylinder, warp_axes=(0, 2, 1),
         display=("SINGLE_ARROW", lambda a: 1.0))
 
 
