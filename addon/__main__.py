@@ -174,6 +174,27 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_gallery(args) -> int:
+    """The paper scenes' ground-truth pictures and the README table (through Blender and without)."""
+    from .eval import gallery
+    loader = None
+    if not args.no_blender:
+        from .blender import headless
+        loader = headless.load_preset
+    rows = gallery.gallery(Path(args.out), args.size, args.scenes, blender_loader=loader,
+                           progress=lambda name: print(f"rendering {name} ...", file=sys.stderr))
+    print(gallery.table(rows, args.size))
+    if args.readme:
+        command = "python -m addon gallery --size {}x{} --out {} --readme {}".format(*args.size, args.out, args.readme)
+        prefix = os.path.relpath(args.out, Path(args.readme).parent).replace(os.sep, "/") + "/"
+        gallery.update_readme(Path(args.readme), rows, args.size, prefix, command)
+    failed = [r["scene"] for r in rows if not r["passed"]]
+    if failed:
+        print(f"error: checks failed for {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="python -m addon", description="Fast SDF Preview: render, compare, benchmark, stress.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -200,6 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out-dir", default="out")
     d.add_argument("--method", default=DEFAULT_METHOD)
     d.set_defaults(func=cmd_demo, spp=None, shadows=None)
+    g = sub.add_parser("gallery", help="ground-truth pictures of the paper's scenes and their cost table")
+    g.add_argument("--scenes", nargs="+", default=["primitives", "columns", "temple", "sponza"])
+    g.add_argument("--size", type=_size, default=(960, 540))
+    g.add_argument("--out", default="docs/images")
+    g.add_argument("--readme", help="rewrite this README's gallery section with the table")
+    g.add_argument("--no-blender", action="store_true", help="skip the check through headless Blender")
+    g.set_defaults(func=cmd_gallery)
     return ap
 
 

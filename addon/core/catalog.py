@@ -156,6 +156,7 @@ class NodeKind:
 
 
 _KINDS: dict[str, NodeKind] = {}
+_loaded = False
 
 
 def register(kind: NodeKind) -> NodeKind:
@@ -168,7 +169,10 @@ def register(kind: NodeKind) -> NodeKind:
 
 
 def _ensure_loaded():
-    if not _KINDS:
+    # a flag, not emptiness: importing one kind module directly must not hide the others
+    global _loaded
+    if not _loaded:
+        _loaded = True
         from .kinds import operators, primitives, procedural  # noqa: F401  (registers the kinds)
 
 

@@ -31,11 +31,13 @@ float valueNoise(vec2 x, uint seed) {
 // BOUND. Vertical distance to a heightfield of `octaves` octaves (each at twice the
 // frequency and half the amplitude, rotated against lattice artefacts). Steeper than 1 on
 // slopes: the catalog's step factor is 1/sqrt(1 + G^2), G = 3.75 * amplitude * frequency
-// * octaves. Above the highest possible peak it returns the distance to that level.
+// * octaves. Well above the highest possible peak (by a margin of a tenth of the
+// amplitude, so that the cheap value never reaches zero and fakes a surface) it returns
+// the distance to that level without evaluating the noise.
 float sdTerrain(vec3 p, float amplitude, float frequency, float octaves, float seed) {
     int n = int(octaves + 0.5);
     float hmax = amplitude * (2.0 - exp2(1.0 - float(n)));
-    if (p.z > hmax) return p.z - hmax;
+    if (p.z > 1.1 * hmax) return p.z - hmax;
     vec2 x = p.xy * frequency;
     float h = 0.0;
     float amp = amplitude;

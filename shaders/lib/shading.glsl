@@ -14,13 +14,16 @@ vec3 safeNormalize(vec3 v) {
     return (l > 1e-30) ? v / l : vec3(0.0, 0.0, 1.0);
 }
 
-// Four evaluations on a tetrahedron of radius h around p.
-vec3 calcNormal(vec3 p, float h) {
+// Four evaluations on a tetrahedron of radius h around p. `slope` receives the field's
+// gradient length there (sum e_i f(p + h e_i) = 4/3 h grad f): 1 for an exact field, the
+// step factor for a bound, which is what converts field values into distances.
+vec3 calcNormal(vec3 p, float h, out float slope) {
     vec3 n = vec3(0.0);
     for (int i = uZero; i < 4; i++) {
         vec3 e = 0.5773502692 * (2.0 * vec3(float(((i + 3) >> 1) & 1), float((i >> 1) & 1), float(i & 1)) - 1.0);
         n += e * map(p + e * h);
     }
+    slope = length(n) * 0.75 / h;
     return safeNormalize(n);
 }
 
@@ -78,8 +81,11 @@ LightSample lightSample(int i, vec3 p) {
     return s;
 }
 
-// Radiance leaving p toward the eye (direction v), for material m (rgb, roughness).
-vec3 shade(vec3 p, vec3 n, vec3 v, vec4 m, float eps, inout float shadowSteps) {
+// Radiance leaving p toward the eye (direction v), for material m (rgb, roughness). Shadow
+// rays start `lift` metres out along the normal and count a hit below eps (field units).
+// `slope` is the field's gradient length at p: the penumbra estimate wants distances, and a
+// bound field (a terrain at step factor 0.3) would read three times too dark without it.
+vec3 shade(vec3 p, vec3 n, vec3 v, vec4 m, float eps, float lift, float slope, inout float shadowSteps) {
     vec3 albedo = m.rgb;
     float rough = clamp(m.a, 0.02, 1.0);
     float shininess = 2.0 / (rough * rough * rough * rough) - 2.0;
@@ -87,7 +93,8 @@ vec3 shade(vec3 p, vec3 n, vec3 v, vec4 m, float eps, inout float shadowSteps) {
 #if AO
     occlusion = ambientOcclusion(p, n);
 #endif
-    vec3 col = albedo * uWorldColor * (0.5 + 0.5 * n.z) * occlusion;
+    // sky light: the world colour from above, a third of it bounced back from below
+    vec3 col = albedo * uWorldColor * (0.66 + 0.34 * n.z) * occlusion;
 #if NUM_LIGHTS > 0
     for (int i = 0; i < NUM_LIGHTS; i++) {
         LightSample s = lightSample(i, p);
@@ -96,7 +103,7 @@ vec3 shade(vec3 p, vec3 n, vec3 v, vec4 m, float eps, inout float shadowSteps) {
         float visibility = 1.0;
 #if SHADOWS
         if (s.shadows) {
-            visibility = shadowVisibility(p + n * (2.0 * eps), s.L, 2.0 * eps, s.dist, s.k, eps, shadowSteps);
+            visibility = shadowVisibility(p + n * lift, s.L, lift, s.dist, s.k / slope, eps, shadowSteps);
         }
 #endif
         vec3 h = safeNormalize(s.L + v);

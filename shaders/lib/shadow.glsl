@@ -17,9 +17,9 @@ float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, i
         if (h < eps) return 0.0;
         float y = h * h / (2.0 * ph);
         float d = sqrt(max(0.0, h * h - y * y));
-        // the closest approach the two spheres imply lies behind the ray's origin when the
-        // ray leaves a surface head-on: fall back to the plain h / t estimate there
-        res = min(res, (t - y > 0.0) ? k * d / (t - y) : k * h / t);
+        // where the closest approach the two spheres imply lies behind the ray's origin (a
+        // ray leaving a surface), this sample says nothing about what lies ahead: skip it
+        if (t - y > 0.0) res = min(res, k * d / (t - y));
         ph = h;
         t += h;
     }

@@ -36,8 +36,14 @@ void main() {
                 float fp = footprint(r, tr.t);
                 SdfM m = mapMat(p);
                 if (tr.status == 1 || abs(m.d) < fp) {
-                    vec3 n = calcNormal(p, 0.5 * fp) * tr.side;
-                    c = applyFog(shade(p, n, -r.rd, m.m, uHitEpsShade * fp, shadowSteps), tr.t);
+                    float slope;
+                    vec3 n = calcNormal(p, 0.5 * fp, slope) * tr.side;
+                    float eps = uHitEpsShade * fp;
+                    // lift the shadow origin clear of the surface in distance, not field, units:
+                    // a bound field (slope < 1) would otherwise shadow its own surface
+                    slope = clamp(slope, 0.05, 1.0);
+                    float lift = (abs(m.d) + 2.0 * eps) / slope;
+                    c = applyFog(shade(p, n, -r.rd, m.m, eps, lift, slope, shadowSteps), tr.t);
                     zmin = min(zmin, tr.t * r.zscale);
                 }
             }

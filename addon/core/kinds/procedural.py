@@ -79,7 +79,7 @@ def terrain_max_height(amplitude, octaves) -> float:
 def sd_terrain(p, amplitude, frequency, octaves, seed):
     hmax = terrain_max_height(amplitude, octaves)
     out = p[:, 2] - hmax
-    below = p[:, 2] <= hmax
+    below = p[:, 2] <= 1.1 * hmax
     if np.any(below):
         q = p[below]
         out = out.copy()
@@ -116,7 +116,7 @@ register(NodeKind(
     glsl="sdTerrain({p}, {amplitude}, {frequency}, {octaves}, {seed})",
     exact=False,
     weakness="vertical distance: steeper than 1 on slopes, so traced with the step factor 1/sqrt(1 + G^2); "
-             "above the highest possible peak it is the exact distance to that level",
+             "well above the highest possible peak it is the distance to that level",
     reference=lambda p, amplitude, frequency, octaves, seed: sd_terrain(p, amplitude, frequency, octaves, seed),
     lipschitz=terrain_lipschitz, aabb=lambda a: None, lib="lib/noise.glsl",
     display=("PLAIN_AXES", lambda a: max(a["amplitude"], 1.0))))
