@@ -15,7 +15,7 @@ from pathlib import Path
 from .core.errors import SDFError
 
 EXIT_USAGE = 2
-DEFAULT_METHOD = "sphere"
+DEFAULT_METHOD = "skipping"
 
 
 class _Parser(argparse.ArgumentParser):

@@ -64,3 +64,26 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
             return fn.spec.reference(d, q, **a) * fn.dist_factor
         return fn.spec.reference(_union([evaluate_node(c, p, inflation) for c in live]), **a)
     raise AssertionError(cat)
+
+
+def primitive_values(flat: FlatScene, point) -> dict[int, float]:
+    """Each primitive's own field at one world point, seen through its ancestors' frames and
+    folds (is the camera inside it?): node index -> value."""
+    p = np.atleast_2d(np.asarray(point, dtype=np.float64))
+    out: dict[int, float] = {}
+
+    def visit(fn: FlatNode, q: np.ndarray):
+        if fn.category == PRIMITIVE:
+            local = transform_points(fn.inv_composite, q)
+            out[fn.index] = float(fn.spec.reference(local, **fn.node.param_dict)[0])
+            return
+        if fn.category == DOMAIN:
+            q = fn.spec.reference(transform_points(fn.inv_composite, q), **fn.node.param_dict)
+        elif fn.spec.has_space:
+            q = transform_points(fn.inv_composite, q)
+        for c in fn.live_children:
+            visit(c, q)
+
+    for r in flat.live_roots:
+        visit(r, p)
+    return out

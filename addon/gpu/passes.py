@@ -10,8 +10,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+
 from ..core.errors import RenderError
 from .settings import TraceSettings
+
+
+@dataclass(frozen=True)
+class FrameInfo:
+    """What passes may derive uniforms from: the frame's size and the camera's view plane."""
+    width: int
+    height: int
+    viewplane: object                  # core.camera.ViewPlane
+    scene_defines: dict = field(default_factory=dict)
+
+    @property
+    def pixel_size(self) -> float:
+        """One pixel's width at unit distance (PERSP) or in metres (ORTHO)."""
+        return self.viewplane.width / self.width
 
 
 @dataclass(frozen=True)
@@ -28,9 +43,9 @@ class Pass:
     fragment: str                                   # shader file under shaders/
     inputs: tuple[str, ...] = ()
     outputs: tuple[Output, ...] = ()
-    defines: Callable[[TraceSettings], dict] = lambda s: {}
+    defines: Callable[[TraceSettings, dict], dict] = lambda s, scene_defines: {}
     aliases: Callable[[TraceSettings], dict] = lambda s: {}
-    uniforms: Callable[[TraceSettings], dict] = lambda s: {}
+    uniforms: Callable[[TraceSettings, FrameInfo], dict] = lambda s, info: {}
     map_variants: tuple[str, ...] = ("map", "mapMat")
 
     def divisor(self, settings: TraceSettings) -> int:

@@ -19,7 +19,7 @@ from ..core.scene import Scene
 from . import methods
 from .context import create_context, renderer_string
 from .frame import Frame
-from .passes import Method, Output, Pass
+from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
 from .shaders import build_source, compile_program
 
@@ -102,7 +102,7 @@ class Renderer:
 
     def _program(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> _Program:
         global _PROGRAM_COMPILES
-        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), **p.defines(settings)}
+        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), **p.defines(settings, gen.defines)}
         aliases = p.aliases(settings)
         key = (p.fragment, tuple(sorted(defines.items())), tuple(sorted(aliases.items())), p.map_variants,
                gen.topology)
@@ -178,6 +178,7 @@ class Renderer:
         compile_ms = self.last_compile_ms
 
         common = self._common_uniforms(scene, settings, gen, width, height)
+        info = FrameInfo(width, height, view_plane(scene.camera, width, height), gen.defines)
         self.ctx.finish()
         t0 = time.perf_counter()
         ubo_texels = self.ubo_texels(gen)
@@ -186,7 +187,7 @@ class Renderer:
         pass_ms: dict[str, float] = {}
         for p, prog in zip(method.passes, programs):
             tp = time.perf_counter()
-            self._execute(p, prog, settings, common, textures, width, height)
+            self._execute(p, prog, settings, common, textures, width, height, info)
             self.ctx.finish()
             pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
         frame_ms = (time.perf_counter() - t0) * 1e3
@@ -213,18 +214,19 @@ class Renderer:
             "uShadowMaxSteps": int(s.shadow_max_steps),
             "uShadowTMax": shadow_tmax,
             "uShadowHardnessMax": float(s.shadow_hardness_max),
+            "uShadowCutoff": float(s.shadow_cutoff),
             "uAODistance": float(s.ao_distance),
             "uSppSide": {1: 1, 4: 2, 16: 4}.get(scene.render.spp, 1),
             "uZero": 0,
         }
 
     def _execute(self, p: Pass, prog: _Program, s: TraceSettings, common: dict, textures: dict,
-                 width: int, height: int) -> None:
+                 width: int, height: int, info: FrameInfo | None = None) -> None:
         div = p.divisor(s)
         size = (-(-width // div), -(-height // div))
         fbo, outs = self._target(p, size)
         program = prog.program
-        for k, v in {**common, **p.uniforms(s)}.items():
+        for k, v in {**common, **(p.uniforms(s, info) if info is not None else {})}.items():
             _set(program, k, v)
         if "SceneData" in program:
             program["SceneData"].binding = 0
@@ -287,9 +289,10 @@ class Renderer:
             for o in p.outputs:
                 arr = self._read(textures[o.name])
                 low[o.name] = arr
-        for name in method.extras.get("prepass_step_outputs", ()):
-            tex_name, channel = name
-            prepass_steps += float(low[tex_name][..., channel].astype(np.float64).sum())
+        prepass_parts = []
+        for tex_name, channel in method.extras.get("prepass_step_outputs", ()):
+            prepass_parts.append(float(low[tex_name][..., channel].astype(np.float64).sum()))
+        prepass_steps = float(sum(prepass_parts))
         primary = float(aux[..., 1].astype(np.float64).sum())
         shadow = float(aux[..., 2].astype(np.float64).sum())
         total = prepass_steps + primary + shadow
@@ -302,6 +305,8 @@ class Renderer:
             "spp": scene.render.spp,
             "frame_ms": round(frame_ms, 3),
             "steps": {"prepass": prepass_steps, "primary": primary, "shadow": shadow, "total": total},
+            "prepass_steps": {"primary": prepass_parts[0] if prepass_parts else 0.0,
+                              "shadow": prepass_parts[1] if len(prepass_parts) > 1 else 0.0},
             "steps_per_pixel": total / pixels,
             "program_compiles": _PROGRAM_COMPILES,
             "device": self.device,

@@ -7,6 +7,8 @@ from ..core.errors import RenderError
 
 METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping")
 BENCH_ONLY_METHODS = ("oracle",)
+HEAD_START_MODES = ("conservative", "paper")
+FULL_TRACES = ("relaxed", "sphere")
 
 
 @dataclass(frozen=True)
@@ -18,6 +20,23 @@ class TraceSettings:
     shadow_hardness_max: float = 1e4
     ao_distance: float = 0.5         # metres the ambient occlusion looks out along the normal
     tile_size: int = 1024            # largest square drawn by one call (GPU watchdogs)
+    project_hits: int = 0            # extra t += f(p) steps after a hit (consistent normals)
+    relax_b: float = 0.3             # auto-relaxation: weight of the newest slope sample
+    omega_max: float = 1.99          # auto-relaxation: cap on the over-relaxation factor
+    full_trace: str = "relaxed"      # skipping: how the full pass traces from the head start
+    # -- the pre-pass of the head-start methods (skipping)
+    lowres_factor: int = 4           # the pre-pass runs at 1/factor of the resolution per axis
+    head_start: str = "conservative" # "paper": inflated SDFs + early epsilon; "conservative": cone test
+    scaling: bool = True             # paper mode: inflate each primitive about its origin
+    scale_factor: float = 1.005      # the inflation s (deflation 1/s where the camera is inside)
+    early_termination: bool = True   # paper mode: stop at early_eps instead of the hit threshold
+    early_eps: float = 0.05          # scene units
+    early_eps_footprint: float = 0.0 # if > 0: early termination at this multiple of the low-res footprint
+    cone_eps: float = 0.5            # conservative mode: stop when the cone is this many pixels from a surface
+    validate_start: bool = True      # a head start inside a surface restarts the ray from the camera
+    prepass_max_steps: int = 512
+    shadow_prepass: bool = True      # shadow rays in the pre-pass give the full pass its start
+    shadow_cutoff: float = 0.01      # accelerated shadows stop once the penumbra estimate is below this
 
     def validated(self) -> "TraceSettings":
         if self.method not in METHODS + BENCH_ONLY_METHODS:
@@ -27,6 +46,20 @@ class TraceSettings:
         _range(self, "shadow_max_steps", 1, 1_000_000)
         _range(self, "tile_size", 16, 1 << 15)
         _range(self, "ao_distance", 1e-4, 1e4)
+        _range(self, "project_hits", 0, 8)
+        _range(self, "lowres_factor", 2, 8)
+        _range(self, "relax_b", 0.0, 1.0)
+        _range(self, "omega_max", 1.0, 2.0)
+        if self.full_trace not in FULL_TRACES:
+            raise RenderError(f"unknown full-pass tracer '{self.full_trace}' (choose from {', '.join(FULL_TRACES)})")
+        if self.head_start not in HEAD_START_MODES:
+            raise RenderError(f"unknown head start mode '{self.head_start}' (choose from {', '.join(HEAD_START_MODES)})")
+        _range(self, "scale_factor", 1.0, 2.0)
+        _range(self, "early_eps", 1e-6, 1e3)
+        _range(self, "early_eps_footprint", 0.0, 1e3)
+        _range(self, "cone_eps", 1e-3, 100.0)
+        _range(self, "prepass_max_steps", 1, 1_000_000)
+        _range(self, "shadow_cutoff", 0.0, 0.5)
         return self
 
     def with_(self, **changes) -> "TraceSettings":
@@ -50,7 +83,13 @@ def method_defaults(method: str) -> TraceSettings:
     """The settings a user gets when naming only the method."""
     if method == "sphere":
         return ground_truth()
+    if method == "skipping":
+        return TraceSettings(method=method, **SKIPPING_DEFAULTS).validated()
     return TraceSettings(method=method).validated()
+
+
+# The accelerated method's own defaults, chosen from the measurements in the README.
+SKIPPING_DEFAULTS = dict(hit_eps=0.05, project_hits=0)
 
 
 def ground_truth() -> TraceSettings:

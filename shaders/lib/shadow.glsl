@@ -2,12 +2,13 @@
 // distance to the ray's closest approach is estimated from two consecutive unbounding
 // spheres, which removes the banding of the plain k * h / t estimate.
 
-uniform int uShadowMaxSteps;
-
 // Soft shadow toward a light at distance tmax; k is the hardness (distance over light
-// radius, or 1 / tan of a sun's half angle). Counts its evaluations into steps.
-float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
-    float res = 1.0;
+// radius, or 1 / tan of a sun's half angle). `res` enters as the estimate of what came
+// before tmin (1 when tracing from the surface) and the march stops once it falls below
+// `cutoff` (0: never). Counts its evaluations into steps.
+float softShadowFrom(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, float res, float cutoff,
+                     inout float steps) {
+    if (res <= cutoff) return 0.0;
     float ph = 1e20;
     float t = tmin;
     for (int i = 0; i < uShadowMaxSteps; i++) {
@@ -20,9 +21,14 @@ float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, i
         // where the closest approach the two spheres imply lies behind the ray's origin (a
         // ray leaving a surface), this sample says nothing about what lies ahead: skip it
         if (t - y > 0.0) res = min(res, k * d / (t - y));
+        if (res <= cutoff) return 0.0;
         ph = h;
         t += h;
     }
     res = clamp(res, 0.0, 1.0);
     return res * res * (3.0 - 2.0 * res);
+}
+
+float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
+    return softShadowFrom(ro, rd, tmin, tmax, k, eps, 1.0, 0.0, steps);
 }

@@ -5,6 +5,8 @@
 #include "lib/common.glsl"
 #include "lib/sdf.glsl"
 #include "generated/map.glsl"
+#include "lib/lights.glsl"
+#include "lib/normals.glsl"
 #include "lib/shadow.glsl"
 #include "trace/method.glsl"
 #include "start/method.glsl"
@@ -18,6 +20,7 @@ layout(location = 1) out vec4 outAux;     // depth (1e10: no hit), primary steps
 
 void main() {
     vec2 pixel = floor(gl_FragCoord.xy);
+    gPixel = pixel;
     vec3 acc = vec3(0.0);
     float zmin = 1e10;
     float primarySteps = 0.0;
@@ -27,7 +30,8 @@ void main() {
         for (int sx = 0; sx < uSppSide; sx++) {
             vec2 sub = (vec2(float(sx), float(sy)) + 0.5) / float(uSppSide);
             Ray r = cameraRay(pixel + sub);
-            Trace tr = traceRay(r, startT(r, pixel));
+            Start st = startT(r, pixel);
+            Trace tr = traceRay(r, st.t, st.side, VALIDATE_START);
             primarySteps += tr.steps;
             if (tr.status == 2) limited += 1.0;
             vec3 c = uWorldColor;

@@ -1,0 +1,114 @@
+// The low-resolution pre-pass of the Skipping Spheres method: one ray per texel of
+// 1/uLowFactor of the resolution per axis, through the texel's centre.
+//
+// HEAD_START_MODE 0 (the paper): trace mapPre(), where every primitive is inflated about
+// its own origin (deflated where the camera is inside it, the other way round for
+// subtracted shapes), and stop early, at uEarlyEps scene units (or uEarlyEpsFootprint
+// low-resolution footprints) from a surface. HEAD_START_MODE 1 (conservative): march a
+// cone that holds every full-resolution ray of the texel through the exact field, and
+// stop where it touches a surface: for a field that never exceeds the distance, no ray of
+// the texel can pass a surface before the head start.
+//
+// With PREPASS_SHADOW_LIGHTS > 0, the ray then converges onto the surface and traces a
+// shadow ray toward each of the first lights; it stops on full attenuation, or early
+// near an occluder, and leaves the full pass its start and its estimate so far.
+
+#include "lib/common.glsl"
+#include "lib/sdf.glsl"
+#include "generated/map.glsl"
+#include "lib/lights.glsl"
+#include "lib/normals.glsl"
+#include "lib/lowres.glsl"
+#include "lib/prepass_shadow.glsl"
+
+uniform int uPreMaxSteps;
+uniform float uEarlyEps;            // scene units
+uniform float uEarlyEpsFootprint;   // > 0: early termination at this many low-res footprints instead
+uniform float uConeTan;             // PERSP: tangent of the cone's half angle
+uniform float uConeRadius;          // ORTHO: the cylinder's radius (metres)
+uniform float uConeEps;             // stop when the cone is this many full-res footprints from a surface
+uniform float uHitEps;              // the full pass's threshold (used when early termination is off)
+
+layout(location = 0) out vec4 outHead;    // head start t, converged t (shadows), side, shadow-origin lift
+layout(location = 1) out vec4 outSteps;   // primary evaluations, shadow evaluations
+#if PREPASS_SHADOW_LIGHTS > 0
+layout(location = 2) out vec4 outShadow0;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 2
+layout(location = 3) out vec4 outShadow1;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 4
+layout(location = 4) out vec4 outShadow2;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 6
+layout(location = 5) out vec4 outShadow3;
+#endif
+
+void main() {
+    vec2 texel = floor(gl_FragCoord.xy);
+    Ray r = cameraRay((texel + 0.5) * float(uLowFactor));
+    float t = r.tmin;
+    float side = 1.0;
+    float steps = 0.0;
+    bool escaped = true;
+    for (int i = 0; i < uPreMaxSteps; i++) {
+#if HEAD_START_MODE == 0
+        float d = mapPre(r.ro + t * r.rd);
+#else
+        float d = map(r.ro + t * r.rd);
+#endif
+        steps += 1.0;
+        if (i == 0) side = (d < 0.0) ? -1.0 : 1.0;
+        d *= side;
+#if HEAD_START_MODE == 0
+        float eps = (EARLY_TERMINATION == 0) ? uHitEps * footprint(r, t)
+                  : (uEarlyEpsFootprint > 0.0) ? uEarlyEpsFootprint * lowFootprint(r, t) : uEarlyEps;
+        if (d < eps) { escaped = false; break; }
+        t += d;
+#else
+        float radius = (uOrtho != 0) ? uConeRadius : t * uConeTan;
+        float gap = d - radius;
+        if (gap < uConeEps * footprint(r, t)) { escaped = false; break; }
+        // the cone's cross-section at t + s stays inside the empty sphere around r(t)
+        t += gap / (1.0 + ((uOrtho != 0) ? 0.0 : uConeTan));
+#endif
+        if (t >= r.tmax) { t = r.tmax; break; }
+    }
+    float head = t;
+    float tsurf = r.tmax;
+    float liftOut = 0.0;
+    float shadowSteps = 0.0;
+#if PREPASS_SHADOW_LIGHTS > 0
+    vec4 sh[4];
+    for (int i = 0; i < 4; i++) sh[i] = vec4(0.0, 1.0, 0.0, 1.0);
+    if (!escaped) {
+        tsurf = convergeLow(r, head, side, steps);
+        vec3 p = r.ro + tsurf * r.rd;
+        float lowFp = lowFootprint(r, tsurf);
+        float slope;
+        vec3 n = calcNormal(p, 0.5 * lowFp, slope) * side;
+        slope = clamp(slope, 0.05, 1.0);
+        float eps = 0.05 * lowFp;
+        float lift = (abs(map(p)) + 2.0 * eps) / slope;
+        steps += 5.0;       // the normal's four evaluations and the residual's one
+        vec3 o = p + n * lift;
+        liftOut = lift;
+        for (int i = 0; i < PREPASS_SHADOW_LIGHTS; i++) {
+            vec2 v = prepassShadow(i, o, n, lift, eps, slope, shadowEarlyEps(lowFp), shadowSteps);
+            if ((i & 1) == 0) { sh[i >> 1].xy = v; } else { sh[i >> 1].zw = v; }
+        }
+    }
+    outShadow0 = sh[0];
+#endif
+#if PREPASS_SHADOW_LIGHTS > 2
+    outShadow1 = sh[1];
+#endif
+#if PREPASS_SHADOW_LIGHTS > 4
+    outShadow2 = sh[2];
+#endif
+#if PREPASS_SHADOW_LIGHTS > 6
+    outShadow3 = sh[3];
+#endif
+    outHead = vec4(head, tsurf, side, liftOut);
+    outSteps = vec4(steps, shadowSteps, 0.0, 0.0);
+}
