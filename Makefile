@@ -5,6 +5,11 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
+BLENDER_EXT = $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
+VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
+WHEEL_PLATFORMS := --platform manylinux_2_28_x86_64 --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64
+PIP_WHEELS = $(PY) -m pip download --quiet --no-deps --only-binary=:all: --implementation cp -d wheels -r requirements-extension.txt
+
 .PHONY: venv demo test bench stress extension clean
 
 venv: $(STAMP)
@@ -26,6 +31,19 @@ bench: venv
 
 stress: venv
 	$(PY) -m addon stress --out out/stress
+
+# the installable zip, with every wheel it needs bundled (no network at install time)
+extension: venv
+	@mkdir -p wheels dist
+	@for py in 3.11 3.13; do \
+	  $(PIP_WHEELS) --python-version $$py $(WHEEL_PLATFORMS) && \
+	  $(PIP_WHEELS) --python-version $$py --platform win_amd64 && \
+	  $(PIP_WHEELS) --python-version $$py --platform macosx_11_0_arm64 || exit 1; \
+	done
+	@missing=$$(sed -n 's|^ *"\./\(wheels/[^"]*\)",|\1|p' blender_manifest.toml | while read w; do test -f "$$w" || echo "$$w"; done); \
+	  if [ -n "$$missing" ]; then echo "wheels listed in blender_manifest.toml but not fetched: $$missing"; exit 1; fi
+	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist
+	$(PY) $(BLENDER_EXT) validate dist/fast_sdf_preview-$(VERSION).zip
 
 clean:
 	rm -rf out dist build .pytest_cache

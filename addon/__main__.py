@@ -195,6 +195,53 @@ def cmd_gallery(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .eval import bench, tables
+    from .eval.report import replace_section
+    out = Path(args.out)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"--out {out}: the folder {parent} does not exist")
+    configs = [bench.parse_config(m) for m in args.methods]
+    if args.ablation:
+        configs += bench.ablation_configs()
+    shadow_modes = tuple({"off": False, "on": True}[s] for s in args.shadows)
+    out.mkdir(parents=True, exist_ok=True)
+    progress = bench.Progress(bench.count_frames(configs, args.scenes, args.spp, shadow_modes))
+    rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
+                     progress=progress)
+    progress.close()
+    command = "python -m addon " + " ".join(sys.argv[1:]) if args.command_line is None else args.command_line
+    meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup}
+    bench.save_json(rows, out / "results.json", meta)
+    labels = [c.label for c in configs if c.group != "ablation"]
+    md = [f"# Benchmark\n\n`{command}`\n\n{tables.device_line(rows)} Frame time: median of {args.repeats} runs "
+          f"after {args.warmup} warm-up, compile time excluded.\n"]
+    for spp in args.spp:
+        for sh in shadow_modes:
+            md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
+                      tables.summary(rows, spp, sh, labels + ["sphere"]) + "\n")
+    md.append("## Table 1 (the paper's shape)\n\n" + tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + "\n")
+    if args.ablation:
+        md.append("## Table 2: ablation (the paper's shape)\n\n" + tables.table2(rows) + "\n")
+    from .core.fileio import atomic_write_text
+    atomic_write_text(out / "results.md", "\n".join(md))
+    print("\n".join(md))
+    if args.readme:
+        for spp in args.spp:
+            for sh in shadow_modes:
+                name = f"bench-spp{spp}-{'shadows' if sh else 'noshadows'}"
+                try:
+                    replace_section(Path(args.readme), name, tables.summary(rows, spp, sh, labels + ["sphere"]) +
+                                    f"\n\n{tables.device_line(rows)} Made by `{command}`.")
+                except SDFError:
+                    pass
+        if args.ablation:
+            replace_section(Path(args.readme), "bench-ablation", tables.table2(rows) +
+                            f"\n\n{tables.device_line(rows)} Made by `{command}`.")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="python -m addon", description="Fast SDF Preview: render, compare, benchmark, stress.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -221,6 +268,22 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--out-dir", default="out")
     d.add_argument("--method", default=DEFAULT_METHOD)
     d.set_defaults(func=cmd_demo, spp=None, shadows=None)
+    b = sub.add_parser("bench", help="run time against error for every method, side by side")
+    b.add_argument("--scenes", nargs="+", default=["primitives", "columns", "temple", "sponza"])
+    b.add_argument("--methods", nargs="+", default=["sphere", "skipping"],
+                   help="methods, each optionally with setting overrides: skipping:head_start=paper,lowres_factor=8")
+    b.add_argument("--size", type=_size, default=(960, 540))
+    b.add_argument("--spp", type=int, nargs="+", choices=(1, 4, 16), default=[1])
+    b.add_argument("--shadows", nargs="+", choices=("off", "on"), default=["off", "on"])
+    b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (the median is reported)")
+    b.add_argument("--warmup", type=int, default=1)
+    b.add_argument("--ablation", action="store_true",
+                   help="add the paper's ablation: its method with both parts (ET & SC), without scaling "
+                        "(W/O SC), without early termination (W/O ET)")
+    b.add_argument("--readme", help="rewrite this README's benchmark sections")
+    b.add_argument("--out", required=True, help="output folder: results.json, results.md")
+    b.set_defaults(func=cmd_bench, command_line=None)
+
     g = sub.add_parser("gallery", help="ground-truth pictures of the paper's scenes and their cost table")
     g.add_argument("--scenes", nargs="+", default=["primitives", "columns", "temple", "sponza"])
     g.add_argument("--size", type=_size, default=(960, 540))

@@ -4,16 +4,22 @@ from __future__ import annotations
 _registered = False
 
 
+def _classes():
+    from . import operators, properties, ui
+    return properties.CLASSES + operators.CLASSES + ui.CLASSES
+
+
 def register():
     global _registered
     if _registered:
         return
     import bpy
-    from . import operators, properties
-    for cls in properties.CLASSES + operators.CLASSES:
+    from . import preview, properties, ui
+    for cls in _classes():
         bpy.utils.register_class(cls)
     properties.register_properties()
-    operators.register_menus()
+    ui.register_menus()
+    preview.register_handlers()
     _registered = True
 
 
@@ -22,9 +28,10 @@ def unregister():
     if not _registered:
         return
     import bpy
-    from . import operators, properties
-    operators.unregister_menus()
+    from . import preview, properties, ui
+    preview.unregister_handlers()
+    ui.unregister_menus()
     properties.unregister_properties()
-    for cls in reversed(properties.CLASSES + operators.CLASSES):
+    for cls in reversed(_classes()):
         bpy.utils.unregister_class(cls)
     _registered = False

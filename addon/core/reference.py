@@ -87,3 +87,26 @@ def primitive_values(flat: FlatScene, point) -> dict[int, float]:
     for r in flat.live_roots:
         visit(r, p)
     return out
+
+
+def trace_rays(flat: FlatScene, ro: np.ndarray, rd: np.ndarray, tmin: np.ndarray, tmax: np.ndarray,
+               rel_eps: float = 1e-7, max_steps: int = 20000) -> np.ndarray:
+    """Float64 sphere tracing of many rays to a tight relative threshold: the first surface
+    each ray meets (from inside a solid: the inner surface), inf where none."""
+    t = np.array(tmin, dtype=np.float64)
+    tmax = np.asarray(tmax, dtype=np.float64)
+    side = np.sign(evaluate(flat, ro + t[:, None] * rd))
+    side[side == 0] = 1.0
+    out = np.full(len(t), np.inf)
+    active = np.ones(len(t), dtype=bool)
+    for _ in range(max_steps):
+        if not active.any():
+            break
+        idx = np.nonzero(active)[0]
+        d = side[idx] * evaluate(flat, ro[idx] + t[idx, None] * rd[idx])
+        hit = d < rel_eps * np.maximum(t[idx], 1.0)
+        out[idx[hit]] = t[idx[hit]]
+        t[idx] += np.where(hit, 0.0, np.maximum(d, 0.0))
+        gone = t[idx] > tmax[idx]
+        active[idx[hit | gone]] = False
+    return out

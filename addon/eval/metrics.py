@@ -38,7 +38,10 @@ def psnr(ref: np.ndarray, test: np.ndarray) -> float:
     mse = float(np.mean((ref.astype(np.float64) - test.astype(np.float64)) ** 2))
     if mse == 0.0:
         return math.inf
-    from skimage.metrics import peak_signal_noise_ratio
+    try:
+        from skimage.metrics import peak_signal_noise_ratio
+    except ImportError:          # inside Blender, where scikit-image is not bundled: the same formula
+        return 10.0 * math.log10(1.0 / mse)
     return float(peak_signal_noise_ratio(ref, test, data_range=1.0))
 
 
@@ -82,6 +85,16 @@ def flip(ref: np.ndarray, test: np.ndarray, with_map: bool = False):
     if err_map.ndim == 3:
         err_map = err_map[..., 0]
     return (float(mean), err_map) if with_map else float(mean)
+
+
+def flip_error_image(ref: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """FLIP's per-pixel error in the evaluator's own magma colour map: (H, W, 3) display-encoded."""
+    validate_flip_input(ref, "reference")
+    validate_flip_input(test, "test")
+    _check_pair(ref, test, "FLIP")
+    import flip_evaluator
+    img, _mean, _params = flip_evaluator.evaluate(ref, test, "LDR", applyMagma=True, computeMeanError=False)
+    return np.clip(np.asarray(img, dtype=np.float32)[..., :3], 0.0, 1.0)
 
 
 def missed_surface(ref_depth: np.ndarray, test_depth: np.ndarray, fraction: float = MISSED_DEPTH_FRACTION) -> np.ndarray:

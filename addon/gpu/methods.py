@@ -22,10 +22,11 @@ SHADOW_TARGETS = 4
 
 def _trace_uniforms(s: TraceSettings) -> dict:
     return {"uHitEps": s.hit_eps, "uMaxSteps": s.max_steps, "uHitEpsShade": max(s.hit_eps, 0.05),
-            "uProjectHits": s.project_hits, "uRelaxB": s.relax_b, "uOmegaMax": s.omega_max}
+            "uProjectHits": s.project_hits, "uRelaxB": s.relax_b, "uOmegaMax": s.omega_max,
+            "uOmega": s.omega}
 
 
-TRACE_FILES = {"sphere": "trace/sphere.glsl", "relaxed": "trace/relaxed.glsl"}
+TRACE_FILES = {"sphere": "trace/sphere.glsl", "relaxed": "trace/relaxed.glsl", "enhanced": "trace/enhanced.glsl"}
 
 
 def prepass_shadow_lights(s: TraceSettings, scene_defines: dict) -> int:
@@ -122,14 +123,83 @@ def _skipping() -> Method:
                           "prepass_step_outputs": (("prepass_steps", 0), ("prepass_steps", 1))}).check()
 
 
-_BUILDERS = {"sphere": _sphere, "skipping": _skipping}
+# ---- baselines ------------------------------------------------------------------------
+
+def _enhanced() -> Method:
+    return Method("enhanced", (main_pass(trace="trace/enhanced.glsl"),),
+                  "Keinert et al. 2014: over-relaxation with the overlap check, screen-space error").check()
+
+
+def _relaxed() -> Method:
+    return Method("relaxed", (main_pass(trace="trace/relaxed.glsl"),),
+                  "Ban and Valasek 2023: auto-relaxed steps from the slope estimate").check()
+
+
+def ipr_factors(s: TraceSettings) -> list[int]:
+    """The pyramid's texel sizes, coarsest first: 2^levels ... 2 (16, 8, 4, 2 for four levels)."""
+    return [2 ** k for k in range(s.ipr_levels, 0, -1)]
+
+
+def _ipr() -> Method:
+    """Inverted pyramid rendering (Polychronakis et al. 2023): cone-marched levels, each from the
+    filtered coarser one; the full pass starts from the finest. No accelerated shadows."""
+    passes = []
+    max_levels = 6
+    for level in range(max_levels):
+        def factor(s, level=level):
+            fs = ipr_factors(s)
+            return fs[min(level, len(fs) - 1)]
+
+        def parent_factor(s, level=level):
+            fs = ipr_factors(s)
+            return fs[min(level - 1, len(fs) - 1)] if level > 0 else 1
+        passes.append(Pass(
+            name=f"ipr_{level}", fragment="passes/ipr_level.frag",
+            inputs=((f"ipr_level_{level - 1}", "uParent"),) if level > 0 else (),
+            outputs=(Output(f"ipr_level_{level}", 4, factor),),
+            defines=lambda s, d, level=level: {"HAS_PARENT": int(level > 0)},
+            uniforms=lambda s, info, factor=factor, parent_factor=parent_factor: {
+                "uLevelFactor": factor(s), "uParentFactor": parent_factor(s), "uConeEps": s.cone_eps,
+                "uPreMaxSteps": s.prepass_max_steps},
+            map_variants=("map",),
+            enabled=lambda s, level=level: level < s.ipr_levels))
+    main = Pass(
+        name="main", fragment="passes/main.frag",
+        inputs=tuple((f"ipr_level_{lv}", "uPyramid") for lv in range(max_levels)),
+        outputs=(Output("color", 4), Output("aux", 4)),
+        defines=lambda s, d: {"VALIDATE_START": int(s.validate_start)},
+        aliases=lambda s: {"trace/method.glsl": "trace/sphere.glsl", "start/method.glsl": "start/ipr.glsl"},
+        uniforms=lambda s, info: {**_trace_uniforms(s), "uFinestFactor": ipr_factors(s)[-1]},
+        input_filter=lambda s, name: name == f"ipr_level_{s.ipr_levels - 1}")
+    return Method("ipr", (*passes, main), "inverted pyramid: cone-marched levels 1/16 .. 1/2, then full res",
+                  extras={"prepass_step_outputs": tuple((f"ipr_level_{lv}", 2) for lv in range(max_levels))}).check()
+
+
+def _oracle() -> Method:
+    """Benchmark only: every ray starts just before the ground truth's hit (an external input)."""
+    return Method("oracle", (main_pass(start="start/oracle.glsl", inputs=("oracle_t",),
+                                       uniforms=lambda s, info: {"uOracleMargin": s.oracle_margin}),),
+                  "rays start just before the ground-truth hit: the floor for any head start",
+                  external_inputs=("oracle_t",)).check()
+
+
+def _skipping_without_prepass() -> Method:
+    """The ablation with the pre-pass switched off: the full pass from the camera."""
+    return Method("skipping", (main_pass(trace=lambda s: TRACE_FILES[s.full_trace]),),
+                  "skipping without its pre-pass").check()
+
+
+_BUILDERS = {"sphere": _sphere, "skipping": _skipping, "enhanced": _enhanced, "relaxed": _relaxed,
+             "ipr": _ipr, "oracle": _oracle}
 
 
 def register(name: str, builder) -> None:
     _BUILDERS[name] = builder
 
 
-def get(name: str) -> Method:
+def get(name: str, settings: TraceSettings | None = None) -> Method:
+    if name == "skipping" and settings is not None and not settings.prepass:
+        return _skipping_without_prepass()
     try:
         return _BUILDERS[name]()
     except KeyError:

@@ -47,6 +47,19 @@ class Pass:
     aliases: Callable[[TraceSettings], dict] = lambda s: {}
     uniforms: Callable[[TraceSettings, FrameInfo], dict] = lambda s, info: {}
     map_variants: tuple[str, ...] = ("map", "mapMat")
+    # passes a method only runs for some settings (the pyramid's levels)
+    enabled: Callable[[TraceSettings], bool] = lambda s: True
+    # which inputs the pass binds for the settings (the finest level of the pyramid)
+    input_filter: Callable[[TraceSettings, str], bool] = lambda s, name: True
+
+    def input_bindings(self, settings: TraceSettings) -> list[tuple[str, str]]:
+        """(texture, sampler uniform) pairs: an input is a name, or a (name, uniform) pair."""
+        out = []
+        for i in self.inputs:
+            name, uniform = (i, None) if isinstance(i, str) else i
+            if self.input_filter(settings, name):
+                out.append((name, uniform or "u" + "".join(part.title() for part in name.split("_"))))
+        return out
 
     def divisor(self, settings: TraceSettings) -> int:
         divs = {o.divisor(settings) for o in self.outputs}
@@ -62,11 +75,13 @@ class Method:
     description: str = ""
     final: str = "main"                             # the pass whose outputs are the frame
     extras: dict = field(default_factory=dict)
+    external_inputs: tuple[str, ...] = ()           # textures the caller provides (the oracle's)
 
     def check(self) -> "Method":
-        written: set[str] = set()
+        written: set[str] = set(self.external_inputs)
         for p in self.passes:
             for i in p.inputs:
+                i = i if isinstance(i, str) else i[0]
                 if i not in written:
                     raise RenderError(f"method {self.name}: pass {p.name} reads '{i}', which no earlier pass writes")
             for o in p.outputs:

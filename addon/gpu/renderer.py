@@ -30,10 +30,6 @@ def program_compiles() -> int:
     return _PROGRAM_COMPILES
 
 
-def _uniform_name(texture_name: str) -> str:
-    return "u" + "".join(part.title() for part in texture_name.split("_"))
-
-
 def _set(prog, name: str, value) -> None:
     """Set a uniform if the program still has it (the compiler drops unused ones)."""
     try:
@@ -69,6 +65,11 @@ class Renderer:
     # ---- resources -----------------------------------------------------------------
 
     def release(self) -> None:
+        with self.ctx:
+            self._release_all()
+        self.ctx.release()
+
+    def _release_all(self) -> None:
         for p in self._programs.values():
             p.vao.release()
             p.program.release()
@@ -161,9 +162,21 @@ class Renderer:
     # ---- rendering -----------------------------------------------------------------
 
     def render(self, scene: Scene, settings: TraceSettings | None = None,
-               size: tuple[int, int] | None = None, method: Method | None = None) -> Frame:
+               size: tuple[int, int] | None = None, method: Method | None = None,
+               inputs: dict[str, np.ndarray] | None = None) -> Frame:
+        """Render a frame. `inputs` are the external textures a method needs ((H, W, C) float
+        arrays, bottom row first), such as the oracle's ground-truth t."""
+        # several renderers (contexts) may live in one thread: make this one current
+        with self.ctx:
+            return self._render(scene, settings, size, method, inputs)
+
+    def _render(self, scene, settings, size, method, inputs) -> Frame:
         settings = (settings or TraceSettings()).validated()
-        method = method or methods.get(settings.method)
+        method = method or methods.get(settings.method, settings)
+        missing = [n for n in method.external_inputs if n not in (inputs or {})]
+        if missing:
+            raise RenderError(f"method {method.name} needs the inputs {', '.join(missing)}")
+        passes = [p for p in method.passes if p.enabled(settings)]
         width, height = size or scene.render.size
         if width < 1 or height < 1:
             raise RenderError(f"frame size {width}x{height} is empty")
@@ -174,7 +187,7 @@ class Renderer:
 
         self.last_compile_ms = 0.0
         compiles_before = _PROGRAM_COMPILES
-        programs = [self._program(p, settings, gen) for p in method.passes]
+        programs = [self._program(p, settings, gen) for p in passes]
         compile_ms = self.last_compile_ms
 
         common = self._common_uniforms(scene, settings, gen, width, height)
@@ -183,16 +196,25 @@ class Renderer:
         t0 = time.perf_counter()
         ubo_texels = self.ubo_texels(gen)
         self._upload(data, ubo_texels)
-        textures: dict[str, object] = {}
-        pass_ms: dict[str, float] = {}
-        for p, prog in zip(method.passes, programs):
-            tp = time.perf_counter()
-            self._execute(p, prog, settings, common, textures, width, height, info)
-            self.ctx.finish()
-            pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
-        frame_ms = (time.perf_counter() - t0) * 1e3
-        return self._read_frame(scene, settings, method, textures, width, height, frame_ms, pass_ms,
-                                compile_ms, _PROGRAM_COMPILES - compiles_before, gen)
+        externals = {}
+        try:
+            for name, arr in (inputs or {}).items():
+                a = np.ascontiguousarray(arr, dtype=np.float32)
+                a = a[..., None] if a.ndim == 2 else a
+                externals[name] = self.ctx.texture((a.shape[1], a.shape[0]), a.shape[2], a.tobytes(), dtype="f4")
+            textures: dict[str, object] = dict(externals)
+            pass_ms: dict[str, float] = {}
+            for p, prog in zip(passes, programs):
+                tp = time.perf_counter()
+                self._execute(p, prog, settings, common, textures, width, height, info)
+                self.ctx.finish()
+                pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
+            frame_ms = (time.perf_counter() - t0) * 1e3
+            return self._read_frame(scene, settings, method, passes, textures, width, height, frame_ms, pass_ms,
+                                    compile_ms, _PROGRAM_COMPILES - compiles_before, gen)
+        finally:
+            for t in externals.values():
+                t.release()
 
     def _common_uniforms(self, scene: Scene, s: TraceSettings, gen, width: int, height: int) -> dict:
         cam = scene.camera
@@ -234,9 +256,9 @@ class Renderer:
         else:
             self._data_tex.use(location=0)
             _set(program, "uData", 0)
-        for unit, name in enumerate(p.inputs, start=1):
+        for unit, (name, uniform) in enumerate(p.input_bindings(s), start=1):
             textures[name].use(location=unit)
-            _set(program, _uniform_name(name), unit)
+            _set(program, uniform, unit)
         fbo.use()
         tile = s.tile_size
         tiles = [(x, y, min(tile, size[0] - x), min(tile, size[1] - y))
@@ -251,6 +273,10 @@ class Renderer:
     def evaluate(self, scene: Scene, points: np.ndarray, variant: str = "map",
                  inflation: dict[int, float] | None = None) -> np.ndarray:
         """The generated GLSL field at (N, 3) points: (N,) distances, or (N, 4) d+rgb for mapMat."""
+        with self.ctx:
+            return self._evaluate(scene, points, variant, inflation)
+
+    def _evaluate(self, scene, points, variant, inflation) -> np.ndarray:
         pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
         n = len(pts)
         width = min(n, 1024)
@@ -277,13 +303,13 @@ class Renderer:
         w, h = tex.size
         return np.frombuffer(tex.read(), dtype=np.float32).reshape(h, w, tex.components).copy()
 
-    def _read_frame(self, scene, s, method, textures, width, height, frame_ms, pass_ms, compile_ms,
+    def _read_frame(self, scene, s, method, passes, textures, width, height, frame_ms, pass_ms, compile_ms,
                     compiles, gen) -> Frame:
         color = self._read(textures["color"])
         aux = self._read(textures["aux"])
         low: dict[str, np.ndarray] = {}
         prepass_steps = 0.0
-        for p in method.passes:
+        for p in passes:
             if p.name == method.final:
                 continue
             for o in p.outputs:
@@ -291,7 +317,8 @@ class Renderer:
                 low[o.name] = arr
         prepass_parts = []
         for tex_name, channel in method.extras.get("prepass_step_outputs", ()):
-            prepass_parts.append(float(low[tex_name][..., channel].astype(np.float64).sum()))
+            if tex_name in low:
+                prepass_parts.append(float(low[tex_name][..., channel].astype(np.float64).sum()))
         prepass_steps = float(sum(prepass_parts))
         primary = float(aux[..., 1].astype(np.float64).sum())
         shadow = float(aux[..., 2].astype(np.float64).sum())
@@ -305,8 +332,9 @@ class Renderer:
             "spp": scene.render.spp,
             "frame_ms": round(frame_ms, 3),
             "steps": {"prepass": prepass_steps, "primary": primary, "shadow": shadow, "total": total},
-            "prepass_steps": {"primary": prepass_parts[0] if prepass_parts else 0.0,
-                              "shadow": prepass_parts[1] if len(prepass_parts) > 1 else 0.0},
+            "prepass_steps": ({"primary": prepass_parts[0], "shadow": prepass_parts[1]}
+                              if method.name == "skipping" and len(prepass_parts) == 2
+                              else {"primary": prepass_steps, "shadow": 0.0}),
             "steps_per_pixel": total / pixels,
             "program_compiles": _PROGRAM_COMPILES,
             "device": self.device,

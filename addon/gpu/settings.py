@@ -24,7 +24,11 @@ class TraceSettings:
     relax_b: float = 0.3             # auto-relaxation: weight of the newest slope sample
     omega_max: float = 1.99          # auto-relaxation: cap on the over-relaxation factor
     full_trace: str = "relaxed"      # skipping: how the full pass traces from the head start
+    omega: float = 1.5               # enhanced: the over-relaxation factor (the paper's "0.5" read as 1.5)
+    ipr_levels: int = 4              # ipr: pyramid levels, texels of 2^levels .. 2 pixels
+    oracle_margin: float = 2.0       # oracle: rays start this many pixel footprints before the true hit
     # -- the pre-pass of the head-start methods (skipping)
+    prepass: bool = True             # off: rays start at the camera (the full pass alone)
     lowres_factor: int = 4           # the pre-pass runs at 1/factor of the resolution per axis
     head_start: str = "conservative" # "paper": inflated SDFs + early epsilon; "conservative": cone test
     scaling: bool = True             # paper mode: inflate each primitive about its origin
@@ -50,6 +54,9 @@ class TraceSettings:
         _range(self, "lowres_factor", 2, 8)
         _range(self, "relax_b", 0.0, 1.0)
         _range(self, "omega_max", 1.0, 2.0)
+        _range(self, "omega", 1.0, 2.0)
+        _range(self, "ipr_levels", 1, 6)
+        _range(self, "oracle_margin", 0.0, 1e3)
         if self.full_trace not in FULL_TRACES:
             raise RenderError(f"unknown full-pass tracer '{self.full_trace}' (choose from {', '.join(FULL_TRACES)})")
         if self.head_start not in HEAD_START_MODES:

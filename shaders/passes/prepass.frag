@@ -19,6 +19,7 @@
 #include "lib/lights.glsl"
 #include "lib/normals.glsl"
 #include "lib/lowres.glsl"
+#include "lib/cone.glsl"
 #include "lib/prepass_shadow.glsl"
 
 uniform int uPreMaxSteps;
@@ -51,29 +52,22 @@ void main() {
     float side = 1.0;
     float steps = 0.0;
     bool escaped = true;
-    for (int i = 0; i < uPreMaxSteps; i++) {
 #if HEAD_START_MODE == 0
+    for (int i = 0; i < uPreMaxSteps; i++) {
         float d = mapPre(r.ro + t * r.rd);
-#else
-        float d = map(r.ro + t * r.rd);
-#endif
         steps += 1.0;
         if (i == 0) side = (d < 0.0) ? -1.0 : 1.0;
         d *= side;
-#if HEAD_START_MODE == 0
         float eps = (EARLY_TERMINATION == 0) ? uHitEps * footprint(r, t)
                   : (uEarlyEpsFootprint > 0.0) ? uEarlyEpsFootprint * lowFootprint(r, t) : uEarlyEps;
         if (d < eps) { escaped = false; break; }
         t += d;
-#else
-        float radius = (uOrtho != 0) ? uConeRadius : t * uConeTan;
-        float gap = d - radius;
-        if (gap < uConeEps * footprint(r, t)) { escaped = false; break; }
-        // the cone's cross-section at t + s stays inside the empty sphere around r(t)
-        t += gap / (1.0 + ((uOrtho != 0) ? 0.0 : uConeTan));
-#endif
         if (t >= r.tmax) { t = r.tmax; break; }
     }
+#else
+    side = 0.0;
+    t = coneMarch(r, t, side, uConeTan, uConeRadius, uConeEps, uPreMaxSteps, steps, escaped);
+#endif
     float head = t;
     float tsurf = r.tmax;
     float liftOut = 0.0;

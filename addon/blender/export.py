@@ -1,0 +1,64 @@
+"""Export for comparison: the accelerated frame, and on request the ground truth, a FLIP error
+map and the metrics, side by side. Every file is written to a temporary file and renamed."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..core.errors import OutputError
+from ..core.fileio import atomic_write_text
+from ..core.imagefile import write_frame, write_image
+from ..gpu.settings import ground_truth
+from .preview import _renderer, preview_size, scene_model, trace_settings
+
+
+def export_render(scene, filepath, compare: bool = False, progress: Callable[[int], None] = lambda i: None) -> list:
+    path = Path(filepath)
+    ext = path.suffix.lower()
+    if ext not in (".exr", ".png"):
+        raise OutputError(f"{path}: unsupported format '{path.suffix}'; use .exr or .png")
+    if not path.parent.is_dir():
+        raise OutputError(f"{path}: the folder {path.parent} does not exist")
+    model = scene_model(scene)
+    size = preview_size(scene)
+    renderer = _renderer()
+    test = renderer.render(model, trace_settings(scene), size=size)
+    progress(1)
+    written = [write_frame(path, test)]
+    if not compare:
+        return written
+    ref = renderer.render(model, ground_truth(), size=size)
+    progress(2)
+    stem = path.with_suffix("")
+    written.append(write_frame(Path(f"{stem}_sphere{ext}"), ref))
+    from ..eval import metrics
+    a, b = metrics.display(ref.rgba), metrics.display(test.rgba)
+    mean_flip = metrics.flip(a, b)
+    progress(3)
+    written.append(write_image(Path(f"{stem}_flip.png"), _as_rgba(metrics.flip_error_image(a, b))))
+    result = {"method": test.stats["method"], "reference": "sphere", "width": size[0], "height": size[1],
+              "psnr": metrics.psnr(a, b), "flip": mean_flip,
+              "missed_pixels": int(metrics.missed_surface(ref.depth, test.depth).sum()),
+              "steps_per_pixel": test.stats["steps_per_pixel"],
+              "reference_steps_per_pixel": ref.stats["steps_per_pixel"],
+              "frame_ms": test.stats["frame_ms"], "reference_frame_ms": ref.stats["frame_ms"]}
+    try:
+        result["ssim"] = metrics.ssim(a, b)
+    except ImportError:
+        result["ssim"] = None        # scikit-image is not bundled with the extension
+    result["psnr"] = None if result["psnr"] == float("inf") else result["psnr"]
+    metrics_path = Path(f"{stem}_metrics.json")
+    atomic_write_text(metrics_path, json.dumps(result, indent=2) + "\n")
+    written.append(metrics_path)
+    progress(4)
+    return written
+
+
+def _as_rgba(display_rgb: np.ndarray) -> np.ndarray:
+    """A display-encoded picture as the linear RGBA that write_image encodes again."""
+    from ..core.imagefile import srgb_decode
+    rgb = srgb_decode(display_rgb)
+    return np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,), np.float32)], axis=-1).astype(np.float32)

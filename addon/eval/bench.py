@@ -1,0 +1,213 @@
+"""The benchmark: run time against error for every method, side by side in one run.
+
+For each scene, samples-per-pixel and shadow setting the ground truth (`sphere` at a
+tight threshold) is rendered first; every configuration is then rendered on the same
+frame, timed as the median of several runs after a warm-up (compile time excluded and
+reported apart), and compared with the ground truth (PSNR, SSIM, FLIP, missed-surface
+pixels). Step counts are the machine-independent cost; times are the device's.
+"""
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..core import preset
+from ..core.fileio import atomic_write_text
+from ..gpu.renderer import Renderer, program_compiles
+from ..gpu.settings import TraceSettings, ground_truth, method_defaults
+from . import metrics
+
+PAPER_SCENES = ("primitives", "columns", "temple", "sponza")
+
+
+@dataclass(frozen=True)
+class Config:
+    """One benchmarked configuration: a label, the method and its settings."""
+    label: str
+    settings: TraceSettings
+    group: str = "method"          # method, ablation, sweep
+    note: str = ""
+
+    @property
+    def method(self) -> str:
+        return self.settings.method
+
+
+def method_config(name: str) -> Config:
+    if name == "sphere":
+        return Config("sphere", ground_truth(), note="ground truth")
+    return Config(name, method_defaults(name))
+
+
+def ablation_configs() -> list[Config]:
+    """The paper's Table 2: its method with both parts, without scaling, without early termination."""
+    paper = method_defaults("skipping").with_(head_start="paper", full_trace="sphere")
+    return [
+        Config("ET & SC", paper, "ablation", "the paper's method: early termination and scaling"),
+        Config("W/O SC", paper.with_(scaling=False), "ablation", "without SDF scaling"),
+        Config("W/O ET", paper.with_(early_termination=False), "ablation", "without early termination"),
+    ]
+
+
+@dataclass
+class Progress:
+    total: int
+    stream: object = field(default_factory=lambda: sys.stderr)
+    done: int = 0
+    start: float = field(default_factory=time.perf_counter)
+
+    def step(self, what: str) -> None:
+        self.done += 1
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        width = 28
+        fill = int(width * self.done / max(self.total, 1))
+        line = f"\r[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} {what[:48]:48s} ETA {eta:5.0f}s"
+        if getattr(self.stream, "isatty", lambda: False)():
+            self.stream.write(line)
+        else:
+            self.stream.write(line.strip("\r") + "\n")
+        self.stream.flush()
+
+    def close(self):
+        if getattr(self.stream, "isatty", lambda: False)():
+            self.stream.write("\n")
+
+
+def oracle_inputs(scene, ref) -> dict:
+    """The oracle's input: the ground truth's t along each pixel's centre ray (1e30 where it missed)."""
+    from ..core.camera import pixel_rays
+    h, w = ref.depth.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    _ro, _rd, _tmin, zscale = pixel_rays(scene.camera, w, h, np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5], -1))
+    t = np.where(ref.hit, ref.depth / zscale.reshape(h, w), 1e30)
+    return {"oracle_t": np.stack([t, np.zeros_like(t)], axis=-1).astype(np.float32)}
+
+
+def timed_render(renderer: Renderer, scene, settings: TraceSettings, size, repeats: int, warmup: int,
+                 inputs: dict | None = None):
+    """Median frame time over `repeats` runs after `warmup` runs; the last frame is returned."""
+    compiles = program_compiles()
+    frame = renderer.render(scene, settings, size=size, inputs=inputs)    # compiles (excluded from timing)
+    compile_ms = frame.stats["compile_ms"]
+    for _ in range(warmup):
+        frame = renderer.render(scene, settings, size=size, inputs=inputs)
+    times = []
+    for _ in range(repeats):
+        frame = renderer.render(scene, settings, size=size, inputs=inputs)
+        times.append(frame.stats["frame_ms"])
+    frame.stats["frame_ms_runs"] = times
+    frame.stats["frame_ms"] = statistics.median(times)
+    frame.stats["compile_ms"] = compile_ms
+    frame.stats["compiles"] = program_compiles() - compiles
+    return frame
+
+
+def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
+    px = frame.width * frame.height
+    st = frame.stats
+    m = metrics.compare_frames(ref, frame)
+    return {
+        "scene": scene_name, "scene_title": scene.name, "label": cfg.label, "group": cfg.group,
+        "method": cfg.method, "note": cfg.note, "width": frame.width, "height": frame.height, "spp": spp,
+        "shadows": shadows, "frame_ms": st["frame_ms"], "frame_ms_runs": st.get("frame_ms_runs", []),
+        "compile_ms": st["compile_ms"], "device": st["device"], "program_compiles": st["program_compiles"],
+        "steps": st["steps"], "prepass_steps": st.get("prepass_steps", {}),
+        "steps_per_pixel": st["steps_per_pixel"],
+        "primary_per_pixel": st["steps"]["primary"] / px, "shadow_per_pixel": st["steps"]["shadow"] / px,
+        "prepass_per_pixel": st["steps"]["prepass"] / px,
+        "psnr": None if math.isinf(m["psnr"]) else m["psnr"], "psnr_infinite": math.isinf(m["psnr"]),
+        "ssim": m["ssim"], "flip": m["flip"], "missed_pixels": m["missed_pixels"],
+        "missed_fraction": m["missed_fraction"], "depth_max_rel": m["depth_max_rel"],
+        "step_limit_samples": st["step_limit_samples"], "nan_pixels": st["nan_pixels"],
+        "settings": cfg.settings.to_dict(),
+    }
+
+
+def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), shadow_modes=(False, True),
+        repeats: int = 3, warmup: int = 1, renderer: Renderer | None = None,
+        on_frame: Callable | None = None, progress: Progress | None = None) -> list[dict]:
+    """Rows of results; `on_frame(scene, config, frame, ref)` sees every frame (images, maps)."""
+    renderer = renderer or Renderer()
+    rows = []
+    for scene_name in scenes:
+        base = preset.load(scene_name)
+        for spp in spps:
+            for shadows in shadow_modes:
+                scene = base.with_render(spp=spp, shadows=shadows)
+                gt_cfg = method_config("sphere")
+                ref = timed_render(renderer, scene, gt_cfg.settings, size, repeats, warmup)
+                rows.append(_row(scene_name, base, gt_cfg, ref, ref, spp, shadows))
+                if on_frame:
+                    on_frame(scene_name, gt_cfg, ref, ref, spp, shadows)
+                if progress:
+                    progress.step(f"{scene_name} spp{spp} {'sh' if shadows else 'no-sh'} sphere")
+                for cfg in configs:
+                    if cfg.label == "sphere":
+                        continue
+                    extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
+                    frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
+                    rows.append(_row(scene_name, base, cfg, frame, ref, spp, shadows))
+                    if on_frame:
+                        on_frame(scene_name, cfg, frame, ref, spp, shadows)
+                    if progress:
+                        progress.step(f"{scene_name} spp{spp} {'sh' if shadows else 'no-sh'} {cfg.label}")
+    return rows
+
+
+def count_frames(configs, scenes, spps, shadow_modes) -> int:
+    n = sum(1 for c in configs if c.label != "sphere") + 1
+    return n * len(scenes) * len(spps) * len(shadow_modes)
+
+
+def save_json(rows: list[dict], path: Path, meta: dict) -> None:
+    atomic_write_text(Path(path), json.dumps({"meta": meta, "rows": rows}, indent=1, default=_json_default) + "\n")
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def parse_config(spec: str) -> Config:
+    """'skipping' or 'skipping:head_start=paper,lowres_factor=8': a method and setting overrides."""
+    from dataclasses import fields as dc_fields
+
+    from ..core.errors import SDFError
+    name, _, overrides = spec.partition(":")
+    cfg = method_config(name)
+    if not overrides:
+        return cfg
+    types = {f.name: f.type for f in dc_fields(TraceSettings)}
+    changes = {}
+    for item in overrides.split(","):
+        key, eq, raw = item.partition("=")
+        key = key.strip()
+        if not eq or key not in types or key == "method":
+            raise SDFError(f"--methods {spec}: '{item}' is not SETTING=VALUE with a known setting "
+                           f"(settings: {', '.join(k for k in types if k != 'method')})")
+        t = types[key] if isinstance(types[key], str) else types[key].__name__
+        try:
+            if t == "bool":
+                if raw.lower() not in ("true", "false", "1", "0", "on", "off"):
+                    raise ValueError(raw)
+                value = raw.lower() in ("true", "1", "on")
+            elif t == "int":
+                value = int(raw)
+            elif t == "float":
+                value = float(raw)
+            else:
+                value = raw
+        except ValueError:
+            raise SDFError(f"--methods {spec}: {key} must be a {t}, got '{raw}'") from None
+        changes[key] = value
+    return Config(spec, cfg.settings.with_(**changes), "sweep" if name != "sphere" else "method")

@@ -1,0 +1,97 @@
+"""Benchmark tables: per-scene cost against error, and the shapes of the paper's Tables 1 and 2."""
+from __future__ import annotations
+
+from collections import OrderedDict
+
+from .report import markdown_table
+
+SCENE_TITLES = {"primitives": "Primitives", "columns": "Columns", "temple": "Temple", "sponza": "Sponza"}
+
+
+def _key(r):
+    return (r["scene"], r["spp"], r["shadows"])
+
+
+def _gt(rows, r):
+    for q in rows:
+        if _key(q) == _key(r) and q["label"] == "sphere":
+            return q
+    return None
+
+
+def _psnr(r) -> str:
+    return "inf" if r["psnr_infinite"] else f"{r['psnr']:.1f}"
+
+
+def _title(scene: str) -> str:
+    return SCENE_TITLES.get(scene, scene)
+
+
+def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) -> str:
+    """One row per scene and configuration: time, evaluations, their ratios to sphere, errors."""
+    header = ["scene", "method", "frame ms", "time vs sphere", "evals / px (pre + primary + shadow)",
+              "fewer evals than sphere", "PSNR dB", "SSIM", "FLIP", "missed px"]
+    body = []
+    for r in rows:
+        if r["spp"] != spp or r["shadows"] != shadows or (labels and r["label"] not in labels):
+            continue
+        g = _gt(rows, r)
+        body.append([
+            _title(r["scene"]), r["label"], f"{r['frame_ms']:.0f}",
+            f"{g['frame_ms'] / r['frame_ms']:.2f}x" if g else "",
+            f"{r['steps_per_pixel']:.1f} ({r['prepass_per_pixel']:.1f} + {r['primary_per_pixel']:.1f} + "
+            f"{r['shadow_per_pixel']:.1f})",
+            f"{g['steps_per_pixel'] / r['steps_per_pixel']:.2f}x" if g else "",
+            _psnr(r), f"{r['ssim']:.5f}", f"{r['flip']:.5f}",
+            f"{r['missed_pixels']} ({100 * r['missed_fraction']:.4f} %)"])
+    return markdown_table(header, body)
+
+
+def table1(rows: list[dict], labels: list[str]) -> str:
+    """The paper's Table 1: frame time (ms) per scene and method, for each spp and shadow setting."""
+    blocks = []
+    combos = OrderedDict((( r["spp"], r["shadows"]), None) for r in rows)
+    scenes = list(OrderedDict((r["scene"], None) for r in rows))
+    for spp, shadows in combos:
+        header = ["scene"] + labels
+        body = []
+        for s in scenes:
+            cells = [_title(s)]
+            for lab in labels:
+                r = next((q for q in rows if q["scene"] == s and q["label"] == lab and q["spp"] == spp
+                          and q["shadows"] == shadows), None)
+                cells.append(f"{r['frame_ms']:.0f} ({r['steps_per_pixel']:.1f})" if r else "-")
+            body.append(cells)
+        title = f"**{'SSAA x' + str(spp) if spp > 1 else 'No AA'}, {'shadows' if shadows else 'no shadows'}** " \
+                f"(frame ms; SDF evaluations per pixel in brackets)"
+        blocks.append(title + "\n\n" + markdown_table(header, body))
+    return "\n\n".join(blocks)
+
+
+def table2(rows: list[dict], labels=("W/O ET", "W/O SC", "ET & SC")) -> str:
+    """The paper's Table 2: the ablation, per scene: FT, evaluations, PSNR, SSIM, FLIP."""
+    header = ["scene", "metric"] + [f"{lab}, no shadows" for lab in labels] + [f"{lab}, shadows" for lab in labels]
+    scenes = list(OrderedDict((r["scene"], None) for r in rows))
+    body = []
+    for s in scenes:
+        def get(lab, sh):
+            return next((q for q in rows if q["scene"] == s and q["label"] == lab and q["spp"] == 1
+                         and q["shadows"] == sh), None)
+        for metric, fmt in (("FT (ms)", lambda r: f"{r['frame_ms']:.0f}"),
+                            ("evals / px", lambda r: f"{r['steps_per_pixel']:.1f}"),
+                            ("PSNR (dB)", _psnr), ("SSIM", lambda r: f"{r['ssim']:.5f}"),
+                            ("FLIP", lambda r: f"{r['flip']:.6f}"),
+                            ("missed px", lambda r: str(r["missed_pixels"]))):
+            cells = [_title(s) if metric == "FT (ms)" else "", metric]
+            for sh in (False, True):
+                for lab in labels:
+                    r = get(lab, sh)
+                    cells.append(fmt(r) if r else "-")
+            body.append(cells)
+    return markdown_table(header, body)
+
+
+def device_line(rows: list[dict]) -> str:
+    devices = sorted({r["device"] for r in rows})
+    size = sorted({f"{r['width']}x{r['height']}" for r in rows})
+    return f"Device: {', '.join(devices)}; frame {', '.join(size)}."

@@ -1,0 +1,18 @@
+// The oracle (benchmark only): every ray starts just before the ground truth's hit, a
+// margin of uOracleMargin pixel footprints in front of it: the floor any head start can
+// reach. Rays the ground truth saw miss start at the far end.
+
+uniform sampler2D uOracleT;      // the ground truth's t along each pixel's centre ray (1e30: miss)
+uniform float uOracleMargin;
+
+struct Start { float t; float side; };
+
+Start startT(Ray r, vec2 pixel) {
+    float t = texelFetch(uOracleT, ivec2(pixel), 0).x;
+    if (t >= 1e29) return Start(r.tmax, 1.0);
+    return Start(max(r.tmin, t - uOracleMargin * footprint(r, t)), texelFetch(uOracleT, ivec2(pixel), 0).y);
+}
+
+float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
+    return softShadow(ro, rd, tmin, tmax, k, eps, steps);
+}

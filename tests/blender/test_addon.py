@@ -1,0 +1,221 @@
+"""The add-on through bpy in background mode: every operator, the Add menu, extraction of lights
+and cameras, operand order, and the refresh behaviour (a value or transform change never
+compiles; a change of structure compiles once)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from addon.core import catalog, preset
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _small(bpy, w=48, h=27):
+    s = bpy.context.scene
+    s.render.resolution_x, s.render.resolution_y, s.render.resolution_percentage = w, h, 100
+
+
+def _stats(bpy):
+    return json.loads(bpy.data.images["SDF Preview"]["sdf_stats"])
+
+
+def test_add_menu_lists_every_kind(bpy_mod, fresh):
+    from addon.blender import ui
+    listed = {}
+    for menu in ui.CATEGORY_MENUS:
+        category = menu.bl_idname.rsplit("_", 1)[1]
+        listed[category] = [k.name for k in catalog.kinds(category)]
+    assert sorted(sum(listed.values(), [])) == sorted(catalog.names())
+    assert hasattr(bpy_mod.types, "VIEW3D_MT_sdf_add")
+    for menu in ui.CATEGORY_MENUS:
+        assert hasattr(bpy_mod.types, menu.bl_idname)
+
+
+@pytest.mark.parametrize("kind", catalog.names())
+def test_add_primitive_for_every_kind(bpy_mod, fresh, kind):
+    bpy_mod.context.scene.cursor.location = (1.0, 2.0, 3.0)
+    assert bpy_mod.ops.sdf.add_primitive(kind=kind) == {"FINISHED"}
+    obj = bpy_mod.context.active_object
+    assert obj.type == "EMPTY" and obj.sdf.kind == kind
+    assert tuple(obj.location) == pytest.approx((1.0, 2.0, 3.0))
+    assert obj.empty_display_type == catalog.get(kind).display[0]
+
+
+def test_add_into_the_selected_operator_keeps_order(bpy_mod, fresh):
+    bpy_mod.ops.sdf.add_primitive(kind="subtraction")
+    op = bpy_mod.context.active_object
+    bpy_mod.ops.sdf.add_primitive(kind="box")
+    base = bpy_mod.context.active_object
+    op.select_set(True)
+    bpy_mod.context.view_layer.objects.active = op
+    bpy_mod.ops.sdf.add_primitive(kind="sphere")
+    hole = bpy_mod.context.active_object
+    assert base.parent == op and hole.parent == op
+    assert (base.sdf.order, hole.sdf.order) == (0, 1)
+    from addon.blender.extract import extract_nodes
+    (node,) = extract_nodes(bpy_mod.context.scene)
+    assert [c.kind for c in node.children] == ["box", "sphere"]
+    # reorder: the sphere becomes the base of the cut
+    assert bpy_mod.ops.sdf.move_operand(direction="UP", name=hole.name) == {"FINISHED"}
+    (node,) = extract_nodes(bpy_mod.context.scene)
+    assert [c.kind for c in node.children] == ["sphere", "box"]
+    with pytest.raises(RuntimeError, match="must be an operand of an SDF operator"):
+        bpy_mod.ops.sdf.move_operand(direction="UP", name=op.name)
+
+
+def test_property_ranges_refuse_invalid_values(bpy_mod, fresh):
+    bpy_mod.ops.sdf.add_primitive(kind="sphere")
+    obj = bpy_mod.context.active_object
+    obj.sdf.params_sphere.radius = -5.0
+    assert obj.sdf.params_sphere.radius == 0.0          # clamped to the catalog's minimum
+    obj.sdf.params_sphere.radius = 1e9
+    assert obj.sdf.params_sphere.radius == catalog.get("sphere").param("radius").max
+
+
+@pytest.mark.parametrize("ltype", ["SUN", "POINT", "SPOT", "AREA"])
+def test_extraction_of_each_light_type(bpy_mod, fresh, ltype):
+    from addon.blender.extract import extract_scene
+    light = bpy_mod.data.lights.new("L", ltype)
+    light.energy, light.color, light.use_shadow = 123.0, (0.5, 0.25, 1.0), ltype != "AREA"
+    if ltype == "SUN":
+        light.angle = 0.2
+    elif ltype in ("POINT", "SPOT"):
+        light.shadow_soft_size = 0.3
+        if ltype == "SPOT":
+            light.spot_size, light.spot_blend = 0.8, 0.4
+    else:
+        light.shape, light.size, light.size_y = "RECTANGLE", 2.0, 0.5
+    obj = bpy_mod.data.objects.new("L", light)
+    bpy_mod.context.scene.collection.objects.link(obj)
+    obj.location, obj.rotation_euler = (1, 2, 3), (0.1, 0.2, 0.3)
+    (li,) = extract_scene(bpy_mod.context.scene).lights
+    assert li.type == ltype and li.energy == pytest.approx(123.0) and li.color == pytest.approx((0.5, 0.25, 1.0))
+    assert li.location == pytest.approx((1, 2, 3)) and li.rotation_euler == pytest.approx((0.1, 0.2, 0.3))
+    assert li.cast_shadows == (ltype != "AREA")
+    if ltype == "SUN":
+        assert li.angle == pytest.approx(0.2)
+    elif ltype in ("POINT", "SPOT"):
+        assert li.radius == pytest.approx(0.3)
+    if ltype == "SPOT":
+        assert (li.spot_size, li.spot_blend) == pytest.approx((0.8, 0.4))
+    if ltype == "AREA":
+        assert (li.shape, li.size, li.size_y) == ("RECTANGLE", pytest.approx(2.0), pytest.approx(0.5))
+
+
+@pytest.mark.parametrize("ctype", ["PERSP", "ORTHO"])
+def test_extraction_of_both_camera_types_and_world(bpy_mod, fresh, ctype):
+    from addon.blender.extract import extract_scene
+    cam = bpy_mod.data.cameras.new("C")
+    cam.type, cam.lens, cam.ortho_scale, cam.sensor_fit = ctype, 35.0, 7.0, "VERTICAL"
+    cam.shift_x, cam.clip_start, cam.clip_end = 0.1, 0.5, 50.0
+    obj = bpy_mod.data.objects.new("C", cam)
+    bpy_mod.context.scene.collection.objects.link(obj)
+    bpy_mod.context.scene.camera = obj
+    obj.location = (0, -5, 1)
+    world = bpy_mod.data.worlds.new("W")
+    bpy_mod.context.scene.world = world
+    from addon.blender.build import world_background
+    world_background(world).inputs["Color"].default_value = (0.1, 0.2, 0.3, 1.0)
+    world_background(world).inputs["Strength"].default_value = 2.0
+    model = extract_scene(bpy_mod.context.scene)
+    c = model.camera
+    assert c.type == ctype and c.lens == pytest.approx(35.0) and c.ortho_scale == pytest.approx(7.0)
+    assert c.sensor_fit == "VERTICAL" and c.shift_x == pytest.approx(0.1)
+    assert (c.clip_start, c.clip_end) == pytest.approx((0.5, 50.0)) and c.location == pytest.approx((0, -5, 1))
+    assert model.world.color == pytest.approx((0.1, 0.2, 0.3)) and model.world.strength == pytest.approx(2.0)
+
+
+def test_preview_toggle_refresh_and_compile_behaviour(bpy_mod, fresh):
+    assert bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json")) == {"FINISHED"}
+    _small(bpy_mod)
+    assert bpy_mod.ops.sdf.preview_toggle() == {"FINISHED"}
+    img = bpy_mod.data.images["SDF Preview"]
+    assert tuple(img.size) == (48, 27) and img.colorspace_settings.name == "Linear Rec.709"
+    first = _stats(bpy_mod)
+    assert first["method"] == "skipping" and first["width"] == 48
+    pixels = np.empty(48 * 27 * 4, np.float32)
+    img.pixels.foreach_get(pixels)
+    assert pixels.reshape(27, 48, 4)[..., :3].std() > 0.01
+    # a transform and a value change: no compile
+    bpy_mod.data.objects["Sphere"].location.x += 0.7
+    bpy_mod.data.objects["Sphere"].sdf.params_sphere.radius = 0.8
+    bpy_mod.ops.sdf.preview_refresh()
+    second = _stats(bpy_mod)
+    assert second["program_compiles"] == first["program_compiles"]
+    # a structure change: compiles once; the same structure again: from the cache
+    bpy_mod.ops.sdf.add_primitive(kind="torus")
+    bpy_mod.ops.sdf.preview_refresh()
+    third = _stats(bpy_mod)
+    bpy_mod.ops.sdf.preview_refresh()
+    assert _stats(bpy_mod)["program_compiles"] == third["program_compiles"]
+    assert third["program_compiles"] > second["program_compiles"]
+    assert third["program_compiles"] - second["program_compiles"] <= 2      # pre-pass and full pass
+    # the settings in the panel drive the render
+    bpy_mod.context.scene.sdf_preview.method = "sphere"
+    bpy_mod.ops.sdf.preview_refresh()
+    assert _stats(bpy_mod)["method"] == "sphere"
+    assert bpy_mod.ops.sdf.preview_toggle() == {"FINISHED"}
+    assert not bpy_mod.context.scene.sdf_preview.live
+
+
+def test_preview_resolution_percentage(bpy_mod, fresh):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "sponza.json"))
+    _small(bpy_mod, 64, 36)
+    bpy_mod.context.scene.sdf_preview.resolution_percentage = 50
+    bpy_mod.ops.sdf.preview_refresh()
+    assert tuple(bpy_mod.data.images["SDF Preview"].size) == (32, 18)
+
+
+def test_failed_shader_reports_file_line_and_keeps_the_last_preview(bpy_mod, fresh, monkeypatch):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod)
+    bpy_mod.ops.sdf.preview_refresh()
+    good = _stats(bpy_mod)
+    from addon.core import codegen
+    real = codegen.generate
+
+    def broken(scene):
+        g = real(scene)
+        g.functions["map"] = g.functions["map"].replace("return", "return undefined_name +", 1)
+        g.topology += "-broken"
+        return g
+    monkeypatch.setattr(codegen, "generate", broken)
+    with pytest.raises(RuntimeError, match="generated/map.glsl:"):
+        bpy_mod.ops.sdf.preview_refresh()
+    err = bpy_mod.context.scene.sdf_preview.last_error
+    assert err.startswith("generated/map.glsl:") and "undefined_name" in err
+    assert _stats(bpy_mod) == good, "the last good preview stays"
+
+
+def test_save_and_load_preset_operators(bpy_mod, fresh, tmp_path):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "columns.json"))
+    out = tmp_path / "saved.json"
+    assert bpy_mod.ops.sdf.save_preset(filepath=str(out)) == {"FINISHED"}
+    assert preset.to_dict(preset.load(out)) == preset.to_dict(preset.load("columns"))
+
+
+def test_bad_preset_is_reported_and_leaves_the_scene_untouched(bpy_mod, fresh, tmp_path):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    before = sorted(o.name for o in bpy_mod.data.objects)
+    bad = ROOT / "tests" / "fixtures" / "bad_presets" / "unknown_kind.json"
+    with pytest.raises(RuntimeError, match="unknown kind 'blob'"):
+        bpy_mod.ops.sdf.load_preset(filepath=str(bad))
+    assert sorted(o.name for o in bpy_mod.data.objects) == before
+
+
+def test_export_render_with_comparison(bpy_mod, fresh, tmp_path):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "sponza.json"))
+    _small(bpy_mod, 64, 36)
+    target = tmp_path / "frame.exr"
+    assert bpy_mod.ops.sdf.export_render(filepath=str(target), compare=True) == {"FINISHED"}
+    for name in ("frame.exr", "frame_sphere.exr", "frame_flip.png", "frame_metrics.json"):
+        assert (tmp_path / name).is_file(), name
+    m = json.loads((tmp_path / "frame_metrics.json").read_text())
+    assert m["method"] == "skipping" and m["psnr"] > 20 and 0 <= m["flip"] < 0.5
+    from addon.core.imagefile import read_image
+    assert set(read_image(target)) >= {"rgb", "alpha", "Z", "steps"}
+    with pytest.raises(RuntimeError, match="unsupported format"):
+        bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "frame.jpg"))

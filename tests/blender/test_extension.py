@@ -1,0 +1,99 @@
+"""The extension zip: built with Blender's own builder, installed into a Blender that has nothing
+else (a temporary HOME, a Python that sees only bpy and what bpy needs), then used: load a preset,
+render the preview, move an empty, refresh without a compile, export."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# what the bpy module itself imports; everything else must come from the extension's wheels
+BPY_DEPS = ("bpy", "numpy", "numpy.libs", "requests", "charset_normalizer", "idna", "urllib3", "certifi",
+            "zstandard", "Cython")
+
+SCRIPT = textwrap.dedent("""
+    import json, sys, bpy
+    out = {}
+    bpy.ops.extensions.package_install_files(filepath=ZIP, repo="user_default", enable_on_install=True)
+    import moderngl, OpenImageIO
+    out["moderngl"] = moderngl.__file__
+    out["oiio"] = OpenImageIO.__file__
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    out["has_ops"] = hasattr(bpy.ops.sdf, "load_preset")
+    bpy.ops.sdf.load_preset(filepath=PRESET)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 64, 36
+    bpy.ops.sdf.preview_toggle()
+    img = bpy.data.images["SDF Preview"]
+    first = json.loads(img["sdf_stats"])
+    out["size"] = list(img.size)
+    bpy.data.objects["Sphere"].location.x += 0.5
+    bpy.ops.sdf.preview_refresh()
+    second = json.loads(img["sdf_stats"])
+    out["compiles"] = [first["program_compiles"], second["program_compiles"]]
+    out["method"] = second["method"]
+    bpy.ops.sdf.export_render(filepath=EXPORT)
+    print("RESULT " + json.dumps(out))
+""")
+
+
+def _bpy_only_path(tmp: Path) -> Path:
+    import bpy  # noqa: F401  (locates the site-packages of this venv)
+    site = Path(sys.modules["bpy"].__file__).resolve().parents[1]
+    farm = tmp / "site"
+    farm.mkdir()
+    for name in BPY_DEPS:
+        src = site / name
+        if src.exists():
+            (farm / name).symlink_to(src)
+    for extra in site.glob("*.so"):
+        (farm / extra.name).symlink_to(extra)
+    return farm
+
+
+@pytest.fixture(scope="module")
+def extension_zip():
+    version = next(line.split('"')[1] for line in (ROOT / "blender_manifest.toml").read_text().splitlines()
+                   if line.startswith("version"))
+    zip_path = ROOT / "dist" / f"fast_sdf_preview-{version}.zip"
+    r = subprocess.run(["make", "extension"], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    assert zip_path.is_file()
+    return zip_path
+
+
+def test_zip_bundles_every_wheel_and_no_tests(extension_zip):
+    import zipfile
+    names = zipfile.ZipFile(extension_zip).namelist()
+    wheels = [n for n in names if n.startswith("wheels/")]
+    for pkg in ("moderngl", "glcontext", "openimageio", "flip_evaluator"):
+        for tag in ("cp311", "cp313"):
+            for plat in ("manylinux", "win_amd64", "macosx"):
+                assert any(pkg in w.lower() and tag in w and plat in w for w in wheels), (pkg, tag, plat)
+    assert "blender_manifest.toml" in names and "__init__.py" in names
+    assert not any(n.startswith(("tests/", ".venv/", "out/", "docs/")) for n in names)
+
+
+def test_installs_and_works_in_a_bare_blender(extension_zip, tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    env.update(HOME=str(home), PYTHONPATH=str(_bpy_only_path(tmp_path)), PYTHONNOUSERSITE="1")
+    export = tmp_path / "export.exr"
+    script = f"ZIP = {str(extension_zip)!r}\nPRESET = {str(ROOT / 'presets' / 'primitives.json')!r}\n" \
+             f"EXPORT = {str(export)!r}\n" + SCRIPT
+    r = subprocess.run([sys.executable, "-S", "-c", script], cwd=tmp_path, env=env, capture_output=True,
+                       text=True, timeout=600)
+    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")), None)
+    assert line, r.stdout[-3000:] + r.stderr[-3000:]
+    out = json.loads(line[len("RESULT "):])
+    assert str(home) in out["moderngl"] and str(home) in out["oiio"], "imported the bundled wheels"
+    assert out["has_ops"] and out["size"] == [64, 36]
+    assert out["compiles"][1] == out["compiles"][0], "moving an empty compiled a program"
+    assert out["method"] == "skipping"
+    assert export.is_file() and export.stat().st_size > 1000

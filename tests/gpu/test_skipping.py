@@ -1,0 +1,145 @@
+"""The Skipping Spheres method: conservative head starts never pass a surface, the pre-pass
+off gives the sphere image, the stats add up, and the inflation rules of the paper."""
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from addon.core import reference
+from addon.core.camera import pixel_rays
+from addon.core.flatten import flatten
+from addon.core.scene import Camera, Light, RenderSettings, Scene, make_node
+from addon.gpu import methods
+from addon.gpu.settings import ground_truth, method_defaults
+
+SIZE = (48, 32)
+F = 4
+
+
+def _sample_positions(w, h, spp_side):
+    """Every full-resolution sample position of the frame (pixel units), with its texel."""
+    ys, xs = np.mgrid[0:h, 0:w]
+    offs = (np.arange(spp_side) + 0.5) / spp_side
+    pts, texels = [], []
+    for oy in offs:
+        for ox in offs:
+            pts.append(np.stack([xs.ravel() + ox, ys.ravel() + oy], -1))
+            texels.append(np.stack([ys.ravel() // F, xs.ravel() // F], -1))
+    return np.concatenate(pts), np.concatenate(texels)
+
+
+def head_starts_never_pass_a_surface(renderer, scene, spp_side=2):
+    frame = renderer.render(scene, method_defaults("skipping").with_(head_start="conservative", lowres_factor=F),
+                            size=SIZE)
+    head = frame.low["head_start"][..., 0]
+    pix, tex = _sample_positions(*SIZE, spp_side)
+    ro, rd, tmin, _ = pixel_rays(scene.camera, *SIZE, pix)
+    tmax = scene.camera.clip_end / np.maximum(-(rd @ np.eye(3)), 1e-9).max(axis=1) * 0 + 1e9
+    t_true = reference.trace_rays(flatten(scene), ro, rd, tmin, tmax)
+    t_head = np.maximum(head[tex[:, 0], tex[:, 1]].astype(np.float64), tmin)
+    hit = np.isfinite(t_true)
+    bad = hit & (t_head > t_true * (1 + 2e-6) + 1e-6)
+    assert not bad.any(), f"{bad.sum()} sample rays start beyond their first surface, e.g. " \
+                          f"t_head {t_head[bad][:3]} vs t_true {t_true[bad][:3]}"
+    return frame, hit
+
+
+prim_kinds = st.sampled_from(["sphere", "box", "cylinder", "torus", "capsule", "box_frame", "cone", "octahedron"])
+
+
+@st.composite
+def random_scene(draw):
+    rng_seed = draw(st.integers(0, 2 ** 31 - 1))
+    rng = np.random.default_rng(rng_seed)
+    n = draw(st.integers(1, 5))
+    nodes = []
+    for i in range(n):
+        kind = draw(prim_kinds)
+        thin = draw(st.booleans())
+        far = draw(st.booleans())
+        loc = rng.uniform(-2, 2, 3) * (8.0 if far else 1.0) + (0, 14.0 if far else 0.0, 0)
+        scale = (rng.uniform(0.02, 0.3) if far else 1.0) * (np.array([1, 1, 0.01 if thin else 1]))
+        scale = tuple(max(float(v), 0.005) for v in scale)
+        nodes.append(make_node(f"n{i}", kind, location=tuple(loc), rotation_euler=tuple(rng.uniform(-1, 1, 3)),
+                               scale=scale))
+    if draw(st.booleans()) and n >= 2:
+        nodes = [make_node("cut", "subtraction", children=nodes[:2]), *nodes[2:]]
+    inside = draw(st.booleans())
+    if inside:       # the camera inside a big shell
+        nodes.append(make_node("shell", "sphere", {"radius": 30.0}, location=(0, 0, 0)))
+    cam = Camera(location=(0.0, -6.0, 0.5), rotation_euler=(1.5, 0.0, float(rng.uniform(-0.3, 0.3))),
+                 lens=float(rng.uniform(25, 80)), clip_end=100.0)
+    return Scene(camera=cam, objects=tuple(nodes), render=RenderSettings(resolution=SIZE, shadows=False))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(scene=random_scene())
+def test_conservative_head_start_never_passes_the_first_surface(renderer, scene):
+    head_starts_never_pass_a_surface(renderer, scene)
+
+
+def test_thin_far_and_inside_cases_explicitly(renderer):
+    thin = make_node("blade", "box", {"size": (2.0, 0.002, 2.0)}, location=(0, 0, 0.5), rotation_euler=(0.3, 0, 0.2))
+    tiny = make_node("speck", "sphere", {"radius": 0.1}, location=(0.3, 15.0, 0.6))    # a pixel wide, 16 texels away
+    hole = make_node("cut", "subtraction", children=[make_node("slab", "box", {"size": (3, 0.5, 3)}, location=(0, 3, 0)),
+                                                     make_node("bore", "cylinder", {"radius": 0.3, "height": 2},
+                                                               location=(0, 3, 0.5), rotation_euler=(1.5708, 0, 0))])
+    shell = make_node("room", "onion", {"thickness": 0.2}, children=[make_node("ball", "sphere", {"radius": 60.0})])
+    cam = Camera(location=(0.0, -5.0, 0.5), rotation_euler=(1.5708, 0.0, 0.0), lens=50.0, clip_end=200.0)
+    for objs in [(thin,), (tiny,), (hole,), (thin, tiny, hole, shell)]:
+        frame, hit = head_starts_never_pass_a_surface(renderer, Scene(camera=cam, objects=objs,
+                                                                      render=RenderSettings(shadows=False)))
+        assert hit.any()
+
+
+def test_prepass_off_gives_the_sphere_image_exactly(renderer):
+    from addon.core import preset
+    scene = preset.load("sponza")
+    gt = renderer.render(scene, ground_truth(), size=SIZE)
+    off = renderer.render(scene, method_defaults("skipping").with_(prepass=False, full_trace="sphere",
+                                                                   hit_eps=ground_truth().hit_eps), size=SIZE)
+    assert np.array_equal(gt.rgba, off.rgba) and np.array_equal(gt.depth, off.depth)
+    assert off.stats["steps"]["prepass"] == 0
+
+
+@pytest.mark.parametrize("mode", ["paper", "conservative"])
+def test_stats_count_each_pass_and_add_up(renderer, mode):
+    from addon.core import preset
+    scene = preset.load("columns")
+    f = renderer.render(scene, method_defaults("skipping").with_(head_start=mode), size=SIZE)
+    s = f.stats["steps"]
+    assert s["prepass"] > 0 and s["primary"] > 0 and s["shadow"] > 0
+    assert s["total"] == s["prepass"] + s["primary"] + s["shadow"]
+    assert s["prepass"] == f.stats["prepass_steps"]["primary"] + f.stats["prepass_steps"]["shadow"]
+    assert f.stats["prepass_steps"]["shadow"] > 0
+    assert s["primary"] == pytest.approx(float(f.steps.sum()))
+    assert f.stats["steps_per_pixel"] == pytest.approx(s["total"] / (SIZE[0] * SIZE[1]))
+    assert f.stats["settings"]["head_start"] == mode
+
+
+def test_inflation_follows_the_paper():
+    """Inflate; deflate where the camera is inside; the other way round for subtracted shapes."""
+    cam = Camera(location=(0, 0, 0))
+    a = make_node("outside", "sphere", {"radius": 1.0}, location=(5, 0, 0))
+    b = make_node("around", "sphere", {"radius": 3.0})
+    c = make_node("cut", "subtraction", children=[
+        make_node("base", "box", {"size": (20, 20, 20)}),
+        make_node("hole_far", "sphere", {"radius": 1.0}, location=(0, 5, 0)),
+        make_node("hole_here", "sphere", {"radius": 1.0})])
+    scene = Scene(camera=cam, objects=(a, b, c))
+    from addon.core import codegen
+    gen = codegen.generate(scene)
+    s = method_defaults("skipping").with_(head_start="paper", scale_factor=1.1)
+    inf = methods.inflation(scene, gen, s)
+    by_name = {fn.node.name: inf[fn.index] for fn in gen.flat.nodes if fn.index in inf}
+    assert by_name == pytest.approx({"outside": 1.1, "around": 1 / 1.1, "base": 1 / 1.1,
+                                     "hole_far": 1 / 1.1, "hole_here": 1.1})
+    assert methods.inflation(scene, gen, s.with_(scaling=False)) == {}
+
+
+def test_supersampling_reuses_the_head_start(renderer):
+    from addon.core import preset
+    scene = preset.load("primitives").with_render(spp=4, shadows=False)
+    f1 = renderer.render(scene.with_render(spp=1), method_defaults("skipping"), size=SIZE)
+    f4 = renderer.render(scene, method_defaults("skipping"), size=SIZE)
+    assert f4.stats["steps"]["prepass"] == f1.stats["steps"]["prepass"]
+    head_starts_never_pass_a_surface(renderer, scene, spp_side=2)
