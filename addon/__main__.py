@@ -66,13 +66,27 @@ def _add_trace_options(ap: argparse.ArgumentParser) -> None:
     sh.add_argument("--no-shadows", dest="shadows", action="store_false", help="soft shadows off")
     ap.add_argument("--max-steps", type=int, help="primary-ray step limit")
     ap.add_argument("--hit-eps", type=float, help="hit threshold as a fraction of the pixel footprint")
+    sk = ap.add_argument_group("skipping (the paper's method)")
+    sk.add_argument("--head-start", choices=("conservative", "paper"),
+                    help="conservative (default): a cone test that never passes a surface; paper: inflated SDFs "
+                         "with early termination")
+    sk.add_argument("--lowres-factor", type=int, help="the pre-pass runs at 1/N of the resolution per axis (2-8)")
+    sk.add_argument("--no-scaling", dest="scaling", action="store_false", default=None,
+                    help="ablation (paper mode): no SDF scaling in the pre-pass")
+    sk.add_argument("--no-early-termination", dest="early_termination", action="store_false", default=None,
+                    help="ablation (paper mode): the pre-pass stops at the normal hit threshold")
+    sk.add_argument("--scale-factor", type=float, help="pre-pass inflation s (default 1.005)")
+    sk.add_argument("--early-eps", type=float, help="early-termination distance in scene units (default 0.05)")
+    sk.add_argument("--full-trace", choices=("relaxed", "sphere"),
+                    help="how the full pass traces from the head start (default relaxed)")
 
 
 def _settings(args):
     from .gpu.settings import TraceSettings, method_defaults
     base = method_defaults(args.method)
     changes = {}
-    for key in ("max_steps", "hit_eps"):
+    for key in ("max_steps", "hit_eps", "head_start", "lowres_factor", "scaling", "early_termination",
+                "scale_factor", "early_eps", "full_trace"):
         v = getattr(args, key, None)
         if v is not None:
             changes[key] = v

@@ -79,6 +79,8 @@ def test_bad_preset_through_blender_is_one_line_too(cli, tmp_path):
     (["--stats", "/no/such/folder/s.json"], "does not exist"),
     (["--preset", "no_such_preset"], "preset 'no_such_preset' not found"),
     (["--max-steps", "0"], "max_steps = 0 is out of range"),
+    (["--lowres-factor", "9"], "lowres_factor = 9 is out of range"),
+    (["--head-start", "magic"], "invalid choice: 'magic'"),
 ])
 def test_bad_arguments_exit_2_one_line(tmp_path, args, fragment):
     argv = ["render", "--preset", "primitives", "--no-blender", "--size", "8x8", "--out", tmp_path / "x.png"]
@@ -152,3 +154,16 @@ def test_compare_bad_files(tmp_path, files, fragment):
     (tmp_path / "notimage.exr").write_text("not an image")
     code, _, err = run_main("compare", *(tmp_path / f for f in files))
     assert code == 2 and err.count("\n") == 1 and fragment in err
+
+
+def test_ablation_switches_are_recorded_in_the_stats(tmp_path):
+    stats = tmp_path / "s.json"
+    code, _, err = run_main("render", "--preset", "columns", "--no-blender", "--size", "32x18", "--out",
+                            tmp_path / "x.png", "--stats", stats, "--head-start", "paper", "--no-scaling",
+                            "--no-early-termination", "--lowres-factor", "8")
+    assert code == 0, err
+    s = json.loads(stats.read_text())["settings"]
+    assert (s["head_start"], s["scaling"], s["early_termination"], s["lowres_factor"]) == ("paper", False, False, 8)
+    from addon.__main__ import build_parser
+    helptext = build_parser()._subparsers._group_actions[0].choices["render"].format_help()
+    assert "--no-scaling" in helptext and "--no-early-termination" in helptext
