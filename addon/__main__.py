@@ -159,6 +159,16 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_preview(args) -> int:
+    """The add-on's own preview in headless Blender: sdf.load_preset, sdf.preview_toggle, the image out."""
+    out = _check_output(args.out, (".png",), "--out")
+    from .blender import headless
+    st = headless.operator_preview(args.preset, out, args.size, args.method)
+    print(f"SDF Preview {st['width']}x{st['height']} ({st['method']}): {st['frame_ms']:.0f} ms, "
+          f"{st['steps_per_pixel']:.1f} evaluations/px, {st['program_compiles']} programs compiled -> {out}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     """preset -> headless Blender -> accelerated render; PSNR against the ground truth."""
     from .core.fileio import atomic_write_text
@@ -275,6 +285,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("test")
     c.add_argument("--json", action="store_true", help="print the metrics as JSON")
     c.set_defaults(func=cmd_compare)
+
+    pv = sub.add_parser("preview", help="the add-on's preview image, made by its operators in headless Blender")
+    pv.add_argument("--preset", required=True)
+    pv.add_argument("--size", type=_size)
+    pv.add_argument("--method", default=DEFAULT_METHOD, choices=("sphere", "skipping", "enhanced", "relaxed", "ipr"))
+    pv.add_argument("--out", required=True, help="a .png file")
+    pv.set_defaults(func=cmd_preview)
 
     d = sub.add_parser("demo", help="what `make demo` runs")
     d.add_argument("--preset", default="primitives")

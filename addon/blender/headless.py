@@ -28,3 +28,32 @@ def load_preset(name_or_path) -> Scene:
 def save_blend(path) -> None:
     from ..core.fileio import atomic_write
     atomic_write(path, lambda tmp: bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False))
+
+
+def operator_preview(name_or_path, out, size=None, method: str = "skipping") -> dict:
+    """Through the add-on's operators, as a user would: sdf.load_preset, then sdf.preview_toggle;
+    the "SDF Preview" image is written to `out` (PNG). Returns the frame's stats."""
+    import json
+
+    import numpy as np
+
+    from ..core.errors import PresetError
+    from ..core.imagefile import write_png
+    path = preset.resolve(name_or_path)
+    fresh_scene()
+    try:
+        bpy.ops.sdf.load_preset(filepath=str(path))
+    except RuntimeError as e:                      # the operator's report, as Blender raises it
+        raise PresetError(str(e).replace("Error: ", "", 1).strip()) from None
+    scene = bpy.context.scene
+    if size:
+        scene.render.resolution_x, scene.render.resolution_y = size
+        scene.render.resolution_percentage = 100
+    scene.sdf_preview.method = method
+    bpy.ops.sdf.preview_toggle()
+    img = bpy.data.images["SDF Preview"]
+    w, h = img.size
+    pixels = np.empty(w * h * 4, np.float32)
+    img.pixels.foreach_get(pixels)
+    write_png(out, pixels.reshape(h, w, 4))
+    return json.loads(img["sdf_stats"])

@@ -69,9 +69,12 @@ def preview_image(width: int, height: int):
     img = bpy.data.images.get(IMAGE_NAME)
     if img is None:
         img = bpy.data.images.new(IMAGE_NAME, width, height, alpha=True, float_buffer=True)
-    elif tuple(img.size) != (width, height):
-        img.scale(width, height)
-    img.colorspace_settings.name = "Linear Rec.709"
+    if img.colorspace_settings.name != "Linear Rec.709":
+        img.colorspace_settings.name = "Linear Rec.709"
+    if tuple(img.size) != (width, height):
+        # a generated image is rebuilt from its generated size whenever it reloads (a colour
+        # space change does that), so resize that rather than the current buffer
+        img.generated_width, img.generated_height = width, height
     return img
 
 

@@ -219,3 +219,47 @@ def test_export_render_with_comparison(bpy_mod, fresh, tmp_path):
     assert set(read_image(target)) >= {"rgb", "alpha", "Z", "steps"}
     with pytest.raises(RuntimeError, match="unsupported format"):
         bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "frame.jpg"))
+
+
+def test_live_preview_worker_thread_quick_then_full_and_no_compile_on_move(bpy_mod, fresh):
+    """The interface's path, driven by hand (timers do not run in background mode): the depsgraph
+    handler marks the preview dirty, the timer hands the scene to the worker thread that owns its
+    own GL context, and writes first the quick frame, then the full one."""
+    import time
+
+    from addon.blender import preview
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod, 64, 36)
+    scene = bpy_mod.context.scene
+    scene.sdf_preview.live = True
+    live = preview.LivePreview()
+    shown = []
+    real_show = preview.show_frame
+
+    def record(frame, final=True):
+        shown.append((frame.width, final, frame.stats["program_compiles"]))
+        real_show(frame, final)
+    preview.show_frame = record
+    try:
+        def run_until(n):
+            deadline = time.time() + 120
+            while len(shown) < n and time.time() < deadline:
+                live.tick()
+                time.sleep(0.02)
+        live.mark_dirty()
+        time.sleep(preview.DEBOUNCE_S)
+        run_until(2)
+        assert [(w, final) for w, final, _ in shown[:2]] == [(16, False), (64, True)]
+        # an edit through the depsgraph handler: a transform change, no compile
+        bpy_mod.data.objects["Sphere"].location.z += 0.3
+        preview.on_depsgraph_update(scene, bpy_mod.context.evaluated_depsgraph_get())
+        live.dirty_since = time.perf_counter() - 1.0       # as if the debounce had passed
+        bpy_mod.context.view_layer.update()
+        run_until(4)
+        assert len(shown) >= 4 and shown[-1][1] is True
+        assert shown[-1][2] == shown[1][2], "moving an empty compiled a program"
+        assert json.loads(bpy_mod.data.images["SDF Preview"]["sdf_stats"])["width"] == 64
+    finally:
+        preview.show_frame = real_show
+        live.stop()
+        scene.sdf_preview.live = False

@@ -23,7 +23,7 @@ SCRIPT = textwrap.dedent("""
     import moderngl, OpenImageIO
     out["moderngl"] = moderngl.__file__
     out["oiio"] = OpenImageIO.__file__
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.read_homefile(use_empty=True)      # an empty scene; the extension stays enabled
     out["has_ops"] = hasattr(bpy.ops.sdf, "load_preset")
     bpy.ops.sdf.load_preset(filepath=PRESET)
     scene = bpy.context.scene
@@ -43,9 +43,9 @@ SCRIPT = textwrap.dedent("""
 
 
 def _bpy_only_path(tmp: Path) -> Path:
-    import bpy  # noqa: F401  (locates the site-packages of this venv)
-    site = Path(sys.modules["bpy"].__file__).resolve().parents[1]
-    farm = tmp / "site"
+    import numpy  # the venv's site-packages (bpy's __file__ points into Blender's own scripts once loaded)
+    site = Path(numpy.__file__).resolve().parents[1]
+    farm = tmp / "bpy_only_path"      # not "site": with -S, the cwd would shadow the site module
     farm.mkdir()
     for name in BPY_DEPS:
         src = site / name

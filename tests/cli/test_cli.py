@@ -167,3 +167,13 @@ def test_ablation_switches_are_recorded_in_the_stats(tmp_path):
     from addon.__main__ import build_parser
     helptext = build_parser()._subparsers._group_actions[0].choices["render"].format_help()
     assert "--no-scaling" in helptext and "--no-early-termination" in helptext
+
+
+def test_preview_command_uses_the_operators_headless(cli, tmp_path):
+    out = tmp_path / "p.png"
+    r = cli("preview", "--preset", "sponza", "--size", "40x24", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "SDF Preview 40x24 (skipping)" in r.stdout
+    assert read_image(out)["rgb"].shape == (24, 40, 3)
+    bad = cli("preview", "--preset", "tests/fixtures/bad_presets/unknown_kind.json", "--out", out)
+    assert bad.returncode == 2 and "unknown kind 'blob'" in bad.stderr and bad.stderr.count("\n") == 1
