@@ -229,25 +229,42 @@ def cmd_bench(args) -> int:
     configs = [bench.parse_config(m) for m in args.methods]
     if args.ablation:
         configs += bench.ablation_configs()
+    if args.sweeps:
+        configs += bench.sweep_configs()
     shadow_modes = tuple({"off": False, "on": True}[s] for s in args.shadows)
     out.mkdir(parents=True, exist_ok=True)
     progress = bench.Progress(bench.count_frames(configs, args.scenes, args.spp, shadow_modes))
+    figures = bench.FigureCollector(args.spp[0], shadow_modes[0])
     rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
-                     progress=progress)
+                     progress=progress, on_frame=figures)
     progress.close()
+    from .eval import plots
+    written = figures.write(out)
+    for spp in args.spp:
+        for sh in shadow_modes:
+            name = "time_vs_error" + ("" if (spp, sh) == (args.spp[0], shadow_modes[0]) else
+                                      f"_spp{spp}_{'shadows' if sh else 'noshadows'}")
+            plots.time_vs_error(rows, out / f"{name}.png", spp, sh)
+            written.append(out / f"{name}.png")
     command = "python -m addon " + " ".join(sys.argv[1:]) if args.command_line is None else args.command_line
     meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup}
     bench.save_json(rows, out / "results.json", meta)
-    labels = [c.label for c in configs if c.group != "ablation"]
+    labels = [c.label for c in configs if c.group == "method"]
+    variant_labels = [c.label for c in configs if c.group == "variant"]
+    sweep_labels = [c.label for c in configs if c.group == "sweep"]
     md = [f"# Benchmark\n\n`{command}`\n\n{tables.device_line(rows)} Frame time: median of {args.repeats} runs "
           f"after {args.warmup} warm-up, compile time excluded.\n"]
     for spp in args.spp:
         for sh in shadow_modes:
             md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
-                      tables.summary(rows, spp, sh, labels + ["sphere"]) + "\n")
+                      tables.summary(rows, spp, sh, labels + variant_labels + ["sphere"]) + "\n")
     md.append("## Table 1 (the paper's shape)\n\n" + tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + "\n")
     if args.ablation:
         md.append("## Table 2: ablation (the paper's shape)\n\n" + tables.table2(rows) + "\n")
+    if sweep_labels:
+        md.append(f"## Parameter sweeps (spp {args.spp[0]}, {'shadows' if shadow_modes[0] else 'no shadows'})\n\n" +
+                  tables.summary(rows, args.spp[0], shadow_modes[0], sweep_labels + ["sphere"]) + "\n")
+    md.append("## Figures\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in written) + "\n")
     from .core.fileio import atomic_write_text
     atomic_write_text(out / "results.md", "\n".join(md))
     print("\n".join(md))
@@ -256,13 +273,26 @@ def cmd_bench(args) -> int:
             for sh in shadow_modes:
                 name = f"bench-spp{spp}-{'shadows' if sh else 'noshadows'}"
                 try:
-                    replace_section(Path(args.readme), name, tables.summary(rows, spp, sh, labels + ["sphere"]) +
-                                    f"\n\n{tables.device_line(rows)} Made by `{command}`.")
+                    replace_section(Path(args.readme), name, tables.summary(
+                        rows, spp, sh, labels + variant_labels + ["sphere"]) +
+                        f"\n\n{tables.device_line(rows)} Made by `{command}`.")
                 except SDFError:
                     pass
         if args.ablation:
             replace_section(Path(args.readme), "bench-ablation", tables.table2(rows) +
                             f"\n\n{tables.device_line(rows)} Made by `{command}`.")
+        readme_dir = Path(args.readme).resolve().parent
+        rel = os.path.relpath(out.resolve(), readme_dir).replace(os.sep, "/")
+        try:
+            replace_section(Path(args.readme), "bench-table1", tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) +
+                            f"\n\n{tables.device_line(rows)} Made by `{command}`.")
+            if sweep_labels:
+                replace_section(Path(args.readme), "bench-sweeps", tables.summary(
+                    rows, args.spp[0], shadow_modes[0], sweep_labels + ["sphere"]))
+            replace_section(Path(args.readme), "bench-figures",
+                            "\n\n".join(f"![{p.stem}]({rel}/{p.name})" for p in written))
+        except SDFError:
+            pass
     return 0
 
 
@@ -311,9 +341,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--ablation", action="store_true",
                    help="add the paper's ablation: its method with both parts (ET & SC), without scaling "
                         "(W/O SC), without early termination (W/O ET)")
+    b.add_argument("--sweeps", action="store_true",
+                   help="add parameter sweeps: skipping's scale factor, epsilon and low-res factor, enhanced's "
+                        "omega, relaxed's b (at the first spp and shadow setting)")
     b.add_argument("--readme", help="rewrite this README's benchmark sections")
     b.add_argument("--out", required=True, help="output folder: results.json, results.md")
     b.set_defaults(func=cmd_bench, command_line=None)
+
+    from .eval import stress
+    stress.add_parser(sub)
 
     g = sub.add_parser("gallery", help="ground-truth pictures of the paper's scenes and their cost table")
     g.add_argument("--scenes", nargs="+", default=["primitives", "columns", "temple", "sponza"])

@@ -140,7 +140,7 @@ class NodeKind:
         unknown = sorted(set(params) - set(self.param_names))
         if unknown:
             raise PresetError(
-                f"{where}: unknown parameter '{unknown[0]}' for kind '{self.name}' "
+                f"{where}: unknown parameter {unknown[0]!r} for kind '{self.name}' "
                 f"(known: {', '.join(self.param_names) or 'none'})")
         out = self.defaults()
         for p in self.params:
@@ -182,7 +182,7 @@ def get(name: str, where: str = "") -> NodeKind:
         return _KINDS[name]
     except KeyError:
         prefix = f"{where}: " if where else ""
-        raise PresetError(f"{prefix}unknown kind '{name}' (known kinds: {', '.join(sorted(_KINDS))})") from None
+        raise PresetError(f"{prefix}unknown kind {name!r} (known kinds: {', '.join(sorted(_KINDS))})") from None
 
 
 def kinds(category: str | None = None) -> list[NodeKind]:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
-from .flatten import DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, flatten, pack_nodes
+from .flatten import BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, flatten, pack_nodes
 from .lights import pack_lights
 from .scene import Scene
 
@@ -40,8 +40,9 @@ class _Group:
 
 
 class _Emitter:
-    def __init__(self, variant: str):
+    def __init__(self, variant: str, bounds: bool = True):
         self.variant = variant
+        self.bounds = bounds
         self.lines: list[str] = []
         self.n = 0
         self.material = variant == "mapMat"
@@ -99,36 +100,65 @@ def _primitive_value(em: _Emitter, fn: FlatNode, parent_point: str, base_expr: s
     return stmt, d
 
 
-def _emit_group(em: _Emitter, g: _Group, point: str, indent: int) -> str:
-    acc = em.var("g")
-    em.line(f"{em.vtype} {acc} = {em.empty};", indent)
+def _emit_group(em: _Emitter, g: _Group, point: str, indent: int, acc: str | None = None) -> str:
+    """A run of same-kind primitives as one loop; with bounds, each member's bound is tested
+    against the running minimum first."""
+    own = acc is None
+    if own:
+        acc = em.var("g")
+        em.line(f"{em.vtype} {acc} = {em.empty};", indent)
     em.line(f"for (int i = 0; i < {len(g.members)}; i++) {{  // {len(g.members)} x {g.members[0].spec.name}",
             indent)
     em.line(f"int b = {g.base} + i * {g.stride};", indent + 1)
+    inner = indent + 1
+    if em.bounds:
+        em.line(f"if (boundDistance({point}, b + {g.members[0].texel_count - BOUND_TEXELS}) < {em.dist(acc)}) {{",
+                inner)
+        inner += 1
     stmt, value = _primitive_value(em, g.members[0], point, "b", "q")
-    em.line(stmt, indent + 1)
-    em.line(f"{acc} = {em.union(acc, value)};", indent + 1)
+    em.line(stmt, inner)
+    em.line("PRIM_COUNT();", inner)
+    em.line(f"{acc} = {em.union(acc, value)};", inner)
+    if em.bounds:
+        em.line("}", indent + 1)
     em.line("}", indent)
     return acc
 
 
 def _emit_union_of(em: _Emitter, kids: list[FlatNode], point: str, indent: int, union_like: bool) -> list[str]:
-    """Emit kids; returns the value variables (grouped runs already folded)."""
-    values: list[str] = []
-    if union_like:
-        runs: dict[str, list[FlatNode]] = {}
-        for k in kids:
-            if k.category == PRIMITIVE:
-                runs.setdefault(k.spec.name, []).append(k)
-        done: set[int] = set()
-        for name, members in runs.items():
-            if len(members) >= LOOP_MIN:
-                values.append(_emit_group(em, _Group(members), point, indent))
-                done.update(m.index for m in members)
-        kids = [k for k in kids if k.index not in done]
+    """Emit kids; returns the value variables (grouped runs already folded). Union-like kids
+    accumulate into one running value, so that bounds can skip what cannot be nearer."""
+    if not union_like:
+        return [_emit_node(em, k, point, indent) for k in kids]
+    runs: dict[str, list[FlatNode]] = {}
     for k in kids:
-        values.append(_emit_node(em, k, point, indent))
-    return values
+        if k.category == PRIMITIVE:
+            runs.setdefault(k.spec.name, []).append(k)
+    groups = [_Group(m) for m in runs.values() if len(m) >= LOOP_MIN]
+    grouped = {m.index for g in groups for m in g.members}
+    rest = [k for k in kids if k.index not in grouped]
+    if not em.bounds:
+        values = [_emit_group(em, g, point, indent) for g in groups]
+        return values + [_emit_node(em, k, point, indent) for k in rest]
+    acc = em.var("u")
+    em.line(f"{em.vtype} {acc} = {em.empty};", indent)
+    for g in groups:
+        _emit_group(em, g, point, indent, acc)
+    for i, k in enumerate(rest):
+        if k.bound is None or (i == 0 and not groups):   # nothing to beat yet: no test
+            v = _emit_node(em, k, point, indent)
+            em.line(f"{acc} = {em.union(acc, v)};", indent)
+            continue
+        bd = em.var("bd")
+        v = em.var("s")
+        em.line(f"float {bd} = boundDistance({point}, {k.bound_texel});", indent)
+        em.line(f"{em.vtype} {v} = {'SdfM(' + bd + ', vec4(0.0))' if em.material else bd};", indent)
+        em.line(f"if ({bd} < {em.dist(acc)}) {{", indent)
+        inner = _emit_node(em, k, point, indent + 1)
+        em.line(f"{v} = {inner};", indent + 1)
+        em.line("}", indent)
+        em.line(f"{acc} = {em.union(acc, v)};", indent)
+    return [acc]
 
 
 def _fold_union(em: _Emitter, values: list[str], indent: int) -> str:
@@ -148,25 +178,40 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         q = em.var("p")
         stmt, value = _primitive_value(em, fn, point, str(fn.base), q)
         em.line(stmt, indent)
+        em.line("PRIM_COUNT();", indent)
         v = em.var("d")
         em.line(f"{em.vtype} {v} = {value};", indent)
         return v
     params = em.param_exprs(fn, str(fn.base))
     if cat == COMBINE:
+        template = fn.spec.glsl_material if em.material else fn.spec.glsl
+        if em.bounds and fn.spec.name in ("subtraction", "smooth_subtraction") and len(live) > 1:
+            # a cutter whose bound lies farther than the cut is already deep changes nothing
+            acc = em.var("c")
+            em.line(f"{em.vtype} {acc} = {_emit_node(em, live[0], point, indent)};", indent)
+            widen = f" - {params['k']}" if fn.spec.name == "smooth_subtraction" else ""
+            for k in live[1:]:
+                em.line(f"if (boundDistance({point}, {k.bound_texel}){widen} < -{em.dist(acc)}) {{", indent)
+                v = _emit_node(em, k, point, indent + 1)
+                em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent + 1)
+                em.line("}", indent)
+            return acc
         values = (_emit_union_of(em, live, point, indent, fn.spec.name == "union"))
         acc = em.var("c")
         em.line(f"{em.vtype} {acc} = {values[0]};", indent)
-        template = fn.spec.glsl_material if em.material else fn.spec.glsl
         for v in values[1:]:
             em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
         return acc
     if cat == DOMAIN:
         local = em.var("p")
-        q = em.var("p")
         em.line(f"vec3 {local} = xf({point}, {fn.base});", indent)
-        em.line(f"vec3 {q} = {fn.spec.glsl.format(p=local, **params)};", indent)
-        inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
         fac = f"{em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
+        if any(fn.reach):
+            inner = _emit_repeat_reach(em, fn, local, params, indent)
+        else:
+            q = em.var("p")
+            em.line(f"vec3 {q} = {fn.spec.glsl.format(p=local, **params)};", indent)
+            inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
         d = f"{em.dist(inner)} * {fac}"
         if fn.spec.warp:
             swizzle = "".join("xyz"[i] for i in fn.spec.warp_axes)
@@ -196,8 +241,29 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
     raise AssertionError(cat)
 
 
-def generate_function(flat: FlatScene, variant: str) -> str:
-    em = _Emitter(variant)
+def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, indent: int) -> str:
+    """A repetition whose operands cross their cell: the nearest cell and its neighbours out to
+    the reach, and the bound on all cells beyond (kept in the node's extra texel)."""
+    acc = em.var("r")
+    kx, ky, kz = fn.reach
+    em.line(f"{em.vtype} {acc} = {em.empty};", indent)
+    em.line(f"for (int ox = -{kx}; ox <= {kx}; ox++) for (int oy = -{ky}; oy <= {ky}; oy++) "
+            f"for (int oz = -{kz}; oz <= {kz}; oz++) {{", indent)
+    q = em.var("p")
+    em.line(f"vec3 {q} = opRepeatCell({local}, {params['spacing']}, {params['count']}, vec3(ox, oy, oz));", indent + 1)
+    inner = _fold_union(em, _emit_union_of(em, fn.live_children, q, indent + 1, True), indent + 1)
+    em.line(f"{acc} = {em.union(acc, inner)};", indent + 1)
+    em.line("}", indent)
+    beyond = f"D({fn.extra_texel}).x"
+    if em.material:
+        em.line(f"{acc}.d = min({acc}.d, {beyond});", indent)
+    else:
+        em.line(f"{acc} = min({acc}, {beyond});", indent)
+    return acc
+
+
+def generate_function(flat: FlatScene, variant: str, bounds: bool = True) -> str:
+    em = _Emitter(variant, bounds)
     ret = "SdfM" if em.material else "float"
     live = flat.live_roots
     if live:
@@ -257,11 +323,14 @@ def structure_defines(scene: Scene) -> dict[str, int]:
     }
 
 
-def generate(scene: Scene) -> GeneratedScene:
+def generate(scene: Scene, bounds: bool = True) -> GeneratedScene:
+    """The scene's GLSL; `bounds` skips subtrees by their bounding volumes (off: every node, always)."""
     flat = flatten(scene)
-    libs = sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"})
+    libs = ["lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"}
+                                        | ({"lib/repeat.glsl"} if any(any(fn.reach) for fn in flat.nodes)
+                                           else set()))
     includes = "".join(f'#include "{lib}"\n' for lib in libs)
-    functions = {v: generate_function(flat, v) for v in MAP_VARIANTS}
+    functions = {v: generate_function(flat, v, bounds) for v in MAP_VARIANTS}
     light_base = flat.data_texels
     texels = light_base + LIGHT_TEXELS * len(scene.lights)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,

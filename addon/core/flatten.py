@@ -12,6 +12,7 @@ the composite (a correct bound under non-uniform scale) times the catalog's step
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,6 +32,8 @@ LAYOUT = {
 }
 FRAME_TEXELS = 4          # transform rows + factor texel
 MATERIAL_TEXELS = 2
+BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame)
+UNBOUNDED_HALF = 1e30
 LIGHT_TEXELS = 4
 DATA_WIDTH = 1024         # texels per row of the data texture
 
@@ -49,6 +52,8 @@ class FlatNode:
     bound: Aabb | None = None             # in the framed ancestor's coordinates; None: unbounded
     local_bound: Aabb | None = None       # framed nodes: in their own frame (before the composite)
     warp_values: tuple | None = None      # warps: the cylinder their step factor holds in
+    reach: tuple[int, int, int] = (0, 0, 0)   # repeat: neighbouring cells evaluated per axis
+    cell_bound: float = 1e30              # repeat: a bound on every cell beyond the reach
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
 
@@ -70,7 +75,16 @@ class FlatNode:
         n = FRAME_TEXELS if self.spec.has_space else 0
         if self.category == PRIMITIVE:
             n += MATERIAL_TEXELS
-        return n + param_texel_count(self.spec) + (1 if self.spec.warp else 0)
+        return (n + param_texel_count(self.spec) + (1 if (self.spec.warp or self.spec.name == "repeat") else 0)
+                + BOUND_TEXELS)
+
+    @property
+    def bound_texel(self) -> int:
+        return self.base + self.texel_count - BOUND_TEXELS
+    @property
+    def extra_texel(self) -> int:
+        """Derived data of a node (a warp's cylinder, a repetition's bound beyond its reach)."""
+        return self.base + param_offset(self.spec) + param_texel_count(self.spec)
 
     @property
     def warp_texel(self) -> int:
@@ -204,11 +218,43 @@ def _bound_and_factor(fn: FlatNode) -> None:
         inner = union_bounds(child_bounds) if live else None
         if fn.spec.warp:
             fn.warp_values = tuple(float(v) for v in fn.spec.warp(a, inner))
+        if fn.spec.name == "repeat":
+            fn.reach, fn.cell_bound = repeat_reach(a, inner)
         fn.local_bound = own
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
     else:
         fn.bound = own
+
+
+MAX_REPEAT_REACH = 3      # cells per axis and side; content wider than that is a modelling error
+
+
+def repeat_reach(a: dict, inner: Aabb | None) -> tuple[tuple[int, int, int], float]:
+    """How many neighbouring cells per axis an operand that crosses its cell reaches, and a
+    lower bound on the distance to the operands of every cell beyond that reach."""
+    if inner is None:
+        return (0, 0, 0), 1e30
+    s = np.asarray(a["spacing"], dtype=np.float64)
+    n = np.asarray(a["count"], dtype=np.float64)
+    extent = np.maximum(np.abs(inner[0]), np.abs(inner[1]))
+    reach, bound = [], 1e30
+    for i in range(3):
+        if s[i] <= 1e-30 or (n[i] >= 0.5 and n[i] <= 1.5):
+            reach.append(0)
+            continue
+        if extent[i] <= 0.5 * s[i]:
+            reach.append(0)                  # the operands fit their cell: exact as it is
+            continue
+        # cells out to k away; the ones beyond lie at least (k + 1/2) s - extent away, kept
+        # at a quarter cell or more so that the bound never fakes a surface
+        k = math.floor(extent[i] / s[i] + 0.5)
+        if (k + 0.5) * s[i] - extent[i] < 0.25 * s[i]:
+            k += 1
+        k = min(MAX_REPEAT_REACH, k)
+        reach.append(k)
+        bound = min(bound, max((k + 0.5) * s[i] - extent[i], 0.0))
+    return tuple(reach), float(bound)
 
 
 def _as_box(b) -> Aabb | None:
@@ -235,6 +281,15 @@ def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np
             data[b + 5] = (*m.checker_color, m.checker_size)
         if fn.warp_values is not None:
             data[fn.warp_texel] = fn.warp_values
+        if fn.spec.name == "repeat":
+            data[fn.extra_texel] = (fn.cell_bound, *fn.reach)
+        if fn.bound is not None:
+            lo, hi = fn.bound
+            data[fn.bound_texel] = (*(0.5 * (lo + hi)), 0.0)
+            data[fn.bound_texel + 1] = (*(0.5 * (hi - lo)), 0.0)
+        else:
+            data[fn.bound_texel] = (0.0, 0.0, 0.0, 0.0)
+            data[fn.bound_texel + 1] = (UNBOUNDED_HALF,) * 3 + (0.0,)
         a = fn.node.param_dict
         for p in fn.spec.params:
             texel, swz = fn.param_texels[p.name]

@@ -53,7 +53,7 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
         if cand.is_file():
             return cand
     known = ", ".join(sorted(q.stem for q in PRESET_DIR.glob("*.json")))
-    raise PresetError(f"preset '{name_or_path}' not found: no such file, and no presets/{p.stem}.json "
+    raise PresetError(f"preset {str(name_or_path)!r} not found: no such file, and no presets/{p.stem}.json "
                       f"(built-in presets: {known})")
 
 
@@ -97,7 +97,7 @@ class _V:
             self.fail(where, f"must be an object, got {_short(value)}")
         unknown = sorted(set(value) - allowed)
         if unknown:
-            self.fail(where, f"unknown key '{unknown[0]}' (allowed: {', '.join(sorted(allowed))})")
+            self.fail(where, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
         for r in required:
             if r not in value:
                 self.fail(where, f"missing key '{r}'")
@@ -132,7 +132,7 @@ class _V:
         if not isinstance(value, str) or not value:
             self.fail(where, f"must be a non-empty string, got {_short(value)}")
         if choices is not None and value not in choices:
-            self.fail(where, f"is '{value}', expected one of {', '.join(choices)}")
+            self.fail(where, f"is {value!r}, expected one of {', '.join(choices)}")
         return value
 
 
@@ -271,7 +271,7 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
         where = f"objects[{i}]"
         v.obj(o, where, _OBJECT_KEYS, required=("name", "kind"))
         name = v.string(o["name"], f"{where}.name")
-        where = f"objects[{i}] '{name}'"
+        where = f"objects[{i}] {name!r}"
         if name in names:
             v.fail(where, f"duplicate name (also objects[{names[name]}])")
         names[name] = i
@@ -296,7 +296,7 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
     children: dict[str | None, list[str]] = {}
     for name, spec, params, transform, material, parent, where in entries:
         if parent is not None and parent not in names:
-            v.fail(f"{where}.parent", f"names '{parent}', which is not an object of this preset")
+            v.fail(f"{where}.parent", f"names {parent!r}, which is not an object of this preset")
         if parent == name:
             v.fail(f"{where}.parent", "an object cannot be its own parent")
         children.setdefault(parent, []).append(name)

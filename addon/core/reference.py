@@ -17,14 +17,53 @@ from .scene import Scene
 EMPTY = 1e30
 
 
-def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, float] | None = None) -> np.ndarray:
-    """Distances at (N, 3) world points; `inflation` maps node index -> pre-pass scale s."""
+def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, float] | None = None,
+             bounds: bool = True) -> np.ndarray:
+    """Distances at (N, 3) world points; `inflation` maps node index -> pre-pass scale s;
+    `bounds` skips subtrees by their bounding volumes exactly as the generated map() does."""
     flat = scene_or_flat if isinstance(scene_or_flat, FlatScene) else flatten(scene_or_flat)
     p = np.atleast_2d(np.asarray(points, dtype=np.float64))
     live = flat.live_roots
     if not live:
         return np.full(len(p), EMPTY)
-    return _union([evaluate_node(r, p, inflation) for r in live])
+    return _union_like(live, p, inflation, bounds)
+
+
+def box_distance(p: np.ndarray, bound) -> np.ndarray:
+    lo, hi = bound
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    q = np.abs(p - c) - h
+    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+
+
+def _ordered_union_like(kids: list[FlatNode]) -> tuple[list[FlatNode], list[FlatNode]]:
+    """codegen's order: runs of LOOP_MIN or more same-kind primitives first (as loops), then the rest."""
+    from .codegen import LOOP_MIN
+    runs: dict[str, list[FlatNode]] = {}
+    for k in kids:
+        if k.category == PRIMITIVE:
+            runs.setdefault(k.spec.name, []).append(k)
+    grouped = [m for members in runs.values() if len(members) >= LOOP_MIN for m in members]
+    ids = {m.index for m in grouped}
+    return grouped, [k for k in kids if k.index not in ids]
+
+
+def _union_like(kids: list[FlatNode], p: np.ndarray, inflation, bounds: bool) -> np.ndarray:
+    if not bounds:
+        return _union([evaluate_node(c, p, inflation, bounds) for c in kids])
+    grouped, rest = _ordered_union_like(kids)
+    acc = np.full(len(p), np.inf)
+    for k in grouped:
+        test = box_distance(p, k.bound) < acc if k.bound is not None else np.ones(len(p), bool)
+        acc = np.where(test, np.minimum(acc, evaluate_node(k, p, inflation, bounds)), acc)
+    for i, k in enumerate(rest):
+        d = evaluate_node(k, p, inflation, bounds)
+        if k.bound is None or (i == 0 and not grouped):
+            acc = np.minimum(acc, d)
+            continue
+        bd = box_distance(p, k.bound)
+        acc = np.minimum(acc, np.where(bd < acc, d, bd))
+    return acc
 
 
 def _union(ds):
@@ -34,7 +73,8 @@ def _union(ds):
     return out
 
 
-def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | None = None) -> np.ndarray:
+def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | None = None,
+                  bounds: bool = True) -> np.ndarray:
     a = fn.node.param_dict
     cat = fn.category
     live = fn.live_children
@@ -45,25 +85,49 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
             return fn.spec.reference(q / s, **a) * (fn.dist_factor * s)
         return fn.spec.reference(q, **a) * fn.dist_factor
     if cat == COMBINE:
-        ds = [evaluate_node(c, p, inflation) for c in live]
+        if bounds and fn.spec.name in ("subtraction", "smooth_subtraction") and len(live) > 1:
+            out = evaluate_node(live[0], p, inflation, bounds)
+            widen = float(a.get("k", 0.0)) if fn.spec.name == "smooth_subtraction" else 0.0
+            for c in live[1:]:
+                cut = fn.spec.reference(out, evaluate_node(c, p, inflation, bounds), **a)
+                out = np.where(box_distance(p, c.bound) - widen < -out, cut, out) if c.bound is not None else cut
+            return out
+        if fn.spec.name == "union":
+            return _union_like(live, p, inflation, bounds)
+        ds = [evaluate_node(c, p, inflation, bounds) for c in live]
         out = ds[0]
         for d in ds[1:]:
             out = fn.spec.reference(out, d, **a)
         return out
     if cat == DOMAIN:
         local = transform_points(fn.inv_composite, p)
-        q = fn.spec.reference(local, **a)
-        d = _union([evaluate_node(c, q, inflation) for c in live]) * fn.dist_factor
+        if any(fn.reach):
+            d = _repeat_with_reach(fn, local, a, inflation, bounds) * fn.dist_factor
+        else:
+            q = fn.spec.reference(local, **a)
+            d = _union_like(live, q, inflation, bounds) * fn.dist_factor
         if fn.warp_values is not None:
             d = op_warp_bound(d, local[:, list(fn.spec.warp_axes)], fn.warp_values)
         return d
     if cat == MODIFIER:
         if fn.spec.has_space:
             q = transform_points(fn.inv_composite, p)
-            d = _union([evaluate_node(c, q, inflation) for c in live])
+            d = _union_like(live, q, inflation, bounds)
             return fn.spec.reference(d, q, **a) * fn.dist_factor
-        return fn.spec.reference(_union([evaluate_node(c, p, inflation) for c in live]), **a)
+        return fn.spec.reference(_union_like(live, p, inflation, bounds), **a)
     raise AssertionError(cat)
+
+
+def _repeat_with_reach(fn: FlatNode, local: np.ndarray, a: dict, inflation, bounds: bool = True) -> np.ndarray:
+    from .kinds.operators import op_repeat_cell
+    kx, ky, kz = fn.reach
+    best = np.full(len(local), np.inf)
+    for ox in range(-kx, kx + 1):
+        for oy in range(-ky, ky + 1):
+            for oz in range(-kz, kz + 1):
+                q = op_repeat_cell(local, a["spacing"], a["count"], (ox, oy, oz))
+                best = np.minimum(best, _union_like(fn.live_children, q, inflation, bounds))
+    return np.minimum(best, fn.cell_bound)
 
 
 def primitive_values(flat: FlatScene, point) -> dict[int, float]:

@@ -33,7 +33,8 @@ class Config:
     """One benchmarked configuration: a label, the method and its settings."""
     label: str
     settings: TraceSettings
-    group: str = "method"          # method, ablation, sweep
+    group: str = "method"          # method (everywhere), variant and ablation (first spp), sweep (first spp
+                                   # and shadow setting)
     note: str = ""
 
     @property
@@ -107,6 +108,9 @@ def timed_render(renderer: Renderer, scene, settings: TraceSettings, size, repea
     frame.stats["frame_ms_runs"] = times
     frame.stats["frame_ms"] = statistics.median(times)
     frame.stats["compile_ms"] = compile_ms
+    # one more render of the instrumented build (not timed): primitive evaluations per pixel
+    counted = renderer.render(scene, settings.with_(count_primitives=True), size=size, inputs=inputs)
+    frame.stats["primitive_evaluations"] = counted.stats["primitive_evaluations"]
     frame.stats["compiles"] = program_compiles() - compiles
     return frame
 
@@ -128,6 +132,8 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
         "ssim": m["ssim"], "flip": m["flip"], "missed_pixels": m["missed_pixels"],
         "missed_fraction": m["missed_fraction"], "depth_max_rel": m["depth_max_rel"],
         "step_limit_samples": st["step_limit_samples"], "nan_pixels": st["nan_pixels"],
+        "primitive_per_pixel": st["primitive_evaluations"]["per_pixel"] if "primitive_evaluations" in st else None,
+        "untraced_fraction": st.get("untraced_fraction", 0.0), "bounds": st.get("bounds", True),
         "settings": cfg.settings.to_dict(),
     }
 
@@ -135,7 +141,8 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
 def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), shadow_modes=(False, True),
         repeats: int = 3, warmup: int = 1, renderer: Renderer | None = None,
         on_frame: Callable | None = None, progress: Progress | None = None) -> list[dict]:
-    """Rows of results; `on_frame(scene, config, frame, ref)` sees every frame (images, maps)."""
+    """Rows of results; `on_frame(scene, config, frame, ref, spp, shadows)` sees every frame.
+    Sweep configurations run at the first spp and shadow setting only."""
     renderer = renderer or Renderer()
     rows = []
     for scene_name in scenes:
@@ -153,6 +160,10 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                 for cfg in configs:
                     if cfg.label == "sphere":
                         continue
+                    if cfg.group in ("variant", "ablation") and spp != spps[0]:
+                        continue
+                    if cfg.group == "sweep" and (spp != spps[0] or shadows != shadow_modes[0]):
+                        continue
                     extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
                     frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
                     rows.append(_row(scene_name, base, cfg, frame, ref, spp, shadows))
@@ -164,8 +175,10 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
 
 
 def count_frames(configs, scenes, spps, shadow_modes) -> int:
-    n = sum(1 for c in configs if c.label != "sphere") + 1
-    return n * len(scenes) * len(spps) * len(shadow_modes)
+    n = sum(1 for c in configs if c.label != "sphere" and c.group == "method") + 1
+    first_spp = sum(1 for c in configs if c.group in ("variant", "ablation"))
+    sweeps = sum(1 for c in configs if c.group == "sweep")
+    return len(scenes) * (n * len(spps) * len(shadow_modes) + first_spp * len(shadow_modes) + sweeps)
 
 
 def save_json(rows: list[dict], path: Path, meta: dict) -> None:
@@ -210,4 +223,50 @@ def parse_config(spec: str) -> Config:
         except ValueError:
             raise SDFError(f"--methods {spec}: {key} must be a {t}, got '{raw}'") from None
         changes[key] = value
-    return Config(spec, cfg.settings.with_(**changes), "sweep" if name != "sphere" else "method")
+    return Config(spec, cfg.settings.with_(**changes), "variant")
+
+
+def sweep_configs() -> list[Config]:
+    """Parameter sweeps: skipping's scale factor and epsilon (paper mode) and low-res factor,
+    enhanced's omega, auto-relaxation's b."""
+    skipping = method_defaults("skipping")
+    paper = skipping.with_(head_start="paper")
+    out = [Config(f"skipping:lowres_factor={f}", skipping.with_(lowres_factor=f), "sweep") for f in (2, 8)]
+    out += [Config(f"skipping:head_start=paper,scale_factor={s}", paper.with_(scale_factor=s), "sweep")
+            for s in (1.0, 1.02, 1.1)]
+    out += [Config(f"skipping:head_start=paper,early_eps={e}", paper.with_(early_eps=e), "sweep")
+            for e in (0.01, 0.2)]
+    out += [Config(f"enhanced:omega={w}", method_defaults("enhanced").with_(omega=w), "sweep") for w in (1.2, 1.8)]
+    out += [Config(f"relaxed:relax_b={b}", method_defaults("relaxed").with_(relax_b=b), "sweep") for b in (0.1, 0.6)]
+    return out
+
+
+class FigureCollector:
+    """Keeps, per scene, the step-count image and FLIP map of each method (spp 1, no shadows)."""
+
+    def __init__(self, spp: int = 1, shadows: bool = False):
+        self.spp, self.shadows = spp, shadows
+        self.steps: dict[str, dict] = {}
+        self.flips: dict[str, dict] = {}
+
+    def __call__(self, scene_name, cfg: Config, frame, ref, spp, shadows):
+        if spp != self.spp or shadows != self.shadows or cfg.group == "sweep":
+            return
+        self.steps.setdefault(scene_name, {})[cfg.label] = frame.steps / max(spp, 1)
+        if cfg.label != "sphere":
+            a, b = metrics.display(ref.rgba), metrics.display(frame.rgba)
+            img = metrics.flip_error_image(np.ascontiguousarray(a[::-1]), np.ascontiguousarray(b[::-1]))
+            self.flips.setdefault(scene_name, {})[cfg.label] = (img, metrics.flip(a, b))
+
+    def write(self, out: Path) -> list[Path]:
+        from . import plots
+        written = []
+        for scene, images in self.steps.items():
+            p = out / f"steps_{scene}.png"
+            plots.heat_maps(images, p, f"{scene}: primary-ray SDF evaluations per pixel")
+            written.append(p)
+        for scene, maps in self.flips.items():
+            p = out / f"flip_{scene}.png"
+            plots.flip_maps(maps, p, f"{scene}: FLIP error against sphere tracing")
+            written.append(p)
+        return written

@@ -30,7 +30,8 @@ def _title(scene: str) -> str:
 def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) -> str:
     """One row per scene and configuration: time, evaluations, their ratios to sphere, errors."""
     header = ["scene", "method", "frame ms", "time vs sphere", "evals / px (pre + primary + shadow)",
-              "fewer evals than sphere", "PSNR dB", "SSIM", "FLIP", "missed px"]
+              "fewer evals than sphere", "primitive evals / px", "untraced px", "PSNR dB", "SSIM", "FLIP",
+              "missed px"]
     body = []
     for r in rows:
         if r["spp"] != spp or r["shadows"] != shadows or (labels and r["label"] not in labels):
@@ -42,6 +43,8 @@ def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) 
             f"{r['steps_per_pixel']:.1f} ({r['prepass_per_pixel']:.1f} + {r['primary_per_pixel']:.1f} + "
             f"{r['shadow_per_pixel']:.1f})",
             f"{g['steps_per_pixel'] / r['steps_per_pixel']:.2f}x" if g else "",
+            f"{r['primitive_per_pixel']:.0f}" if r.get("primitive_per_pixel") is not None else "-",
+            f"{100 * r.get('untraced_fraction', 0.0):.1f} %",
             _psnr(r), f"{r['ssim']:.5f}", f"{r['flip']:.5f}",
             f"{r['missed_pixels']} ({100 * r['missed_fraction']:.4f} %)"])
     return markdown_table(header, body)

@@ -42,7 +42,7 @@ def main_pass(trace="trace/sphere.glsl", start: str = "start/camera.glsl", input
     trace_of = trace if callable(trace) else (lambda s: trace)
     return Pass(
         name="main", fragment="passes/main.frag", inputs=tuple(inputs),
-        outputs=(Output("color", 4), Output("aux", 4)),
+        outputs=(Output("color", 4), Output("aux", 4), Output("counts", 4)),
         defines=lambda s, d: {"VALIDATE_START": 0, **defines(s, d)},
         aliases=lambda s: {"trace/method.glsl": trace_of(s), "start/method.glsl": start},
         uniforms=lambda s, info: {**_trace_uniforms(s), **uniforms(s, info)},
@@ -120,7 +120,8 @@ def _skipping() -> Method:
                   "low-res pre-pass head start (inflated SDFs + early termination, or a cone test), then "
                   "sphere tracing at full resolution",
                   extras={"prepare": inflation,
-                          "prepass_step_outputs": (("prepass_steps", 0), ("prepass_steps", 1))}).check()
+                          "prepass_step_outputs": (("prepass_steps", 0), ("prepass_steps", 1)),
+                          "prepass_primitive_outputs": (("prepass_steps", 2),)}).check()
 
 
 # ---- baselines ------------------------------------------------------------------------
@@ -166,13 +167,15 @@ def _ipr() -> Method:
     main = Pass(
         name="main", fragment="passes/main.frag",
         inputs=tuple((f"ipr_level_{lv}", "uPyramid") for lv in range(max_levels)),
-        outputs=(Output("color", 4), Output("aux", 4)),
+        outputs=(Output("color", 4), Output("aux", 4), Output("counts", 4)),
         defines=lambda s, d: {"VALIDATE_START": int(s.validate_start)},
         aliases=lambda s: {"trace/method.glsl": "trace/sphere.glsl", "start/method.glsl": "start/ipr.glsl"},
         uniforms=lambda s, info: {**_trace_uniforms(s), "uFinestFactor": ipr_factors(s)[-1]},
         input_filter=lambda s, name: name == f"ipr_level_{s.ipr_levels - 1}")
     return Method("ipr", (*passes, main), "inverted pyramid: cone-marched levels 1/16 .. 1/2, then full res",
-                  extras={"prepass_step_outputs": tuple((f"ipr_level_{lv}", 2) for lv in range(max_levels))}).check()
+                  extras={"prepass_step_outputs": tuple((f"ipr_level_{lv}", 2) for lv in range(max_levels)),
+                          "prepass_primitive_outputs": tuple((f"ipr_level_{lv}", 3) for lv in range(max_levels))}
+                  ).check()
 
 
 def _oracle() -> Method:

@@ -103,7 +103,8 @@ class Renderer:
 
     def _program(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> _Program:
         global _PROGRAM_COMPILES
-        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), **p.defines(settings, gen.defines)}
+        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
+                   **p.defines(settings, gen.defines)}
         aliases = p.aliases(settings)
         key = (p.fragment, tuple(sorted(defines.items())), tuple(sorted(aliases.items())), p.map_variants,
                gen.topology)
@@ -180,7 +181,7 @@ class Renderer:
         width, height = size or scene.render.size
         if width < 1 or height < 1:
             raise RenderError(f"frame size {width}x{height} is empty")
-        gen = codegen.generate(scene)
+        gen = codegen.generate(scene, bounds=settings.bounds)
         prep = method.extras.get("prepare")
         inflation = prep(scene, gen, settings) if prep else None
         data = gen.pack(scene, inflation)
@@ -286,7 +287,7 @@ class Renderer:
         gen = codegen.generate(scene)
         probe = Pass(name="probe", fragment="passes/probe.frag", inputs=("points",),
                      outputs=(Output("value", 4),), map_variants=codegen.MAP_VARIANTS)
-        prog = self._program(probe, TraceSettings(), gen)
+        prog = self._program(probe, TraceSettings(), gen)   # (the probe evaluates the bounded map())
         self._upload(gen.pack(scene, inflation), self.ubo_texels(gen))
         points_tex = self.ctx.texture((width, rows), 4, buf.tobytes(), dtype="f4")
         try:
@@ -307,6 +308,7 @@ class Renderer:
                     compiles, gen) -> Frame:
         color = self._read(textures["color"])
         aux = self._read(textures["aux"])
+        counts = self._read(textures["counts"])
         low: dict[str, np.ndarray] = {}
         prepass_steps = 0.0
         for p in passes:
@@ -320,6 +322,8 @@ class Renderer:
             if tex_name in low:
                 prepass_parts.append(float(low[tex_name][..., channel].astype(np.float64).sum()))
         prepass_steps = float(sum(prepass_parts))
+        prepass_prims = sum(float(low[t][..., ch].astype(np.float64).sum())
+                            for t, ch in method.extras.get("prepass_primitive_outputs", ()) if t in low)
         primary = float(aux[..., 1].astype(np.float64).sum())
         shadow = float(aux[..., 2].astype(np.float64).sum())
         total = prepass_steps + primary + shadow
@@ -342,11 +346,18 @@ class Renderer:
             "compile_ms": round(compile_ms, 3),
             "pass_ms": {k: round(v, 3) for k, v in pass_ms.items()},
             "step_limit_samples": int(aux[..., 3].sum()),
+            "untraced_samples": int(counts[..., 1].sum()),
+            "untraced_fraction": float(counts[..., 1].sum()) / (pixels * scene.render.spp),
+            "bounds": bool(s.bounds),
             "nan_pixels": int(np.count_nonzero(~np.isfinite(rgba).all(axis=-1))),
             "node_count": len(gen.flat.nodes),
             "topology": gen.topology,
             "settings": s.to_dict(),
             "shadows": bool(gen.defines["SHADOWS"]),
         }
+        if s.count_primitives:
+            full = float(counts[..., 0].astype(np.float64).sum())
+            stats["primitive_evaluations"] = {"prepass": prepass_prims, "full": full, "total": prepass_prims + full,
+                                              "per_pixel": (prepass_prims + full) / pixels}
         return Frame(rgba=rgba, depth=aux[..., 0].copy(), steps=aux[..., 1].copy(),
                      shadow_steps=aux[..., 2].copy(), step_limit=aux[..., 3].copy(), stats=stats, low=low)

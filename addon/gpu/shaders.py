@@ -6,13 +6,15 @@ include "trace/method.glsl" and get the method's own file.
 """
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..core.errors import ShaderCompileError
 
-SHADER_DIR = Path(__file__).resolve().parents[2] / "shaders"
+# FAST_SDF_SHADER_DIR points the loader at another copy of shaders/ (shader development)
+SHADER_DIR = Path(os.environ.get("FAST_SDF_SHADER_DIR") or Path(__file__).resolve().parents[2] / "shaders")
 VERSION_LINE = "#version 410 core"
 MAX_INCLUDE_DEPTH = 8
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
@@ -97,6 +99,8 @@ def map_errors(log: str, source: ShaderSource, stage: str) -> tuple[str, list[st
                 break
     if not out:
         out = [f"{stage}: {line.strip()}" for line in log.splitlines() if line.strip()][:5]
+    # errors before warnings: the first line must say why the compile failed
+    out.sort(key=lambda line: 0 if "error" in line.lower() else 1)
     return out[0] if out else f"{stage}: compile failed", out
 
 

@@ -3,7 +3,7 @@
 // are injected as defines by addon/core/codegen.py, the one place that defines them.
 
 uniform int uZero;         // always 0: keeps loops around map() from being unrolled
-vec2 gPixel;               // the full-resolution pixel being shaded (passes that have one)
+vec2 gPixel = vec2(0.0);   // the full-resolution pixel being shaded (passes that have one)
 
 // Scene data: a uniform block when it fits the driver's limit (DATA_UBO texels), else a
 // float texture. The renderer picks; fetches from the block are the cheaper of the two.

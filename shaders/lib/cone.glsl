@@ -22,7 +22,8 @@ float coneMarch(Ray r, float t, inout float side, float coneTan, float coneRadiu
         float gap = d - coneRadiusAt(t, coneTan, coneRadius);
         if (gap < eps * footprint(r, t)) { escaped = false; break; }
         t += gap / (1.0 + grow);
-        if (t >= r.tmax) { t = r.tmax; break; }
+        float far = r.tmax * (1.0 + 2.0 * grow);      // the texel's rays end no later than this
+        if (t >= far) { t = far; break; }
     }
     return t;
 }

@@ -42,5 +42,9 @@ void main() {
 #endif
     bool escaped;
     t = coneMarch(r, t, side, halfDiagonal, halfDiagonal, uConeEps, uPreMaxSteps, steps, escaped);
+#if COUNT_PRIMITIVES
+    outLevel = vec4(t, side, steps, gPrimEvals);
+#else
     outLevel = vec4(t, side, steps, 0.0);
+#endif
 }

@@ -17,6 +17,7 @@ uniform float uHitEpsShade;    // fraction of the footprint used for normals and
 
 layout(location = 0) out vec4 outColor;   // linear rgb, alpha
 layout(location = 1) out vec4 outAux;     // depth (1e10: no hit), primary steps, shadow steps, step-limit samples
+layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMITIVES builds), samples not traced
 
 void main() {
     vec2 pixel = floor(gl_FragCoord.xy);
@@ -26,6 +27,7 @@ void main() {
     float primarySteps = 0.0;
     float shadowSteps = 0.0;
     float limited = 0.0;
+    float untraced = 0.0;
     for (int sy = 0; sy < uSppSide; sy++) {
         for (int sx = 0; sx < uSppSide; sx++) {
             vec2 sub = (vec2(float(sx), float(sy)) + 0.5) / float(uSppSide);
@@ -33,6 +35,7 @@ void main() {
             Start st = startT(r, pixel);
             Trace tr = traceRay(r, st.t, st.side, VALIDATE_START);
             primarySteps += tr.steps;
+            if (tr.steps == 0.0) untraced += 1.0;
             if (tr.status == 2) limited += 1.0;
             vec3 c = uWorldColor;
             if (tr.status != 0) {
@@ -56,4 +59,9 @@ void main() {
     }
     outColor = vec4(acc / float(uSppSide * uSppSide), 1.0);
     outAux = vec4(zmin, primarySteps, shadowSteps, limited);
+#if COUNT_PRIMITIVES
+    outCounts = vec4(gPrimEvals, untraced, 0.0, 0.0);
+#else
+    outCounts = vec4(0.0, untraced, 0.0, 0.0);
+#endif
 }

@@ -31,7 +31,7 @@ uniform float uConeEps;             // stop when the cone is this many full-res 
 uniform float uHitEps;              // the full pass's threshold (used when early termination is off)
 
 layout(location = 0) out vec4 outHead;    // head start t, converged t (shadows), side, shadow-origin lift
-layout(location = 1) out vec4 outSteps;   // primary evaluations, shadow evaluations
+layout(location = 1) out vec4 outSteps;   // primary evaluations, shadow evaluations, primitive evaluations
 #if PREPASS_SHADOW_LIGHTS > 0
 layout(location = 2) out vec4 outShadow0;
 #endif
@@ -62,7 +62,7 @@ void main() {
                   : (uEarlyEpsFootprint > 0.0) ? uEarlyEpsFootprint * lowFootprint(r, t) : uEarlyEps;
         if (d < eps) { escaped = false; break; }
         t += d;
-        if (t >= r.tmax) { t = r.tmax; break; }
+        if (t >= r.tmax) { t = 0.999 * r.tmax; break; }   // not a proof: let the full pass look
     }
 #else
     side = 0.0;
@@ -104,5 +104,9 @@ void main() {
     outShadow3 = sh[3];
 #endif
     outHead = vec4(head, tsurf, side, liftOut);
+#if COUNT_PRIMITIVES
+    outSteps = vec4(steps, shadowSteps, gPrimEvals, 0.0);
+#else
     outSteps = vec4(steps, shadowSteps, 0.0, 0.0);
+#endif
 }

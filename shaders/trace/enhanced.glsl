@@ -11,6 +11,7 @@ uniform int uProjectHits;
 uniform float uOmega;
 
 Trace traceRay(Ray r, float t0, float side, int validate) {
+    if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
     float omega = uOmega;
     float t = t0;
     float steps = 0.0;

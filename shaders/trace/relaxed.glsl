@@ -14,6 +14,7 @@ uniform float uRelaxB;
 uniform float uOmegaMax;
 
 Trace traceRay(Ray r, float t0, float side, int validate) {
+    if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
     float t = t0;
     float steps = 1.0;
     float d = map(r.ro + t * r.rd);

@@ -177,8 +177,8 @@ def test_failed_shader_reports_file_line_and_keeps_the_last_preview(bpy_mod, fre
     from addon.core import codegen
     real = codegen.generate
 
-    def broken(scene):
-        g = real(scene)
+    def broken(scene, **kw):
+        g = real(scene, **kw)
         g.functions["map"] = g.functions["map"].replace("return", "return undefined_name +", 1)
         g.topology += "-broken"
         return g
@@ -263,3 +263,46 @@ def test_live_preview_worker_thread_quick_then_full_and_no_compile_on_move(bpy_m
         preview.show_frame = real_show
         live.stop()
         scene.sdf_preview.live = False
+
+
+def test_500_preview_refreshes_leave_gl_objects_and_memory_flat(bpy_mod, fresh):
+    from addon.blender import preview
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod, 8, 6)
+    sphere = bpy_mod.data.objects["Sphere"]
+
+    def rss():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4
+    for i in range(50):
+        sphere.location.x = 0.01 * i
+        bpy_mod.ops.sdf.preview_refresh()
+    objects, before = preview._renderer().gl_object_count(), rss()
+    compiles = _stats(bpy_mod)["program_compiles"]
+    for i in range(500):
+        sphere.location.x = 0.01 * (i % 50)
+        bpy_mod.ops.sdf.preview_refresh()
+    assert preview._renderer().gl_object_count() == objects
+    assert _stats(bpy_mod)["program_compiles"] == compiles
+    assert rss() - before < 16 * 1024, "more than 16 MiB grew over 500 refreshes"
+
+
+def test_bad_inputs_in_blender_report_and_lose_nothing(bpy_mod, fresh, tmp_path):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "sponza.json"))
+    _small(bpy_mod, 16, 9)
+    before = sorted(o.name for o in bpy_mod.data.objects)
+    with pytest.raises(RuntimeError, match="not found"):
+        bpy_mod.ops.sdf.load_preset(filepath=str(tmp_path / "missing.json"))
+    for name in ("truncated.json", "out_of_range.json", "nonfinite.json", "unknown_param.json"):
+        with pytest.raises(RuntimeError):
+            bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "tests" / "fixtures" / "bad_presets" / name))
+    assert sorted(o.name for o in bpy_mod.data.objects) == before
+    keep = tmp_path / "keep.exr"
+    keep.write_bytes(b"old")
+    with pytest.raises(RuntimeError, match="does not exist"):
+        bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "no_dir" / "x.exr"))
+    with pytest.raises(RuntimeError, match="cannot write"):
+        bpy_mod.ops.sdf.export_render(filepath="/proc/self/x.exr")
+    assert keep.read_bytes() == b"old"
+    with pytest.raises(RuntimeError):
+        bpy_mod.ops.sdf.save_preset(filepath=str(tmp_path / "no_dir" / "p.json"))

@@ -177,3 +177,23 @@ def test_preview_command_uses_the_operators_headless(cli, tmp_path):
     assert read_image(out)["rgb"].shape == (24, 40, 3)
     bad = cli("preview", "--preset", "tests/fixtures/bad_presets/unknown_kind.json", "--out", out)
     assert bad.returncode == 2 and "unknown kind 'blob'" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+def test_a_shader_that_fails_to_compile_is_one_line_with_file_and_line(cli, tmp_path):
+    import shutil
+    shaders = tmp_path / "shaders"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "shaders", shaders)
+    lib = shaders / "lib" / "shading.glsl"
+    lines = lib.read_text().splitlines()
+    line_no = next(i for i, ln in enumerate(lines, 1) if "vec3 shade(" in ln) + 2
+    lines.insert(line_no - 1, "    float broken = undefined_symbol;")
+    lib.write_text("\n".join(lines) + "\n")
+    import subprocess
+    import sys
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root), FAST_SDF_SHADER_DIR=str(shaders))
+    r = subprocess.run([sys.executable, "-m", "addon", "render", "--preset", "primitives", "--no-blender", "--size",
+                        "8x8", "--out", str(tmp_path / "x.png")], cwd=root, env=env, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert f"shaders/lib/shading.glsl:{line_no}:" in r.stderr and "undefined_symbol" in r.stderr
+    assert not (tmp_path / "x.png").exists()

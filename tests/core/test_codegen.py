@@ -17,7 +17,7 @@ def test_map_holds_exactly_the_kinds_used():
     gen = codegen.generate(_scene())
     src = gen.functions["map"]
     called = set(re.findall(r"\b(sd\w+|op\w+)\(", src))
-    assert called == {"sdSphere", "sdBox", "opUnion"}
+    assert called == {"sdSphere", "sdBox"}             # the union folds with min() and bound tests
     assert gen.kinds_used == ("box", "sphere", "union")
 
 

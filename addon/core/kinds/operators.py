@@ -41,6 +41,20 @@ def op_repeat(p, spacing, count):
     return p - ss * ids * on
 
 
+def op_repeat_cell(p, spacing, count, offset):
+    """Numpy twin of opRepeatCell (shaders/lib/repeat.glsl): the frame of a neighbouring cell."""
+    s = np.asarray(spacing, dtype=np.float64)
+    n = np.asarray(count, dtype=np.float64)
+    on = (s > 1e-30).astype(np.float64)
+    ss = np.where(on > 0, s, 1.0)
+    h = 0.5 * (n - 1.0)
+    off = np.asarray(offset, dtype=np.float64)
+    id_endless = np.round(p / ss) + off
+    id_limited = np.clip(np.round(p / ss + h) + off, 0.0, np.maximum(n - 1.0, 0.0)) - h
+    ids = np.where(n >= 0.5, id_limited, id_endless)
+    return p - ss * ids * on
+
+
 def op_mirror(p, axes):
     ax = np.asarray(axes, dtype=bool)
     return np.where(ax, np.abs(p), p)
@@ -229,7 +243,10 @@ _domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axi
          Param("count", "ivec3", (0, 0, 0), 0, 1_000_000, "", "cells per axis; 0 means endless")],
         "opRepeat({p}, {spacing}, {count})",
         lambda p, spacing, count: op_repeat(p, spacing, count), _bound_repeat,
-        exact=False, weakness="exact only while the operands stay inside their cell",
+        exact=False, weakness="exact for operands mirror-symmetric inside their cell; operands that cross "
+                               "it are seen through up to 3 neighbouring cells per axis (a change of structure) "
+                               "with a bound on the cells beyond; asymmetric operands that fit can be "
+                               "overestimated near the cell walls",
         display=("ARROWS", lambda a: 0.5 * max(max(a["spacing"]), 0.5)))
 
 _domain("mirror", "Mirror", "Mirrors the operands across the local planes x=0, y=0, z=0 that are on.",

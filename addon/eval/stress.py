@@ -1,0 +1,279 @@
+"""The numerical stress suite: where sphere tracing breaks, every method must stay correct.
+
+Each case is a scene built to provoke one pitfall (far away, tiny, grazing, inside, badly
+scaled, deep, many, crossing repetition, extreme blends, overshoot, zero size, range
+ends, steep warps). Every method renders it; against `sphere` on the same frame the case
+reports NaN/Inf pixels, rays that ended at the step limit, the most evaluations any pixel
+took, the depth error and the missed-surface pixels, and whether it passed.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..core import catalog
+from ..core.fileio import atomic_write_text
+from ..core.scene import Camera, Light, Material, RenderSettings, Scene, World, make_node
+from ..gpu.renderer import Renderer
+from ..gpu.settings import ground_truth, method_defaults
+from . import metrics
+from .report import markdown_table
+
+STRESS_METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping")
+SIZE = (128, 72)
+
+
+@dataclass
+class Case:
+    name: str
+    description: str
+    build: Callable[[], Scene]
+    max_missed_fraction: float = 0.002       # against sphere, on the same frame
+    max_step_limit_fraction: float = 0.005
+    min_hit_fraction: float = 0.01           # the case must show something
+    extra: dict = field(default_factory=dict)
+
+
+def _sun():
+    return (Light(type="SUN", rotation_euler=(0.6, 0.2, 0.4), energy=3.0, angle=0.05),)
+
+
+def _scene(objects, camera=None, lights=None, **render) -> Scene:
+    return Scene(name="stress", camera=camera or Camera(location=(0, -6, 1.5), rotation_euler=(1.35, 0, 0)),
+                 lights=_sun() if lights is None else lights, world=World(color=(0.3, 0.4, 0.5)),
+                 render=RenderSettings(resolution=SIZE, **render), objects=tuple(objects))
+
+
+def far_content():
+    cam = Camera(location=(0, 0, 0), rotation_euler=(math.pi / 2, 0, 0), lens=50, clip_start=1.0, clip_end=2e5)
+    objs = [make_node("far ball", "sphere", {"radius": 800.0}, location=(-1500, 5e4, 0)),
+            make_node("farther box", "box", {"size": (3000, 3000, 3000)}, location=(2500, 9e4, 0)),
+            make_node("far torus", "torus", {"major_radius": 1500, "minor_radius": 400}, location=(0, 2e4, -1500),
+                      rotation_euler=(1.2, 0, 0))]
+    return _scene(objs, cam)
+
+
+def tiny_features():
+    cam = Camera(location=(0, -0.01, 0), rotation_euler=(math.pi / 2, 0, 0), lens=50, clip_start=1e-5, clip_end=1.0)
+    objs = [make_node("grain", "sphere", {"radius": 1e-4}, location=(0, 0.002, 0)),
+            make_node("hair", "box_frame", {"size": (1e-3, 1e-3, 1e-3), "thickness": 1e-4}, location=(0.0004, 0.003, 0)),
+            make_node("flake", "cylinder", {"radius": 2e-4, "height": 1e-4}, location=(-0.0004, 0.0025, 0.0002),
+                      rotation_euler=(0.5, 0.2, 0))]
+    return _scene(objs, cam, shadows=False)
+
+
+def grazing_plane():
+    cam = Camera(location=(0, 0, 0.02), rotation_euler=(math.radians(89.5), 0, 0.0), lens=35, clip_end=500.0)
+    objs = [make_node("ground", "plane", material=Material(checker_size=0.5)),
+            make_node("post", "cylinder", {"radius": 0.05, "height": 0.4}, location=(0.2, 3.0, 0.2))]
+    return _scene(objs, cam)
+
+
+def inside_solid():
+    cam = Camera(location=(0, 0, 0), rotation_euler=(1.4, 0, 0.3))
+    objs = [make_node("solid", "sphere", {"radius": 5.0}),
+            make_node("inner box", "box", {"size": (1, 1, 1)}, location=(0, 2, 0))]
+    return _scene(objs, cam)
+
+
+def inside_hollow():
+    cam = Camera(location=(0, 0, 0), rotation_euler=(1.4, 0, 0.3))
+    room = make_node("room", "onion", {"thickness": 0.3}, children=[make_node("shell", "box", {"size": (8, 8, 5)})])
+    objs = [room, make_node("statue", "octahedron", {"radius": 0.5}, location=(0.5, 2.5, -0.5))]
+    lights = (Light(type="POINT", location=(0, 0, 2), energy=800.0, radius=0.1),)
+    return _scene(objs, cam, lights)
+
+
+def nonuniform_scale():
+    objs = [make_node("blade", "box", {"size": (1, 1, 1)}, location=(0, 0, 1), rotation_euler=(0.3, 0.2, 0.4),
+                      scale=(3.0, 0.003, 1.0)),
+            make_node("needle", "sphere", {"radius": 1.0}, location=(1, 1, 1), scale=(0.002, 2.0, 0.002)),
+            make_node("ground", "plane", scale=(1000.0, 1.0, 1.0))]
+    return _scene(objs)
+
+
+def deep_tree(depth: int = 72):
+    node = make_node("leaf", "sphere", {"radius": 0.3}, location=(0, 0, 1))
+    for i in range(depth):
+        kind = ("union", "smooth_union", "intersection")[i % 3]
+        partner = make_node(f"p{i}", "box", {"size": (0.2, 0.2, 0.2)},
+                            location=(0.4 * math.cos(i), 0.4 * math.sin(i), 1 + 0.01 * i))
+        if kind == "intersection":
+            partner = make_node(f"p{i}", "sphere", {"radius": 50.0})
+        node = make_node(f"op{i}", kind, {"k": 0.05} if kind == "smooth_union" else {}, children=[node, partner])
+    return _scene([node])
+
+
+def many_primitives(n: int = 1200):
+    rng = np.random.default_rng(0)
+    kinds = ("sphere", "box", "torus", "capsule")
+    objs = [make_node(f"n{i}", kinds[i % 4], location=tuple(rng.uniform(-4, 4, 3) + (0, 4, 0)),
+                      rotation_euler=tuple(rng.uniform(-1, 1, 3)), scale=(0.15, 0.15, 0.15)) for i in range(n)]
+    return _scene(objs)
+
+
+def repetition_crossing():
+    # the content (1.6 wide) is wider than its cell (1.0): neighbouring cells must be seen
+    rep = make_node("grid", "repeat", {"spacing": (1.0, 1.0, 0.0), "count": (0, 0, 0)}, children=[
+        make_node("bar", "box", {"size": (1.6, 0.2, 0.2)}, rotation_euler=(0, 0, 0.4)),
+        make_node("ball", "sphere", {"radius": 0.45}, location=(0.45, 0.3, 0.2))])
+    return _scene([rep], Camera(location=(0.3, -5, 3), rotation_euler=(0.9, 0, 0.2)))
+
+
+def smooth_extremes():
+    a = make_node("tiny k", "smooth_union", {"k": 1e-6}, location=(-1.2, 0, 1), children=[
+        make_node("a1", "sphere", {"radius": 0.5}), make_node("a2", "box", {"size": (0.8, 0.8, 0.8)}, location=(0.5, 0, 0))])
+    b = make_node("huge k", "smooth_union", {"k": 100.0}, location=(1.2, 0, 1), children=[
+        make_node("b1", "sphere", {"radius": 0.5}), make_node("b2", "sphere", {"radius": 0.3}, location=(0.5, 0, 0.3))])
+    c = make_node("huge cut", "smooth_subtraction", {"k": 50.0}, location=(0, 2, 1), children=[
+        make_node("c1", "box", {"size": (1, 1, 1)}), make_node("c2", "sphere", {"radius": 0.4})])
+    return _scene([a, b, c])
+
+
+def overshoot():
+    # thin plates behind one another at a grazing angle: over-relaxed steps must not skip them
+    plates = [make_node(f"plate{i}", "box", {"size": (4.0, 0.004, 3.0)}, location=(0, 1.0 + 0.25 * i, 1),
+                        rotation_euler=(0, 0, 1.35)) for i in range(6)]
+    return _scene(plates + [make_node("ground", "plane")], Camera(location=(-3, -4, 1.2), rotation_euler=(1.5, 0, -0.9)))
+
+
+def zero_size():
+    objs = [make_node("point", "sphere", {"radius": 0.0}, location=(0, 0, 1)),
+            make_node("flat", "box", {"size": (0.0, 0.0, 0.0)}, location=(1, 0, 1)),
+            make_node("no torus", "torus", {"major_radius": 0.0, "minor_radius": 0.0}, location=(-1, 0, 1)),
+            make_node("null scale", "box", location=(0, 1, 1), scale=(0.0, 1.0, 1.0)),
+            make_node("ground", "plane")]
+    return _scene(objs)
+
+
+def parameter_extremes():
+    objs = [make_node("ground", "plane")]
+    for i, k in enumerate(catalog.kinds(catalog.PRIMITIVE)):
+        if k.name in ("plane", "terrain"):
+            continue
+        for j, end in enumerate(("min", "max")):
+            params = {}
+            for p in k.params:
+                lo = p.min if p.min is not None else p.default
+                hi = p.max if p.max is not None else p.default
+                v = lo if end == "min" else hi
+                if p.is_vector:
+                    v = tuple(v for _ in range(3)) if not isinstance(p.default[0], bool) else p.default
+                params[p.name] = v if not isinstance(p.default, bool) else p.default
+            # range ends are huge (1e4 m): scale each node down so they stay in the frame
+            objs.append(make_node(f"{k.name}_{end}", k.name, params, location=(i * 0.6 - 6, 4 + 3 * j, 1),
+                                  scale=(1e-4,) * 3 if end == "max" else (1, 1, 1)))
+    return _scene(objs, Camera(location=(0, -8, 4), rotation_euler=(1.2, 0, 0), lens=20))
+
+
+def steep_warps():
+    tw = make_node("twisted", "twist", {"rate": 6.0}, location=(-1, 0, 1), children=[
+        make_node("t bar", "box", {"size": (0.6, 0.6, 2.0)})])
+    bd = make_node("bent", "bend", {"rate": 2.5}, location=(1, 0, 1), children=[
+        make_node("b bar", "box", {"size": (2.0, 0.3, 0.3)})])
+    fl = make_node("fluted", "flutes", {"count": 64, "depth": 0.1, "radius": 0.4}, location=(0, 1.5, 1), children=[
+        make_node("column", "cylinder", {"radius": 0.4, "height": 2})])
+    tr = make_node("terrain", "terrain", {"amplitude": 3.0, "frequency": 0.5, "octaves": 6, "seed": 3},
+                   location=(0, 0, -3))
+    return _scene([tw, bd, fl, tr])
+
+
+CASES = [
+    Case("far_content", "content 2e4 to 9e4 m from the camera", far_content),
+    Case("tiny_features", "features of 1e-4 m, 2 mm from the camera", tiny_features),
+    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane, max_missed_fraction=0.01),
+    Case("inside_solid", "the camera inside a solid sphere", inside_solid),
+    Case("inside_hollow", "the camera inside a hollow room (onion)", inside_hollow),
+    Case("nonuniform_scale", "scales of 1000:1 (and 1:500)", nonuniform_scale),
+    Case("deep_tree", "an operator tree 72 levels deep", deep_tree),
+    Case("many_primitives", "1200 primitives in one scene", many_primitives),
+    Case("repetition_crossing", "endless repetition whose content crosses its cell", repetition_crossing),
+    Case("smooth_extremes", "smooth blends with k = 1e-6 and k = 100", smooth_extremes),
+    Case("overshoot", "thin plates behind one another, seen at a grazing angle", overshoot),
+    Case("zero_size", "primitives of zero size and a zero scale", zero_size, min_hit_fraction=0.0),
+    Case("parameter_extremes", "every primitive with its parameters at the ends of their ranges", parameter_extremes),
+    Case("steep_warps", "twist, bend, 64 flutes and a steep terrain (step factors far below 1)", steep_warps,
+         max_step_limit_fraction=0.02),
+]
+
+
+def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) -> dict:
+    scene = case.build()
+    ref = renderer.render(scene, ground_truth(), size=size)
+    px = size[0] * size[1]
+    out = {"name": case.name, "description": case.description, "methods": {}, "node_count": scene.node_count}
+    passed = True
+    nan_total = 0
+    for m in methods:
+        frame = ref if m == "sphere" else renderer.render(scene, method_defaults(m), size=size)
+        nonfinite = int(np.count_nonzero(~np.isfinite(frame.rgba).all(axis=-1)) +
+                        np.count_nonzero(~np.isfinite(frame.depth)))
+        limited = float(np.count_nonzero(frame.step_limit)) / px
+        max_evals = float((frame.steps + frame.shadow_steps).max())
+        missed = metrics.missed_surface(ref.depth, frame.depth)
+        depth = metrics.depth_error(ref.depth, frame.depth)
+        ok = (nonfinite == 0 and limited <= case.max_step_limit_fraction
+              and missed.mean() <= case.max_missed_fraction)
+        if m == "sphere":
+            ok = ok and frame.hit.mean() >= case.min_hit_fraction
+        out["methods"][m] = {"nan_pixels": nonfinite, "step_limit_fraction": limited, "max_evaluations": max_evals,
+                             "missed_pixels": int(missed.sum()), "missed_fraction": float(missed.mean()),
+                             "depth_max_rel": depth["max_rel"], "hit_fraction": float(frame.hit.mean()),
+                             "steps_per_pixel": frame.stats["steps_per_pixel"], "passed": bool(ok)}
+        passed &= ok
+        nan_total += nonfinite
+    out["passed"] = bool(passed)
+    out["nan_pixels"] = nan_total
+    return out
+
+
+def run(out_dir: Path | None = None, cases=None, progress=lambda s: None) -> dict:
+    renderer = Renderer()
+    results = []
+    for case in cases or CASES:
+        progress(case.name)
+        results.append(run_case(renderer, case))
+    report = {"size": list(SIZE), "methods": list(STRESS_METHODS), "device": renderer.device,
+              "passed": all(c["passed"] for c in results), "cases": results}
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out_dir / "report.json", json.dumps(report, indent=1) + "\n")
+        atomic_write_text(out_dir / "report.md", summary(report) + "\n")
+    return report
+
+
+def summary(report: dict) -> str:
+    header = ["case", "what", "passed"] + [f"{m}: NaN / limit / max evals / missed" for m in report["methods"]]
+    rows = []
+    for c in report["cases"]:
+        cells = [c["name"], c["description"], "yes" if c["passed"] else "**NO**"]
+        for m in report["methods"]:
+            r = c["methods"][m]
+            cells.append(f"{r['nan_pixels']} / {100 * r['step_limit_fraction']:.2f} % / {r['max_evaluations']:.0f} / "
+                         f"{100 * r['missed_fraction']:.2f} %")
+        rows.append(cells)
+    w, h = report["size"]
+    return (f"Stress suite at {w}x{h} on {report['device']}: "
+            f"{sum(c['passed'] for c in report['cases'])} of {len(report['cases'])} cases passed.\n\n"
+            + markdown_table(header, rows))
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("stress", help="the numerical stress suite: every case with every method")
+    p.add_argument("--out", default="out/stress", help="folder for report.json and report.md")
+    p.add_argument("--cases", nargs="+", choices=[c.name for c in CASES], help="only these cases")
+    p.set_defaults(func=_cmd)
+
+
+def _cmd(args) -> int:
+    import sys
+    cases = [c for c in CASES if not args.cases or c.name in args.cases]
+    report = run(Path(args.out), cases, progress=lambda s: print(f"stress: {s} ...", file=sys.stderr))
+    print(summary(report))
+    return 0 if report["passed"] else 1
