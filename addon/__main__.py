@@ -261,6 +261,8 @@ def cmd_bench(args) -> int:
     md.append("## Table 1 (the paper's shape)\n\n" + tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + "\n")
     if args.ablation:
         md.append("## Table 2: ablation (the paper's shape)\n\n" + tables.table2(rows) + "\n")
+    if any(r["label"].endswith(":bounds=true") for r in rows):
+        md.append("## Bounding volumes\n\n" + tables.bounds_table(rows) + "\n")
     if sweep_labels:
         md.append(f"## Parameter sweeps (spp {args.spp[0]}, {'shadows' if shadow_modes[0] else 'no shadows'})\n\n" +
                   tables.summary(rows, args.spp[0], shadow_modes[0], sweep_labels + ["sphere"]) + "\n")
@@ -289,6 +291,9 @@ def cmd_bench(args) -> int:
             if sweep_labels:
                 replace_section(Path(args.readme), "bench-sweeps", tables.summary(
                     rows, args.spp[0], shadow_modes[0], sweep_labels + ["sphere"]))
+            if any(r["label"].endswith(":bounds=true") for r in rows):
+                replace_section(Path(args.readme), "bench-bounds", tables.bounds_table(rows) +
+                                f"\n\n{tables.device_line(rows)} Made by `{command}`.")
             replace_section(Path(args.readme), "bench-figures",
                             "\n\n".join(f"![{p.stem}]({rel}/{p.name})" for p in written))
         except SDFError:

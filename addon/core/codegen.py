@@ -17,31 +17,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
-from .flatten import BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, flatten, pack_nodes
+from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, LOOP_MIN, FlatNode, FlatScene, Group, flatten,
+                      pack_nodes)
 from .lights import pack_lights
 from .scene import Scene
 
-LOOP_MIN = 4
+# a bound is tested before every subtree of at least this many primitives. Measured on
+# llvmpipe (README): 1 gives 3x fewer primitive evaluations on Sponza and Columns, and
+# still costs frame time there, as a masked SIMD branch saves nothing unless all lanes skip
+BOUND_MIN_PRIMITIVES = 1
 MAP_VARIANTS = ("map", "mapMat", "mapPre")
 
 
-@dataclass
-class _Group:
-    """A run of same-kind primitive siblings laid out with a constant stride."""
-    members: list[FlatNode]
-
-    @property
-    def base(self) -> int:
-        return self.members[0].base
-
-    @property
-    def stride(self) -> int:
-        return self.members[0].texel_count
-
-
 class _Emitter:
-    def __init__(self, variant: str, bounds: bool = True):
+    def __init__(self, variant: str, flat: FlatScene, bounds: bool = False):
         self.variant = variant
+        self.flat = flat
         self.bounds = bounds
         self.lines: list[str] = []
         self.n = 0
@@ -100,26 +91,35 @@ def _primitive_value(em: _Emitter, fn: FlatNode, parent_point: str, base_expr: s
     return stmt, d
 
 
-def _emit_group(em: _Emitter, g: _Group, point: str, indent: int, acc: str | None = None) -> str:
-    """A run of same-kind primitives as one loop; with bounds, each member's bound is tested
-    against the running minimum first."""
+def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None = None) -> str:
+    """A run of same-kind primitives as one loop; with bounds, over clusters first, each tested
+    against the running minimum, then over the members of the clusters that may be nearer."""
     own = acc is None
     if own:
         acc = em.var("g")
         em.line(f"{em.vtype} {acc} = {em.empty};", indent)
-    em.line(f"for (int i = 0; i < {len(g.members)}; i++) {{  // {len(g.members)} x {g.members[0].spec.name}",
-            indent)
-    em.line(f"int b = {g.base} + i * {g.stride};", indent + 1)
-    inner = indent + 1
-    if em.bounds:
-        em.line(f"if (boundDistance({point}, b + {g.members[0].texel_count - BOUND_TEXELS}) < {em.dist(acc)}) {{",
-                inner)
-        inner += 1
+    n = len(g.members)
+    kind = g.members[0].spec.name
+    bound_off = g.members[0].texel_count - BOUND_TEXELS
+    clustered = g.clusters > 1         # large groups always run over bounded clusters
+    if clustered:
+        em.line(f"for (int c = 0; c < {g.clusters}; c++) {{  // {n} x {kind} in clusters of {g.cluster_size}",
+                indent)
+        em.line(f"if (boundDistance({point}, {g.cluster_base} + {BOUND_TEXELS} * c) >= {em.dist(acc)}) continue;",
+                indent + 1)
+        em.line(f"for (int i = c * {g.cluster_size}; i < min({n}, (c + 1) * {g.cluster_size}); i++) {{", indent + 1)
+        inner = indent + 2
+    else:
+        em.line(f"for (int i = 0; i < {n}; i++) {{  // {n} x {kind}", indent)
+        inner = indent + 1
+    em.line(f"int b = {g.base} + i * {g.stride};", inner)
+    if clustered or em.bounds:
+        em.line(f"if (boundDistance({point}, b + {bound_off}) >= {em.dist(acc)}) continue;", inner)
     stmt, value = _primitive_value(em, g.members[0], point, "b", "q")
     em.line(stmt, inner)
     em.line("PRIM_COUNT();", inner)
     em.line(f"{acc} = {em.union(acc, value)};", inner)
-    if em.bounds:
+    if clustered:
         em.line("}", indent + 1)
     em.line("}", indent)
     return acc
@@ -130,22 +130,19 @@ def _emit_union_of(em: _Emitter, kids: list[FlatNode], point: str, indent: int, 
     accumulate into one running value, so that bounds can skip what cannot be nearer."""
     if not union_like:
         return [_emit_node(em, k, point, indent) for k in kids]
-    runs: dict[str, list[FlatNode]] = {}
-    for k in kids:
-        if k.category == PRIMITIVE:
-            runs.setdefault(k.spec.name, []).append(k)
-    groups = [_Group(m) for m in runs.values() if len(m) >= LOOP_MIN]
+    groups = [em.flat.groups[k.index] for k in kids if k.index in em.flat.groups]
     grouped = {m.index for g in groups for m in g.members}
     rest = [k for k in kids if k.index not in grouped]
     if not em.bounds:
         values = [_emit_group(em, g, point, indent) for g in groups]
         return values + [_emit_node(em, k, point, indent) for k in rest]
+    # (a group's clusters need the running minimum of its union: with bounds, it is shared)
     acc = em.var("u")
     em.line(f"{em.vtype} {acc} = {em.empty};", indent)
     for g in groups:
         _emit_group(em, g, point, indent, acc)
     for i, k in enumerate(rest):
-        if k.bound is None or (i == 0 and not groups):   # nothing to beat yet: no test
+        if k.bound is None or (i == 0 and not groups) or primitive_count(k) < BOUND_MIN_PRIMITIVES:
             v = _emit_node(em, k, point, indent)
             em.line(f"{acc} = {em.union(acc, v)};", indent)
             continue
@@ -191,6 +188,10 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
             em.line(f"{em.vtype} {acc} = {_emit_node(em, live[0], point, indent)};", indent)
             widen = f" - {params['k']}" if fn.spec.name == "smooth_subtraction" else ""
             for k in live[1:]:
+                if primitive_count(k) < BOUND_MIN_PRIMITIVES:
+                    v = _emit_node(em, k, point, indent)
+                    em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
+                    continue
                 em.line(f"if (boundDistance({point}, {k.bound_texel}){widen} < -{em.dist(acc)}) {{", indent)
                 v = _emit_node(em, k, point, indent + 1)
                 em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent + 1)
@@ -241,6 +242,16 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
     raise AssertionError(cat)
 
 
+def primitive_count(fn: FlatNode) -> int:
+    """Primitives evaluated for one evaluation of the subtree (a repetition's reach multiplies)."""
+    if fn.category == PRIMITIVE:
+        return 1
+    n = sum(primitive_count(c) for c in fn.live_children)
+    if any(fn.reach):
+        n *= (2 * fn.reach[0] + 1) * (2 * fn.reach[1] + 1) * (2 * fn.reach[2] + 1)
+    return n
+
+
 def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, indent: int) -> str:
     """A repetition whose operands cross their cell: the nearest cell and its neighbours out to
     the reach, and the bound on all cells beyond (kept in the node's extra texel)."""
@@ -254,7 +265,8 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     inner = _fold_union(em, _emit_union_of(em, fn.live_children, q, indent + 1, True), indent + 1)
     em.line(f"{acc} = {em.union(acc, inner)};", indent + 1)
     em.line("}", indent)
-    beyond = f"D({fn.extra_texel}).x"
+    # the cells beyond the reach: at least the cell bound away, and inside the repetition's own bound
+    beyond = f"max(D({fn.extra_texel}).x, boundDistance({local}, {fn.extra_texel + 1}))"
     if em.material:
         em.line(f"{acc}.d = min({acc}.d, {beyond});", indent)
     else:
@@ -262,8 +274,8 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     return acc
 
 
-def generate_function(flat: FlatScene, variant: str, bounds: bool = True) -> str:
-    em = _Emitter(variant, bounds)
+def generate_function(flat: FlatScene, variant: str, bounds: bool = False) -> str:
+    em = _Emitter(variant, flat, bounds)
     ret = "SdfM" if em.material else "float"
     live = flat.live_roots
     if live:
@@ -323,8 +335,9 @@ def structure_defines(scene: Scene) -> dict[str, int]:
     }
 
 
-def generate(scene: Scene, bounds: bool = True) -> GeneratedScene:
-    """The scene's GLSL; `bounds` skips subtrees by their bounding volumes (off: every node, always)."""
+def generate(scene: Scene, bounds: bool = False) -> GeneratedScene:
+    """The scene's GLSL; `bounds` also skips subtrees and cutters by their bounding volumes (large
+    groups of same-kind primitives always run over bounded clusters)."""
     flat = flatten(scene)
     libs = ["lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"}
                                         | ({"lib/repeat.glsl"} if any(any(fn.reach) for fn in flat.nodes)

@@ -34,6 +34,7 @@ FRAME_TEXELS = 4          # transform rows + factor texel
 MATERIAL_TEXELS = 2
 BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame)
 UNBOUNDED_HALF = 1e30
+DEGENERATE_SCALE = 1e-12
 LIGHT_TEXELS = 4
 DATA_WIDTH = 1024         # texels per row of the data texture
 
@@ -63,8 +64,15 @@ class FlatNode:
 
     @property
     def is_empty(self) -> bool:
-        """Operators without operands contribute nothing to the field."""
+        """Operators without operands, and nodes scaled to nothing, contribute nothing to the field."""
+        if self.degenerate:
+            return True
         return self.category != PRIMITIVE and not self.live_children
+
+    @property
+    def degenerate(self) -> bool:
+        """A frame whose scale is zero along some axis flattens everything in it to nothing."""
+        return self.composite is not None and min_singular_value(self.composite) < DEGENERATE_SCALE
 
     @property
     def live_children(self) -> list["FlatNode"]:
@@ -75,8 +83,8 @@ class FlatNode:
         n = FRAME_TEXELS if self.spec.has_space else 0
         if self.category == PRIMITIVE:
             n += MATERIAL_TEXELS
-        return (n + param_texel_count(self.spec) + (1 if (self.spec.warp or self.spec.name == "repeat") else 0)
-                + BOUND_TEXELS)
+        extra = 1 if self.spec.warp else (1 + BOUND_TEXELS if self.spec.name == "repeat" else 0)
+        return n + param_texel_count(self.spec) + extra + BOUND_TEXELS
 
     @property
     def bound_texel(self) -> int:
@@ -116,11 +124,35 @@ def param_offset(spec: NodeKind) -> int:
 
 
 @dataclass
+@dataclass
+class Group:
+    """A run of LOOP_MIN or more same-kind primitives under one union-like parent: laid out
+    contiguously in a spatial (Morton) order and evaluated as one loop, in clusters of about
+    sqrt(n) whose bounds (after the members' blocks) let the loop skip whole clusters."""
+    members: list[FlatNode]
+    cluster_size: int
+    cluster_base: int = -1
+
+    @property
+    def base(self) -> int:
+        return self.members[0].base
+
+    @property
+    def stride(self) -> int:
+        return self.members[0].texel_count
+
+    @property
+    def clusters(self) -> int:
+        return -(-len(self.members) // self.cluster_size)
+
+
+@dataclass
 class FlatScene:
     roots: list[FlatNode]
     nodes: list[FlatNode]                 # pre-order
     data_texels: int                      # texels used by nodes (lights follow)
     bound: Aabb | None                    # world bound of everything
+    groups: dict[int, Group] = field(default_factory=dict)   # first member's index -> group
 
     @property
     def live_roots(self) -> list[FlatNode]:
@@ -158,6 +190,29 @@ def flatten(scene: Scene) -> FlatScene:
 # ---- data layout --------------------------------------------------------------------
 
 UNION_LIKE = (DOMAIN, MODIFIER)   # operators whose operands are unioned before they act
+LOOP_MIN = 4                      # same-kind primitive siblings from which a loop is emitted
+CLUSTER_MIN = 32                  # from this many, the loop runs over bounded clusters
+
+
+def _morton_key(fn: FlatNode, lo: np.ndarray, span: np.ndarray) -> int:
+    if fn.bound is None:
+        return -1
+    c = np.clip((0.5 * (fn.bound[0] + fn.bound[1]) - lo) / span, 0.0, 1.0)
+    x, y, z = (int(v * 1023) for v in c)
+    key = 0
+    for bit in range(10):
+        key |= ((x >> bit) & 1) << (3 * bit) | ((y >> bit) & 1) << (3 * bit + 1) | ((z >> bit) & 1) << (3 * bit + 2)
+    return key
+
+
+def spatial_order(members: list[FlatNode]) -> list[FlatNode]:
+    bounded = [m.bound for m in members if m.bound is not None]
+    if not bounded:
+        return members
+    centres = np.array([0.5 * (b[0] + b[1]) for b in bounded])
+    lo, hi = centres.min(axis=0), centres.max(axis=0)
+    span = np.maximum(hi - lo, 1e-12)
+    return sorted(members, key=lambda m: _morton_key(m, lo, span))
 
 
 def _is_union_like(fn: FlatNode | None) -> bool:
@@ -165,8 +220,10 @@ def _is_union_like(fn: FlatNode | None) -> bool:
 
 
 def layout(flat: FlatScene) -> None:
-    """Assign texel bases: each node's block, then its primitive children grouped by kind."""
+    """Assign texel bases: each node's block, then its primitive children grouped by kind (runs
+    of LOOP_MIN or more in spatial order, followed by their cluster bounds)."""
     nxt = 0
+    flat.groups = {}
 
     def place(fn: FlatNode):
         nonlocal nxt
@@ -175,14 +232,23 @@ def layout(flat: FlatScene) -> None:
         _fix_param_texels(fn)
 
     def visit_children(parent: FlatNode | None, kids: list[FlatNode]):
+        nonlocal nxt
         if _is_union_like(parent):
             order: dict[str, list[FlatNode]] = {}
             for k in kids:
                 if k.category == PRIMITIVE:
                     order.setdefault(k.spec.name, []).append(k)
             for members in order.values():
+                if len(members) >= LOOP_MIN:
+                    members = spatial_order(members)
+                    size = max(4, math.ceil(math.sqrt(len(members))))
+                    group = Group(members, size if len(members) >= CLUSTER_MIN else len(members))
                 for m in members:
                     place(m)
+                if len(members) >= LOOP_MIN:
+                    group.cluster_base = nxt
+                    nxt += BOUND_TEXELS * group.clusters
+                    flat.groups[members[0].index] = group
             for k in kids:
                 if k.category != PRIMITIVE:
                     visit(k)
@@ -283,17 +349,26 @@ def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np
             data[fn.warp_texel] = fn.warp_values
         if fn.spec.name == "repeat":
             data[fn.extra_texel] = (fn.cell_bound, *fn.reach)
-        if fn.bound is not None:
-            lo, hi = fn.bound
-            data[fn.bound_texel] = (*(0.5 * (lo + hi)), 0.0)
-            data[fn.bound_texel + 1] = (*(0.5 * (hi - lo)), 0.0)
-        else:
-            data[fn.bound_texel] = (0.0, 0.0, 0.0, 0.0)
-            data[fn.bound_texel + 1] = (UNBOUNDED_HALF,) * 3 + (0.0,)
+            _pack_bound(data, fn.extra_texel + 1, fn.local_bound)     # the cells beyond lie inside it too
+        _pack_bound(data, fn.bound_texel, fn.bound)
         a = fn.node.param_dict
         for p in fn.spec.params:
             texel, swz = fn.param_texels[p.name]
             vals = p.as_floats(a[p.name])
             for i, v in enumerate(vals):
                 data[texel, "xyzw".index(swz[i])] = v
+    for group in flat.groups.values():
+        for c in range(group.clusters):
+            cluster = group.members[c * group.cluster_size:(c + 1) * group.cluster_size]
+            _pack_bound(data, group.cluster_base + BOUND_TEXELS * c, union_bounds([m.bound for m in cluster]))
     return data.astype(np.float32)
+
+
+def _pack_bound(data: np.ndarray, texel: int, bound: Aabb | None) -> None:
+    if bound is not None:
+        lo, hi = bound
+        data[texel] = (*(0.5 * (lo + hi)), 0.0)
+        data[texel + 1] = (*(0.5 * (hi - lo)), 0.0)
+    else:
+        data[texel] = (0.0, 0.0, 0.0, 0.0)
+        data[texel + 1] = (UNBOUNDED_HALF,) * 3 + (0.0,)

@@ -6,19 +6,23 @@ inflation), so it is the oracle for GLSL tests, bounds tests and the CPU-side ch
 """
 from __future__ import annotations
 
+import contextvars
+
 import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
+from .bounds import union_bounds
 from .flatten import FlatNode, FlatScene, flatten
 from .kinds.operators import op_warp_bound
 from .mathutil import transform_points
 from .scene import Scene
 
 EMPTY = 1e30
+_GROUPS: contextvars.ContextVar[dict] = contextvars.ContextVar("groups", default={})   # the scene's loop groups
 
 
 def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, float] | None = None,
-             bounds: bool = True) -> np.ndarray:
+             bounds: bool = False) -> np.ndarray:
     """Distances at (N, 3) world points; `inflation` maps node index -> pre-pass scale s;
     `bounds` skips subtrees by their bounding volumes exactly as the generated map() does."""
     flat = scene_or_flat if isinstance(scene_or_flat, FlatScene) else flatten(scene_or_flat)
@@ -26,44 +30,11 @@ def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, floa
     live = flat.live_roots
     if not live:
         return np.full(len(p), EMPTY)
-    return _union_like(live, p, inflation, bounds)
-
-
-def box_distance(p: np.ndarray, bound) -> np.ndarray:
-    lo, hi = bound
-    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    q = np.abs(p - c) - h
-    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
-
-
-def _ordered_union_like(kids: list[FlatNode]) -> tuple[list[FlatNode], list[FlatNode]]:
-    """codegen's order: runs of LOOP_MIN or more same-kind primitives first (as loops), then the rest."""
-    from .codegen import LOOP_MIN
-    runs: dict[str, list[FlatNode]] = {}
-    for k in kids:
-        if k.category == PRIMITIVE:
-            runs.setdefault(k.spec.name, []).append(k)
-    grouped = [m for members in runs.values() if len(members) >= LOOP_MIN for m in members]
-    ids = {m.index for m in grouped}
-    return grouped, [k for k in kids if k.index not in ids]
-
-
-def _union_like(kids: list[FlatNode], p: np.ndarray, inflation, bounds: bool) -> np.ndarray:
-    if not bounds:
-        return _union([evaluate_node(c, p, inflation, bounds) for c in kids])
-    grouped, rest = _ordered_union_like(kids)
-    acc = np.full(len(p), np.inf)
-    for k in grouped:
-        test = box_distance(p, k.bound) < acc if k.bound is not None else np.ones(len(p), bool)
-        acc = np.where(test, np.minimum(acc, evaluate_node(k, p, inflation, bounds)), acc)
-    for i, k in enumerate(rest):
-        d = evaluate_node(k, p, inflation, bounds)
-        if k.bound is None or (i == 0 and not grouped):
-            acc = np.minimum(acc, d)
-            continue
-        bd = box_distance(p, k.bound)
-        acc = np.minimum(acc, np.where(bd < acc, d, bd))
-    return acc
+    token = _GROUPS.set(flat.groups)
+    try:
+        return _union_like(live, p, inflation, bounds)
+    finally:
+        _GROUPS.reset(token)
 
 
 def _union(ds):
@@ -73,8 +44,58 @@ def _union(ds):
     return out
 
 
+def box_distance(p: np.ndarray, bound) -> np.ndarray:
+    lo, hi = bound
+    c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    q = np.abs(p - c) - h
+    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
+
+
+def _ordered_union_like(flat_groups: dict, kids: list[FlatNode]):
+    """codegen's order: the groups (laid out as loops, in clusters) first, then the rest."""
+    groups = [flat_groups[k.index] for k in kids if k.index in flat_groups]
+    ids = {m.index for g in groups for m in g.members}
+    return groups, [k for k in kids if k.index not in ids]
+
+
+def _union_like(kids: list[FlatNode], p: np.ndarray, inflation, bounds: bool) -> np.ndarray:
+    groups, rest = _ordered_union_like(_GROUPS.get(), kids)
+    if not bounds:        # each group's loop keeps its own running minimum, as the GLSL does
+        parts = [_groups_union([g], p, inflation, bounds, np.full(len(p), np.inf)) for g in groups]
+        return _union(parts + [evaluate_node(c, p, inflation, bounds) for c in rest])
+    acc = _groups_union(groups, p, inflation, bounds, np.full(len(p), np.inf))
+    from .codegen import BOUND_MIN_PRIMITIVES, primitive_count
+    for i, k in enumerate(rest):
+        d = evaluate_node(k, p, inflation, bounds)
+        if k.bound is None or (i == 0 and not groups) or primitive_count(k) < BOUND_MIN_PRIMITIVES:
+            acc = np.minimum(acc, d)
+            continue
+        bd = box_distance(p, k.bound)
+        acc = np.minimum(acc, np.where(bd < acc, d, bd))
+    return acc
+
+
+def _groups_union(groups, p, inflation, bounds, acc):
+    """The loops over same-kind primitives: large ones over bounded clusters (always, as in GLSL)."""
+    for g in groups:
+        if g.clusters == 1:              # small groups: a plain loop, member tests only with bounds
+            for m in g.members:
+                d = evaluate_node(m, p, inflation, bounds)
+                test = box_distance(p, m.bound) < acc if (bounds and m.bound is not None) else True
+                acc = np.where(test, np.minimum(acc, d), acc)
+            continue
+        for c in range(g.clusters):
+            cluster = g.members[c * g.cluster_size:(c + 1) * g.cluster_size]
+            cb = union_bounds([m.bound for m in cluster])
+            open_ = box_distance(p, cb) < acc if cb is not None else np.ones(len(p), bool)
+            for m in cluster:
+                test = open_ & (box_distance(p, m.bound) < acc if m.bound is not None else True)
+                acc = np.where(test, np.minimum(acc, evaluate_node(m, p, inflation, bounds)), acc)
+    return acc
+
+
 def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | None = None,
-                  bounds: bool = True) -> np.ndarray:
+                  bounds: bool = False) -> np.ndarray:
     a = fn.node.param_dict
     cat = fn.category
     live = fn.live_children
@@ -88,9 +109,11 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
         if bounds and fn.spec.name in ("subtraction", "smooth_subtraction") and len(live) > 1:
             out = evaluate_node(live[0], p, inflation, bounds)
             widen = float(a.get("k", 0.0)) if fn.spec.name == "smooth_subtraction" else 0.0
+            from .codegen import BOUND_MIN_PRIMITIVES, primitive_count
             for c in live[1:]:
                 cut = fn.spec.reference(out, evaluate_node(c, p, inflation, bounds), **a)
-                out = np.where(box_distance(p, c.bound) - widen < -out, cut, out) if c.bound is not None else cut
+                tested = c.bound is not None and primitive_count(c) >= BOUND_MIN_PRIMITIVES
+                out = np.where(box_distance(p, c.bound) - widen < -out, cut, out) if tested else cut
             return out
         if fn.spec.name == "union":
             return _union_like(live, p, inflation, bounds)
@@ -118,7 +141,7 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
     raise AssertionError(cat)
 
 
-def _repeat_with_reach(fn: FlatNode, local: np.ndarray, a: dict, inflation, bounds: bool = True) -> np.ndarray:
+def _repeat_with_reach(fn: FlatNode, local: np.ndarray, a: dict, inflation, bounds: bool = False) -> np.ndarray:
     from .kinds.operators import op_repeat_cell
     kx, ky, kz = fn.reach
     best = np.full(len(local), np.inf)
@@ -127,7 +150,10 @@ def _repeat_with_reach(fn: FlatNode, local: np.ndarray, a: dict, inflation, boun
             for oz in range(-kz, kz + 1):
                 q = op_repeat_cell(local, a["spacing"], a["count"], (ox, oy, oz))
                 best = np.minimum(best, _union_like(fn.live_children, q, inflation, bounds))
-    return np.minimum(best, fn.cell_bound)
+    beyond = np.full(len(local), fn.cell_bound)
+    if fn.local_bound is not None:
+        beyond = np.maximum(beyond, box_distance(local, fn.local_bound))
+    return np.minimum(best, beyond)
 
 
 def primitive_values(flat: FlatScene, point) -> dict[int, float]:

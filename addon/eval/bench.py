@@ -157,6 +157,7 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                     on_frame(scene_name, gt_cfg, ref, ref, spp, shadows)
                 if progress:
                     progress.step(f"{scene_name} spp{spp} {'sh' if shadows else 'no-sh'} sphere")
+                frames = {"sphere": ref}
                 for cfg in configs:
                     if cfg.label == "sphere":
                         continue
@@ -167,6 +168,12 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                     extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
                     frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
                     rows.append(_row(scene_name, base, cfg, frame, ref, spp, shadows))
+                    frames[cfg.label] = frame
+                    twin = cfg.label.replace(":bounds=true", "") if cfg.label.endswith(":bounds=true") else None
+                    if twin in frames:       # the same method without bounding volumes: the same image?
+                        a, b2 = metrics.display(frames[twin].rgba), metrics.display(frame.rgba)
+                        p = metrics.psnr(a, b2)
+                        rows[-1]["psnr_vs_bounded"] = None if math.isinf(p) else p
                     if on_frame:
                         on_frame(scene_name, cfg, frame, ref, spp, shadows)
                     if progress:

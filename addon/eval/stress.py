@@ -186,7 +186,10 @@ def steep_warps():
 CASES = [
     Case("far_content", "content 2e4 to 9e4 m from the camera", far_content),
     Case("tiny_features", "features of 1e-4 m, 2 mm from the camera", tiny_features),
-    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane, max_missed_fraction=0.01),
+    # sphere tracing converges linearly at grazing angles: the rows just below the horizon need more
+    # than the 1024 steps of the methods' defaults (the reference takes 8192)
+    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane, max_missed_fraction=0.03,
+         max_step_limit_fraction=0.03),
     Case("inside_solid", "the camera inside a solid sphere", inside_solid),
     Case("inside_hollow", "the camera inside a hollow room (onion)", inside_hollow),
     Case("nonuniform_scale", "scales of 1000:1 (and 1:500)", nonuniform_scale),
@@ -204,13 +207,14 @@ CASES = [
 
 def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) -> dict:
     scene = case.build()
-    ref = renderer.render(scene, ground_truth(), size=size)
+    # the reference converges (8192 steps); the methods run with their own limits
+    ref = renderer.render(scene, ground_truth().with_(max_steps=8192), size=size)
     px = size[0] * size[1]
     out = {"name": case.name, "description": case.description, "methods": {}, "node_count": scene.node_count}
     passed = True
     nan_total = 0
     for m in methods:
-        frame = ref if m == "sphere" else renderer.render(scene, method_defaults(m), size=size)
+        frame = renderer.render(scene, method_defaults(m), size=size)
         nonfinite = int(np.count_nonzero(~np.isfinite(frame.rgba).all(axis=-1)) +
                         np.count_nonzero(~np.isfinite(frame.depth)))
         limited = float(np.count_nonzero(frame.step_limit)) / px
@@ -268,6 +272,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("stress", help="the numerical stress suite: every case with every method")
     p.add_argument("--out", default="out/stress", help="folder for report.json and report.md")
     p.add_argument("--cases", nargs="+", choices=[c.name for c in CASES], help="only these cases")
+    p.add_argument("--readme", help="rewrite this README's stress section with the summary")
     p.set_defaults(func=_cmd)
 
 
@@ -276,4 +281,8 @@ def _cmd(args) -> int:
     cases = [c for c in CASES if not args.cases or c.name in args.cases]
     report = run(Path(args.out), cases, progress=lambda s: print(f"stress: {s} ...", file=sys.stderr))
     print(summary(report))
+    if args.readme:
+        from .report import replace_section
+        command = "python -m addon stress --out {} --readme {}".format(args.out, args.readme)
+        replace_section(Path(args.readme), "stress", summary(report) + f"\n\nMade by `{command}`.")
     return 0 if report["passed"] else 1

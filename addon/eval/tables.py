@@ -98,3 +98,24 @@ def device_line(rows: list[dict]) -> str:
     devices = sorted({r["device"] for r in rows})
     size = sorted({f"{r['width']}x{r['height']}" for r in rows})
     return f"Device: {', '.join(devices)}; frame {', '.join(size)}."
+
+
+def bounds_table(rows: list[dict]) -> str:
+    """Bounding volumes in map(): primitive evaluations with and without, the frame time, and the
+    PSNR between the two images of the same method."""
+    header = ["scene", "shadows", "method", "primitive evals / px with bounds", "without", "fewer",
+              "frame ms with", "without", "PSNR between the two (dB)"]
+    body = []
+    for on in rows:
+        if not on["label"].endswith(":bounds=true") or on["spp"] != 1:
+            continue
+        off = next((q for q in rows if _key(q) == _key(on) and q["label"] == on["label"].replace(":bounds=true", "")),
+                   None)
+        if off is None or on.get("primitive_per_pixel") is None or off.get("primitive_per_pixel") is None:
+            continue
+        p = on.get("psnr_vs_bounded")
+        body.append([_title(on["scene"]), "on" if on["shadows"] else "off", off["label"],
+                     f"{on['primitive_per_pixel']:.0f}", f"{off['primitive_per_pixel']:.0f}",
+                     f"{off['primitive_per_pixel'] / max(on['primitive_per_pixel'], 1e-9):.2f}x",
+                     f"{on['frame_ms']:.0f}", f"{off['frame_ms']:.0f}", "identical" if p is None else f"{p:.1f}"])
+    return markdown_table(header, body)

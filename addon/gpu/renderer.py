@@ -96,6 +96,16 @@ class Renderer:
             n += 1 + len(texs)
         return n
 
+    def program_source(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> str:
+        """The fragment source a pass compiles for this scene and settings, after the preprocessor
+        (what the program contains: features the scene does not use are not in it)."""
+        from .shaders import active_source
+        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
+                   **p.defines(settings, gen.defines), "DATA_WIDTH_LOG2": DATA_WIDTH.bit_length() - 1}
+        src = build_source(p.fragment, defines, virtual={"generated/map.glsl": gen.source(p.map_variants)},
+                           aliases=p.aliases(settings))
+        return active_source(src, defines)
+
     def ubo_texels(self, gen: codegen.GeneratedScene) -> int:
         """Size of the uniform block for this scene's data, or 0 when it must go to a texture."""
         n = max(64, -(-gen.texels // 64) * 64)

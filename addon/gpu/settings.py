@@ -21,7 +21,7 @@ class TraceSettings:
     ao_distance: float = 0.5         # metres the ambient occlusion looks out along the normal
     tile_size: int = 1024            # largest square drawn by one call (GPU watchdogs)
     project_hits: int = 0            # extra t += f(p) steps after a hit (consistent normals)
-    bounds: bool = True              # map() skips subtrees by their bounding volumes
+    bounds: bool = False             # map() also skips subtrees and cutters by their bounds (see README)
     count_primitives: bool = False   # instrumented build: count primitive evaluations per pixel
     relax_b: float = 0.3             # auto-relaxation: weight of the newest slope sample
     omega_max: float = 1.99          # auto-relaxation: cap on the over-relaxation factor

@@ -84,6 +84,45 @@ def build_source(entry: str, defines: dict[str, object] | None = None,
     return ShaderSource("\n".join(lines) + "\n", origins)
 
 
+_DIRECTIVE = re.compile(r"^\s*#\s*(if|ifdef|ifndef|elif|else|endif)\b(.*)$")
+
+
+def _eval_condition(expr: str, defines: dict) -> bool:
+    """A GLSL preprocessor condition over integer defines: defined(), !, &&, ||, comparisons."""
+    expr = re.sub(r"defined\s*\(\s*(\w+)\s*\)", lambda m: "1" if m.group(1) in defines else "0", expr)
+    expr = re.sub(r"\b[A-Za-z_]\w*\b", lambda m: str(int(defines.get(m.group(0), 0))), expr)
+    expr = expr.replace("&&", " and ").replace("||", " or ").replace("!=", " __ne__ ")
+    expr = re.sub(r"!(?!=)", " not ", expr).replace(" __ne__ ", "!=")
+    return bool(eval(expr, {"__builtins__": {}}, {}))     # digits and operators only, by construction
+
+
+def active_source(source: ShaderSource, defines: dict) -> str:
+    """The lines the compiler sees after #if/#ifdef/#else: what a program actually contains."""
+    out, stack = [], []          # stack of (taking, any_taken)
+    for line in source.text.splitlines():
+        m = _DIRECTIVE.match(line)
+        if not m:
+            if all(t for t, _ in stack):
+                out.append(line)
+            continue
+        kind, rest = m.group(1), m.group(2).strip()
+        parent = all(t for t, _ in stack)
+        if kind in ("if", "ifdef", "ifndef"):
+            cond = (_eval_condition(rest, defines) if kind == "if" else
+                    (rest in defines) if kind == "ifdef" else rest not in defines)
+            stack.append((parent and cond, cond))
+        elif kind == "elif":
+            taken, any_taken = stack.pop()
+            cond = not any_taken and _eval_condition(rest, defines)
+            stack.append((all(t for t, _ in stack) and cond, any_taken or cond))
+        elif kind == "else":
+            taken, any_taken = stack.pop()
+            stack.append((all(t for t, _ in stack) and not any_taken, True))
+        else:
+            stack.pop()
+    return "\n".join(out) + "\n"
+
+
 def map_errors(log: str, source: ShaderSource, stage: str) -> tuple[str, list[str]]:
     """Rewrite a driver's compile log into 'shaders/FILE.glsl:LINE: message' lines."""
     out: list[str] = []

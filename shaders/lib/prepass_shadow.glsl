@@ -15,6 +15,7 @@ float convergeLow(Ray r, float t, float side, inout float steps) {
     return min(t, r.tmax);
 }
 
+#if PREPASS_SHADOW_LIGHTS > 0
 // Toward light `light` from o (lifted off the surface with normal n by `lift`), as the
 // full pass would, with an early exit on full attenuation and an early stop near an
 // occluder once clear of the ray's own surface.
@@ -43,3 +44,4 @@ vec2 prepassShadow(int light, vec3 o, vec3 n, float lift, float eps, float slope
     }
     return vec2(-t, res);
 }
+#endif

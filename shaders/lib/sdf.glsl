@@ -14,6 +14,9 @@
 float dot2(vec2 v) { return dot(v, v); }
 float dot2(vec3 v) { return dot(v, v); }
 float ndot(vec2 a, vec2 b) { return a.x * b.x - a.y * b.y; }
+// A sign that is never 0: on a dividing line the formulas below want "outside", and a shape
+// of zero size (everything on its dividing lines) must not turn into a zero field.
+float sgn(float x) { return (x < 0.0) ? -1.0 : 1.0; }
 
 // EXACT. Sphere of radius r.
 float sdSphere(vec3 p, float r) { return length(p) - r; }
@@ -108,7 +111,7 @@ float sdRoundCone(vec3 p, float h, float r1, float r2) {
 // surface, below the true distance everywhere, but steeper than 1 near the rim of a thin
 // one; inside: the scaled-sphere bound (k0-1)*min(r), Lipschitz 1.
 float sdEllipsoid(vec3 p, vec3 r) {
-    r = max(r, vec3(1e-12));
+    r = max(r, vec3(1e-6));            // smaller, and length(p / (r * r)) overflows float32
     float k0 = length(p / r);
     if (k0 < 1.0) return (k0 - 1.0) * min(r.x, min(r.y, r.z));
     float k1 = length(p / (r * r));
@@ -133,7 +136,7 @@ float sdHexPrism(vec3 p, float ra, float h) {
     const vec3 k = vec3(-0.8660254038, 0.5, 0.5773502692);
     p = abs(p);
     p.xy -= 2.0 * min(dot(k.xy, p.xy), 0.0) * k.xy;
-    vec2 d = vec2(length(p.xy - vec2(clamp(p.x, -k.z * ra, k.z * ra), ra)) * sign(p.y - ra),
+    vec2 d = vec2(length(p.xy - vec2(clamp(p.x, -k.z * ra, k.z * ra), ra)) * sgn(p.y - ra),
                   p.z - 0.5 * h);
     return min(max(d.x, d.y), 0.0) + length(max(d, 0.0));
 }
@@ -145,7 +148,7 @@ float sdEquilateralTriangle(vec2 p, float r) {
     p.y = p.y + r / k;
     if (p.x + k * p.y > 0.0) p = vec2(p.x - k * p.y, -k * p.x - p.y) * 0.5;
     p.x -= clamp(p.x, -2.0 * r, 0.0);
-    return -length(p) * sign(p.y);
+    return -length(p) * sgn(p.y);
 }
 
 // EXACT. Extrusion of a 2D distance d2 along Z by a height h.
@@ -176,7 +179,7 @@ float sdPyramid(vec3 p, float b, float h) {
     float a = m2 * (q.x + s) * (q.x + s) + q.y * q.y;
     float c = m2 * (q.x + 0.5 * t) * (q.x + 0.5 * t) + (q.y - m2 * t) * (q.y - m2 * t);
     float d2 = min(q.y, -q.x * m2 - q.y * 0.5) > 0.0 ? 0.0 : min(a, c);
-    return sqrt((d2 + q.z * q.z) / m2) * sign(max(q.z, -u.z)) * b;
+    return sqrt((d2 + q.z * q.z) / m2) * sgn(max(q.z, -u.z)) * b;
 }
 
 // EXACT. Solid angle: the part of a sphere of radius ra inside a cone of half angle a
@@ -186,7 +189,7 @@ float sdSolidAngle(vec3 p, float a, float ra) {
     vec2 q = vec2(length(p.xy), p.z);
     float l = length(q) - ra;
     float m = length(q - c * clamp(dot(q, c), 0.0, ra));
-    return max(l, m * sign(c.y * q.x - c.x * q.y));
+    return max(l, m * sgn(c.y * q.x - c.x * q.y));
 }
 
 // EXACT. Rhombus in the XY plane with half diagonals la (X) and lb (Y), half thickness
@@ -196,7 +199,7 @@ float sdRhombus(vec3 p, float la, float lb, float h, float ra) {
     vec2 b = vec2(la, lb);
     float f = clamp(ndot(b, b - 2.0 * p.xy) / max(dot(b, b), 1e-30), -1.0, 1.0);
     vec2 q = vec2(length(p.xy - 0.5 * b * vec2(1.0 - f, 1.0 + f))
-                      * sign(p.x * b.y + p.y * b.x - b.x * b.y) - ra,
+                      * sgn(p.x * b.y + p.y * b.x - b.x * b.y) - ra,
                   p.z - h);
     return min(max(q.x, q.y), 0.0) + length(max(q, 0.0));
 }

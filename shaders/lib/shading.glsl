@@ -6,6 +6,7 @@
 uniform vec3 uWorldColor;      // world colour times strength: background, sky light, fog
 uniform float uFogDensity;     // 1/m
 
+#if AO
 // Ambient occlusion from five samples along the normal, out to uAODistance metres: a
 // point in a right-angled corner comes out at about one half.
 uniform float uAODistance;
@@ -20,6 +21,7 @@ float ambientOcclusion(vec3 p, vec3 n) {
     }
     return clamp(1.0 - 0.2 * occ / uAODistance, 0.0, 1.0);
 }
+#endif
 
 // Radiance leaving p toward the eye (direction v), for material m (rgb, roughness). Shadow
 // rays start `lift` metres out along the normal and count a hit below eps (field units).

@@ -2,6 +2,7 @@
 // distance to the ray's closest approach is estimated from two consecutive unbounding
 // spheres, which removes the banding of the plain k * h / t estimate.
 
+#if SHADOWS
 // Soft shadow toward a light at distance tmax; k is the hardness (distance over light
 // radius, or 1 / tan of a sun's half angle). `res` enters as the estimate of what came
 // before tmin (1 when tracing from the surface) and the march stops once it falls below
@@ -32,3 +33,4 @@ float softShadowFrom(vec3 ro, vec3 rd, float tmin, float tmax, float k, float ep
 float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
     return softShadowFrom(ro, rd, tmin, tmax, k, eps, 1.0, 0.0, steps);
 }
+#endif

@@ -62,7 +62,7 @@ void main() {
                   : (uEarlyEpsFootprint > 0.0) ? uEarlyEpsFootprint * lowFootprint(r, t) : uEarlyEps;
         if (d < eps) { escaped = false; break; }
         t += d;
-        if (t >= r.tmax) { t = 0.999 * r.tmax; break; }   // not a proof: let the full pass look
+        if (t >= r.tmax) { t = 0.9 * r.tmax; break; }     // not a proof: let the full pass look
     }
 #else
     side = 0.0;

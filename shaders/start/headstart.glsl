@@ -29,6 +29,7 @@ Start startT(Ray r, vec2 pixel) {
     return Start(max(h.x, r.tmin), h.z);
 }
 
+#if SHADOWS
 vec2 shadowStart(int light, ivec2 texel) {
     vec4 v = vec4(0.0);
 #if PREPASS_SHADOW_LIGHTS > 0
@@ -71,3 +72,4 @@ float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, floa
 #endif
     return softShadowFrom(ro, rd, tmin, tmax, k, eps, 1.0, uShadowCutoff, steps);
 }
+#endif

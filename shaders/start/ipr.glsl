@@ -11,6 +11,8 @@ Start startT(Ray r, vec2 pixel) {
     return Start(max(h.x, r.tmin), h.y);
 }
 
+#if SHADOWS
 float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
     return softShadow(ro, rd, tmin, tmax, k, eps, steps);
 }
+#endif

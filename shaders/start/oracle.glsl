@@ -13,6 +13,8 @@ Start startT(Ray r, vec2 pixel) {
     return Start(max(r.tmin, t - uOracleMargin * footprint(r, t)), texelFetch(uOracleT, ivec2(pixel), 0).y);
 }
 
+#if SHADOWS
 float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
     return softShadow(ro, rd, tmin, tmax, k, eps, steps);
 }
+#endif

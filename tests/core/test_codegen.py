@@ -17,7 +17,9 @@ def test_map_holds_exactly_the_kinds_used():
     gen = codegen.generate(_scene())
     src = gen.functions["map"]
     called = set(re.findall(r"\b(sd\w+|op\w+)\(", src))
-    assert called == {"sdSphere", "sdBox"}             # the union folds with min() and bound tests
+    assert called == {"sdSphere", "sdBox", "opUnion"}
+    bounded = codegen.generate(_scene(), bounds=True).functions["map"]
+    assert set(re.findall(r"\b(sd\w+|op\w+)\(", bounded)) == {"sdSphere", "sdBox"}   # min() and bound tests
     assert gen.kinds_used == ("box", "sphere", "union")
 
 
@@ -46,11 +48,15 @@ def test_many_siblings_compile_as_one_loop():
     gen = codegen.generate(Scene(objects=tuple(spheres)))
     src = gen.functions["map"]
     assert src.count("sdSphere(") == 1
-    assert "i < 1000" in src
-    assert len(src) < 1000
-    # the loop's stride walks blocks laid out contiguously
-    bases = sorted(fn.base for fn in gen.flat.nodes)
-    assert np.all(np.diff(bases) == gen.flat.nodes[0].texel_count)
+    assert "c < 32" in src and "in clusters of 32" in src       # sqrt(1000) clusters of 32, bound-tested
+    assert len(src) < 1500
+    # the loop's stride walks blocks laid out contiguously (in a spatial order), then the clusters' bounds
+    (group,) = gen.flat.groups.values()
+    bases = [m.base for m in group.members]
+    assert np.all(np.diff(bases) == group.stride)
+    assert group.cluster_base == bases[-1] + group.stride
+    # large groups run over bounded clusters with or without subtree bounds (llvmpipe caps a shader
+    # invocation at 65535 loop iterations; a plain loop over 1000 would reach it in 66 steps)
 
 
 def test_empty_operators_contribute_nothing():

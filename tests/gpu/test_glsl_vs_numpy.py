@@ -77,3 +77,23 @@ def test_thousand_primitives_in_one_scene(renderer):
     scene = Scene(objects=spheres)
     pts = np.random.default_rng(5).uniform(-5, 5, (N_POINTS, 3))
     assert np.abs(renderer.evaluate(scene, pts) - reference.evaluate(scene, pts)).max() < TOL
+
+
+@pytest.mark.parametrize("end", ["min", "max"])
+@pytest.mark.parametrize("kind", [k for k in catalog.kinds(catalog.PRIMITIVE) if k.name != "terrain"],
+                         ids=lambda k: k.name)
+def test_glsl_equals_numpy_at_the_ends_of_the_ranges(renderer, kind, end):
+    """Parameters at their minimum (zero sizes) and maximum (scaled down to a metre): no overflow,
+    no phantom surface, the same field in both languages."""
+    params = {}
+    for p in kind.params:
+        v = p.min if end == "min" else p.max
+        params[p.name] = tuple(v for _ in range(3)) if p.is_vector else v
+    scale = (1e-4,) * 3 if end == "max" else (1.0,) * 3
+    scene = Scene(objects=(make_node("N", kind.name, params, scale=scale),))
+    pts = np.random.default_rng(3).uniform(-2, 2, (N_POINTS, 3))
+    gl = renderer.evaluate(scene, pts).astype(np.float64)
+    ref = reference.evaluate(scene, pts.astype(np.float32).astype(np.float64))
+    assert np.isfinite(gl).all()
+    err = np.abs(gl - ref) / np.maximum(1.0, np.abs(ref))
+    assert err.max() <= 1e-3, f"{kind.name} at {end}: worst {err.max():.2e}"

@@ -27,7 +27,8 @@ def _clamp(x, lo, hi):
 
 
 def _sign(x):
-    return np.sign(x)
+    """The GLSL sgn(): -1 below zero, +1 otherwise (never 0, so degenerate shapes stay shapes)."""
+    return np.where(x < 0.0, -1.0, 1.0)
 
 
 def _box_aabb(half):
@@ -133,7 +134,7 @@ def sd_round_cone(p, h, r1, r2):
 
 
 def sd_ellipsoid(p, r):
-    r = np.maximum(np.asarray(r, dtype=np.float64), 1e-12)
+    r = np.maximum(np.asarray(r, dtype=np.float64), 1e-6)
     k0 = _len(p / r)
     k1 = np.maximum(_len(p / (r * r)), 1e-300)
     return np.where(k0 < 1.0, (k0 - 1.0) * float(np.min(r)), k0 * (k0 - 1.0) / k1)

@@ -1,0 +1,157 @@
+"""A scene pays only for what it uses: features it does not use are compiled out, bounding
+volumes cut primitive evaluations without changing the image, provable misses are not traced."""
+import re
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from addon.core import codegen, preset, reference
+from addon.core.flatten import flatten
+from addon.core.scene import Light, Material, RenderSettings, Scene, make_node
+from addon.gpu import methods
+from addon.gpu.renderer import program_compiles
+from addon.gpu.settings import ground_truth, method_defaults
+
+BALL = make_node("ball", "sphere", {"radius": 0.5}, location=(0, 0, 0.5))
+FLOOR = make_node("floor", "plane")
+
+
+def main_source(renderer, scene, method="sphere"):
+    s = method_defaults(method)
+    gen = codegen.generate(scene, bounds=s.bounds)
+    main = [p for p in methods.get(method, s).passes if p.name == "main"][0]
+    return renderer.program_source(main, s, gen)
+
+
+def calls(src, name):
+    return len(re.findall(rf"\b{name}\s*\(", src))
+
+
+def test_no_shadow_loop_without_shadow_casting_lights(renderer):
+    lit = Scene(objects=(BALL, FLOOR), lights=(Light(type="SUN"),))
+    dark = Scene(objects=(BALL, FLOOR), lights=(Light(type="SUN", cast_shadows=False),))
+    off = lit.with_render(shadows=False)
+    assert calls(main_source(renderer, lit), "shadowVisibility") >= 1
+    for scene in (dark, off):
+        src = main_source(renderer, scene)
+        assert calls(src, "shadowVisibility") == 0 and calls(src, "softShadowFrom") == 0
+
+
+def test_no_ao_fog_or_checker_code_unless_used(renderer):
+    plain = Scene(objects=(BALL, FLOOR), lights=(Light(),))
+    src = main_source(renderer, plain)
+    assert calls(src, "ambientOcclusion") == 0 and "uFogDensity * t" not in src and "checker.w" not in src
+    ao = main_source(renderer, plain.with_render(ambient_occlusion=True))
+    fog = main_source(renderer, plain.with_render(fog_density=0.1))
+    checkered = Scene(objects=(BALL, make_node("floor", "plane", material=Material(checker_size=1.0))),
+                      lights=(Light(),))
+    assert calls(ao, "ambientOcclusion") >= 1
+    assert "uFogDensity * t" in fog
+    assert "checker.w" in main_source(renderer, checkered)
+
+
+@pytest.mark.parametrize("ltype, marker", [("SPOT", "type == 2"), ("AREA", "type == 3"), ("SUN", "type == 0")])
+def test_each_light_type_only_when_present(renderer, ltype, marker):
+    others = [t for t in ("SUN", "POINT", "SPOT", "AREA") if t != ltype]
+    without = Scene(objects=(BALL,), lights=tuple(Light(type=t) for t in others))
+    with_it = Scene(objects=(BALL,), lights=(Light(type=ltype),))
+    assert marker not in main_source(renderer, without)
+    assert marker in main_source(renderer, with_it)
+
+
+def test_toggling_a_feature_costs_one_compile_and_back_hits_the_cache(renderer):
+    scene = Scene(objects=(BALL, FLOOR), lights=(Light(),), render=RenderSettings(resolution=(16, 12)))
+    renderer.render(scene, ground_truth())
+    before = program_compiles()
+    renderer.render(scene.with_render(ambient_occlusion=True), ground_truth())
+    assert program_compiles() == before + 1
+    renderer.render(scene, ground_truth())
+    renderer.render(scene.with_render(ambient_occlusion=True), ground_truth())
+    assert program_compiles() == before + 1
+
+
+# ---- bounds -------------------------------------------------------------------------------------
+
+safe_kinds = st.sampled_from(["sphere", "box", "torus", "capsule", "cylinder", "cone", "octahedron", "box_frame",
+                              "round_box", "hex_prism", "link"])
+
+
+@st.composite
+def bounded_tree(draw, depth=0):
+    if depth >= 3 or draw(st.integers(0, 2)) == 0:
+        kind = draw(safe_kinds)
+        return make_node(f"n{draw(st.integers(0, 10**9))}", kind,
+                         location=tuple(draw(st.floats(-3, 3)) for _ in range(3)),
+                         rotation_euler=tuple(draw(st.floats(-3, 3)) for _ in range(3)),
+                         scale=(draw(st.sampled_from([0.3, 1.0, 2.0])),) * 3)
+    op = draw(st.sampled_from(["union", "union", "subtraction", "smooth_union", "round", "repeat", "mirror"]))
+    params = {"smooth_union": {"k": draw(st.floats(0.0, 0.6))}, "round": {"radius": 0.1},
+              "repeat": {"spacing": (6.0, 0.0, 0.0), "count": (3, 0, 0)},
+              "mirror": {"axes": (True, False, False)}}.get(op, {})
+    kids = [draw(bounded_tree(depth + 1)) for _ in range(draw(st.integers(1, 4)))]
+    return make_node(f"o{draw(st.integers(0, 10**9))}", op, params,
+                     location=tuple(draw(st.floats(-1, 1)) for _ in range(3)), children=kids)
+
+
+@settings(max_examples=60, deadline=None)
+@given(tree=bounded_tree())
+def test_bounds_contain_their_subtree_and_keep_the_field(tree):
+    scene = Scene(objects=(tree,))
+    flat = flatten(scene)
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-12, 12, (4000, 3))
+    for fn in flat.nodes:
+        if fn.bound is None or fn.is_empty:
+            continue
+        # the subtree's solid (field <= 0) lies inside its bound, in the frame its parent sees
+        frame = np.eye(4)
+        for anc in _framed_chain(flat, fn):
+            frame = frame @ anc.world
+        local = pts @ np.linalg.inv(frame)[:3, :3].T + np.linalg.inv(frame)[:3, 3] if fn.index else pts
+        inside = reference.evaluate_node(fn, local, None, False) <= 0
+        assert np.all(reference.box_distance(local[inside], fn.bound) <= 1e-6)
+    with_b = reference.evaluate(flat, pts, bounds=True)
+    without = reference.evaluate(flat, pts, bounds=False)
+    assert np.all(with_b <= without + 1e-9), "bounds never make the field larger"
+    near = np.abs(without) < 0.25
+    assert np.allclose(with_b[near], without[near]), "and near the surfaces they change nothing"
+
+
+def _framed_chain(flat, fn):
+    """The framed ancestors whose frame fn's bound is expressed in (outermost first)."""
+    parents = {c.index: p for p in flat.nodes for c in p.children}
+    chain, node = [], parents.get(fn.index)
+    while node is not None and not node.spec.has_space:
+        node = parents.get(node.index)
+    while node is not None:
+        if node.spec.has_space:
+            chain.append(node)
+            break
+        node = parents.get(node.index)
+    return chain[::-1] if chain else []
+
+
+@pytest.mark.parametrize("name", ["sponza", "columns"])
+def test_bounds_cut_primitive_evaluations_keep_the_image(renderer, name):
+    scene = preset.load(name)
+    size = (64, 36)
+    on = renderer.render(scene, method_defaults("skipping").with_(count_primitives=True, bounds=True), size=size)
+    off = renderer.render(scene, method_defaults("skipping").with_(count_primitives=True, bounds=False), size=size)
+    from addon.eval.metrics import display, psnr
+    assert psnr(display(off.rgba), display(on.rgba)) >= 60
+    assert off.stats["primitive_evaluations"]["per_pixel"] >= 2 * on.stats["primitive_evaluations"]["per_pixel"]
+    assert on.stats["steps"]["total"] == pytest.approx(off.stats["steps"]["total"], rel=0.02)
+
+
+def test_sky_pixels_the_prepass_proves_empty_cost_nothing(renderer):
+    scene = preset.load("primitives").with_render(shadows=False)
+    size = (96, 54)
+    f = renderer.render(scene, method_defaults("skipping"), size=size)
+    gt = renderer.render(scene, ground_truth(), size=size)
+    untraced = f.steps == 0
+    assert f.stats["untraced_fraction"] > 0.1            # the sky above the horizon
+    assert not np.any(gt.hit[untraced]), "an untraced pixel must be one that shows nothing"
+    assert f.stats["untraced_samples"] == int(untraced.sum())
+    paper = renderer.render(scene, method_defaults("skipping").with_(head_start="paper"), size=size)
+    assert paper.stats["untraced_fraction"] == 0.0       # the paper's head start proves nothing
