@@ -188,7 +188,7 @@ CASES = [
     Case("tiny_features", "features of 1e-4 m, 2 mm from the camera", tiny_features),
     # sphere tracing converges linearly at grazing angles: the rows just below the horizon need more
     # than the 1024 steps of the methods' defaults (the reference takes 8192)
-    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane, max_missed_fraction=0.03,
+    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane,
          max_step_limit_fraction=0.03),
     Case("inside_solid", "the camera inside a solid sphere", inside_solid),
     Case("inside_hollow", "the camera inside a hollow room (onion)", inside_hollow),

@@ -37,6 +37,7 @@ void main() {
     }
     side = texelFetch(uParent, parent, 0).y;
     t = max(t, r.tmin);
+    if (t <= r.tmin) side = 0.0;       // the ray starts at the camera: its own first evaluation decides
 #else
     side = 0.0;
 #endif

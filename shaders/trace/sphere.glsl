@@ -12,6 +12,7 @@ uniform int uProjectHits;
 
 Trace traceRay(Ray r, float t0, float side, int validate) {
     if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
+    if (t0 <= r.tmin) side = 0.0;     // a ray that starts at the camera finds its own side
     float t = t0;
     float steps = 0.0;
     for (int i = 0; i < uMaxSteps; i++) {

@@ -95,3 +95,22 @@ def test_enhanced_overrelaxation_and_relaxed_slope_take_fewer_steps(renderer):
     # omega = 1 is plain sphere tracing with the enhanced bookkeeping
     one = renderer.render(scene, method_defaults("enhanced").with_(omega=1.0), size=SIZE).stats["steps"]["primary"]
     assert one >= enhanced
+
+
+@pytest.mark.parametrize("method", ["sphere", "enhanced", "relaxed", "ipr", "skipping"])
+def test_near_clip_cutting_a_surface_gives_each_ray_its_own_side(renderer, method):
+    """Near the bottom of this frame the clip plane cuts the ground: some rays start below it
+    (inside), their neighbours above. A ray starting at the camera must take its own side, not
+    its texel's: inheriting it made ipr report the clip plane as the surface on 2.5 % of a
+    grazing frame (found by `python -m addon stress`)."""
+    from addon.eval import metrics
+    from addon.eval.stress import grazing_plane
+    scene = grazing_plane()
+    size = (128, 72)
+    ref = renderer.render(scene, ground_truth().with_(max_steps=8192), size=size)
+    f = renderer.render(scene, method_defaults(method), size=size)
+    near = (ref.depth < 0.2) & (ref.depth > 0.1)
+    assert near.sum() > 50                                  # the frame has the case in it
+    missed = metrics.missed_surface(ref.depth, f.depth)
+    assert missed[near].sum() == 0
+    assert missed.mean() <= 0.002
