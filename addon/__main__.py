@@ -9,6 +9,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -220,12 +221,17 @@ def cmd_gallery(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .eval import bench, tables
-    from .eval.report import replace_section
+    from .eval import bench
     out = Path(args.out)
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"--out {out}: the folder {parent} does not exist")
+    if args.tables_from:
+        rows, meta = bench.load_json(Path(args.tables_from))
+        out.mkdir(parents=True, exist_ok=True)
+        figures = sorted(out.glob("steps_*.png")) + sorted(out.glob("flip_*.png"))
+        _bench_report(rows, meta, out, figures, args.readme)
+        return 0
     configs = [bench.parse_config(m) for m in args.methods]
     if args.ablation:
         configs += bench.ablation_configs()
@@ -238,67 +244,77 @@ def cmd_bench(args) -> int:
     rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
                      progress=progress, on_frame=figures)
     progress.close()
-    from .eval import plots
     written = figures.write(out)
-    for spp in args.spp:
+    command = "python -m addon " + shlex.join(args.argv) if args.command_line is None else args.command_line
+    meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup,
+            "spp": list(args.spp), "shadows": list(shadow_modes)}
+    bench.save_json(rows, out / "results.json", meta)
+    _bench_report(rows, meta, out, written, args.readme)
+    return 0
+
+
+def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme) -> None:
+    """results.md, the time-against-error plots and the README's benchmark sections, from the rows
+    (of this run, or of an earlier one's results.json: `bench --tables-from`)."""
+    from .core.fileio import atomic_write_text
+    from .eval import plots, tables
+    from .eval.report import replace_section
+    spps = meta.get("spp") or sorted({r["spp"] for r in rows})
+    shadow_modes = meta.get("shadows") or sorted({r["shadows"] for r in rows})
+    written = list(figures)
+    for spp in spps:
         for sh in shadow_modes:
-            name = "time_vs_error" + ("" if (spp, sh) == (args.spp[0], shadow_modes[0]) else
+            name = "time_vs_error" + ("" if (spp, sh) == (spps[0], shadow_modes[0]) else
                                       f"_spp{spp}_{'shadows' if sh else 'noshadows'}")
             plots.time_vs_error(rows, out / f"{name}.png", spp, sh)
             written.append(out / f"{name}.png")
-    command = "python -m addon " + " ".join(sys.argv[1:]) if args.command_line is None else args.command_line
-    meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup}
-    bench.save_json(rows, out / "results.json", meta)
-    labels = [c.label for c in configs if c.group == "method"]
-    variant_labels = [c.label for c in configs if c.group == "variant"]
-    sweep_labels = [c.label for c in configs if c.group == "sweep"]
-    md = [f"# Benchmark\n\n`{command}`\n\n{tables.device_line(rows)} Frame time: median of {args.repeats} runs "
-          f"after {args.warmup} warm-up, compile time excluded.\n"]
-    for spp in args.spp:
+    command = meta["command"]
+
+    def group(g):
+        return list(dict.fromkeys(r["label"] for r in rows if r["group"] == g))
+    labels, variant_labels, sweep_labels = group("method"), group("variant"), group("sweep")
+    shown = labels + variant_labels + ["sphere"]
+    device = tables.device_line(rows)
+    md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: median of {meta['repeats']} runs "
+          f"after the compiling run and {meta['warmup']} more warm-up runs, compile time excluded.\n"]
+    for spp in spps:
         for sh in shadow_modes:
             md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
-                      tables.summary(rows, spp, sh, labels + variant_labels + ["sphere"]) + "\n")
+                      tables.summary(rows, spp, sh, shown) + "\n")
     md.append("## Table 1 (the paper's shape)\n\n" + tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + "\n")
-    if args.ablation:
+    if group("ablation"):
         md.append("## Table 2: ablation (the paper's shape)\n\n" + tables.table2(rows) + "\n")
-    if any(r["label"].endswith(":bounds=true") for r in rows):
+    has_bounds = any(r["label"].endswith(":bounds=true") for r in rows)
+    if has_bounds:
         md.append("## Bounding volumes\n\n" + tables.bounds_table(rows) + "\n")
     if sweep_labels:
-        md.append(f"## Parameter sweeps (spp {args.spp[0]}, {'shadows' if shadow_modes[0] else 'no shadows'})\n\n" +
-                  tables.summary(rows, args.spp[0], shadow_modes[0], sweep_labels + ["sphere"]) + "\n")
-    md.append("## Figures\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in written) + "\n")
-    from .core.fileio import atomic_write_text
+        md.append(f"## Parameter sweeps (spp {spps[0]}, {'shadows' if shadow_modes[0] else 'no shadows'})\n\n" +
+                  tables.summary(rows, spps[0], shadow_modes[0], sweep_labels + ["sphere"]) + "\n")
+    md.append("## Figures\n\n" + "\n".join(f"![{Path(p).stem}]({Path(p).name})" for p in written) + "\n")
     atomic_write_text(out / "results.md", "\n".join(md))
     print("\n".join(md))
-    if args.readme:
-        for spp in args.spp:
-            for sh in shadow_modes:
-                name = f"bench-spp{spp}-{'shadows' if sh else 'noshadows'}"
-                try:
-                    replace_section(Path(args.readme), name, tables.summary(
-                        rows, spp, sh, labels + variant_labels + ["sphere"]) +
-                        f"\n\n{tables.device_line(rows)} Made by `{command}`.")
-                except SDFError:
-                    pass
-        if args.ablation:
-            replace_section(Path(args.readme), "bench-ablation", tables.table2(rows) +
-                            f"\n\n{tables.device_line(rows)} Made by `{command}`.")
-        readme_dir = Path(args.readme).resolve().parent
-        rel = os.path.relpath(out.resolve(), readme_dir).replace(os.sep, "/")
+    if not readme:
+        return
+    readme = Path(readme)
+    made = f"\n\n{device} Made by `{command}`."
+    sections = {}
+    for spp in spps:
+        for sh in shadow_modes:
+            sections[f"bench-spp{spp}-{'shadows' if sh else 'noshadows'}"] = tables.summary(rows, spp, sh, shown) + made
+    if group("ablation"):
+        sections["bench-ablation"] = tables.table2(rows) + made
+    sections["bench-table1"] = tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + made
+    if sweep_labels:
+        sections["bench-sweeps"] = tables.summary(rows, spps[0], shadow_modes[0], sweep_labels + ["sphere"]) + made
+    if has_bounds:
+        sections["bench-bounds"] = tables.bounds_table(rows) + made
+    rel = os.path.relpath(out.resolve(), readme.resolve().parent).replace(os.sep, "/")
+    sections["bench-figures"] = "\n\n".join(f"![{Path(p).stem}]({rel}/{Path(p).name})" for p in written)
+    for name, text in sections.items():
         try:
-            replace_section(Path(args.readme), "bench-table1", tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) +
-                            f"\n\n{tables.device_line(rows)} Made by `{command}`.")
-            if sweep_labels:
-                replace_section(Path(args.readme), "bench-sweeps", tables.summary(
-                    rows, args.spp[0], shadow_modes[0], sweep_labels + ["sphere"]))
-            if any(r["label"].endswith(":bounds=true") for r in rows):
-                replace_section(Path(args.readme), "bench-bounds", tables.bounds_table(rows) +
-                                f"\n\n{tables.device_line(rows)} Made by `{command}`.")
-            replace_section(Path(args.readme), "bench-figures",
-                            "\n\n".join(f"![{p.stem}]({rel}/{p.name})" for p in written))
+            replace_section(readme, name, text)
         except SDFError:
-            pass
-    return 0
+            pass            # the README has no such section: leave it as it is
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -351,6 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "omega, relaxed's b (at the first spp and shadow setting)")
     b.add_argument("--readme", help="rewrite this README's benchmark sections")
     b.add_argument("--out", required=True, help="output folder: results.json, results.md")
+    b.add_argument("--tables-from", metavar="RESULTS_JSON",
+                   help="render nothing: rebuild results.md, the plots and the README sections from an earlier "
+                        "run's results.json")
     b.set_defaults(func=cmd_bench, command_line=None)
 
     from .eval import stress
@@ -369,6 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    args.argv = [str(a) for a in (sys.argv[1:] if argv is None else argv)]
     try:
         return args.func(args)
     except SDFError as e:

@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from ..core import preset
+from ..core.errors import SDFError
 from ..core.fileio import atomic_write_text
 from ..gpu.renderer import Renderer, program_compiles
 from ..gpu.settings import TraceSettings, ground_truth, method_defaults
@@ -190,6 +191,25 @@ def count_frames(configs, scenes, spps, shadow_modes) -> int:
 
 def save_json(rows: list[dict], path: Path, meta: dict) -> None:
     atomic_write_text(Path(path), json.dumps({"meta": meta, "rows": rows}, indent=1, default=_json_default) + "\n")
+
+
+def load_json(path: Path) -> tuple[list[dict], dict]:
+    """The rows and meta of an earlier run's results.json (for `bench --tables-from`)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SDFError(f"--tables-from {path}: no such file (give the results.json of a `bench` run)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise SDFError(f"--tables-from {path}: not a readable results.json ({e})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("rows"), list) or not data["rows"] \
+            or not isinstance(data.get("meta"), dict) or "command" not in data["meta"]:
+        raise SDFError(f"--tables-from {path}: expected the results.json of a `bench` run "
+                         f"(an object with 'meta' and a non-empty 'rows' list)")
+    meta = dict(data["meta"])
+    meta.setdefault("repeats", 0)
+    meta.setdefault("warmup", 0)
+    return data["rows"], meta
 
 
 def _json_default(o):

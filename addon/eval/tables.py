@@ -27,19 +27,33 @@ def _title(scene: str) -> str:
     return SCENE_TITLES.get(scene, scene)
 
 
+CPU_RENDERERS = ("llvmpipe", "softpipe", "swiftshader", "lavapipe")
+
+
+def gpu_times(rows: list[dict]) -> bool:
+    """Whether the frame times are a GPU's: a CPU rasteriser's (Mesa's llvmpipe) are shown only
+    as ratios to sphere tracing on the same frame, never as absolute times."""
+    return not any(any(c in str(r.get("device", "")).lower() for c in CPU_RENDERERS) for r in rows)
+
+
+def _speedup(r, g) -> str:
+    return f"{g['frame_ms'] / r['frame_ms']:.2f}x" if g and r["frame_ms"] > 0 else "-"
+
+
 def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) -> str:
     """One row per scene and configuration: time, evaluations, their ratios to sphere, errors."""
-    header = ["scene", "method", "frame ms", "time vs sphere", "evals / px (pre + primary + shadow)",
-              "fewer evals than sphere", "primitive evals / px", "untraced px", "PSNR dB", "SSIM", "FLIP",
-              "missed px"]
+    absolute = gpu_times(rows)
+    header = ["scene", "method"] + (["frame ms"] if absolute else []) + [
+        "faster than sphere", "evals / px (pre + primary + shadow)", "fewer evals than sphere",
+        "primitive evals / px", "untraced px", "PSNR dB", "SSIM", "FLIP", "missed px"]
     body = []
     for r in rows:
         if r["spp"] != spp or r["shadows"] != shadows or (labels and r["label"] not in labels):
             continue
         g = _gt(rows, r)
         body.append([
-            _title(r["scene"]), r["label"], f"{r['frame_ms']:.0f}",
-            f"{g['frame_ms'] / r['frame_ms']:.2f}x" if g else "",
+            _title(r["scene"]), r["label"]] + ([f"{r['frame_ms']:.0f}"] if absolute else []) + [
+            _speedup(r, g),
             f"{r['steps_per_pixel']:.1f} ({r['prepass_per_pixel']:.1f} + {r['primary_per_pixel']:.1f} + "
             f"{r['shadow_per_pixel']:.1f})",
             f"{g['steps_per_pixel'] / r['steps_per_pixel']:.2f}x" if g else "",
@@ -51,7 +65,9 @@ def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) 
 
 
 def table1(rows: list[dict], labels: list[str]) -> str:
-    """The paper's Table 1: frame time (ms) per scene and method, for each spp and shadow setting."""
+    """The paper's Table 1: frame time (ms; on a CPU rasteriser the speed-up over sphere tracing)
+    per scene and method, for each spp and shadow setting."""
+    absolute = gpu_times(rows)
     blocks = []
     combos = OrderedDict((( r["spp"], r["shadows"]), None) for r in rows)
     scenes = list(OrderedDict((r["scene"], None) for r in rows))
@@ -63,10 +79,16 @@ def table1(rows: list[dict], labels: list[str]) -> str:
             for lab in labels:
                 r = next((q for q in rows if q["scene"] == s and q["label"] == lab and q["spp"] == spp
                           and q["shadows"] == shadows), None)
-                cells.append(f"{r['frame_ms']:.0f} ({r['steps_per_pixel']:.1f})" if r else "-")
+                if r is None:
+                    cells.append("-")
+                elif absolute:
+                    cells.append(f"{r['frame_ms']:.0f} ({r['steps_per_pixel']:.1f})")
+                else:
+                    cells.append(f"{_speedup(r, _gt(rows, r))} ({r['steps_per_pixel']:.1f})")
             body.append(cells)
         title = f"**{'SSAA x' + str(spp) if spp > 1 else 'No AA'}, {'shadows' if shadows else 'no shadows'}** " \
-                f"(frame ms; SDF evaluations per pixel in brackets)"
+                + ("(frame ms; " if absolute else "(speed-up of the frame time over sphere; ") \
+                + "SDF evaluations per pixel in brackets)"
         blocks.append(title + "\n\n" + markdown_table(header, body))
     return "\n\n".join(blocks)
 
@@ -74,18 +96,22 @@ def table1(rows: list[dict], labels: list[str]) -> str:
 def table2(rows: list[dict], labels=("W/O ET", "W/O SC", "ET & SC")) -> str:
     """The paper's Table 2: the ablation, per scene: FT, evaluations, PSNR, SSIM, FLIP."""
     header = ["scene", "metric"] + [f"{lab}, no shadows" for lab in labels] + [f"{lab}, shadows" for lab in labels]
+    if gpu_times(rows):
+        ft = ("FT (ms)", lambda r: f"{r['frame_ms']:.0f}")
+    else:
+        ft = ("FT, faster than sphere", lambda r: _speedup(r, _gt(rows, r)))
     scenes = list(OrderedDict((r["scene"], None) for r in rows))
     body = []
     for s in scenes:
         def get(lab, sh):
             return next((q for q in rows if q["scene"] == s and q["label"] == lab and q["spp"] == 1
                          and q["shadows"] == sh), None)
-        for metric, fmt in (("FT (ms)", lambda r: f"{r['frame_ms']:.0f}"),
+        for metric, fmt in (ft,
                             ("evals / px", lambda r: f"{r['steps_per_pixel']:.1f}"),
                             ("PSNR (dB)", _psnr), ("SSIM", lambda r: f"{r['ssim']:.5f}"),
                             ("FLIP", lambda r: f"{r['flip']:.6f}"),
                             ("missed px", lambda r: str(r["missed_pixels"]))):
-            cells = [_title(s) if metric == "FT (ms)" else "", metric]
+            cells = [_title(s) if metric == ft[0] else "", metric]
             for sh in (False, True):
                 for lab in labels:
                     r = get(lab, sh)
@@ -103,8 +129,9 @@ def device_line(rows: list[dict]) -> str:
 def bounds_table(rows: list[dict]) -> str:
     """Bounding volumes in map(): primitive evaluations with and without, the frame time, and the
     PSNR between the two images of the same method."""
-    header = ["scene", "shadows", "method", "primitive evals / px with bounds", "without", "fewer",
-              "frame ms with", "without", "PSNR between the two (dB)"]
+    absolute = gpu_times(rows)
+    header = ["scene", "shadows", "method", "primitive evals / px with bounds", "without", "fewer"] + (
+        ["frame ms with", "without"] if absolute else []) + ["frame time with / without", "PSNR between the two (dB)"]
     body = []
     for on in rows:
         if not on["label"].endswith(":bounds=true") or on["spp"] != 1:
@@ -117,5 +144,6 @@ def bounds_table(rows: list[dict]) -> str:
         body.append([_title(on["scene"]), "on" if on["shadows"] else "off", off["label"],
                      f"{on['primitive_per_pixel']:.0f}", f"{off['primitive_per_pixel']:.0f}",
                      f"{off['primitive_per_pixel'] / max(on['primitive_per_pixel'], 1e-9):.2f}x",
-                     f"{on['frame_ms']:.0f}", f"{off['frame_ms']:.0f}", "identical" if p is None else f"{p:.1f}"])
+                     ] + ([f"{on['frame_ms']:.0f}", f"{off['frame_ms']:.0f}"] if absolute else []) + [
+                     f"{on['frame_ms'] / max(off['frame_ms'], 1e-9):.2f}", "identical" if p is None else f"{p:.1f}"])
     return markdown_table(header, body)

@@ -1,0 +1,109 @@
+"""`python -m addon bench` end to end on a tiny frame: the rows of results.json, results.md, the plots,
+the README sections it rewrites, `--tables-from`, and its bad inputs."""
+import contextlib
+import io
+import json
+import shutil
+
+import pytest
+
+from addon.__main__ import main
+
+README = """# x
+
+<!-- bench-spp1-noshadows:begin -->
+old
+<!-- bench-spp1-noshadows:end -->
+
+<!-- bench-table1:begin -->
+<!-- bench-table1:end -->
+
+<!-- bench-bounds:begin -->
+<!-- bench-bounds:end -->
+
+<!-- bench-figures:begin -->
+<!-- bench-figures:end -->
+"""
+ROW_KEYS = {"scene", "label", "method", "width", "height", "spp", "shadows", "frame_ms", "frame_ms_runs",
+            "compile_ms", "device", "steps", "steps_per_pixel", "prepass_per_pixel", "primary_per_pixel",
+            "shadow_per_pixel", "psnr", "ssim", "flip", "missed_pixels", "missed_fraction",
+            "primitive_per_pixel", "untraced_fraction", "settings"}
+
+
+def run_main(*argv):
+    err, out = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as e:
+            code = e.code
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def bench_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bench")
+    readme = d / "README.md"
+    readme.write_text(README)
+    out = d / "b"
+    code, stdout, err = run_main("bench", "--scenes", "primitives", "--methods", "sphere", "skipping",
+                                 "skipping:bounds=true", "--spp", "1", "--shadows", "off", "--size", "64x36",
+                                 "--repeats", "2", "--warmup", "0", "--out", out, "--readme", readme)
+    assert code == 0, err
+    return out, readme
+
+
+def test_results_json_has_a_row_per_run_with_the_contract_fields(bench_run):
+    out, _ = bench_run
+    data = json.loads((out / "results.json").read_text())
+    rows = data["rows"]
+    assert [r["label"] for r in rows] == ["sphere", "skipping", "skipping:bounds=true"]
+    for r in rows:
+        assert ROW_KEYS <= set(r), ROW_KEYS - set(r)
+        assert len(r["frame_ms_runs"]) == 2 and r["frame_ms"] > 0
+        assert set(r["steps"]) >= {"prepass", "primary", "shadow", "total"}
+        assert r["primitive_per_pixel"] > 0
+    sphere, skipping, bounded = rows
+    assert sphere["psnr_infinite"] and sphere["flip"] == 0.0
+    assert skipping["prepass_per_pixel"] > 0 and skipping["steps_per_pixel"] < sphere["steps_per_pixel"]
+    assert bounded["primitive_per_pixel"] < skipping["primitive_per_pixel"]
+    assert data["meta"]["command"].startswith("python -m addon bench")
+
+
+def test_tables_plots_and_readme_sections(bench_run):
+    out, readme = bench_run
+    for name in ("results.md", "time_vs_error.png", "steps_primitives.png", "flip_primitives.png"):
+        assert (out / name).stat().st_size > 0, name
+    md = (out / "results.md").read_text()
+    assert "## Table 1" in md and "## Bounding volumes" in md
+    text = readme.read_text()
+    assert "old" not in text and "Made by `python -m addon bench" in text
+    assert "| Primitives | skipping |" in text
+    assert "](b/time_vs_error.png)" in text
+    if "llvmpipe" in text:                     # CPU times are shown as ratios only
+        assert "frame ms" not in text
+
+
+def test_tables_from_rebuilds_the_same_tables_without_rendering(bench_run, tmp_path):
+    """Regenerating in place (the way docs/bench is refreshed) gives the same files, byte for byte."""
+    out, readme = bench_run
+    copy = tmp_path / "b"
+    shutil.copytree(out, copy)
+    (copy / "results.md").write_text("stale")
+    new_readme = tmp_path / "README.md"
+    new_readme.write_text(README)
+    code, stdout, err = run_main("bench", "--tables-from", copy / "results.json", "--out", copy,
+                                 "--readme", new_readme)
+    assert code == 0, err
+    assert new_readme.read_text() == readme.read_text()
+    assert (copy / "results.md").read_text() == (out / "results.md").read_text()
+
+
+@pytest.mark.parametrize("content", [None, "{not json", json.dumps({"rows": []})])
+def test_tables_from_a_bad_file_is_one_line_and_exit_2(tmp_path, content):
+    path = tmp_path / "results.json"
+    if content is not None:
+        path.write_text(content)
+    code, _, err = run_main("bench", "--tables-from", path, "--out", tmp_path / "b")
+    assert code == 2
+    assert err.count("\n") == 1 and "--tables-from" in err
