@@ -197,3 +197,16 @@ def test_a_shader_that_fails_to_compile_is_one_line_with_file_and_line(cli, tmp_
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert f"shaders/lib/shading.glsl:{line_no}:" in r.stderr and "undefined_symbol" in r.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+def test_demo_renders_with_skipping_through_blender_and_prints_its_psnr(cli, tmp_path):
+    """What `make demo` runs, on a small frame."""
+    r = cli("demo", "--size", "96x54", "--out-dir", tmp_path)
+    assert r.returncode == 0, r.stderr
+    line = r.stdout.strip().splitlines()[-1]
+    assert line.startswith("skipping 96x54:") and "PSNR" in line and "vs sphere" in line
+    stats = json.loads((tmp_path / "demo.json").read_text())
+    assert stats["method"] == "skipping" and stats["steps"]["prepass"] > 0
+    assert stats["metrics"]["psnr"] > 30
+    assert read_image(tmp_path / "demo.exr")["rgb"].shape[:2] == (54, 96)
+    assert (tmp_path / "demo.png").stat().st_size > 0

@@ -1,0 +1,49 @@
+"""`python -m addon stress`: the contract's report.json, the summary, and a failing case failing."""
+import contextlib
+import dataclasses
+import io
+import json
+
+from addon.__main__ import main
+from addon.eval import stress
+
+
+def run_main(*argv):
+    err, out = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_stress_writes_the_contract_report(tmp_path):
+    names = ["inside_solid", "smooth_extremes", "far_content"]
+    code, out, err = run_main("stress", "--cases", *names, "--out", tmp_path / "s")
+    assert code == 0, out + err
+    report = json.loads((tmp_path / "s" / "report.json").read_text())
+    assert report["passed"] is True
+    assert [c["name"] for c in report["cases"]] == [c.name for c in stress.CASES if c.name in names]
+    for c in report["cases"]:
+        assert c["passed"] is True and c["nan_pixels"] == 0
+        assert set(c["methods"]) == set(stress.STRESS_METHODS)
+        for m in c["methods"].values():
+            assert {"nan_pixels", "step_limit_fraction", "max_evaluations", "missed_pixels", "depth_max_rel"} <= set(m)
+            assert m["max_evaluations"] > 0
+    md = (tmp_path / "s" / "report.md").read_text()
+    assert "3 of 3 cases passed" in md and "| far_content |" in md
+
+
+def test_a_case_over_its_limits_fails_and_the_command_says_so(renderer):
+    # the grazing plane with no allowance for rays at the step limit: plain sphere tracing hits it
+    case = next(c for c in stress.CASES if c.name == "grazing_plane")
+    strict = dataclasses.replace(case, max_step_limit_fraction=0.0)
+    r = stress.run_case(renderer, strict, methods=("sphere",))
+    assert r["passed"] is False and r["methods"]["sphere"]["step_limit_fraction"] > 0
+    assert r["nan_pixels"] == 0
+
+
+def test_at_least_twelve_cases_cover_the_issue():
+    names = {c.name for c in stress.CASES}
+    assert len(names) >= 12
+    assert {"far_content", "tiny_features", "grazing_plane", "inside_solid", "inside_hollow", "nonuniform_scale",
+            "deep_tree", "many_primitives", "repetition_crossing", "smooth_extremes", "overshoot", "zero_size",
+            "parameter_extremes"} <= names
