@@ -227,7 +227,12 @@ def cmd_bench(args) -> int:
     if not parent.is_dir():
         raise UsageError(f"--out {out}: the folder {parent} does not exist")
     if args.tables_from:
-        rows, meta = bench.load_json(Path(args.tables_from))
+        rows, meta = [], None
+        for path in args.tables_from:          # several runs' rows merge (e.g. spp 4 run apart)
+            more, m = bench.load_json(Path(path))
+            rows += more
+            meta = m if meta is None else dict(meta, command=f"{meta['command']}` and `{m['command']}",
+                                                spp=None, shadows=None)
         out.mkdir(parents=True, exist_ok=True)
         figures = sorted(out.glob("steps_*.png")) + sorted(out.glob("flip_*.png"))
         _bench_report(rows, meta, out, figures, args.readme)
@@ -358,7 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--spp", type=int, nargs="+", choices=(1, 4, 16), default=[1])
     b.add_argument("--shadows", nargs="+", choices=("off", "on"), default=["off", "on"])
     b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (the median is reported)")
-    b.add_argument("--warmup", type=int, default=1)
+    b.add_argument("--warmup", type=int, default=1,
+                   help="untimed full-size runs before the timed ones (the programs compile before, on a small frame)")
     b.add_argument("--ablation", action="store_true",
                    help="add the paper's ablation: its method with both parts (ET & SC), without scaling "
                         "(W/O SC), without early termination (W/O ET)")
@@ -367,9 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "omega, relaxed's b (at the first spp and shadow setting)")
     b.add_argument("--readme", help="rewrite this README's benchmark sections")
     b.add_argument("--out", required=True, help="output folder: results.json, results.md")
-    b.add_argument("--tables-from", metavar="RESULTS_JSON",
-                   help="render nothing: rebuild results.md, the plots and the README sections from an earlier "
-                        "run's results.json")
+    b.add_argument("--tables-from", metavar="RESULTS_JSON", nargs="+",
+                   help="render nothing: rebuild results.md, the plots and the README sections from earlier "
+                        "runs' results.json (several merge)")
     b.set_defaults(func=cmd_bench, command_line=None)
 
     from .eval import stress

@@ -96,10 +96,17 @@ def oracle_inputs(scene, ref) -> dict:
 
 def timed_render(renderer: Renderer, scene, settings: TraceSettings, size, repeats: int, warmup: int,
                  inputs: dict | None = None):
-    """Median frame time over `repeats` runs after `warmup` runs; the last frame is returned."""
+    """Median frame time over `repeats` runs after `warmup` runs; the last frame is returned. The
+    programs are compiled first on a small frame (compile time is reported apart, never timed)."""
     compiles = program_compiles()
-    frame = renderer.render(scene, settings, size=size, inputs=inputs)    # compiles (excluded from timing)
-    compile_ms = frame.stats["compile_ms"]
+    if repeats < 1:
+        raise SDFError(f"repeats: {repeats}; give 1 or more timed runs")
+    small = (min(size[0], 32), min(size[1], 32))
+    # per-pixel inputs (the oracle's) cut to the small frame: only the compiled programs matter here
+    small_inputs = None if inputs is None else {
+        k: np.ascontiguousarray(v[:small[1], :small[0]]) for k, v in inputs.items()}
+    compile_ms = renderer.render(scene, settings, size=small, inputs=small_inputs).stats["compile_ms"]
+    frame = None
     for _ in range(warmup):
         frame = renderer.render(scene, settings, size=size, inputs=inputs)
     times = []

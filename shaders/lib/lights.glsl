@@ -18,7 +18,7 @@ LightSample lightSample(int i, vec3 p) {
     int b = LIGHT_BASE + i * LIGHT_TEXELS;
     vec4 l0 = D(b), l1 = D(b + 1), l2 = D(b + 2), l3 = D(b + 3);
     int type = int(l0.w + 0.5);
-    LightSample s;
+    LightSample s = LightSample(vec3(0.0, 0.0, 1.0), 0.0, vec3(0.0), 1.0, false);
     s.shadows = l2.w > 0.5;
 #if HAS_SUN
     if (type == 0) {
@@ -29,6 +29,8 @@ LightSample lightSample(int i, vec3 p) {
         return s;
     }
 #endif
+#if HAS_POINT || HAS_SPOT || HAS_AREA
+    // positional lights: point, and the shared part of spot and area
     vec3 dl = l0.xyz - p;
     s.dist = max(length(dl), 1e-9);
     s.L = dl / s.dist;
@@ -46,6 +48,7 @@ LightSample lightSample(int i, vec3 p) {
     if (type == 3) {
         s.E = l2.rgb / (PI * s.dist * s.dist) * max(dot(-s.L, l1.xyz), 0.0);
     }
+#endif
 #endif
     return s;
 }

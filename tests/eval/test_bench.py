@@ -107,3 +107,21 @@ def test_tables_from_a_bad_file_is_one_line_and_exit_2(tmp_path, content):
     code, _, err = run_main("bench", "--tables-from", path, "--out", tmp_path / "b")
     assert code == 2
     assert err.count("\n") == 1 and "--tables-from" in err
+
+
+def test_tables_from_several_runs_merges_their_rows_and_names_both_commands(bench_run, tmp_path):
+    out, _ = bench_run
+    data = json.loads((out / "results.json").read_text())
+    for r in data["rows"]:
+        r["spp"] = 4                            # a second run, as if at 4 samples per pixel
+    data["meta"]["command"] = "python -m addon bench --spp 4"
+    second = tmp_path / "second.json"
+    second.write_text(json.dumps(data))
+    readme = tmp_path / "README.md"
+    readme.write_text(README.replace("bench-spp1-noshadows", "bench-spp4-noshadows"))
+    code, _, err = run_main("bench", "--tables-from", out / "results.json", second, "--out", tmp_path / "b",
+                            "--readme", readme)
+    assert code == 0, err
+    text = readme.read_text()
+    assert "| Primitives | skipping |" in text.split("bench-spp4-noshadows:end")[0]
+    assert "--spp 4`" in text and "` and `python -m addon bench --spp 4`" in text

@@ -60,6 +60,13 @@ def test_each_light_type_only_when_present(renderer, ltype, marker):
     assert marker in main_source(renderer, with_it)
 
 
+def test_positional_light_code_only_with_point_spot_or_area_lights(renderer):
+    marker = "4.0 * PI * s.dist * s.dist"         # the inverse-square falloff of positional lights
+    assert marker not in main_source(renderer, Scene(objects=(BALL,), lights=(Light(type="SUN"),)))
+    for t in ("POINT", "SPOT", "AREA"):
+        assert marker in main_source(renderer, Scene(objects=(BALL,), lights=(Light(type=t),)))
+
+
 def test_toggling_a_feature_costs_one_compile_and_back_hits_the_cache(renderer):
     scene = Scene(objects=(BALL, FLOOR), lights=(Light(),), render=RenderSettings(resolution=(16, 12)))
     renderer.render(scene, ground_truth())
