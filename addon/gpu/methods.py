@@ -181,6 +181,7 @@ def _ipr() -> Method:
 def _oracle() -> Method:
     """Benchmark only: every ray starts just before the ground truth's hit (an external input)."""
     return Method("oracle", (main_pass(start="start/oracle.glsl", inputs=("oracle_t",),
+                                       defines=lambda s, d: {"VALIDATE_START": int(s.validate_start)},
                                        uniforms=lambda s, info: {"uOracleMargin": s.oracle_margin}),),
                   "rays start just before the ground-truth hit: the floor for any head start",
                   external_inputs=("oracle_t",)).check()

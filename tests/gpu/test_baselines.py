@@ -114,3 +114,28 @@ def test_near_clip_cutting_a_surface_gives_each_ray_its_own_side(renderer, metho
     missed = metrics.missed_surface(ref.depth, f.depth)
     assert missed[near].sum() == 0
     assert missed.mean() <= 0.002
+
+
+def test_a_head_start_inside_a_surface_restarts_from_the_camera(renderer):
+    """Start validation, with the oracle fed head starts 0.5 m inside a solid (on the outside's
+    side): validated, every ray restarts from the camera and finds the true surface; without
+    validation the same starts report wrong surfaces (the check can fail)."""
+    cam = Camera(location=(0.0, -6.0, 0.0), rotation_euler=(1.5708, 0.0, 0.0), lens=50.0)
+    scene = Scene(camera=cam, render=RenderSettings(shadows=False), objects=(
+        make_node("ball", "sphere", {"radius": 1.5}), make_node("core", "box", {"size": (0.4, 0.4, 0.4)})))
+    gt = renderer.render(scene, ground_truth(), size=SIZE)
+    inputs = oracle_inputs(scene, gt)
+    t = inputs["oracle_t"][..., 0]
+    inside = np.where(t < 1e29, t + 0.5, t)
+    bad = {"oracle_t": np.stack([inside, np.where(t < 1e29, 1.0, 0.0)], -1).astype(np.float32)}
+    settings = method_defaults("oracle").with_(oracle_margin=0.0)
+    ok = renderer.render(scene, settings, size=SIZE, inputs=bad)
+    # where the ball's chord is longer than 0.5 m the starts lie inside it (near its silhouette
+    # they pass clean through, which no check at the start point can see)
+    deep = gt.hit & (gt.depth < 5.3)
+    assert deep.sum() > 200
+    rel = np.abs(ok.depth[deep] - gt.depth[deep]) / gt.depth[deep]
+    assert np.all(ok.hit[deep]) and rel.max() < 1e-3
+    wrong = renderer.render(scene, settings.with_(validate_start=False), size=SIZE, inputs=bad)
+    rel_wrong = np.abs(wrong.depth[deep] - gt.depth[deep]) / gt.depth[deep]
+    assert np.mean(~wrong.hit[deep] | (rel_wrong > 1e-2)) > 0.9

@@ -143,3 +143,28 @@ def test_supersampling_reuses_the_head_start(renderer):
     f4 = renderer.render(scene, method_defaults("skipping"), size=SIZE)
     assert f4.stats["steps"]["prepass"] == f1.stats["steps"]["prepass"]
     head_starts_never_pass_a_surface(renderer, scene, spp_side=2)
+
+
+@pytest.mark.parametrize("name", ["columns", "primitives"])
+def test_accelerated_shadows_save_evaluations_and_keep_the_image(renderer, name):
+    """Shadow rays traced in the pre-pass stop early near an occluder (or on full attenuation:
+    at these hardnesses the early stop comes first); full-resolution shadow rays start where their
+    texel's stopped, or need no tracing where it reached the light: fewer shadow evaluations than
+    tracing them from the surface, and the image stays close to sphere's."""
+    from addon.core import preset
+    from addon.eval.metrics import compare_frames
+    scene = preset.load(name).with_render(shadows=True)
+    size = (96, 54)
+    gt = renderer.render(scene, ground_truth(), size=size)
+    fast = method_defaults("skipping")
+    on = renderer.render(scene, fast, size=size)
+    off = renderer.render(scene, fast.with_(shadow_prepass=False), size=size)
+    shadow = lambda f: f.stats["steps"]["shadow"]                       # noqa: E731 (full pass)
+    pre_shadow = lambda f: f.stats["prepass_steps"]["shadow"]           # noqa: E731
+    assert pre_shadow(on) > 0 and pre_shadow(off) == 0
+    assert shadow(on) < 0.8 * shadow(off)                              # full-res shadow rays start ahead
+    assert shadow(on) + pre_shadow(on) < shadow(gt)                    # and the pre-pass pays for itself
+    m = compare_frames(gt, on)
+    # 30 dB at this tiny frame (24 texels across: every penumbra edge is a large share of the
+    # pixels); the 960x540 benchmark shows 35 dB or more on the paper's scenes
+    assert m["psnr"] > 30 and m["missed_pixels"] <= 0.0001 * size[0] * size[1] + 1
