@@ -2,6 +2,7 @@
 and cameras, operand order, and the refresh behaviour (a value or transform change never
 compiles; a change of structure compiles once)."""
 import json
+import re
 import math
 from pathlib import Path
 
@@ -22,16 +23,45 @@ def _stats(bpy):
     return json.loads(bpy.data.images["SDF Preview"]["sdf_stats"])
 
 
+class _Recorder:
+    """Stands in for a UILayout (headless Blender draws no menus): records what draw() asks for."""
+
+    def __init__(self):
+        self.calls = []
+
+    def operator(self, idname, text="", **kw):
+        props = type("Props", (), {})()
+        self.calls.append(("operator", idname, text, props))
+        return props
+
+    def menu(self, idname, text="", **kw):
+        self.calls.append(("menu", idname, text, None))
+
+    def separator(self, **kw):
+        self.calls.append(("separator", None, None, None))
+
+
 def test_add_menu_lists_every_kind(bpy_mod, fresh):
+    """Shift+A > SDF: the real draw functions of the menus, hooked into Blender's Add menu,
+    list every kind of the catalog once, each adding its own kind."""
     from addon.blender import ui
-    listed = {}
-    for menu in ui.CATEGORY_MENUS:
-        category = menu.bl_idname.rsplit("_", 1)[1]
-        listed[category] = [k.name for k in catalog.kinds(category)]
-    assert sorted(sum(listed.values(), [])) == sorted(catalog.names())
-    assert hasattr(bpy_mod.types, "VIEW3D_MT_sdf_add")
-    for menu in ui.CATEGORY_MENUS:
-        assert hasattr(bpy_mod.types, menu.bl_idname)
+    assert ui.draw_add_menu in bpy_mod.types.VIEW3D_MT_add.draw._draw_funcs
+    top = _Recorder()
+    ui.draw_add_menu(type("M", (), {"layout": top})(), bpy_mod.context)
+    assert ("menu", "VIEW3D_MT_sdf_add") in [c[:2] for c in top.calls]
+    sub = _Recorder()
+    bpy_mod.types.VIEW3D_MT_sdf_add.draw(type("M", (), {"layout": sub})(), bpy_mod.context)
+    menus = [c[1] for c in sub.calls if c[0] == "menu"]
+    assert menus == [m.bl_idname for m in ui.CATEGORY_MENUS]
+    added = []
+    for idname in menus:
+        assert hasattr(bpy_mod.types, idname)
+        rec = _Recorder()
+        getattr(bpy_mod.types, idname).draw(type("M", (), {"layout": rec})(), bpy_mod.context)
+        for kind, idn, text, props in rec.calls:
+            assert idn == "sdf.add_primitive" and text
+            added.append(props.kind)
+    assert sorted(added) == sorted(catalog.names())
 
 
 @pytest.mark.parametrize("kind", catalog.names())
@@ -42,6 +72,9 @@ def test_add_primitive_for_every_kind(bpy_mod, fresh, kind):
     assert obj.type == "EMPTY" and obj.sdf.kind == kind
     assert tuple(obj.location) == pytest.approx((1.0, 2.0, 3.0))
     assert obj.empty_display_type == catalog.get(kind).display[0]
+    spec = catalog.get(kind)
+    expected_size = spec.display[1](spec.validate_params({}, kind))
+    assert obj.empty_display_size == pytest.approx(max(expected_size, 1e-3), rel=1e-6)
 
 
 def test_add_into_the_selected_operator_keeps_order(bpy_mod, fresh):
@@ -293,16 +326,34 @@ def test_bad_inputs_in_blender_report_and_lose_nothing(bpy_mod, fresh, tmp_path)
     before = sorted(o.name for o in bpy_mod.data.objects)
     with pytest.raises(RuntimeError, match="not found"):
         bpy_mod.ops.sdf.load_preset(filepath=str(tmp_path / "missing.json"))
-    for name in ("truncated.json", "out_of_range.json", "nonfinite.json", "unknown_param.json"):
-        with pytest.raises(RuntimeError):
-            bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "tests" / "fixtures" / "bad_presets" / name))
+    bad = ROOT / "tests" / "fixtures" / "bad_presets"
+    expected = json.loads((bad / "expected.json").read_text())
+    for name, fragment in expected.items():      # malformed, truncated, unknown keys and kinds, ranges, NaN
+        with pytest.raises(RuntimeError, match=re.escape(fragment)):
+            bpy_mod.ops.sdf.load_preset(filepath=str(bad / name))
     assert sorted(o.name for o in bpy_mod.data.objects) == before
-    keep = tmp_path / "keep.exr"
-    keep.write_bytes(b"old")
     with pytest.raises(RuntimeError, match="does not exist"):
         bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "no_dir" / "x.exr"))
     with pytest.raises(RuntimeError, match="cannot write"):
         bpy_mod.ops.sdf.export_render(filepath="/proc/self/x.exr")
+    # an export that fails while rendering leaves the existing file as it was
+    keep = tmp_path / "keep.exr"
+    keep.write_bytes(b"old")
+    from addon.core import codegen
+    real = codegen.generate
+
+    def broken(scene, **kw):
+        g = real(scene, **kw)
+        g.functions["map"] = g.functions["map"].replace("return", "return undefined_name +", 1)
+        g.topology += "-broken"
+        return g
+    codegen.generate = broken
+    try:
+        with pytest.raises(RuntimeError, match="generated/map.glsl:"):
+            bpy_mod.ops.sdf.export_render(filepath=str(keep))
+    finally:
+        codegen.generate = real
     assert keep.read_bytes() == b"old"
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["keep.exr"], "no temporary file left behind"
     with pytest.raises(RuntimeError):
         bpy_mod.ops.sdf.save_preset(filepath=str(tmp_path / "no_dir" / "p.json"))
