@@ -194,6 +194,41 @@ def test_preview_toggle_refresh_and_compile_behaviour(bpy_mod, fresh):
     assert not bpy_mod.context.scene.sdf_preview.live
 
 
+def test_panel_settings_drive_the_render(bpy_mod, fresh):
+    """Low-res factor, head-start mode, scale factor, early epsilon, samples, shadows, AO, fog."""
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod, 32, 18)
+    p = bpy_mod.context.scene.sdf_preview
+    bpy_mod.ops.sdf.preview_refresh()
+    base = _stats(bpy_mod)
+    assert base["spp"] == 1 and base["steps"]["shadow"] > 0
+    p.lowres_factor, p.head_start_mode, p.scale_factor, p.early_eps = 8, "paper", 1.02, 0.1
+    p.spp, p.shadows, p.ambient_occlusion, p.fog_density = "4", False, True, 0.05
+    bpy_mod.ops.sdf.preview_refresh()
+    st = _stats(bpy_mod)
+    ts = st["settings"]
+    assert (ts["lowres_factor"], ts["head_start"]) == (8, "paper")
+    assert ts["scale_factor"] == pytest.approx(1.02) and ts["early_eps"] == pytest.approx(0.1)
+    assert st["spp"] == 4 and st["steps"]["shadow"] == 0
+    from addon.blender.preview import scene_model
+    model = scene_model(bpy_mod.context.scene)
+    assert model.render.ambient_occlusion and model.render.fog_density == pytest.approx(0.05)
+    assert st["topology"] != base["topology"]          # AO and fog are compiled in, shadows out
+
+
+def test_no_camera_uses_the_viewport_view(bpy_mod, fresh):
+    """Without a scene camera the 3D viewport's view is the camera (its view matrix, inverted)."""
+    from addon.blender.extract import extract_scene
+    from addon.core.camera import camera_frame
+    bpy_mod.context.scene.camera = None
+    view = np.eye(4)
+    view[:3, 3] = (0.0, 0.0, -10.0)                     # the viewport 10 m back along +Z, looking down
+    model = extract_scene(bpy_mod.context.scene, view_matrix=view.tolist())
+    frame = np.asarray(camera_frame(model.camera), dtype=np.float64)
+    assert np.allclose(frame[:3, 3], (0.0, 0.0, 10.0))
+    assert np.allclose(frame[:3, 2], (0.0, 0.0, 1.0))    # looking down its local -Z, onto the origin
+
+
 def test_preview_resolution_percentage(bpy_mod, fresh):
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "sponza.json"))
     _small(bpy_mod, 64, 36)
@@ -252,6 +287,18 @@ def test_export_render_with_comparison(bpy_mod, fresh, tmp_path):
     assert set(read_image(target)) >= {"rgb", "alpha", "Z", "steps"}
     with pytest.raises(RuntimeError, match="unsupported format"):
         bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "frame.jpg"))
+    # PNG: display-encoded (sRGB) 8-bit, the same picture as the EXR's linear one
+    png = tmp_path / "frame.png"
+    assert bpy_mod.ops.sdf.export_render(filepath=str(png)) == {"FINISHED"}
+    import OpenImageIO as oiio
+    inp = oiio.ImageInput.open(str(png))
+    spec = inp.spec()
+    pixels = inp.read_image(format="uint8")
+    inp.close()
+    assert (spec.width, spec.height) == (64, 36) and spec.format == oiio.UINT8
+    lin = read_image(target)["rgb"][::-1]                 # bottom row first -> top row first
+    srgb = np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * np.clip(lin, 0, None) ** (1 / 2.4) - 0.055)
+    assert np.abs(pixels[..., :3] / 255.0 - np.clip(srgb, 0, 1)).mean() < 0.01
 
 
 def test_live_preview_worker_thread_quick_then_full_and_no_compile_on_move(bpy_mod, fresh):
