@@ -106,6 +106,11 @@ class NodeKind:
     # Operators: the bound of the node's result from its operands' bounds (numpy (lo, hi)
     # pairs or None), in the node's own frame (domain) or its parent's (combine, modifier).
     bound_op: Callable[[dict, list], tuple | None] | None = None
+    # Operators that grow the solid by lowering the field (round, onion, smooth union and
+    # subtraction): by how much, in field units. An operand whose field lies below its true
+    # distance (step factors, non-uniform scale) grows by more in distance; flatten widens the
+    # bound for it.
+    bound_grow: Callable[[dict], float] | None = None
     glsl_material: str = ""         # combine kinds: the SdfM form of the operator
     min_children: int = 0
     max_children: int | None = 0

@@ -19,8 +19,8 @@ import numpy as np
 
 from . import catalog
 from .catalog import DOMAIN, MODIFIER, PRIMITIVE, NodeKind
-from .bounds import Aabb, transform_aabb, union_bounds
-from .mathutil import affine_inverse, min_singular_value
+from .bounds import Aabb, expand, transform_aabb, union_bounds
+from .mathutil import affine_inverse, max_singular_value, min_singular_value
 from .scene import Node, Scene
 
 # Texel layout of a node's block in the data texture (one texel = 4 floats). The GLSL
@@ -55,6 +55,7 @@ class FlatNode:
     warp_values: tuple | None = None      # warps: the cylinder their step factor holds in
     reach: tuple[int, int, int] = (0, 0, 0)   # repeat: neighbouring cells evaluated per axis
     cell_bound: float = 1e30              # repeat: a bound on every cell beyond the reach
+    tightness: float = 1.0                # a lower bound on field / distance over the subtree (<= 1)
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
 
@@ -277,9 +278,15 @@ def _bound_and_factor(fn: FlatNode) -> None:
         fn.local_bound = _as_box(fn.spec.aabb(a)) if fn.spec.aabb else None
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, fn.local_bound)
         fn.bound = transform_aabb(fn.composite, fn.local_bound)
+        fn.tightness = _own_tightness(fn)
         return
     child_bounds = [c.bound for c in live]
     own = fn.spec.bound_op(a, child_bounds) if live else None
+    inner_tight = min((c.tightness for c in live), default=1.0)
+    if own is not None and fn.spec.bound_grow is not None and inner_tight < 1.0:
+        # the field drops by `grow` below an operand's field, which may lie below the distance by
+        # the factor `inner_tight`: in distance the solid grows by up to grow / inner_tight
+        own = expand(own, fn.spec.bound_grow(a) * (1.0 / max(inner_tight, 1e-12) - 1.0))
     if fn.spec.has_space:
         inner = union_bounds(child_bounds) if live else None
         if fn.spec.warp:
@@ -289,8 +296,17 @@ def _bound_and_factor(fn: FlatNode) -> None:
         fn.local_bound = own
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
+        fn.tightness = _own_tightness(fn) * inner_tight
     else:
         fn.bound = own
+        fn.tightness = inner_tight
+
+
+def _own_tightness(fn: FlatNode) -> float:
+    """field / distance of a framed node's own factor: its step factor times the ratio of the
+    smallest to the largest singular value of its composite (1 for rigid, uniformly scaled frames)."""
+    top = max_singular_value(fn.composite)
+    return float(min(1.0, fn.dist_factor / top)) if top > 0 else 1.0
 
 
 MAX_REPEAT_REACH = 3      # cells per axis and side; content wider than that is a modelling error

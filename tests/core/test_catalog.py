@@ -143,3 +143,36 @@ def test_warps_and_flutes_are_lipschitz_where_they_hold_and_bounds_elsewhere(nam
     slope = np.abs(fq - f) / 1e-4
     assert inside.sum() > 2000
     assert slope[inside].max() <= 1.0 + 1e-3
+
+
+def test_every_primitive_bound_holds_its_solid_for_random_parameters():
+    """Each bounded primitive's box holds every point where its field is <= 0, for its defaults
+    and 30 random parameter sets (found: the cut sphere kept its cap above the cut, outside its
+    box; a round cone with one radius larger than the other by the height reached past its box)."""
+    import numpy as np
+    from addon.core import reference
+    from addon.core.flatten import flatten
+    from addon.core.scene import Scene, make_node
+    rng = np.random.default_rng(7)
+    pts = rng.uniform(-4, 4, (60000, 3))
+
+    def draw(p):
+        lo, hi = max(p.min if p.min is not None else 0.0, -3.0), min(p.max if p.max is not None else 3.0, 3.0)
+        if p.type == "float":
+            return float(rng.uniform(lo, hi))
+        if p.type == "vec3":
+            return tuple(float(x) for x in rng.uniform(max(lo, 0.0), hi, 3))
+        if p.type == "int":
+            return int(rng.integers(int(max(lo, 0)), int(min(hi, 8)) + 1))
+        return p.default
+    checked = 0
+    for kind in catalog.kinds("primitive"):
+        if kind.aabb is None or kind.aabb(kind.validate_params({}, kind.name)) is None:
+            continue
+        for trial in range(31):
+            params = {} if trial == 0 else {p.name: draw(p) for p in kind.params}
+            fn = flatten(Scene(objects=(make_node("n", kind.name, params),))).nodes[0]
+            inside = reference.evaluate_node(fn, pts, None, False) <= 0
+            assert np.all(reference.box_distance(pts[inside], fn.bound) <= 1e-6), (kind.name, params)
+            checked += 1
+    assert checked > 20 * 31

@@ -99,6 +99,10 @@ def test_prepass_off_gives_the_sphere_image_exactly(renderer):
                                                                    hit_eps=ground_truth().hit_eps), size=SIZE)
     assert np.array_equal(gt.rgba, off.rgba) and np.array_equal(gt.depth, off.depth)
     assert off.stats["steps"]["prepass"] == 0
+    # the pre-pass is not branched around: no pre-pass program runs at all
+    assert list(off.stats["pass_ms"]) == ["main"] and list(gt.stats["pass_ms"]) == ["main"]
+    on = renderer.render(scene, method_defaults("skipping"), size=SIZE)
+    assert list(on.stats["pass_ms"]) == ["prepass", "main"]
 
 
 @pytest.mark.parametrize("mode", ["paper", "conservative"])

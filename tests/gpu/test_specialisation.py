@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from addon.core import codegen, preset, reference
+from addon.core import catalog, codegen, preset, reference
 from addon.core.flatten import flatten
 from addon.core.scene import Light, Material, RenderSettings, Scene, make_node
 from addon.gpu import methods
@@ -80,8 +80,12 @@ def test_toggling_a_feature_costs_one_compile_and_back_hits_the_cache(renderer):
 
 # ---- bounds -------------------------------------------------------------------------------------
 
-safe_kinds = st.sampled_from(["sphere", "box", "torus", "capsule", "cylinder", "cone", "octahedron", "box_frame",
-                              "round_box", "hex_prism", "link"])
+# kinds whose field can lie further below the true distance than their bound's box does: step
+# factors (twist, bend, flutes), the ellipsoid's estimate, and intersections (max of the operands'
+# distances, while their bound is the overlap of the operands' boxes)
+UNDERESTIMATING = {"ellipsoid", "twist", "bend", "flutes", "intersection", "smooth_intersection"}
+# every bounded primitive (plane and terrain are unbounded: see the test below)
+safe_kinds = st.sampled_from([k.name for k in catalog.kinds("primitive") if k.name not in ("plane", "terrain")])
 
 
 @st.composite
@@ -92,10 +96,16 @@ def bounded_tree(draw, depth=0):
                          location=tuple(draw(st.floats(-3, 3)) for _ in range(3)),
                          rotation_euler=tuple(draw(st.floats(-3, 3)) for _ in range(3)),
                          scale=(draw(st.sampled_from([0.3, 1.0, 2.0])),) * 3)
-    op = draw(st.sampled_from(["union", "union", "subtraction", "smooth_union", "round", "repeat", "mirror"]))
-    params = {"smooth_union": {"k": draw(st.floats(0.0, 0.6))}, "round": {"radius": 0.1},
+    op = draw(st.sampled_from(["union", "union", "subtraction", "intersection", "smooth_union",
+                               "smooth_subtraction", "smooth_intersection", "round", "onion", "repeat", "mirror",
+                               "polar_repeat", "elongate", "twist", "bend", "flutes"]))
+    k = draw(st.floats(0.0, 0.6))
+    params = {"smooth_union": {"k": k}, "smooth_subtraction": {"k": k}, "smooth_intersection": {"k": k},
+              "round": {"radius": 0.1}, "onion": {"thickness": 0.1},
               "repeat": {"spacing": (6.0, 0.0, 0.0), "count": (3, 0, 0)},
-              "mirror": {"axes": (True, False, False)}}.get(op, {})
+              "mirror": {"axes": (True, False, False)}, "polar_repeat": {"count": draw(st.integers(2, 8))},
+              "elongate": {"size": (0.6, 0.0, 0.3)}, "twist": {"rate": draw(st.floats(-1.5, 1.5))},
+              "bend": {"rate": draw(st.floats(-0.6, 0.6))}}.get(op, {})
     kids = [draw(bounded_tree(depth + 1)) for _ in range(draw(st.integers(1, 4)))]
     return make_node(f"o{draw(st.integers(0, 10**9))}", op, params,
                      location=tuple(draw(st.floats(-1, 1)) for _ in range(3)), children=kids)
@@ -120,7 +130,12 @@ def test_bounds_contain_their_subtree_and_keep_the_field(tree):
         assert np.all(reference.box_distance(local[inside], fn.bound) <= 1e-6)
     with_b = reference.evaluate(flat, pts, bounds=True)
     without = reference.evaluate(flat, pts, bounds=False)
-    assert np.all(with_b <= without + 1e-9), "bounds never make the field larger"
+    # a skipped subtree's bound distance is at most its true distance, so where the subtree's own
+    # field is no smaller than its box distance the field with bounds is never larger; with an
+    # UNDERESTIMATING kind in the tree it can be larger, though still below the true distance,
+    # and the comparison says nothing.
+    if not any(fn.spec.name in UNDERESTIMATING for fn in flat.nodes):
+        assert np.all(with_b <= without + 1e-9), "bounds never make the field larger"
     near = np.abs(without) < 0.25
     assert np.allclose(with_b[near], without[near]), "and near the surfaces they change nothing"
 
@@ -162,3 +177,25 @@ def test_sky_pixels_the_prepass_proves_empty_cost_nothing(renderer):
     assert f.stats["untraced_samples"] == int(untraced.sum())
     paper = renderer.render(scene, method_defaults("skipping").with_(head_start="paper"), size=size)
     assert paper.stats["untraced_fraction"] == 0.0       # the paper's head start proves nothing
+
+
+def test_unbounded_subtrees_say_so():
+    """Planes, terrains and endless repetition have no bound, and neither has any union holding one;
+    limited repetition and everything finite has one."""
+    ball = make_node("ball", "sphere", {"radius": 1.0})
+    cases = {
+        "plane": (make_node("p", "plane"), False),
+        "terrain": (make_node("t", "terrain"), False),
+        "endless repeat": (make_node("r", "repeat", {"spacing": (3.0, 3.0, 0.0), "count": (0, 0, 0)},
+                                     children=[ball]), False),
+        "union with a plane": (make_node("u", "union", children=[ball, make_node("p2", "plane")]), False),
+        "limited repeat": (make_node("l", "repeat", {"spacing": (3.0, 0.0, 0.0), "count": (4, 0, 0)},
+                                     children=[ball]), True),
+        "a plane cut to a box": (make_node("i", "intersection", children=[
+            make_node("p3", "plane"), make_node("b", "box", {"size": (2, 2, 2)})]), True),
+    }
+    for name, (node, bounded) in cases.items():
+        flat = flatten(Scene(objects=(node,)))
+        root = next(fn for fn in flat.nodes if fn.node.name == node.name)
+        assert (root.bound is not None) == bounded, name
+    assert flatten(Scene(objects=(make_node("p", "plane"), ball))).bound is None

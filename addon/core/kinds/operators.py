@@ -194,11 +194,12 @@ def _bound_ball(a, boxes):
 
 # ---- combination operators ------------------------------------------------------
 
-def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params=(), exact=True, weakness=""):
+def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params=(), exact=True, weakness="",
+             bound_grow=None):
     return register(NodeKind(
         name=name, category=COMBINE, label=label, description=description, params=tuple(params),
         glsl=glsl, glsl_material=glsl_m, exact=exact, weakness=weakness, reference=reference,
-        bound_op=bound_op,
+        bound_op=bound_op, bound_grow=bound_grow,
         min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
 
 
@@ -216,11 +217,11 @@ _combine("intersection", "Intersection", "What all operands share.",
 _combine("smooth_union", "Smooth Union", "A union blended over a radius k.",
          "opSmoothUnion({a}, {b}, {k})", "opSmoothUnionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_union(a, b, k), _bound_union, params=(_K,),
-         exact=False, weakness="a bound inside the blend region")
+         exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"])
 _combine("smooth_subtraction", "Smooth Subtraction", "A subtraction blended over a radius k.",
          "opSmoothSubtraction({a}, {b}, {k})", "opSmoothSubtractionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_subtraction(a, b, k), _bound_subtraction, params=(_K,),
-         exact=False, weakness="a bound inside the blend region")
+         exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"])
 _combine("smooth_intersection", "Smooth Intersection", "An intersection blended over a radius k.",
          "opSmoothIntersection({a}, {b}, {k})", "opSmoothIntersectionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_intersection(a, b, k), _bound_intersection, params=(_K,),
@@ -296,7 +297,7 @@ def _modifier(name, label, description, params, glsl, reference, grow, exact=Tru
     return register(NodeKind(
         name=name, category=MODIFIER, label=label, description=description, params=tuple(params),
         glsl=glsl, exact=exact, weakness=weakness, reference=reference,
-        bound_op=lambda a, boxes: expand(union_bounds(boxes), grow(a)),
+        bound_op=lambda a, boxes: expand(union_bounds(boxes), grow(a)), bound_grow=grow,
         min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
 
 

@@ -356,9 +356,11 @@ _prim("round_cone", "Round Cone", "Two spheres joined by their tangent cone; hei
       [_m("height", 1.0, desc="between the sphere centres"), _m("radius_bottom", 0.4), _m("radius_top", 0.15)],
       "sdRoundCone({p}, {height}, {radius_bottom}, {radius_top})",
       lambda p, height, radius_bottom, radius_top: sd_round_cone(p, height, radius_bottom, radius_top),
-      lambda a: (lambda r: ((-r, -r, -0.5 * a["height"] - a["radius_bottom"]),
-                            (r, r, 0.5 * a["height"] + a["radius_top"])))(
-          max(a["radius_bottom"], a["radius_top"])),
+      # both spheres, whichever is larger: when one radius exceeds the other by the height or
+      # more, the shape is that sphere alone, which can reach past the other end
+      lambda a: (lambda r, h, r1, r2: ((-r, -r, min(-0.5 * h - r1, 0.5 * h - r2)),
+                                       (r, r, max(0.5 * h + r2, -0.5 * h + r1))))(
+          max(a["radius_bottom"], a["radius_top"]), a["height"], a["radius_bottom"], a["radius_top"]),
       display=("CONE", lambda a: max(a["radius_bottom"], 0.5 * a["height"])))
 
 _prim("ellipsoid", "Ellipsoid", "An ellipsoid; size is the full extent along X, Y, Z.",
@@ -413,11 +415,11 @@ _prim("rhombus", "Rhombus", "A rounded rhombic slab in the XY plane.",
       lambda a: _box_aabb((0.5 * a["size_x"] + a["radius"], 0.5 * a["size_y"] + a["radius"], 0.5 * a["height"])),
       display=("CUBE", lambda a: 0.5 * max(a["size_x"], a["size_y"])))
 
-_prim("cut_sphere", "Cut Sphere", "A ball cut by the plane z = cut; the part below is kept.",
+_prim("cut_sphere", "Cut Sphere", "A ball cut by the plane z = cut; the cap above the plane is kept.",
       [_m("radius", 0.5), _m("cut", 0.2, lo=-1e4, desc="height of the cutting plane")],
       "sdCutSphere({p}, {radius}, {cut})",
       lambda p, radius, cut: sd_cut_sphere(p, radius, cut),
-      lambda a: ((-a["radius"],) * 3, (a["radius"], a["radius"], min(a["radius"], max(a["cut"], -a["radius"])))),
+      lambda a: (lambda r, c: ((-r, -r, c), (r, r, r)))(a["radius"], min(a["radius"], max(a["cut"], -a["radius"]))),
       display=("SPHERE", lambda a: a["radius"]))
 
 _prim("cut_hollow_sphere", "Bowl", "A spherical shell cut by the plane z = cut: a bowl.",
