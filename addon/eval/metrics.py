@@ -109,9 +109,9 @@ def missed_surface(ref_depth: np.ndarray, test_depth: np.ndarray, fraction: floa
 def depth_error(ref_depth: np.ndarray, test_depth: np.ndarray) -> dict:
     both = (ref_depth < NO_HIT) & (test_depth < NO_HIT)
     if not both.any():
-        return {"max_rel": 0.0, "mean_rel": 0.0}
+        return {"max_rel": 0.0, "mean_rel": 0.0, "median_rel": 0.0}
     rel = np.abs(test_depth[both].astype(np.float64) - ref_depth[both]) / np.maximum(np.abs(ref_depth[both]), 1e-12)
-    return {"max_rel": float(rel.max()), "mean_rel": float(rel.mean())}
+    return {"max_rel": float(rel.max()), "mean_rel": float(rel.mean()), "median_rel": float(np.median(rel))}
 
 
 def compare(ref_rgb: np.ndarray, test_rgb: np.ndarray, ref_depth=None, test_depth=None) -> dict:

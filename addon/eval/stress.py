@@ -227,7 +227,8 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
             ok = ok and frame.hit.mean() >= case.min_hit_fraction
         out["methods"][m] = {"nan_pixels": nonfinite, "step_limit_fraction": limited, "max_evaluations": max_evals,
                              "missed_pixels": int(missed.sum()), "missed_fraction": float(missed.mean()),
-                             "depth_max_rel": depth["max_rel"], "hit_fraction": float(frame.hit.mean()),
+                             "depth_max_rel": depth["max_rel"], "depth_median_rel": depth["median_rel"],
+                             "hit_fraction": float(frame.hit.mean()),
                              "steps_per_pixel": frame.stats["steps_per_pixel"], "passed": bool(ok)}
         passed &= ok
         nan_total += nonfinite
@@ -253,14 +254,15 @@ def run(out_dir: Path | None = None, cases=None, progress=lambda s: None) -> dic
 
 
 def summary(report: dict) -> str:
-    header = ["case", "what", "passed"] + [f"{m}: NaN / limit / max evals / missed" for m in report["methods"]]
+    header = ["case", "what", "passed"] + [f"{m}: NaN / limit / max evals / missed / depth err"
+                                           for m in report["methods"]]
     rows = []
     for c in report["cases"]:
         cells = [c["name"], c["description"], "yes" if c["passed"] else "**NO**"]
         for m in report["methods"]:
             r = c["methods"][m]
             cells.append(f"{r['nan_pixels']} / {100 * r['step_limit_fraction']:.2f} % / {r['max_evaluations']:.0f} / "
-                         f"{100 * r['missed_fraction']:.2f} %")
+                         f"{100 * r['missed_fraction']:.2f} % / {r.get('depth_median_rel', 0.0):.0e}")
         rows.append(cells)
     w, h = report["size"]
     return (f"Stress suite at {w}x{h} on {report['device']}: "

@@ -61,3 +61,13 @@ def test_missed_surface_pixels():
     ref = np.array([[1.0, 2.0, 1e10, 4.0]])
     test = np.array([[1.0, 1e10, 1e10, 4.2]])
     assert metrics.missed_surface(ref, test).tolist() == [[False, True, False, True]]
+
+
+def test_depth_error_and_missed_surface_on_known_depths():
+    from addon.eval.metrics import NO_HIT, depth_error, missed_surface
+    ref = np.array([[1.0, 2.0, 4.0, NO_HIT]], np.float32)
+    test = np.array([[1.0, 2.015, NO_HIT, 3.0]], np.float32)       # exact, 0.75 % off, missed, extra hit
+    e = depth_error(ref, test)
+    assert e["max_rel"] == pytest.approx(0.0075, rel=1e-4) and e["median_rel"] == pytest.approx(0.00375, rel=1e-3)
+    assert missed_surface(ref, test).tolist() == [[False, False, True, False]]
+    assert missed_surface(ref, test, fraction=0.005).tolist() == [[False, True, True, False]]

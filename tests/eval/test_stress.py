@@ -26,7 +26,9 @@ def test_stress_writes_the_contract_report(tmp_path):
         assert c["passed"] is True and c["nan_pixels"] == 0
         assert set(c["methods"]) == set(stress.STRESS_METHODS)
         for m in c["methods"].values():
-            assert {"nan_pixels", "step_limit_fraction", "max_evaluations", "missed_pixels", "depth_max_rel"} <= set(m)
+            assert {"nan_pixels", "step_limit_fraction", "max_evaluations", "missed_pixels", "depth_max_rel",
+                    "depth_median_rel"} <= set(m)
+            assert 0.0 <= m["depth_median_rel"] < 1e-2
             assert m["max_evaluations"] > 0
     md = (tmp_path / "s" / "report.md").read_text()
     assert "3 of 3 cases passed" in md and "| far_content |" in md
