@@ -48,3 +48,21 @@ def test_scene_contents_match_the_paper():
     cam = scenes["temple"].camera
     assert sum(c * c for c in cam.location[:2]) ** 0.5 >= 50
     assert {"subtraction", "mirror", "repeat", "polar_repeat"} <= kinds["sponza"]
+    import numpy as np
+    from addon.core.mathutil import euler_xyz_matrix
+    sponza = {n.name: n for n in scenes["sponza"].walk()}
+    # two storeys of arcades: the arcades repeated upward, their openings cut by subtraction
+    assert sponza["Storeys"].param("count")[2] >= 2 and sponza["Storeys"].param("spacing")[2] > 3
+    assert [c.kind for c in sponza["Long Arcade"].children][0] == "box"
+    # the camera inside the atrium (between the arcade walls, below the cornice), the sun from above
+    cam = scenes["sponza"].camera.location
+    wall_x, wall_y = sponza["Long Wall"].transform.location[0], sponza["Short Wall"].transform.location[1]
+    assert abs(cam[0]) < wall_x and abs(cam[1]) < wall_y and 0 < cam[2] < sponza["Cornice Block"].transform.location[2]
+    sun = scenes["sponza"].lights[0]
+    down = euler_xyz_matrix(*sun.rotation_euler) @ np.array([0.0, 0.0, -1.0])
+    assert sun.type == "SUN" and down[2] < -0.7
+    # the temple: stepped slabs and a roof above its columns
+    temple = {n.name: n for n in scenes["temple"].walk()}
+    steps = [n for name, n in temple.items() if name.startswith("Step")]
+    assert len(steps) >= 3 and len({n.transform.location[2] for n in steps}) == len(steps)
+    assert temple["Roof"].transform.location[2] > temple["Long Colonnades"].transform.location[2]
