@@ -78,6 +78,9 @@ def _add_trace_options(ap: argparse.ArgumentParser) -> None:
                     help="ablation (paper mode): the pre-pass stops at the normal hit threshold")
     sk.add_argument("--scale-factor", type=float, help="pre-pass inflation s (default 1.005)")
     sk.add_argument("--early-eps", type=float, help="early-termination distance in scene units (default 0.05)")
+    sk.add_argument("--early-eps-footprint", type=float,
+                    help="paper mode: early termination at this many low-res pixel footprints instead of "
+                         "--early-eps (0: off)")
     sk.add_argument("--full-trace", choices=("relaxed", "sphere"),
                     help="how the full pass traces from the head start (default relaxed)")
 
@@ -87,7 +90,7 @@ def _settings(args):
     base = method_defaults(args.method)
     changes = {}
     for key in ("max_steps", "hit_eps", "head_start", "lowres_factor", "scaling", "early_termination",
-                "scale_factor", "early_eps", "full_trace"):
+                "scale_factor", "early_eps", "early_eps_footprint", "full_trace"):
         v = getattr(args, key, None)
         if v is not None:
             changes[key] = v

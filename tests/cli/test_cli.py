@@ -169,6 +169,23 @@ def test_ablation_switches_are_recorded_in_the_stats(tmp_path):
     assert "--no-scaling" in helptext and "--no-early-termination" in helptext
 
 
+def test_early_epsilon_in_footprints_changes_the_prepass_and_is_recorded(tmp_path):
+    def prepass(*extra):
+        stats = tmp_path / "s.json"
+        code, _, err = run_main("render", "--preset", "sponza", "--no-blender", "--size", "64x36", "--out",
+                                tmp_path / "x.png", "--stats", stats, "--head-start", "paper", "--no-shadows", *extra)
+        assert code == 0, err
+        s = json.loads(stats.read_text())
+        return s["steps"]["prepass"], s["settings"]
+    absolute, _ = prepass()
+    loose, s = prepass("--early-eps-footprint", "8")
+    assert s["early_eps_footprint"] == 8.0
+    assert loose < absolute                     # 8 low-res footprints: much looser than 5 cm here
+    code, _, err = run_main("render", "--preset", "sponza", "--no-blender", "--out", tmp_path / "y.png",
+                            "--early-eps-footprint", "-1")
+    assert code == 2 and "early_eps_footprint" in err and err.count("\n") == 1
+
+
 def test_preview_command_uses_the_operators_headless(cli, tmp_path):
     out = tmp_path / "p.png"
     r = cli("preview", "--preset", "sponza", "--size", "40x24", "--out", out)
