@@ -229,6 +229,54 @@ def test_no_camera_uses_the_viewport_view(bpy_mod, fresh):
     assert np.allclose(frame[:3, 2], (0.0, 0.0, 1.0))    # looking down its local -Z, onto the origin
 
 
+class _Layout:
+    """Any UILayout call: records labels and properties, returns itself for rows, columns, boxes."""
+
+    def __init__(self, log=None):
+        self.log = [] if log is None else log
+
+    def label(self, text="", **kw):
+        self.log.append(("label", text))
+
+    def prop(self, data, name, **kw):
+        self.log.append(("prop", name))
+
+    def operator(self, idname, **kw):
+        self.log.append(("operator", idname))
+        return type("Props", (), {})()
+
+    def __getattr__(self, name):                 # row(), column(), box(), separator(), ...
+        return lambda *a, **kw: _Layout(self.log)
+
+    def __setattr__(self, name, value):          # use_property_split, alert, ...
+        if name == "log":
+            object.__setattr__(self, name, value)
+
+
+def test_n_panel_shows_the_last_frame_and_the_error(bpy_mod, fresh):
+    """The N-panel's real draw function: settings, the last frame's time, evaluations per pixel,
+    method and compile count; a compile error as file:line."""
+    from addon.blender import preview, ui
+    assert preview.on_depsgraph_update in bpy_mod.app.handlers.depsgraph_update_post
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod, 32, 18)
+    bpy_mod.ops.sdf.preview_refresh()
+    st = _stats(bpy_mod)
+    layout = _Layout()
+    ui.VIEW3D_PT_sdf_preview.draw(type("P", (), {"layout": layout})(), bpy_mod.context)
+    labels = [t for kind, t in layout.log if kind == "label"]
+    props = {t for kind, t in layout.log if kind == "prop"}
+    assert {"method", "lowres_factor", "spp", "shadows", "ambient_occlusion", "resolution_percentage"} <= props
+    assert f"{st['method']} 32x18, 1 spp" in labels
+    assert f"{st['frame_ms']:.1f} ms, {st['steps_per_pixel']:.1f} evaluations/px" in labels
+    assert f"programs compiled: {st['program_compiles']}" in labels
+    bpy_mod.context.scene.sdf_preview.last_error = "generated/map.glsl:12: 'x' : undeclared identifier"
+    layout = _Layout()
+    ui.VIEW3D_PT_sdf_preview.draw(type("P", (), {"layout": layout})(), bpy_mod.context)
+    assert "generated/map.glsl:12" in [t for kind, t in layout.log if kind == "label"]
+    bpy_mod.context.scene.sdf_preview.last_error = ""
+
+
 def test_preview_resolution_percentage(bpy_mod, fresh):
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "sponza.json"))
     _small(bpy_mod, 64, 36)
