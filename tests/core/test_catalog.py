@@ -176,3 +176,26 @@ def test_every_primitive_bound_holds_its_solid_for_random_parameters():
             assert np.all(reference.box_distance(pts[inside], fn.bound) <= 1e-6), (kind.name, params)
             checked += 1
     assert checked > 20 * 31
+
+
+def test_non_uniform_scale_keeps_the_field_a_bound():
+    """A unit box scaled (3, 0.5, 1) and rotated: its field never exceeds the exact distance to the
+    scaled box (a box of size 3 x 0.5 x 1, computed directly), and stays within the ratio of the
+    scale's extremes of it."""
+    import numpy as np
+    from addon.core import reference
+    from addon.core.flatten import flatten
+    from addon.core.kinds.primitives import sd_box
+    from addon.core.mathutil import euler_xyz_matrix
+    from addon.core.scene import Scene, make_node
+    rot = (0.3, -0.7, 1.1)
+    scaled = make_node("s", "box", {"size": (1.0, 1.0, 1.0)}, rotation_euler=rot, scale=(3.0, 0.5, 1.0))
+    flat = flatten(Scene(objects=(scaled,)))
+    pts = np.random.default_rng(3).uniform(-5, 5, (20000, 3))
+    field = reference.evaluate(flat, pts)
+    local = pts @ euler_xyz_matrix(*rot)                 # world -> the box's rotated frame
+    exact = sd_box(local, np.array([1.5, 0.25, 0.5]))
+    assert np.all(field <= exact + 1e-5 * np.abs(exact) + 1e-6)      # float32 data: 1e-5 relative
+    outside = exact > 0
+    assert np.all(field[outside] >= exact[outside] * (0.5 / 3.0) - 1e-6)
+    assert np.all(np.sign(field) == np.sign(exact))
