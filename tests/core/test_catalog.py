@@ -179,7 +179,7 @@ def test_every_primitive_bound_holds_its_solid_for_random_parameters():
 
 
 def test_non_uniform_scale_keeps_the_field_a_bound():
-    """A unit box scaled (3, 0.5, 1) and rotated: its field never exceeds the exact distance to the
+    """A unit box scaled (3, 0.5, 1) and rotated: its field is never further from zero than the exact distance to the
     scaled box (a box of size 3 x 0.5 x 1, computed directly), and stays within the ratio of the
     scale's extremes of it."""
     import numpy as np
@@ -195,7 +195,7 @@ def test_non_uniform_scale_keeps_the_field_a_bound():
     field = reference.evaluate(flat, pts)
     local = pts @ euler_xyz_matrix(*rot)                 # world -> the box's rotated frame
     exact = sd_box(local, np.array([1.5, 0.25, 0.5]))
-    assert np.all(field <= exact + 1e-5 * np.abs(exact) + 1e-6)      # float32 data: 1e-5 relative
-    outside = exact > 0
-    assert np.all(field[outside] >= exact[outside] * (0.5 / 3.0) - 1e-6)
+    # a bound on both sides of the surface: |field| <= |distance| (float32 data: 1e-5 relative)
+    assert np.all(np.abs(field) <= np.abs(exact) * (1 + 1e-5) + 1e-6)
+    assert np.all(np.abs(field) >= np.abs(exact) * (0.5 / 3.0) - 1e-6)
     assert np.all(np.sign(field) == np.sign(exact))
