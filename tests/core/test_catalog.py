@@ -179,9 +179,9 @@ def test_every_primitive_bound_holds_its_solid_for_random_parameters():
 
 
 def test_non_uniform_scale_keeps_the_field_a_bound():
-    """A unit box scaled (3, 0.5, 1) and rotated: its field is never further from zero than the exact distance to the
-    scaled box (a box of size 3 x 0.5 x 1, computed directly), and stays within the ratio of the
-    scale's extremes of it."""
+    """A unit box scaled (3, 0.5, 1) and rotated: its field is never further from zero than the
+    exact distance to the scaled box (a box of size 3 x 0.5 x 1, computed directly), has its
+    sign, and stays within the ratio of the scale's extremes of it."""
     import numpy as np
     from addon.core import reference
     from addon.core.flatten import flatten
