@@ -230,12 +230,16 @@ def cmd_bench(args) -> int:
     if not parent.is_dir():
         raise UsageError(f"--out {out}: the folder {parent} does not exist")
     if args.tables_from:
-        rows, meta = [], None
+        rows, meta, timings = [], None, []
         for path in args.tables_from:          # several runs' rows merge (e.g. spp 4 run apart)
             more, m = bench.load_json(Path(path))
             rows += more
+            timings.append(m.get("timing") or f"the median of {m['repeats']} runs after the compiling run"
+                           + (f" and {m['warmup']} more warm-up runs" if m["warmup"] else ""))
             meta = m if meta is None else dict(meta, command=f"{meta['command']}` and `{m['command']}",
                                                 spp=None, shadows=None)
+        if len(timings) > 1:
+            meta["timing"] = "; ".join(f"run {i + 1}: {t}" for i, t in enumerate(timings))
         out.mkdir(parents=True, exist_ok=True)
         figures = sorted(out.glob("steps_*.png")) + sorted(out.glob("flip_*.png"))
         _bench_report(rows, meta, out, figures, args.readme)
@@ -255,7 +259,7 @@ def cmd_bench(args) -> int:
     written = figures.write(out)
     command = "python -m addon " + shlex.join(args.argv) if args.command_line is None else args.command_line
     meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup,
-            "spp": list(args.spp), "shadows": list(shadow_modes)}
+            "spp": list(args.spp), "shadows": list(shadow_modes), "compile_run": "full size"}
     bench.save_json(rows, out / "results.json", meta)
     _bench_report(rows, meta, out, written, args.readme)
     return 0
@@ -283,8 +287,9 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     labels, variant_labels, sweep_labels = group("method"), group("variant"), group("sweep")
     shown = labels + variant_labels + ["sphere"]
     device = tables.device_line(rows)
-    md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: median of {meta['repeats']} runs "
-          f"after the compiling run and {meta['warmup']} more warm-up runs, compile time excluded.\n"]
+    timing = meta.get("timing") or (f"the median of {meta['repeats']} runs after the compiling run and "
+                                    f"{meta['warmup']} more warm-up runs")
+    md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: {timing}, compile time excluded.\n"]
     for spp in spps:
         for sh in shadow_modes:
             md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +

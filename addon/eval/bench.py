@@ -97,15 +97,13 @@ def oracle_inputs(scene, ref) -> dict:
 def timed_render(renderer: Renderer, scene, settings: TraceSettings, size, repeats: int, warmup: int,
                  inputs: dict | None = None):
     """Median frame time over `repeats` runs after `warmup` runs; the last frame is returned. The
-    programs are compiled first on a small frame (compile time is reported apart, never timed)."""
+    first run, untimed, compiles the programs at the full size: after a compile on a small frame
+    the first full-size run of every method that samples a texture took up to 3x the next one
+    (llvmpipe builds its shader variants for the texture state it meets), which polluted the timing."""
     compiles = program_compiles()
     if repeats < 1:
         raise SDFError(f"repeats: {repeats}; give 1 or more timed runs")
-    small = (min(size[0], 32), min(size[1], 32))
-    # per-pixel inputs (the oracle's) cut to the small frame: only the compiled programs matter here
-    small_inputs = None if inputs is None else {
-        k: np.ascontiguousarray(v[:small[1], :small[0]]) for k, v in inputs.items()}
-    compile_ms = renderer.render(scene, settings, size=small, inputs=small_inputs).stats["compile_ms"]
+    compile_ms = renderer.render(scene, settings, size=size, inputs=inputs).stats["compile_ms"]
     frame = None
     for _ in range(warmup):
         frame = renderer.render(scene, settings, size=size, inputs=inputs)
@@ -216,7 +214,16 @@ def load_json(path: Path) -> tuple[list[dict], dict]:
     meta = dict(data["meta"])
     meta.setdefault("repeats", 0)
     meta.setdefault("warmup", 0)
-    return data["rows"], meta
+    rows = data["rows"]
+    if meta.get("compile_run") != "full size" and meta["warmup"] == 0:
+        # runs made while the programs compiled on a small frame: the first timed run of a
+        # texture-sampling method carried a second JIT compile; the fastest run is the clean one
+        for r in rows:
+            if r.get("frame_ms_runs"):
+                r["frame_ms"] = min(r["frame_ms_runs"])
+        meta["timing"] = (f"the faster of {meta['repeats']} runs after a compile on a small frame (the first "
+                          f"full-size run of a texture-sampling method also builds llvmpipe's shader variants)")
+    return rows, meta
 
 
 def _json_default(o):
