@@ -39,11 +39,17 @@ def time_vs_error(rows: list[dict], path: Path, spp: int = 1, shadows: bool = Fa
     plt = _plt()
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     fig, axes = plt.subplots(len(scenes), 2, figsize=(11, 3.2 * len(scenes)), squeeze=False)
+    from .tables import gpu_times
+    absolute = gpu_times(rows)                # a CPU rasteriser's times: relative to sphere's only
     for i, scene in enumerate(scenes):
         sel = [r for r in rows if r["scene"] == scene and r["spp"] == spp and r["shadows"] == shadows]
+        gt_ms = next((r["frame_ms"] for r in sel if r["label"] == "sphere"), None)
+        if not absolute and gt_ms:
+            sel = [dict(r, frame_ms=r["frame_ms"] / gt_ms) for r in sel]
+        time_label = "frame time (ms)" if absolute or not gt_ms else "frame time / sphere's"
         for j, (xkey, xlabel, ykey, ylabel) in enumerate((
                 ("steps_per_pixel", "SDF evaluations / pixel", "flip", "mean FLIP (lower is better)"),
-                ("frame_ms", "frame time (ms)", "psnr_err", "100 - PSNR dB (lower is better)"))):
+                ("frame_ms", time_label, "psnr_err", "100 - PSNR dB (lower is better)"))):
             ax = axes[i][j]
             pts = []
             for r in sel:
