@@ -234,8 +234,7 @@ def cmd_bench(args) -> int:
         for path in args.tables_from:          # several runs' rows merge (e.g. spp 4 run apart)
             more, m = bench.load_json(Path(path))
             rows += more
-            timings.append(m.get("timing") or f"the median of {m['repeats']} runs after the compiling run"
-                           + (f" and {m['warmup']} more warm-up runs" if m["warmup"] else ""))
+            timings.append(bench.timing_note(m))
             meta = m if meta is None else dict(meta, command=f"{meta['command']}` and `{m['command']}",
                                                 spp=None, shadows=None)
         if len(timings) > 1:
@@ -269,7 +268,7 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     """results.md, the time-against-error plots and the README's benchmark sections, from the rows
     (of this run, or of an earlier one's results.json: `bench --tables-from`)."""
     from .core.fileio import atomic_write_text
-    from .eval import plots, tables
+    from .eval import bench, plots, tables
     from .eval.report import replace_section
     spps = meta.get("spp") or sorted({r["spp"] for r in rows})
     shadow_modes = meta.get("shadows") or sorted({r["shadows"] for r in rows})
@@ -287,9 +286,7 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     labels, variant_labels, sweep_labels = group("method"), group("variant"), group("sweep")
     shown = labels + variant_labels + ["sphere"]
     device = tables.device_line(rows)
-    timing = meta.get("timing") or (f"the median of {meta['repeats']} runs after the compiling run and "
-                                    f"{meta['warmup']} more warm-up runs")
-    md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: {timing}, compile time excluded.\n"]
+    md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: {bench.timing_note(meta)}, compile time excluded.\n"]
     for spp in spps:
         for sh in shadow_modes:
             md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +

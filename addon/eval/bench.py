@@ -226,6 +226,12 @@ def load_json(path: Path) -> tuple[list[dict], dict]:
     return rows, meta
 
 
+def timing_note(meta: dict) -> str:
+    """How a run's frame times were taken, for the tables' headers."""
+    return meta.get("timing") or (f"the median of {meta['repeats']} runs after the compiling run"
+                                  + (f" and {meta['warmup']} more warm-up runs" if meta["warmup"] else ""))
+
+
 def _json_default(o):
     if isinstance(o, (np.floating, np.integer)):
         return o.item()

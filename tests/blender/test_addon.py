@@ -285,11 +285,8 @@ def test_preview_resolution_percentage(bpy_mod, fresh):
     assert tuple(bpy_mod.data.images["SDF Preview"].size) == (32, 18)
 
 
-def test_failed_shader_reports_file_line_and_keeps_the_last_preview(bpy_mod, fresh, monkeypatch):
-    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
-    _small(bpy_mod)
-    bpy_mod.ops.sdf.preview_refresh()
-    good = _stats(bpy_mod)
+def _break_the_shader(monkeypatch):
+    """The next structure compiles a map() with an undeclared name (a new topology, no cache hit)."""
     from addon.core import codegen
     real = codegen.generate
 
@@ -299,6 +296,14 @@ def test_failed_shader_reports_file_line_and_keeps_the_last_preview(bpy_mod, fre
         g.topology += "-broken"
         return g
     monkeypatch.setattr(codegen, "generate", broken)
+
+
+def test_failed_shader_reports_file_line_and_keeps_the_last_preview(bpy_mod, fresh, monkeypatch):
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod)
+    bpy_mod.ops.sdf.preview_refresh()
+    good = _stats(bpy_mod)
+    _break_the_shader(monkeypatch)
     with pytest.raises(RuntimeError, match="generated/map.glsl:"):
         bpy_mod.ops.sdf.preview_refresh()
     err = bpy_mod.context.scene.sdf_preview.last_error
@@ -415,7 +420,7 @@ def test_500_preview_refreshes_leave_gl_objects_and_memory_flat(bpy_mod, fresh):
     assert rss() - before < 16 * 1024, "more than 16 MiB grew over 500 refreshes"
 
 
-def test_bad_inputs_in_blender_report_and_lose_nothing(bpy_mod, fresh, tmp_path):
+def test_bad_inputs_in_blender_report_and_lose_nothing(bpy_mod, fresh, tmp_path, monkeypatch):
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "sponza.json"))
     _small(bpy_mod, 16, 9)
     before = sorted(o.name for o in bpy_mod.data.objects)
@@ -434,20 +439,10 @@ def test_bad_inputs_in_blender_report_and_lose_nothing(bpy_mod, fresh, tmp_path)
     # an export that fails while rendering leaves the existing file as it was
     keep = tmp_path / "keep.exr"
     keep.write_bytes(b"old")
-    from addon.core import codegen
-    real = codegen.generate
-
-    def broken(scene, **kw):
-        g = real(scene, **kw)
-        g.functions["map"] = g.functions["map"].replace("return", "return undefined_name +", 1)
-        g.topology += "-broken"
-        return g
-    codegen.generate = broken
-    try:
+    with monkeypatch.context() as m:
+        _break_the_shader(m)
         with pytest.raises(RuntimeError, match="generated/map.glsl:"):
             bpy_mod.ops.sdf.export_render(filepath=str(keep))
-    finally:
-        codegen.generate = real
     assert keep.read_bytes() == b"old"
     assert sorted(q.name for q in tmp_path.iterdir()) == ["keep.exr"], "no temporary file left behind"
     with pytest.raises(RuntimeError):

@@ -1,6 +1,4 @@
 """The command line of the contract: render, compare; every bad input is one line and exit code 2."""
-import contextlib
-import io
 import json
 import os
 from pathlib import Path
@@ -8,22 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from addon.__main__ import main
 from addon.core.imagefile import EXR_CHANNELS, read_image
+from tests.helpers import run_main
 
 BAD = Path(__file__).resolve().parents[1] / "fixtures" / "bad_presets"
 EXPECTED = json.loads((BAD / "expected.json").read_text())
 STATS_KEYS = {"method", "width", "height", "spp", "frame_ms", "steps", "steps_per_pixel", "program_compiles", "device"}
-
-
-def run_main(*argv):
-    err, out = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-        try:
-            code = main([str(a) for a in argv])
-        except SystemExit as e:
-            code = e.code
-    return code, out.getvalue(), err.getvalue()
 
 
 def test_render_exr_and_stats_through_blender(cli, tmp_path):

@@ -1,13 +1,11 @@
 """`python -m addon bench` end to end on a tiny frame: the rows of results.json, results.md, the plots,
 the README sections it rewrites, `--tables-from`, and its bad inputs."""
-import contextlib
-import io
 import json
 import shutil
 
 import pytest
 
-from addon.__main__ import main
+from tests.helpers import run_main
 
 README = """# x
 
@@ -28,16 +26,6 @@ ROW_KEYS = {"scene", "label", "method", "width", "height", "spp", "shadows", "fr
             "compile_ms", "device", "steps", "steps_per_pixel", "prepass_per_pixel", "primary_per_pixel",
             "shadow_per_pixel", "psnr", "ssim", "flip", "missed_pixels", "missed_fraction",
             "primitive_per_pixel", "untraced_fraction", "settings"}
-
-
-def run_main(*argv):
-    err, out = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-        try:
-            code = main([str(a) for a in argv])
-        except SystemExit as e:
-            code = e.code
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

@@ -1,18 +1,9 @@
 """`python -m addon stress`: the contract's report.json, the summary, and a failing case failing."""
-import contextlib
 import dataclasses
-import io
 import json
 
-from addon.__main__ import main
 from addon.eval import stress
-
-
-def run_main(*argv):
-    err, out = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-        code = main([str(a) for a in argv])
-    return code, out.getvalue(), err.getvalue()
+from tests.helpers import run_main
 
 
 def test_stress_writes_the_contract_report(tmp_path):
