@@ -38,6 +38,10 @@ def bench_run(tmp_path_factory):
                                  "skipping:bounds=true", "--spp", "1", "--shadows", "off", "--size", "64x36",
                                  "--repeats", "2", "--warmup", "0", "--out", out, "--readme", readme)
     assert code == 0, err
+    # the progress bar: one line per frame (not a terminal here), counting up to the total
+    progress = [line for line in err.splitlines() if line.startswith("[")]
+    assert [line.split("] ")[1].split()[0] for line in progress] == ["1/3", "2/3", "3/3"]
+    assert "ETA" in progress[-1] and "#" * 28 in progress[-1]
     return out, readme
 
 
