@@ -38,6 +38,7 @@ class _Emitter:
         self.n = 0
         self.material = variant == "mapMat"
         self.inflated = variant == "mapPre"
+        self.texels: set[int] = set()      # node texels read at fixed offsets (preloaded, see node_source)
 
     def var(self, prefix: str) -> str:
         self.n += 1
@@ -47,9 +48,30 @@ class _Emitter:
         self.lines.append("    " * indent + s)
 
     # -- expressions
-    @staticmethod
-    def D(base_expr: str, offset: int) -> str:
-        return f"D({base_expr} + {offset})" if not base_expr.isdigit() else f"D({int(base_expr) + offset})"
+    def N(self, texel: int) -> str:
+        """A node texel at a fixed offset: a name that is either a preloaded global or a data read."""
+        self.texels.add(texel)
+        return f"N{texel}"
+
+    def D(self, base_expr: str, offset: int) -> str:
+        return f"D({base_expr} + {offset})" if not base_expr.isdigit() else self.N(int(base_expr) + offset)
+
+    def xf(self, point: str, base_expr: str) -> str:
+        if not base_expr.isdigit():
+            return f"xf({point}, {base_expr})"
+        b = int(base_expr) + LAYOUT["NODE_XFORM"]
+        return f"xfRows({point}, {self.N(b)}, {self.N(b + 1)}, {self.N(b + 2)})"
+
+    def bound_distance(self, point: str, texel) -> str:
+        if isinstance(texel, int):
+            return f"boundDistanceRows({point}, {self.N(texel)}, {self.N(texel + 1)})"
+        return f"boundDistance({point}, {texel})"
+
+    def material_of(self, base_expr: str, q: str) -> str:
+        if not base_expr.isdigit():
+            return f"nodeMaterial({base_expr}, {q})"
+        b = int(base_expr) + LAYOUT["NODE_MAT"]
+        return f"nodeMaterialRows({self.N(b)}, {self.N(b + 1)}, {q})"
 
     def param_exprs(self, fn: FlatNode, base_expr: str) -> dict[str, str]:
         out = {}
@@ -79,7 +101,7 @@ class _Emitter:
 def _primitive_value(em: _Emitter, fn: FlatNode, parent_point: str, base_expr: str, q: str) -> tuple[str, str]:
     """Statement computing q and the expression of the primitive's value."""
     fac = em.D(base_expr, LAYOUT["NODE_FACTOR"])
-    xform = f"xf({parent_point}, {base_expr})"
+    xform = em.xf(parent_point, base_expr)
     if em.inflated:
         stmt = f"vec3 {q} = {xform} * {fac}.z;"
         d = f"{em.prim_call(fn, q, base_expr)} * ({fac}.x * {fac}.y)"
@@ -87,7 +109,7 @@ def _primitive_value(em: _Emitter, fn: FlatNode, parent_point: str, base_expr: s
         stmt = f"vec3 {q} = {xform};"
         d = f"{em.prim_call(fn, q, base_expr)} * {fac}.x"
     if em.material:
-        return stmt, f"SdfM({d}, nodeMaterial({base_expr}, {q}))"
+        return stmt, f"SdfM({d}, {em.material_of(base_expr, q)})"
     return stmt, d
 
 
@@ -148,7 +170,7 @@ def _emit_union_of(em: _Emitter, kids: list[FlatNode], point: str, indent: int, 
             continue
         bd = em.var("bd")
         v = em.var("s")
-        em.line(f"float {bd} = boundDistance({point}, {k.bound_texel});", indent)
+        em.line(f"float {bd} = {em.bound_distance(point, k.bound_texel)};", indent)
         em.line(f"{em.vtype} {v} = {'SdfM(' + bd + ', vec4(0.0))' if em.material else bd};", indent)
         em.line(f"if ({bd} < {em.dist(acc)}) {{", indent)
         inner = _emit_node(em, k, point, indent + 1)
@@ -192,7 +214,7 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
                     v = _emit_node(em, k, point, indent)
                     em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
                     continue
-                em.line(f"if (boundDistance({point}, {k.bound_texel}){widen} < -{em.dist(acc)}) {{", indent)
+                em.line(f"if ({em.bound_distance(point, k.bound_texel)}{widen} < -{em.dist(acc)}) {{", indent)
                 v = _emit_node(em, k, point, indent + 1)
                 em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent + 1)
                 em.line("}", indent)
@@ -205,7 +227,7 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         return acc
     if cat == DOMAIN:
         local = em.var("p")
-        em.line(f"vec3 {local} = xf({point}, {fn.base});", indent)
+        em.line(f"vec3 {local} = {em.xf(point, str(fn.base))};", indent)
         fac = f"{em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
         if any(fn.reach):
             inner = _emit_repeat_reach(em, fn, local, params, indent)
@@ -216,7 +238,7 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         d = f"{em.dist(inner)} * {fac}"
         if fn.spec.warp:
             swizzle = "".join("xyz"[i] for i in fn.spec.warp_axes)
-            d = f"opWarpBound({d}, {local}.{swizzle}, D({fn.warp_texel}))"
+            d = f"opWarpBound({d}, {local}.{swizzle}, {em.N(fn.warp_texel)})"
         v = em.var("d")
         if em.material:
             em.line(f"SdfM {v} = SdfM({d}, {inner}.m);", indent)
@@ -226,7 +248,7 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
     if cat == MODIFIER:
         if fn.spec.has_space:        # a modifier with a frame of its own (flutes): operands in that frame
             q = em.var("p")
-            em.line(f"vec3 {q} = xf({point}, {fn.base});", indent)
+            em.line(f"vec3 {q} = {em.xf(point, str(fn.base))};", indent)
             inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
             fac = f" * {em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
         else:
@@ -266,7 +288,7 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     em.line(f"{acc} = {em.union(acc, inner)};", indent + 1)
     em.line("}", indent)
     # the cells beyond the reach: at least the cell bound away, and inside the repetition's own bound
-    beyond = f"max(D({fn.extra_texel}).x, boundDistance({local}, {fn.extra_texel + 1}))"
+    beyond = f"max({em.N(fn.extra_texel)}.x, {em.bound_distance(local, fn.extra_texel + 1)})"
     if em.material:
         em.line(f"{acc}.d = min({acc}.d, {beyond});", indent)
     else:
@@ -274,7 +296,8 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     return acc
 
 
-def generate_function(flat: FlatScene, variant: str, bounds: bool = False) -> str:
+def generate_function(flat: FlatScene, variant: str, bounds: bool = False) -> tuple[str, tuple[int, ...]]:
+    """The variant's GLSL and the node texels it reads at fixed offsets."""
     em = _Emitter(variant, flat, bounds)
     ret = "SdfM" if em.material else "float"
     live = flat.live_roots
@@ -284,7 +307,19 @@ def generate_function(flat: FlatScene, variant: str, bounds: bool = False) -> st
     else:
         result = em.empty
     body = "\n".join(em.lines)
-    return f"{ret} {variant}(vec3 p) {{\n{body}\n    return {result};\n}}\n"
+    return f"{ret} {variant}(vec3 p) {{\n{body}\n    return {result};\n}}\n", tuple(sorted(em.texels))
+
+
+def node_source(texels) -> str:
+    """The node texels a program reads at fixed offsets, N<texel>. With PRELOAD_NODES (software
+    rasterisers, where a uniform read costs far more than the arithmetic it feeds: see README)
+    they are globals loaded once per invocation by loadNodes(); otherwise names for the reads."""
+    texels = sorted(set(texels))
+    decl = "".join(f"vec4 N{t};\n" for t in texels)
+    load = "".join(f"    N{t} = D({t});\n" for t in texels)
+    names = "".join(f"#define N{t} D({t})\n" for t in texels)
+    return (f"#if PRELOAD_NODES\n{decl}void loadNodes() {{\n{load}}}\n#else\n{names}"
+            f"void loadNodes() {{}}\n#endif\n")
 
 
 @dataclass
@@ -299,9 +334,11 @@ class GeneratedScene:
     light_base: int
     texels: int
     kinds_used: tuple[str, ...] = field(default=())
+    preload: dict[str, tuple[int, ...]] = field(default_factory=dict)   # variant -> node texels it reads
 
     def source(self, variants=("map", "mapMat")) -> str:
-        return self.includes + "\n".join(self.functions[v] for v in variants)
+        nodes = node_source(t for v in variants for t in self.preload.get(v, ()))
+        return self.includes + nodes + "\n".join(self.functions[v] for v in variants)
 
     def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:
         """(rows, DATA_WIDTH, 4) float32 texture data: nodes, then lights."""
@@ -343,7 +380,9 @@ def generate(scene: Scene, bounds: bool = False) -> GeneratedScene:
                                         | ({"lib/repeat.glsl"} if any(any(fn.reach) for fn in flat.nodes)
                                            else set()))
     includes = "".join(f'#include "{lib}"\n' for lib in libs)
-    functions = {v: generate_function(flat, v, bounds) for v in MAP_VARIANTS}
+    generated = {v: generate_function(flat, v, bounds) for v in MAP_VARIANTS}
+    functions = {v: src for v, (src, _) in generated.items()}
+    preload = {v: texels for v, (_, texels) in generated.items()}
     light_base = flat.data_texels
     texels = light_base + LIGHT_TEXELS * len(scene.lights)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,
@@ -354,4 +393,5 @@ def generate(scene: Scene, bounds: bool = False) -> GeneratedScene:
     h.update(repr(sorted(defines.items())).encode())
     kinds_used = tuple(sorted({fn.spec.name for fn in flat.nodes}))
     return GeneratedScene(flat=flat, functions=functions, defines=defines, topology=h.hexdigest()[:16],
-                          includes=includes, light_base=light_base, texels=texels, kinds_used=kinds_used)
+                          includes=includes, light_base=light_base, texels=texels, kinds_used=kinds_used,
+                          preload=preload)

@@ -31,3 +31,12 @@ def create_context():
 def renderer_string(ctx) -> str:
     info = ctx.info
     return f"{info.get('GL_RENDERER', '?')} ({info.get('GL_VERSION', '?')})"
+
+
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader", "swrast")
+
+
+def is_software(renderer: str) -> bool:
+    """A CPU rasteriser (Mesa's llvmpipe and kin), not a GPU."""
+    r = renderer.lower()
+    return any(name in r for name in SOFTWARE_RENDERERS)

@@ -17,7 +17,7 @@ from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
 from ..core.scene import Scene
 from . import methods
-from .context import create_context, renderer_string
+from .context import create_context, is_software, renderer_string
 from .frame import Frame
 from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
@@ -54,6 +54,9 @@ class Renderer:
     def __init__(self, ctx=None):
         self.ctx = ctx if ctx is not None else create_context()
         self.device = renderer_string(self.ctx)
+        # on a software rasteriser a uniform read costs several times the arithmetic it feeds, so
+        # node data is read once per invocation into globals (README: where the time goes)
+        self.preload_nodes = is_software(self.device)
         self._programs: dict[tuple, _Program] = {}
         self._data_tex = None
         self._data_ubo = None
@@ -100,11 +103,14 @@ class Renderer:
         """The fragment source a pass compiles for this scene and settings, after the preprocessor
         (what the program contains: features the scene does not use are not in it)."""
         from .shaders import active_source
-        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
-                   **p.defines(settings, gen.defines), "DATA_WIDTH_LOG2": DATA_WIDTH.bit_length() - 1}
+        defines = {**self._defines(p, settings, gen), "DATA_WIDTH_LOG2": DATA_WIDTH.bit_length() - 1}
         src = build_source(p.fragment, defines, virtual={"generated/map.glsl": gen.source(p.map_variants)},
                            aliases=p.aliases(settings))
         return active_source(src, defines)
+
+    def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> dict:
+        return {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
+                "PRELOAD_NODES": int(self.preload_nodes), **p.defines(settings, gen.defines)}
 
     def ubo_texels(self, gen: codegen.GeneratedScene) -> int:
         """Size of the uniform block for this scene's data, or 0 when it must go to a texture."""
@@ -113,8 +119,7 @@ class Renderer:
 
     def _program(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> _Program:
         global _PROGRAM_COMPILES
-        defines = {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
-                   **p.defines(settings, gen.defines)}
+        defines = self._defines(p, settings, gen)
         aliases = p.aliases(settings)
         key = (p.fragment, tuple(sorted(defines.items())), tuple(sorted(aliases.items())), p.map_variants,
                gen.topology)

@@ -4,12 +4,12 @@
 // distance stands in for it; a cutter of a subtraction is skipped while its bound is
 // farther than the cut already is deep. Both leave the field a correct bound.
 
-float boundDistance(vec3 p, int texel) {
-    vec4 c = D(texel);
-    vec4 h = D(texel + 1);
+float boundDistanceRows(vec3 p, vec4 c, vec4 h) {
     vec3 q = abs(p - c.xyz) - h.xyz;
     return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0);
 }
+
+float boundDistance(vec3 p, int texel) { return boundDistanceRows(p, D(texel), D(texel + 1)); }
 
 #if COUNT_PRIMITIVES
 float gPrimEvals = 0.0;

@@ -15,17 +15,22 @@ uniform sampler2D uData;   // RGBA32F, DATA_WIDTH texels per row
 vec4 D(int i) { return texelFetch(uData, ivec2(i & (DATA_WIDTH - 1), i >> DATA_WIDTH_LOG2), 0); }
 #endif
 
-// A point in the frame of the node whose block starts at texel b.
-vec3 xf(vec3 p, int b) {
+// A point in a node's frame, from the three rows of its inverse transform. The generated code
+// passes rows it read at fixed offsets (N<texel>, see core/codegen.py node_source); xf() reads
+// them for a node block chosen at run time (the members of a loop).
+vec3 xfRows(vec3 p, vec4 r0, vec4 r1, vec4 r2) {
     vec4 h = vec4(p, 1.0);
-    return vec3(dot(D(b + NODE_XFORM), h), dot(D(b + NODE_XFORM + 1), h), dot(D(b + NODE_XFORM + 2), h));
+    return vec3(dot(r0, h), dot(r1, h), dot(r2, h));
 }
 
-// Colour (rgb) and roughness (a) of the primitive at b, at local point q.
-vec4 nodeMaterial(int b, vec3 q) {
-    vec4 base = D(b + NODE_MAT);
+vec3 xf(vec3 p, int b) {
+    return xfRows(p, D(b + NODE_XFORM), D(b + NODE_XFORM + 1), D(b + NODE_XFORM + 2));
+}
+
+// Colour (rgb) and roughness (a) at local point q, from a primitive's two material texels:
+// rgb + roughness, and the checker's rgb + square size (0: off).
+vec4 nodeMaterialRows(vec4 base, vec4 checker, vec3 q) {
 #if CHECKER
-    vec4 checker = D(b + NODE_MAT + 1);   // rgb, square size (0: off)
     if (checker.w > 0.0) {
         // the quarter-square shift in z keeps a checkered plane at z = 0 off a boundary
         vec3 cell = floor(q / checker.w + vec3(0.0, 0.0, 0.25));
@@ -34,6 +39,8 @@ vec4 nodeMaterial(int b, vec3 q) {
 #endif
     return base;
 }
+
+vec4 nodeMaterial(int b, vec3 q) { return nodeMaterialRows(D(b + NODE_MAT), D(b + NODE_MAT + 1), q); }
 
 // ---- camera (Blender's model; the view plane is computed in addon/core/camera.py)
 

@@ -19,6 +19,7 @@ uniform sampler2D uParent;
 layout(location = 0) out vec4 outLevel;   // head start t, side, evaluations
 
 void main() {
+    loadNodes();
     vec2 texel = floor(gl_FragCoord.xy);
     Ray r = cameraRay((texel + 0.5) * float(uLevelFactor));
     float halfDiagonal = float(uLevelFactor) * (uViewplane.z / uFrameSize.x) * 0.70710678 * 1.01;

@@ -20,6 +20,7 @@ layout(location = 1) out vec4 outAux;     // depth (1e10: no hit), primary steps
 layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMITIVES builds), samples not traced
 
 void main() {
+    loadNodes();
     vec2 pixel = floor(gl_FragCoord.xy);
     gPixel = pixel;
     vec3 acc = vec3(0.0);

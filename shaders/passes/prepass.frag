@@ -46,6 +46,7 @@ layout(location = 5) out vec4 outShadow3;
 #endif
 
 void main() {
+    loadNodes();
     vec2 texel = floor(gl_FragCoord.xy);
     Ray r = cameraRay((texel + 0.5) * float(uLowFactor));
     float t = r.tmin;

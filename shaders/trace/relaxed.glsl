@@ -5,7 +5,7 @@
 // uOmegaMax. A step whose spheres do not overlap is rejected: the ray stays, forgets the
 // slope and takes a plain sphere-tracing step. So no surface can lie in a skipped gap,
 // and the hit test is sphere tracing's (a fraction uHitEps of the pixel footprint).
-// `side` and `validate` work as in trace/sphere.glsl.
+// The start (side, validation of a head start) is trace/start.glsl's.
 
 uniform float uHitEps;
 uniform int uMaxSteps;
@@ -13,31 +13,17 @@ uniform int uProjectHits;
 uniform float uRelaxB;
 uniform float uOmegaMax;
 
+#include "trace/start.glsl"
+
 Trace traceRay(Ray r, float t0, float side, int validate) {
     if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
-    if (t0 <= r.tmin) side = 0.0;     // a ray that starts at the camera finds its own side
     float t = t0;
-    float steps = 1.0;
-    float d = map(r.ro + t * r.rd);
-    if (side == 0.0) {
-        side = (d < 0.0) ? -1.0 : 1.0;
-    } else if (validate != 0 && d * side < 0.0 && t > r.tmin) {
-        t = r.tmin;                                   // started inside: trace from the camera
-        d = map(r.ro + t * r.rd);
-        steps += 1.0;
-        side = (d < 0.0) ? -1.0 : 1.0;
-    }
-    d *= side;
+    float steps = 0.0;
+    float d = traceFirst(r, t, side, validate, steps);
     float m = -1.0;
     float z = d;
     for (int i = 1; i < uMaxSteps; i++) {
-        if (d < uHitEps * footprint(r, t)) {
-            for (int j = 0; j < uProjectHits; j++) {
-                t += side * map(r.ro + t * r.rd);
-                steps += 1.0;
-            }
-            return Trace(t, steps, 1, side);
-        }
+        if (d < uHitEps * footprint(r, t)) return Trace(projectHit(r, t, side, steps), steps, 1, side);
         if (t + d > r.tmax) return Trace(t + d, steps, 0, side);
         float T = t + z;
         float D = side * map(r.ro + T * r.rd);

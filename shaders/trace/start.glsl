@@ -1,0 +1,31 @@
+// The first evaluation of a primary trace, shared by every tracing loop so that none of them
+// handles its start inside the loop (a loop that restarts itself, `i = -1; continue`, ran 3x
+// slower on llvmpipe for the same steps). `side` is the sign of the field where the ray
+// began (-1 inside a solid: the ray then marches to the inner surface); 0 lets the first
+// evaluation decide. With a head start (validate != 0), a start on the wrong side of a
+// surface means the head start passed it: the ray restarts from the camera instead of
+// reporting the surface behind it. Returns the signed-corrected field at t (>= 0 outside).
+
+float traceFirst(Ray r, inout float t, inout float side, int validate, inout float steps) {
+    if (t <= r.tmin) side = 0.0;     // a ray that starts at the camera finds its own side
+    float d = map(r.ro + t * r.rd);
+    steps += 1.0;
+    if (side != 0.0 && validate != 0 && d * side < 0.0) {
+        t = r.tmin;                   // started inside: trace from the camera
+        d = map(r.ro + t * r.rd);
+        steps += 1.0;
+        side = 0.0;
+    }
+    if (side == 0.0) side = (d < 0.0) ? -1.0 : 1.0;
+    return d * side;
+}
+
+// uProjectHits extra evaluations move a hit onto the surface, so that loose thresholds
+// still shade consistently.
+float projectHit(Ray r, float t, float side, inout float steps) {
+    for (int j = 0; j < uProjectHits; j++) {
+        t += side * map(r.ro + t * r.rd);
+        steps += 1.0;
+    }
+    return t;
+}
