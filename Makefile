@@ -10,7 +10,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 WHEEL_PLATFORMS := --platform manylinux_2_28_x86_64 --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64
 PIP_WHEELS = $(PY) -m pip download --quiet --no-deps --only-binary=:all: --implementation cp -d wheels -r requirements-extension.txt
 
-.PHONY: venv demo test bench stress extension clean
+.PHONY: venv demo test test-random bench stress extension clean
 
 venv: $(STAMP)
 
@@ -25,6 +25,11 @@ demo: venv
 
 test: venv
 	$(PY) -m pytest
+
+# the property tests with new random examples each run (failures are kept in .hypothesis/);
+# `make test` and CI run the same derandomised examples every time
+test-random: venv
+	HYPOTHESIS_PROFILE=random $(PY) -m pytest tests/core tests/gpu tests/fuzz
 
 # the README's benchmark (about an hour on 2 CPU cores with llvmpipe): every method at 1 sample
 # per pixel with the variants, the ablation and the sweeps; then 4 samples per pixel; then the

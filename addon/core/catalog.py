@@ -125,6 +125,12 @@ class NodeKind:
     # cylinder (opWarpBound). `warp_axes` orders the frame's axes so the cylinder's is last.
     warp: Callable[[dict, tuple | None], tuple[float, float, float, float]] | None = None
     warp_axes: tuple[int, int, int] = (0, 1, 2)
+    # A lower bound on the node's own field over the distance to its bound, outside the bound
+    # (<= 1; None: 1, as for exact fields), before the step factor, for operands whose field is
+    # the distance (flatten multiplies in the operands' own tightness and the frame's). The
+    # operators that lower a field (round, onion, smooth union and subtraction) widen their
+    # bound by their growth over it, and culling by a bound relies on it.
+    tightness: Callable[[dict, tuple | None], float] | None = None
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -152,6 +158,11 @@ class NodeKind:
             if p.name in params:
                 out[p.name] = p.validate(params[p.name], where)
         return out
+
+    def own_tightness(self, params: dict, operand_aabb: tuple | None = None) -> float:
+        if self.tightness is None:
+            return 1.0
+        return float(min(1.0, max(self.tightness(params, operand_aabb), 0.0)))
 
     def step_factor(self, params: dict, operand_aabb: tuple | None = None) -> float:
         if self.lipschitz is None:

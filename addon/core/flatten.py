@@ -125,7 +125,6 @@ def param_offset(spec: NodeKind) -> int:
 
 
 @dataclass
-@dataclass
 class Group:
     """A run of LOOP_MIN or more same-kind primitives under one union-like parent: laid out
     contiguously in a spatial (Morton) order and evaluated as one loop, in clusters of about
@@ -278,7 +277,7 @@ def _bound_and_factor(fn: FlatNode) -> None:
         fn.local_bound = _as_box(fn.spec.aabb(a)) if fn.spec.aabb else None
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, fn.local_bound)
         fn.bound = transform_aabb(fn.composite, fn.local_bound)
-        fn.tightness = _own_tightness(fn)
+        fn.tightness = _own_tightness(fn) * fn.spec.own_tightness(a, None)
         return
     child_bounds = [c.bound for c in live]
     own = fn.spec.bound_op(a, child_bounds) if live else None
@@ -296,15 +295,16 @@ def _bound_and_factor(fn: FlatNode) -> None:
         fn.local_bound = own
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
-        fn.tightness = _own_tightness(fn) * inner_tight
+        fn.tightness = _own_tightness(fn) * fn.spec.own_tightness(a, inner) * inner_tight
     else:
         fn.bound = own
-        fn.tightness = inner_tight
+        fn.tightness = fn.spec.own_tightness(a, union_bounds(child_bounds) if live else None) * inner_tight
 
 
 def _own_tightness(fn: FlatNode) -> float:
-    """field / distance of a framed node's own factor: its step factor times the ratio of the
-    smallest to the largest singular value of its composite (1 for rigid, uniformly scaled frames)."""
+    """What a framed node's distance factor does to field / distance: its step factor times the
+    ratio of the smallest to the largest singular value of its composite (1 for rigid, uniformly
+    scaled frames). The kind's own tightness (catalog) multiplies in."""
     top = max_singular_value(fn.composite)
     return float(min(1.0, fn.dist_factor / top)) if top > 0 else 1.0
 

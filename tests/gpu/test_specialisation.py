@@ -4,7 +4,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 from addon.core import catalog, codegen, preset, reference
 from addon.core.flatten import flatten
@@ -111,8 +111,21 @@ def bounded_tree(draw, depth=0):
                      location=tuple(draw(st.floats(-1, 1)) for _ in range(3)), children=kids)
 
 
+# The example a fresh clone drew (random profile, seed 8): a twist around an ellipsoid and a bent
+# sphere. Bounds in map() skip the ellipsoid's union where its box is farther than the sphere, and
+# the box distance that stands in for it is larger than the ellipsoid's own (underestimating)
+# field: the field near the surface changed, though the solid did not.
+FRESH_CLONE_FAILURE = make_node("o0", "twist", {"rate": 1.0}, location=(0.0, 1.0, 0.0), children=[
+    make_node("o1", "union", children=[
+        make_node("o2", "bend", {"rate": 0.0}, location=(0.0, 1.0, 0.0), children=[
+            make_node("n0", "sphere", {"radius": 0.5}, location=(0.0, -1.0, 0.0), scale=(0.3, 0.3, 0.3))])]),
+    make_node("o3", "union", children=[
+        make_node("n1", "ellipsoid", {"size": (1.0, 0.6, 0.4)}, scale=(0.3, 0.3, 0.3))])])
+
+
 @settings(max_examples=60, deadline=None)
 @given(tree=bounded_tree())
+@example(tree=FRESH_CLONE_FAILURE)
 def test_bounds_contain_their_subtree_and_keep_the_field(tree):
     scene = Scene(objects=(tree,))
     flat = flatten(scene)
@@ -130,14 +143,19 @@ def test_bounds_contain_their_subtree_and_keep_the_field(tree):
         assert np.all(reference.box_distance(local[inside], fn.bound) <= 1e-6)
     with_b = reference.evaluate(flat, pts, bounds=True)
     without = reference.evaluate(flat, pts, bounds=False)
+    # bounds in map() never change the solid: a subtree is skipped only where its box is farther
+    # than what was already found, so where that is inside a solid the result stays inside, and
+    # elsewhere the point is outside the skipped subtree's box and so outside its solid
+    assert np.array_equal(with_b <= 0, without <= 0), "bounds never change the solid"
     # a skipped subtree's bound distance is at most its true distance, so where the subtree's own
-    # field is no smaller than its box distance the field with bounds is never larger; with an
-    # UNDERESTIMATING kind in the tree it can be larger, though still below the true distance,
-    # and the comparison says nothing.
+    # field is no smaller than its box distance the field with bounds is never larger and near the
+    # surfaces unchanged; with an UNDERESTIMATING kind in the tree (the example above) its field
+    # can lie below its box distance, and the stand-in raises the field, though never above the
+    # true distance
     if not any(fn.spec.name in UNDERESTIMATING for fn in flat.nodes):
         assert np.all(with_b <= without + 1e-9), "bounds never make the field larger"
-    near = np.abs(without) < 0.25
-    assert np.allclose(with_b[near], without[near]), "and near the surfaces they change nothing"
+        near = np.abs(without) < 0.25
+        assert np.allclose(with_b[near], without[near]), "and near the surfaces they change nothing"
 
 
 def _framed_chain(flat, fn):
@@ -199,3 +217,28 @@ def test_unbounded_subtrees_say_so():
         root = next(fn for fn in flat.nodes if fn.node.name == node.name)
         assert (root.bound is not None) == bounded, name
     assert flatten(Scene(objects=(make_node("p", "plane"), ball))).bound is None
+
+
+def test_a_rounded_thin_ellipsoid_renders_the_same_twisted_by_nothing_and_with_bounds(renderer):
+    """round(0.3) of a 2 x 0.2 x 0.2 ellipsoid (its field is as little as a fifth of the distance):
+    under a twist of negligible rate the warp's clamp once cut a fifth of it away, and with bounds
+    on a sphere beside it hid part of it. Both must show the same object as the plain one."""
+    from addon.core.scene import Camera
+    from addon.eval.metrics import compare_frames
+    ell = make_node("e", "ellipsoid", {"size": (2.0, 0.2, 0.2)})
+    rounded = make_node("r", "round", {"radius": 0.3}, children=[ell], location=(0, 0, 1))
+    twisted = make_node("t", "twist", {"rate": 1e-4}, location=(0, 0, 1),
+                        children=[make_node("r", "round", {"radius": 0.3}, children=[ell])])
+    ball = make_node("b", "sphere", {"radius": 0.3}, location=(1.6, 0.2, 1.4))
+    cam = Camera(location=(0, -5, 1.2), rotation_euler=(1.53, 0, 0), lens=40)
+    size = (96, 54)
+
+    def render(obj, bounds=False):
+        scene = Scene(objects=(obj, ball, FLOOR), lights=(Light(type="SUN"),), camera=cam)
+        return renderer.render(scene, ground_truth().with_(bounds=bounds), size=size)
+    plain = render(rounded)
+    assert plain.hit.mean() > 0.3
+    for other in (render(twisted), render(rounded, bounds=True), render(twisted, bounds=True)):
+        m = compare_frames(plain, other)
+        assert m["missed_pixels"] == 0 and m["psnr"] >= 40, m
+        assert np.array_equal(plain.hit, other.hit)

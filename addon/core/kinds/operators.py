@@ -113,6 +113,21 @@ def _bend_lipschitz(rate: float, rho: float) -> float:
     return 1.0 + abs(rate) * rho
 
 
+def warp_tightness(inverse_contraction: float) -> float:
+    """A warp's field over the distance to its bound: inside its cylinder the operand's field at the
+    warped point, at least the distance times 1 / the inverse warp's slope; outside, the distance to
+    the cylinder plus its margin, which near the cylinder's rim is as little as 1 / sqrt(2) of the
+    distance to the bound's box (the margin counts once, the box's corner twice). Both at once."""
+    return inverse_contraction / math.sqrt(2.0)
+
+
+def _bend_inverse_contraction(rate: float, rho: float) -> float:
+    """1 / the steepest slope of the inverse bend: (I + u e_x^T)^-1 = I - u e_x^T / (1 + u_x) with
+    |u| = rate * rho, so its norm is at most 1 + |u| / (1 - |u|), i.e. 1 / (1 - |u|) (a bend that
+    folds its operands over, |u| >= 1, keeps a token 1e-3)."""
+    return max(1.0 - abs(rate) * rho, 1e-3)
+
+
 def warp_cylinder(aabb, radial_axes, axis) -> tuple[float, float, float, float]:
     """The cylinder (radius, lo, hi, margin) around `axis` holding the box, grown by a margin."""
     if aabb is None:
@@ -123,12 +138,33 @@ def warp_cylinder(aabb, radial_axes, axis) -> tuple[float, float, float, float]:
     return (r + margin, float(lo[axis]) - margin, float(hi[axis]) + margin, margin)
 
 
+# How much steeper than on its operands' bound a warp may make the field to clamp further out: a
+# warp of negligible rate then clamps nowhere near its operands (its field is theirs) for a step
+# factor 1 % smaller, and a strong one clamps where it did.
+WARP_SLOPE_ALLOWANCE = 0.01
+
+
+def _widened(cyl, extra):
+    """The cylinder grown by `extra` radially and along its axis, and its margin with it: the
+    operands still lie that far inside it (unbounded beyond 1e6 m)."""
+    r, lo, hi, margin = cyl
+    if r >= UNBOUNDED or extra >= 1e6:
+        return (UNBOUNDED, -UNBOUNDED, UNBOUNDED, 0.0)
+    return (r + extra, lo - extra, hi + extra, margin + extra)
+
+
 def _twist_cylinder(a, aabb):
-    return warp_cylinder(aabb, (0, 1), 2)
+    # the twist's slope grows by rate / 2 per metre of radius (for small rates)
+    rate = abs(a["rate"])
+    extra = 2.0 * WARP_SLOPE_ALLOWANCE / rate if rate > 0 else UNBOUNDED
+    return _widened(warp_cylinder(aabb, (0, 1), 2), extra)
 
 
 def _bend_cylinder(a, aabb):
-    return warp_cylinder(aabb, (0, 2), 1)
+    # the bend's slope grows by rate per metre of radius
+    rate = abs(a["rate"])
+    extra = WARP_SLOPE_ALLOWANCE / rate if rate > 0 else UNBOUNDED
+    return _widened(warp_cylinder(aabb, (0, 2), 1), extra)
 
 
 # ---- bounds of operator results (numpy (lo, hi) pairs, None = unbounded) ----------
@@ -195,11 +231,11 @@ def _bound_ball(a, boxes):
 # ---- combination operators ------------------------------------------------------
 
 def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params=(), exact=True, weakness="",
-             bound_grow=None):
+             bound_grow=None, tightness=None):
     return register(NodeKind(
         name=name, category=COMBINE, label=label, description=description, params=tuple(params),
         glsl=glsl, glsl_material=glsl_m, exact=exact, weakness=weakness, reference=reference,
-        bound_op=bound_op, bound_grow=bound_grow,
+        bound_op=bound_op, bound_grow=bound_grow, tightness=tightness,
         min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
 
 
@@ -211,9 +247,15 @@ _combine("union", "Union", "Everything in any operand.",
 _combine("subtraction", "Subtraction", "The first operand minus all the others.",
          "opSubtraction({a}, {b})", "opSubtractionM({a}, {b})", lambda a, b: np.maximum(a, -b), _bound_subtraction,
          exact=False, weakness="a bound: underestimates near the cut")
+def _intersection_tightness(a, _aabb=None) -> float:
+    """max(a, b) is at least the larger distance to the operands' boxes, and per axis the distance to
+    the overlap of two axis-aligned boxes is the larger of the two: at most sqrt(2) times that."""
+    return 1.0 / math.sqrt(2.0)
+
+
 _combine("intersection", "Intersection", "What all operands share.",
          "opIntersection({a}, {b})", "opIntersectionM({a}, {b})", lambda a, b: np.maximum(a, b), _bound_intersection,
-         exact=False, weakness="a bound: underestimates outside near edges")
+         exact=False, weakness="a bound: underestimates outside near edges", tightness=_intersection_tightness)
 _combine("smooth_union", "Smooth Union", "A union blended over a radius k.",
          "opSmoothUnion({a}, {b}, {k})", "opSmoothUnionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_union(a, b, k), _bound_union, params=(_K,),
@@ -225,17 +267,17 @@ _combine("smooth_subtraction", "Smooth Subtraction", "A subtraction blended over
 _combine("smooth_intersection", "Smooth Intersection", "An intersection blended over a radius k.",
          "opSmoothIntersection({a}, {b}, {k})", "opSmoothIntersectionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_intersection(a, b, k), _bound_intersection, params=(_K,),
-         exact=False, weakness="a bound inside the blend region")
+         exact=False, weakness="a bound inside the blend region", tightness=_intersection_tightness)
 
 
 # ---- domain operators -------------------------------------------------------------
 
 def _domain(name, label, description, params, glsl, reference, bound_op, exact=True, weakness="",
-            lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5)):
+            lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5), tightness=None):
     return register(NodeKind(
         name=name, category=DOMAIN, label=label, description=description, params=tuple(params),
         glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
-        bound_op=bound_op, warp=warp, warp_axes=warp_axes,
+        bound_op=bound_op, warp=warp, warp_axes=warp_axes, tightness=tightness,
         min_children=1, max_children=None, has_space=True, display=display))
 
 
@@ -277,6 +319,9 @@ _domain("twist", "Twist", "Twists the operands around the local Z axis.",
         exact=False, weakness="steeper than 1 away from the axis: step factor from the operands' bound, "
                                "outside which the field is the distance to that bound",
         lipschitz=lambda a, aabb: _twist_lipschitz(a["rate"], _twist_cylinder(a, aabb)[0]),
+        # the inverse twist is as steep as the twist: the operand's field at the twisted point is at
+        # least the distance over that; outside the cylinder, see warp_tightness
+        tightness=lambda a, aabb: warp_tightness(1.0 / _twist_lipschitz(a["rate"], _twist_cylinder(a, aabb)[0])),
         warp=_twist_cylinder, warp_axes=(0, 1, 2),
         display=("SINGLE_ARROW", lambda a: 1.0))
 
@@ -287,6 +332,7 @@ _domain("bend", "Bend", "Bends the local X axis towards +Z.",
         exact=False, weakness="steeper than 1 away from the Y axis: step factor from the operands' bound, "
                                "outside which the field is the distance to that bound",
         lipschitz=lambda a, aabb: _bend_lipschitz(a["rate"], _bend_cylinder(a, aabb)[0]),
+        tightness=lambda a, aabb: warp_tightness(_bend_inverse_contraction(a["rate"], _bend_cylinder(a, aabb)[0])),
         warp=_bend_cylinder, warp_axes=(0, 2, 1),
         display=("SINGLE_ARROW", lambda a: 1.0))
 

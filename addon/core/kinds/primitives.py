@@ -259,11 +259,23 @@ def _rad(name, default, lo=0.0, hi=math.pi, desc=""):
 
 
 def _prim(name, label, description, params, glsl, reference, aabb, exact=True, weakness="",
-          display=("SPHERE", lambda p: 1.0), lipschitz=None):
+          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None):
     return register(NodeKind(
         name=name, category=PRIMITIVE, label=label, description=description,
         params=tuple(params), glsl=glsl, exact=exact, weakness=weakness,
-        reference=reference, aabb=aabb, display=display, lipschitz=lipschitz))
+        reference=reference, aabb=aabb, display=display, lipschitz=lipschitz, tightness=tightness))
+
+
+def ellipsoid_tightness(a, _aabb=None) -> float:
+    """A lower bound on Quilez's estimate k0 (k0 - 1) / k1 over the distance. The distance is at
+    most |p| (k0 - 1) / k0 (to the surface point p / k0), so the ratio is at least
+    k0^2 / (k1 |p|) = sum(w a) / sqrt(sum(w a^2)) with w_i = u_i^2 along the direction u and
+    a_i = 1 / r_i^2; for a given mean of a, mass at the extremes maximises the second moment, so the
+    least value is 2 sqrt(a_min a_max) / (a_min + a_max) = 2 r_min r_max / (r_min^2 + r_max^2)
+    (0.198 for a 10:1 ellipsoid, whose sampled least ratio is 0.204)."""
+    r = np.maximum(0.5 * np.asarray(a["size"], dtype=np.float64), 1e-6)
+    lo, hi = float(r.min()), float(r.max())
+    return 2.0 * lo * hi / (lo * lo + hi * hi)
 
 
 _prim("sphere", "Sphere", "A ball of the given radius.",
@@ -369,7 +381,9 @@ _prim("ellipsoid", "Ellipsoid", "An ellipsoid; size is the full extent along X, 
       lambda p, size: sd_ellipsoid(p, 0.5 * np.asarray(size)),
       lambda a: _box_aabb(0.5 * np.asarray(a["size"])),
       exact=False, weakness="below the true distance everywhere, but steeper than 1 near the rim of a "
-                             "thin ellipsoid and far below it inside",
+                             "thin ellipsoid and far below it inside; outside at least 2 r_min r_max / "
+                             "(r_min^2 + r_max^2) of the distance",
+      tightness=ellipsoid_tightness,
       display=("SPHERE", lambda a: 0.5 * max(a["size"])))
 
 _prim("octahedron", "Octahedron", "A regular octahedron; radius is centre to vertex.",
