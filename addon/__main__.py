@@ -223,6 +223,18 @@ def cmd_gallery(args) -> int:
     return 0
 
 
+def cmd_profile(args) -> int:
+    from .eval import profile
+    if args.rounds < 1:
+        raise UsageError(f"--rounds {args.rounds}: give 1 or more")
+    scene = _apply_overrides(_load_scene(args), args)
+    rows = profile.profile(scene, _settings(args), args.size, args.rounds)
+    print(f"{scene.name}, {args.size[0]}x{args.size[1]}, {args.method}, spp {scene.render.spp}, "
+          f"shadows {'on' if scene.render.shadows else 'off'}: the fastest of {args.rounds} interleaved runs")
+    print(profile.table(rows))
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .eval import bench
     out = Path(args.out)
@@ -382,6 +394,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="render nothing: rebuild results.md, the plots and the README sections from earlier "
                         "runs' results.json (several merge)")
     b.set_defaults(func=cmd_bench, command_line=None)
+
+    pr = sub.add_parser("profile", help="where a frame's time goes: the full pass with parts left out, side by side")
+    pr.add_argument("--preset", required=True, help="preset name or path")
+    pr.add_argument("--size", type=_size, default=(960, 540))
+    pr.add_argument("--rounds", type=int, default=5, help="interleaved timed rounds (the fastest run is kept)")
+    _add_trace_options(pr)
+    pr.set_defaults(func=cmd_profile, no_blender=True, blend=None)
 
     from .eval import stress
     stress.add_parser(sub)

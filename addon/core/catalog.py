@@ -131,6 +131,14 @@ class NodeKind:
     # operators that lower a field (round, onion, smooth union and subtraction) widen their
     # bound by their growth over it, and culling by a bound relies on it.
     tightness: Callable[[dict, tuple | None], float] | None = None
+    # What culling may drop of the operands where their bounds miss a region (core/culling.py):
+    # "members" (each operand of a union: union, smooth union, the copies of a repetition),
+    # "cutters" (the operands after the first of a subtraction) or "" (only the whole node).
+    cull_operands: str = ""
+    # Domain kinds that copy their operands rigidly (repeat, mirror, polar repeat): the copies'
+    # transforms in the node's frame, (params, limit) -> list of 4x4 arrays, None when endless,
+    # [] when there would be more than `limit`.
+    copies: Callable[[dict, int], list | None] | None = None
 
     @property
     def param_names(self) -> tuple[str, ...]:

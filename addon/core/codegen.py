@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
+from .culling import CullPlan
+from .culling import pack_boxes, plan as cull_plan, cull_source
 from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, LOOP_MIN, FlatNode, FlatScene, Group, flatten,
                       pack_nodes)
 from .lights import pack_lights
@@ -30,15 +32,36 @@ MAP_VARIANTS = ("map", "mapMat", "mapPre")
 
 
 class _Emitter:
-    def __init__(self, variant: str, flat: FlatScene, bounds: bool = False):
+    def __init__(self, variant: str, flat: FlatScene, bounds: bool = False, cull: CullPlan | None = None):
         self.variant = variant
         self.flat = flat
         self.bounds = bounds
+        self.cull = cull
         self.lines: list[str] = []
         self.n = 0
         self.material = variant == "mapMat"
         self.inflated = variant == "mapPre"
-        self.texels: set[int] = set()      # node texels read at fixed offsets (preloaded, see node_source)
+        # node texels read at fixed offsets (preloaded, see node_source) -> the innermost slot whose
+        # code reads them (-1: read outside every slot)
+        self.texels: dict[int, int] = {}
+        self.guards: list[int] = []
+
+    def slot_of(self, fn: FlatNode) -> int | None:
+        return None if self.cull is None else self.cull.by_node.get(fn.index)
+
+    def open_guard(self, bit: int | None, indent: int) -> int:
+        """`if (SLOT_ON(bit)) {` around a slot's code (nothing for a node that is no slot)."""
+        if bit is None:
+            return indent
+        self.line(f"if (SLOT_ON({bit})) {{", indent)
+        self.guards.append(bit)
+        return indent + 1
+
+    def close_guard(self, bit: int | None, indent: int) -> None:
+        if bit is None:
+            return
+        self.guards.pop()
+        self.line("}", indent - 1)
 
     def var(self, prefix: str) -> str:
         self.n += 1
@@ -50,27 +73,49 @@ class _Emitter:
     # -- expressions
     def N(self, texel: int) -> str:
         """A node texel at a fixed offset: a name that is either a preloaded global or a data read."""
-        self.texels.add(texel)
+        owner = self.guards[-1] if self.guards else -1
+        self.texels[texel] = owner if self.texels.get(texel, owner) == owner else -1
         return f"N{texel}"
 
     def D(self, base_expr: str, offset: int) -> str:
         return f"D({base_expr} + {offset})" if not base_expr.isdigit() else self.N(int(base_expr) + offset)
 
-    def xf(self, point: str, base_expr: str) -> str:
+    def xf(self, point: str, fn: FlatNode, base_expr: str) -> str:
+        """The point in fn's frame (base_expr: fn's first texel, a number or a loop's variable)."""
         if not base_expr.isdigit():
             return f"xf({point}, {base_expr})"
-        b = int(base_expr) + LAYOUT["NODE_XFORM"]
+        b = int(base_expr)
+        if fn.translation_only:
+            return f"({point} + {self.N(b)}.xyz)"
         return f"xfRows({point}, {self.N(b)}, {self.N(b + 1)}, {self.N(b + 2)})"
+
+    def factor(self, fn: FlatNode, base_expr: str) -> str:
+        """ * fn's distance factor, or nothing where it is 1 whatever the values."""
+        if not base_expr.isdigit():
+            return f" * D({base_expr} + {LAYOUT['NODE_FACTOR']}).x"
+        if fn.unit_factor:
+            return ""
+        if fn.translation_only:
+            return f" * {self.N(int(base_expr))}.w"
+        return f" * {self.N(int(base_expr) + fn.frame_texels - 1)}.x"
+
+    def factor_texel(self, fn: FlatNode, base_expr: str) -> str:
+        """fn's factor texel (x: distance factor, y: pre-pass inflation s, z: 1/s), for mapPre."""
+        if not base_expr.isdigit():
+            return self.D(base_expr, LAYOUT["NODE_FACTOR"])
+        return self.N(int(base_expr) + fn.frame_texels - 1)
 
     def bound_distance(self, point: str, texel) -> str:
         if isinstance(texel, int):
             return f"boundDistanceRows({point}, {self.N(texel)}, {self.N(texel + 1)})"
         return f"boundDistance({point}, {texel})"
 
-    def material_of(self, base_expr: str, q: str) -> str:
+    def material_of(self, fn: FlatNode, base_expr: str, q: str) -> str:
         if not base_expr.isdigit():
             return f"nodeMaterial({base_expr}, {q})"
-        b = int(base_expr) + LAYOUT["NODE_MAT"]
+        b = int(base_expr) + fn.frame_texels
+        if not fn.checker:
+            return self.N(b)
         return f"nodeMaterialRows({self.N(b)}, {self.N(b + 1)}, {q})"
 
     def param_exprs(self, fn: FlatNode, base_expr: str) -> dict[str, str]:
@@ -100,16 +145,16 @@ class _Emitter:
 
 def _primitive_value(em: _Emitter, fn: FlatNode, parent_point: str, base_expr: str, q: str) -> tuple[str, str]:
     """Statement computing q and the expression of the primitive's value."""
-    fac = em.D(base_expr, LAYOUT["NODE_FACTOR"])
-    xform = em.xf(parent_point, base_expr)
+    xform = em.xf(parent_point, fn, base_expr)
     if em.inflated:
+        fac = em.factor_texel(fn, base_expr)
         stmt = f"vec3 {q} = {xform} * {fac}.z;"
         d = f"{em.prim_call(fn, q, base_expr)} * ({fac}.x * {fac}.y)"
     else:
         stmt = f"vec3 {q} = {xform};"
-        d = f"{em.prim_call(fn, q, base_expr)} * {fac}.x"
+        d = f"{em.prim_call(fn, q, base_expr)}{em.factor(fn, base_expr)}"
     if em.material:
-        return stmt, f"SdfM({d}, {em.material_of(base_expr, q)})"
+        return stmt, f"SdfM({d}, {em.material_of(fn, base_expr, q)})"
     return stmt, d
 
 
@@ -124,16 +169,25 @@ def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None
     kind = g.members[0].spec.name
     bound_off = g.members[0].texel_count - BOUND_TEXELS
     clustered = g.clusters > 1         # large groups always run over bounded clusters
+    first_bit = _group_bits(em, g)
+    # (do-while loops, tested at the end of the body: a loop tested at the top runs its body once
+    # more, masked, on llvmpipe)
     if clustered:
-        em.line(f"for (int c = 0; c < {g.clusters}; c++) {{  // {n} x {kind} in clusters of {g.cluster_size}",
-                indent)
+        em.line(f"int c = 0;  // {n} x {kind} in clusters of {g.cluster_size}", indent)
+        em.line("do {", indent)
+        if first_bit is not None:
+            em.line(f"if (!SLOT_ON({first_bit} + c)) continue;", indent + 1)
         em.line(f"if (boundDistance({point}, {g.cluster_base} + {BOUND_TEXELS} * c) >= {em.dist(acc)}) continue;",
                 indent + 1)
-        em.line(f"for (int i = c * {g.cluster_size}; i < min({n}, (c + 1) * {g.cluster_size}); i++) {{", indent + 1)
+        em.line(f"int i = c * {g.cluster_size};", indent + 1)
+        em.line("do {", indent + 1)
         inner = indent + 2
     else:
-        em.line(f"for (int i = 0; i < {n}; i++) {{  // {n} x {kind}", indent)
+        em.line(f"int i = 0;  // {n} x {kind}", indent)
+        em.line("do {", indent)
         inner = indent + 1
+        if first_bit is not None:
+            em.line(f"if (!SLOT_ON({first_bit} + i)) continue;", inner)
     em.line(f"int b = {g.base} + i * {g.stride};", inner)
     if clustered or em.bounds:
         em.line(f"if (boundDistance({point}, b + {bound_off}) >= {em.dist(acc)}) continue;", inner)
@@ -142,51 +196,58 @@ def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None
     em.line("PRIM_COUNT();", inner)
     em.line(f"{acc} = {em.union(acc, value)};", inner)
     if clustered:
-        em.line("}", indent + 1)
-    em.line("}", indent)
+        em.line(f"}} while (++i < min({n}, (c + 1) * {g.cluster_size}));", indent + 1)
+        em.line(f"}} while (++c < {g.clusters});", indent)
+    else:
+        em.line(f"}} while (++i < {n});", indent)
     return acc
 
 
-def _emit_union_of(em: _Emitter, kids: list[FlatNode], point: str, indent: int, union_like: bool) -> list[str]:
-    """Emit kids; returns the value variables (grouped runs already folded). Union-like kids
-    accumulate into one running value, so that bounds can skip what cannot be nearer."""
-    if not union_like:
-        return [_emit_node(em, k, point, indent) for k in kids]
+def _group_bits(em: _Emitter, g: Group) -> int | None:
+    """The first of a group's consecutive slot bits (one per cluster, or per member of a plain
+    loop), or None when the group has none."""
+    if em.cull is None:
+        return None
+    if g.clusters > 1:
+        bits = [em.cull.by_cluster.get((g.members[0].index, c)) for c in range(g.clusters)]
+    else:
+        bits = [em.cull.by_node.get(m.index) for m in g.members]
+    if None in bits or bits != list(range(bits[0], bits[0] + len(bits))):
+        return None
+    return bits[0]
+
+
+def _emit_union(em: _Emitter, kids: list[FlatNode], point: str, indent: int) -> str:
+    """Emit union-like kids into one running value (returned), so that bounds can skip what cannot
+    be nearer and culling can leave out what a region cannot reach."""
     groups = [em.flat.groups[k.index] for k in kids if k.index in em.flat.groups]
     grouped = {m.index for g in groups for m in g.members}
     rest = [k for k in kids if k.index not in grouped]
-    if not em.bounds:
-        values = [_emit_group(em, g, point, indent) for g in groups]
-        return values + [_emit_node(em, k, point, indent) for k in rest]
-    # (a group's clusters need the running minimum of its union: with bounds, it is shared)
     acc = em.var("u")
     em.line(f"{em.vtype} {acc} = {em.empty};", indent)
     for g in groups:
-        _emit_group(em, g, point, indent, acc)
-    for i, k in enumerate(rest):
-        if k.bound is None or (i == 0 and not groups) or primitive_count(k) < BOUND_MIN_PRIMITIVES:
-            v = _emit_node(em, k, point, indent)
+        if em.bounds:      # a group's clusters need the running minimum of its union: with bounds, it is shared
+            _emit_group(em, g, point, indent, acc)
+        else:
+            v = _emit_group(em, g, point, indent)
             em.line(f"{acc} = {em.union(acc, v)};", indent)
-            continue
-        bd = em.var("bd")
-        v = em.var("s")
-        em.line(f"float {bd} = {em.bound_distance(point, k.bound_texel)};", indent)
-        em.line(f"{em.vtype} {v} = {'SdfM(' + bd + ', vec4(0.0))' if em.material else bd};", indent)
-        em.line(f"if ({bd} < {em.dist(acc)}) {{", indent)
-        inner = _emit_node(em, k, point, indent + 1)
-        em.line(f"{v} = {inner};", indent + 1)
-        em.line("}", indent)
-        em.line(f"{acc} = {em.union(acc, v)};", indent)
-    return [acc]
-
-
-def _fold_union(em: _Emitter, values: list[str], indent: int) -> str:
-    if len(values) == 1:
-        return values[0]
-    acc = em.var("u")
-    em.line(f"{em.vtype} {acc} = {values[0]};", indent)
-    for v in values[1:]:
-        em.line(f"{acc} = {em.union(acc, v)};", indent)
+    for i, k in enumerate(rest):
+        bit = em.slot_of(k)
+        inner_indent = em.open_guard(bit, indent)
+        if not em.bounds or k.bound is None or (i == 0 and not groups) or primitive_count(k) < BOUND_MIN_PRIMITIVES:
+            v = _emit_node(em, k, point, inner_indent)
+            em.line(f"{acc} = {em.union(acc, v)};", inner_indent)
+        else:
+            bd = em.var("bd")
+            v = em.var("s")
+            em.line(f"float {bd} = {em.bound_distance(point, k.bound_texel)};", inner_indent)
+            em.line(f"{em.vtype} {v} = {'SdfM(' + bd + ', vec4(0.0))' if em.material else bd};", inner_indent)
+            em.line(f"if ({bd} < {em.dist(acc)}) {{", inner_indent)
+            inner = _emit_node(em, k, point, inner_indent + 1)
+            em.line(f"{v} = {inner};", inner_indent + 1)
+            em.line("}", inner_indent)
+            em.line(f"{acc} = {em.union(acc, v)};", inner_indent)
+        em.close_guard(bit, inner_indent)
     return acc
 
 
@@ -203,39 +264,42 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         return v
     params = em.param_exprs(fn, str(fn.base))
     if cat == COMBINE:
+        if fn.spec.name == "union":
+            return _emit_union(em, live, point, indent)
         template = fn.spec.glsl_material if em.material else fn.spec.glsl
-        if em.bounds and fn.spec.name in ("subtraction", "smooth_subtraction") and len(live) > 1:
-            # a cutter whose bound lies farther than the cut is already deep changes nothing
-            acc = em.var("c")
-            em.line(f"{em.vtype} {acc} = {_emit_node(em, live[0], point, indent)};", indent)
-            widen = f" - {params['k']}" if fn.spec.name == "smooth_subtraction" else ""
-            for k in live[1:]:
-                if primitive_count(k) < BOUND_MIN_PRIMITIVES:
-                    v = _emit_node(em, k, point, indent)
-                    em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
-                    continue
-                em.line(f"if ({em.bound_distance(point, k.bound_texel)}{widen} < -{em.dist(acc)}) {{", indent)
-                v = _emit_node(em, k, point, indent + 1)
-                em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent + 1)
-                em.line("}", indent)
-            return acc
-        values = (_emit_union_of(em, live, point, indent, fn.spec.name == "union"))
+        cutters = fn.spec.cull_operands == "cutters"
         acc = em.var("c")
-        em.line(f"{em.vtype} {acc} = {values[0]};", indent)
-        for v in values[1:]:
-            em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", indent)
+        if fn.spec.cull_operands == "members":
+            em.line(f"{em.vtype} {acc} = {em.empty};", indent)    # every operand may be culled
+            rest = live
+        else:
+            em.line(f"{em.vtype} {acc} = {_emit_node(em, live[0], point, indent)};", indent)
+            rest = live[1:]
+        # with bounds, a cutter whose bound lies farther than the cut is already deep changes nothing
+        widen = f" - {params['k']}" if "k" in params else ""
+        for k in rest:
+            bit = em.slot_of(k)
+            inner = em.open_guard(bit, indent)
+            tested = em.bounds and cutters and primitive_count(k) >= BOUND_MIN_PRIMITIVES
+            if tested:
+                em.line(f"if ({em.bound_distance(point, k.bound_texel)}{widen} < -{em.dist(acc)}) {{", inner)
+            v = _emit_node(em, k, point, inner + tested)
+            em.line(f"{acc} = {template.format(a=acc, b=v, **params)};", inner + tested)
+            if tested:
+                em.line("}", inner)
+            em.close_guard(bit, inner)
         return acc
     if cat == DOMAIN:
         local = em.var("p")
-        em.line(f"vec3 {local} = {em.xf(point, str(fn.base))};", indent)
-        fac = f"{em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
+        em.line(f"vec3 {local} = {em.xf(point, fn, str(fn.base))};", indent)
+        fac = em.factor(fn, str(fn.base))
         if any(fn.reach):
             inner = _emit_repeat_reach(em, fn, local, params, indent)
         else:
             q = em.var("p")
             em.line(f"vec3 {q} = {fn.spec.glsl.format(p=local, **params)};", indent)
-            inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
-        d = f"{em.dist(inner)} * {fac}"
+            inner = _emit_union(em, live, q, indent)
+        d = f"{em.dist(inner)}{fac}"
         if fn.spec.warp:
             swizzle = "".join("xyz"[i] for i in fn.spec.warp_axes)
             d = f"opWarpBound({d}, {local}.{swizzle}, {em.N(fn.warp_texel)})"
@@ -248,12 +312,12 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
     if cat == MODIFIER:
         if fn.spec.has_space:        # a modifier with a frame of its own (flutes): operands in that frame
             q = em.var("p")
-            em.line(f"vec3 {q} = {em.xf(point, str(fn.base))};", indent)
-            inner = _fold_union(em, _emit_union_of(em, live, q, indent, True), indent)
-            fac = f" * {em.D(str(fn.base), LAYOUT['NODE_FACTOR'])}.x"
+            em.line(f"vec3 {q} = {em.xf(point, fn, str(fn.base))};", indent)
+            inner = _emit_union(em, live, q, indent)
+            fac = em.factor(fn, str(fn.base))
         else:
             q, fac = point, ""
-            inner = _fold_union(em, _emit_union_of(em, live, point, indent, True), indent)
+            inner = _emit_union(em, live, point, indent)
         v = em.var("d")
         expr = fn.spec.glsl.format(d=em.dist(inner), p=q, **params) + fac
         if em.material:
@@ -280,13 +344,16 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     acc = em.var("r")
     kx, ky, kz = fn.reach
     em.line(f"{em.vtype} {acc} = {em.empty};", indent)
-    em.line(f"for (int ox = -{kx}; ox <= {kx}; ox++) for (int oy = -{ky}; oy <= {ky}; oy++) "
-            f"for (int oz = -{kz}; oz <= {kz}; oz++) {{", indent)
+    cell = em.var("k")
+    nx, ny, nz = 2 * kx + 1, 2 * ky + 1, 2 * kz + 1
+    em.line(f"int {cell} = 0;", indent)
+    em.line("do {   // the cells out to the reach (tested at the end of the body)", indent)
+    off = f"vec3(float({cell} % {nx} - {kx}), float(({cell} / {nx}) % {ny} - {ky}), float({cell} / {nx * ny} - {kz}))"
     q = em.var("p")
-    em.line(f"vec3 {q} = opRepeatCell({local}, {params['spacing']}, {params['count']}, vec3(ox, oy, oz));", indent + 1)
-    inner = _fold_union(em, _emit_union_of(em, fn.live_children, q, indent + 1, True), indent + 1)
+    em.line(f"vec3 {q} = opRepeatCell({local}, {params['spacing']}, {params['count']}, {off});", indent + 1)
+    inner = _emit_union(em, fn.live_children, q, indent + 1)
     em.line(f"{acc} = {em.union(acc, inner)};", indent + 1)
-    em.line("}", indent)
+    em.line(f"}} while (++{cell} < {nx * ny * nz});", indent)
     # the cells beyond the reach: at least the cell bound away, and inside the repetition's own bound
     beyond = f"max({em.N(fn.extra_texel)}.x, {em.bound_distance(local, fn.extra_texel + 1)})"
     if em.material:
@@ -296,30 +363,45 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     return acc
 
 
-def generate_function(flat: FlatScene, variant: str, bounds: bool = False) -> tuple[str, tuple[int, ...]]:
-    """The variant's GLSL and the node texels it reads at fixed offsets."""
-    em = _Emitter(variant, flat, bounds)
+def generate_function(flat: FlatScene, variant: str, bounds: bool = False,
+                      cull: CullPlan | None = None) -> tuple[str, dict[int, int]]:
+    """The variant's GLSL and the node texels it reads at fixed offsets (with the slot reading them)."""
+    em = _Emitter(variant, flat, bounds, cull)
     ret = "SdfM" if em.material else "float"
     live = flat.live_roots
-    if live:
-        values = _emit_union_of(em, live, "p", 1, True)
-        result = _fold_union(em, values, 1)
-    else:
-        result = em.empty
+    result = _emit_union(em, live, "p", 1) if live else em.empty
     body = "\n".join(em.lines)
-    return f"{ret} {variant}(vec3 p) {{\n{body}\n    return {result};\n}}\n", tuple(sorted(em.texels))
+    return f"{ret} {variant}(vec3 p) {{\n{body}\n    return {result};\n}}\n", dict(em.texels)
 
 
-def node_source(texels) -> str:
+def _merge_owners(maps) -> dict[int, int]:
+    out: dict[int, int] = {}
+    for m in maps:
+        for t, owner in m.items():
+            out[t] = owner if out.get(t, owner) == owner else -1
+    return out
+
+
+def node_source(texels: dict[int, int]) -> str:
     """The node texels a program reads at fixed offsets, N<texel>. With PRELOAD_NODES (software
     rasterisers, where a uniform read costs far more than the arithmetic it feeds: see README)
-    they are globals loaded once per invocation by loadNodes(); otherwise names for the reads."""
-    texels = sorted(set(texels))
-    decl = "".join(f"vec4 N{t};\n" for t in texels)
-    load = "".join(f"    N{t} = D({t});\n" for t in texels)
-    names = "".join(f"#define N{t} D({t})\n" for t in texels)
-    return (f"#if PRELOAD_NODES\n{decl}void loadNodes() {{\n{load}}}\n#else\n{names}"
-            f"void loadNodes() {{}}\n#endif\n")
+    they are globals that loadNodes(mask) reads once per invocation, those of a slot only when the
+    mask holds it (again for the slots a later mask adds); otherwise names for the reads."""
+    by_owner: dict[int, list[int]] = {}
+    for t in sorted(texels):
+        by_owner.setdefault(texels[t], []).append(t)
+    decl = "".join(f"vec4 N{t};\n" for t in sorted(texels))
+    names = "".join(f"#define N{t} D({t})\n" for t in sorted(texels))
+    body = ["    if (!gNodesLoaded) {"] + [f"        N{t} = D({t});" for t in by_owner.get(-1, ())] + ["    }"]
+    body.append("    uvec4 need = m & ~gSlotsLoaded;")
+    for owner in sorted(o for o in by_owner if o >= 0):
+        body.append(f"    if (SLOT_IN(need, {owner})) {{")
+        body += [f"        N{t} = D({t});" for t in by_owner[owner]]
+        body.append("    }")
+    body += ["    gNodesLoaded = true;", "    gSlotsLoaded |= m;"]
+    load = "\n".join(body)
+    return (f"#if PRELOAD_NODES\n{decl}bool gNodesLoaded = false;\nuvec4 gSlotsLoaded = uvec4(0u);\n"
+            f"void loadNodes(uvec4 m) {{\n{load}\n}}\n#else\n{names}void loadNodes(uvec4 m) {{}}\n#endif\n")
 
 
 @dataclass
@@ -334,14 +416,16 @@ class GeneratedScene:
     light_base: int
     texels: int
     kinds_used: tuple[str, ...] = field(default=())
-    preload: dict[str, tuple[int, ...]] = field(default_factory=dict)   # variant -> node texels it reads
+    preload: dict[str, dict[int, int]] = field(default_factory=dict)   # variant -> node texels it reads
+    cull: CullPlan | None = None
+    cull_base: int = 0                   # first texel of the slots' boxes (after the lights)
 
     def source(self, variants=("map", "mapMat")) -> str:
-        nodes = node_source(t for v in variants for t in self.preload.get(v, ()))
-        return self.includes + nodes + "\n".join(self.functions[v] for v in variants)
+        nodes = node_source(_merge_owners(self.preload.get(v, {}) for v in variants))
+        return self.includes + nodes + "\n".join(self.functions[v] for v in variants) + self.functions["cull"]
 
     def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:
-        """(rows, DATA_WIDTH, 4) float32 texture data: nodes, then lights."""
+        """(rows, DATA_WIDTH, 4) float32 texture data: nodes, then lights, then the slots' boxes."""
         nodes = pack_nodes(self.flat, inflation)
         lights = pack_lights(scene)
         total = self.texels
@@ -349,6 +433,9 @@ class GeneratedScene:
         data = np.zeros((rows * DATA_WIDTH, 4), dtype=np.float32)
         data[:len(nodes)] = nodes[:self.flat.data_texels] if self.flat.data_texels else 0.0
         data[self.light_base:self.light_base + len(lights)] = lights
+        if self.cull is not None and self.cull.slots:
+            boxes = pack_boxes(self.flat, self.cull)
+            data[self.cull_base:self.cull_base + len(boxes)] = boxes
         return data.reshape(rows, DATA_WIDTH, 4)
 
 
@@ -372,26 +459,30 @@ def structure_defines(scene: Scene) -> dict[str, int]:
     }
 
 
-def generate(scene: Scene, bounds: bool = False) -> GeneratedScene:
+def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] = frozenset()) -> GeneratedScene:
     """The scene's GLSL; `bounds` also skips subtrees and cutters by their bounding volumes (large
-    groups of same-kind primitives always run over bounded clusters)."""
-    flat = flatten(scene)
-    libs = ["lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"}
+    groups of same-kind primitives always run over bounded clusters); `general_frames` as for
+    flatten()."""
+    flat = flatten(scene, general_frames)
+    libs = ["lib/cull.glsl", "lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"}
                                         | ({"lib/repeat.glsl"} if any(any(fn.reach) for fn in flat.nodes)
                                            else set()))
     includes = "".join(f'#include "{lib}"\n' for lib in libs)
-    generated = {v: generate_function(flat, v, bounds) for v in MAP_VARIANTS}
+    cull = cull_plan(flat)
+    generated = {v: generate_function(flat, v, bounds, cull) for v in MAP_VARIANTS}
     functions = {v: src for v, (src, _) in generated.items()}
     preload = {v: texels for v, (_, texels) in generated.items()}
     light_base = flat.data_texels
-    texels = light_base + LIGHT_TEXELS * len(scene.lights)
+    cull_base = light_base + LIGHT_TEXELS * len(scene.lights)
+    texels = cull_base + cull.box_texels
+    functions["cull"] = cull_source(cull, cull_base)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,
-               **structure_defines(scene)}
+               "CULL_SLOTS": len(cull.slots), **structure_defines(scene)}
     h = hashlib.sha1(includes.encode())
-    for v in MAP_VARIANTS:
+    for v in (*MAP_VARIANTS, "cull"):
         h.update(functions[v].encode())
     h.update(repr(sorted(defines.items())).encode())
     kinds_used = tuple(sorted({fn.spec.name for fn in flat.nodes}))
     return GeneratedScene(flat=flat, functions=functions, defines=defines, topology=h.hexdigest()[:16],
                           includes=includes, light_base=light_base, texels=texels, kinds_used=kinds_used,
-                          preload=preload)
+                          preload=preload, cull=cull, cull_base=cull_base)

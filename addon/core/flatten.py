@@ -31,6 +31,7 @@ LAYOUT = {
     "NODE_MAT": 4,        # primitives: rgb colour + roughness; then checker rgb + size
 }
 FRAME_TEXELS = 4          # transform rows + factor texel
+TRANSLATION_FRAME_TEXELS = 2   # a frame that only translates: translation + factor, then the factor texel
 MATERIAL_TEXELS = 2
 BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame)
 UNBOUNDED_HALF = 1e30
@@ -56,6 +57,9 @@ class FlatNode:
     reach: tuple[int, int, int] = (0, 0, 0)   # repeat: neighbouring cells evaluated per axis
     cell_bound: float = 1e30              # repeat: a bound on every cell beyond the reach
     tightness: float = 1.0                # a lower bound on field / distance over the subtree (<= 1)
+    # structure that lets the generated code read and compute less (a change of it recompiles):
+    translation_only: bool = False        # the frame only translates: q = p + t (one texel, no rotation)
+    checker: bool = False                 # a primitive whose material has a checker (a second texel)
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
 
@@ -80,24 +84,52 @@ class FlatNode:
         return [c for c in self.children if not c.is_empty]
 
     @property
+    def frame_texels(self) -> int:
+        if not self.spec.has_space:
+            return 0
+        return TRANSLATION_FRAME_TEXELS if self.translation_only else FRAME_TEXELS
+
+    @property
+    def factor_texel(self) -> int:
+        """x: distance factor, y: pre-pass inflation s, z: 1/s (the layout's NODE_FACTOR)."""
+        return self.base + self.frame_texels - 1
+
+    @property
+    def unit_factor(self) -> bool:
+        """The distance factor is 1 whatever the values: a translated frame of a kind with no step factor."""
+        return self.translation_only and self.spec.lipschitz is None
+
+    @property
+    def material_texels(self) -> int:
+        if self.category != PRIMITIVE:
+            return 0
+        return MATERIAL_TEXELS if self.checker else 1
+
+    @property
+    def material_texel(self) -> int:
+        return self.base + self.frame_texels
+
+    @property
+    def param_offset(self) -> int:
+        return self.frame_texels + self.material_texels
+
+    @property
     def texel_count(self) -> int:
-        n = FRAME_TEXELS if self.spec.has_space else 0
-        if self.category == PRIMITIVE:
-            n += MATERIAL_TEXELS
         extra = 1 if self.spec.warp else (1 + BOUND_TEXELS if self.spec.name == "repeat" else 0)
-        return n + param_texel_count(self.spec) + extra + BOUND_TEXELS
+        return self.param_offset + param_texel_count(self.spec) + extra + BOUND_TEXELS
 
     @property
     def bound_texel(self) -> int:
         return self.base + self.texel_count - BOUND_TEXELS
+
     @property
     def extra_texel(self) -> int:
         """Derived data of a node (a warp's cylinder, a repetition's bound beyond its reach)."""
-        return self.base + param_offset(self.spec) + param_texel_count(self.spec)
+        return self.base + self.param_offset + param_texel_count(self.spec)
 
     @property
     def warp_texel(self) -> int:
-        return self.base + param_offset(self.spec) + param_texel_count(self.spec)
+        return self.extra_texel
 
 
 def param_texel_count(spec: NodeKind) -> int:
@@ -119,9 +151,6 @@ def param_slots(spec: NodeKind) -> dict[str, tuple[int, str]]:
     return slots
 
 
-def param_offset(spec: NodeKind) -> int:
-    n = FRAME_TEXELS if spec.has_space else 0
-    return n + (MATERIAL_TEXELS if spec.category == PRIMITIVE else 0)
 
 
 @dataclass
@@ -159,7 +188,10 @@ class FlatScene:
         return [r for r in self.roots if not r.is_empty]
 
 
-def flatten(scene: Scene) -> FlatScene:
+def flatten(scene: Scene, general_frames: frozenset[str] = frozenset()) -> FlatScene:
+    """`general_frames`: names of nodes whose frame is read as a full transform even where it only
+    translates (a renderer keeps the nodes it has seen rotated or scaled, so that an edit that
+    rotates an empty compiles once, not on every return to no rotation)."""
     nodes: list[FlatNode] = []
     counter = itertools.count()
 
@@ -177,6 +209,8 @@ def flatten(scene: Scene) -> FlatScene:
             child_frame = frame_world
         fn.children = [visit(c, world, child_frame) for c in node.children]
         _bound_and_factor(fn)
+        if node.name in general_frames:
+            fn.translation_only = False
         return fn
 
     identity = np.eye(4)
@@ -190,7 +224,10 @@ def flatten(scene: Scene) -> FlatScene:
 # ---- data layout --------------------------------------------------------------------
 
 UNION_LIKE = (DOMAIN, MODIFIER)   # operators whose operands are unioned before they act
-LOOP_MIN = 4                      # same-kind primitive siblings from which a loop is emitted
+# same-kind primitive siblings from which a loop is emitted: a loop reads its members' data with a
+# computed index, which on llvmpipe is a gather per lane (README: where the time goes), so short
+# runs are cheaper written out; 16 written out compile in about 0.5 s there
+LOOP_MIN = 16
 CLUSTER_MIN = 32                  # from this many, the loop runs over bounded clusters
 
 
@@ -240,6 +277,9 @@ def layout(flat: FlatScene) -> None:
                     order.setdefault(k.spec.name, []).append(k)
             for members in order.values():
                 if len(members) >= LOOP_MIN:
+                    # a loop reads every member with the general layout (xf(), nodeMaterial())
+                    for m in members:
+                        m.translation_only, m.checker = False, True
                     members = spatial_order(members)
                     size = max(4, math.ceil(math.sqrt(len(members))))
                     group = Group(members, size if len(members) >= CLUSTER_MIN else len(members))
@@ -265,7 +305,7 @@ def layout(flat: FlatScene) -> None:
 
 
 def _fix_param_texels(fn: FlatNode) -> None:
-    off = param_offset(fn.spec)
+    off = fn.param_offset
     fn.param_texels = {k: (fn.base + off + t, sw) for k, (t, sw) in param_slots(fn.spec).items()}
 
 
@@ -273,7 +313,10 @@ def _fix_param_texels(fn: FlatNode) -> None:
 def _bound_and_factor(fn: FlatNode) -> None:
     live = fn.live_children
     a = fn.node.param_dict
+    if fn.spec.has_space:
+        fn.translation_only = bool(np.allclose(fn.inv_composite[:3, :3], np.eye(3), rtol=0.0, atol=1e-12))
     if fn.category == PRIMITIVE:
+        fn.checker = fn.node.material.has_checker
         fn.local_bound = _as_box(fn.spec.aabb(a)) if fn.spec.aabb else None
         fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, fn.local_bound)
         fn.bound = transform_aabb(fn.composite, fn.local_bound)
@@ -354,13 +397,17 @@ def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np
     for fn in flat.nodes:
         b = fn.base
         if fn.spec.has_space:
-            data[b:b + 3, :] = fn.inv_composite[:3, :]
+            if fn.translation_only:
+                data[b] = (*fn.inv_composite[:3, 3], fn.dist_factor)
+            else:
+                data[b:b + 3, :] = fn.inv_composite[:3, :]
             s = inflation.get(fn.index, 1.0)
-            data[b + 3] = (fn.dist_factor, s, 1.0 / s, 0.0)
+            data[fn.factor_texel] = (fn.dist_factor, s, 1.0 / s, 0.0)
         if fn.category == PRIMITIVE:
             m = fn.node.material
-            data[b + 4] = (*m.color, m.roughness)
-            data[b + 5] = (*m.checker_color, m.checker_size)
+            data[fn.material_texel] = (*m.color, m.roughness)
+            if fn.checker:
+                data[fn.material_texel + 1] = (*m.checker_color, m.checker_size)
         if fn.warp_values is not None:
             data[fn.warp_texel] = fn.warp_values
         if fn.spec.name == "repeat":

@@ -22,7 +22,7 @@ SHADOW_TARGETS = 4
 
 def _trace_uniforms(s: TraceSettings) -> dict:
     return {"uHitEps": s.hit_eps, "uMaxSteps": s.max_steps, "uHitEpsShade": max(s.hit_eps, 0.05),
-            "uProjectHits": s.project_hits, "uRelaxB": s.relax_b, "uOmegaMax": s.omega_max,
+            "uRelaxB": s.relax_b, "uOmegaMax": s.omega_max,
             "uOmega": s.omega}
 
 
@@ -35,22 +35,34 @@ def prepass_shadow_lights(s: TraceSettings, scene_defines: dict) -> int:
     return min(int(scene_defines.get("NUM_LIGHTS", 0)), MAX_PREPASS_SHADOW_LIGHTS)
 
 
+CULL_TILE = 4        # pixels per side of a culling tile: a 4 x 4 block is one pair of llvmpipe's 8-lane groups
+
+
+def cull_pass() -> Pass:
+    """Per tile, the slots of the scene its primary rays can reach (enabled with `cull`)."""
+    return Pass(name="cull", fragment="passes/cull.frag",
+                outputs=(Output("cull_mask", 4, lambda s: CULL_TILE, dtype="u4"),),
+                map_variants=(), enabled=lambda s: s.cull)
+
+
 def main_pass(trace="trace/sphere.glsl", start: str = "start/camera.glsl", inputs=(),
-              defines=lambda s, d: {}, uniforms=lambda s, info: {}) -> Pass:
+              defines=lambda s, d: {}, uniforms=lambda s, info: {}, input_filter=lambda s, name: True) -> Pass:
     """The full-resolution pass: primary rays (from `start`), traced by `trace` (a file, or a
-    function of the settings), then shaded."""
+    function of the settings), then shaded; with `cull`, from the cull pass's masks."""
     trace_of = trace if callable(trace) else (lambda s: trace)
     return Pass(
-        name="main", fragment="passes/main.frag", inputs=tuple(inputs),
+        name="main", fragment="passes/main.frag", inputs=("cull_mask", *inputs),
         outputs=(Output("color", 4), Output("aux", 4), Output("counts", 4)),
-        defines=lambda s, d: {"VALIDATE_START": 0, **defines(s, d)},
+        defines=lambda s, d: {"VALIDATE_START": 0, "PROJECT_HITS": s.project_hits, "PROFILE_CUT": s.profile_cut,
+                              **defines(s, d)},
         aliases=lambda s: {"trace/method.glsl": trace_of(s), "start/method.glsl": start},
         uniforms=lambda s, info: {**_trace_uniforms(s), **uniforms(s, info)},
+        input_filter=lambda s, name: (s.cull if name == "cull_mask" else input_filter(s, name)),
     )
 
 
 def _sphere() -> Method:
-    return Method("sphere", (main_pass(),), "sphere tracing from the camera: the ground truth").check()
+    return Method("sphere", (cull_pass(), main_pass()), "sphere tracing from the camera: the ground truth").check()
 
 
 # ---- skipping -------------------------------------------------------------------------
@@ -116,7 +128,7 @@ def _skipping() -> Method:
                      defines=lambda s, d: {"VALIDATE_START": int(s.validate_start),
                                            "PREPASS_SHADOW_LIGHTS": prepass_shadow_lights(s, d)},
                      uniforms=_lowres_uniforms)
-    return Method("skipping", (prepass, main),
+    return Method("skipping", (cull_pass(), prepass, main),
                   "low-res pre-pass head start (inflated SDFs + early termination, or a cone test), then "
                   "sphere tracing at full resolution",
                   extras={"prepare": inflation,
@@ -127,12 +139,12 @@ def _skipping() -> Method:
 # ---- baselines ------------------------------------------------------------------------
 
 def _enhanced() -> Method:
-    return Method("enhanced", (main_pass(trace="trace/enhanced.glsl"),),
+    return Method("enhanced", (cull_pass(), main_pass(trace="trace/enhanced.glsl")),
                   "Keinert et al. 2014: over-relaxation with the overlap check, screen-space error").check()
 
 
 def _relaxed() -> Method:
-    return Method("relaxed", (main_pass(trace="trace/relaxed.glsl"),),
+    return Method("relaxed", (cull_pass(), main_pass(trace="trace/relaxed.glsl")),
                   "Ban and Valasek 2023: auto-relaxed steps from the slope estimate").check()
 
 
@@ -164,15 +176,12 @@ def _ipr() -> Method:
                 "uPreMaxSteps": s.prepass_max_steps},
             map_variants=("map",),
             enabled=lambda s, level=level: level < s.ipr_levels))
-    main = Pass(
-        name="main", fragment="passes/main.frag",
-        inputs=tuple((f"ipr_level_{lv}", "uPyramid") for lv in range(max_levels)),
-        outputs=(Output("color", 4), Output("aux", 4), Output("counts", 4)),
-        defines=lambda s, d: {"VALIDATE_START": int(s.validate_start)},
-        aliases=lambda s: {"trace/method.glsl": "trace/sphere.glsl", "start/method.glsl": "start/ipr.glsl"},
-        uniforms=lambda s, info: {**_trace_uniforms(s), "uFinestFactor": ipr_factors(s)[-1]},
-        input_filter=lambda s, name: name == f"ipr_level_{s.ipr_levels - 1}")
-    return Method("ipr", (*passes, main), "inverted pyramid: cone-marched levels 1/16 .. 1/2, then full res",
+    main = main_pass(trace="trace/sphere.glsl", start="start/ipr.glsl",
+                     inputs=tuple((f"ipr_level_{lv}", "uPyramid") for lv in range(max_levels)),
+                     defines=lambda s, d: {"VALIDATE_START": int(s.validate_start)},
+                     uniforms=lambda s, info: {"uFinestFactor": ipr_factors(s)[-1]},
+                     input_filter=lambda s, name: name == f"ipr_level_{s.ipr_levels - 1}")
+    return Method("ipr", (cull_pass(), *passes, main), "inverted pyramid: cone-marched levels 1/16 .. 1/2, then full res",
                   extras={"prepass_step_outputs": tuple((f"ipr_level_{lv}", 2) for lv in range(max_levels)),
                           "prepass_primitive_outputs": tuple((f"ipr_level_{lv}", 3) for lv in range(max_levels))}
                   ).check()
@@ -180,7 +189,7 @@ def _ipr() -> Method:
 
 def _oracle() -> Method:
     """Benchmark only: every ray starts just before the ground truth's hit (an external input)."""
-    return Method("oracle", (main_pass(start="start/oracle.glsl", inputs=("oracle_t",),
+    return Method("oracle", (cull_pass(), main_pass(start="start/oracle.glsl", inputs=("oracle_t",),
                                        defines=lambda s, d: {"VALIDATE_START": int(s.validate_start)},
                                        uniforms=lambda s, info: {"uOracleMargin": s.oracle_margin}),),
                   "rays start just before the ground-truth hit: the floor for any head start",
@@ -189,7 +198,7 @@ def _oracle() -> Method:
 
 def _skipping_without_prepass() -> Method:
     """The ablation with the pre-pass switched off: the full pass from the camera."""
-    return Method("skipping", (main_pass(trace=lambda s: TRACE_FILES[s.full_trace]),),
+    return Method("skipping", (cull_pass(), main_pass(trace=lambda s: TRACE_FILES[s.full_trace])),
                   "skipping without its pre-pass").check()
 
 

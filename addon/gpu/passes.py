@@ -35,6 +35,7 @@ class Output:
     components: int = 4
     # the pass's size: frame size divided by this factor (rounded up), from the settings
     divisor: Callable[[TraceSettings], int] = lambda s: 1
+    dtype: str = "f4"                  # moderngl texture type: "f4" (float), "u4" (unsigned int)
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,7 @@ class Renderer:
         self.max_ubo_texels = int(self.ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384)) // 16
         self._targets: dict[tuple, tuple] = {}     # (pass, size) -> (fbo, {name: texture})
         self.last_compile_ms = 0.0
+        self._general_frames: set[str] = set()
 
     # ---- resources -----------------------------------------------------------------
 
@@ -110,7 +111,8 @@ class Renderer:
 
     def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> dict:
         return {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
-                "PRELOAD_NODES": int(self.preload_nodes), **p.defines(settings, gen.defines)}
+                "PRELOAD_NODES": int(self.preload_nodes), "CULL": int(settings.cull), "CULL_TILE": methods.CULL_TILE,
+                **p.defines(settings, gen.defines)}
 
     def ubo_texels(self, gen: codegen.GeneratedScene) -> int:
         """Size of the uniform block for this scene's data, or 0 when it must go to a texture."""
@@ -168,7 +170,7 @@ class Renderer:
                 fbo.release()
                 for t in texs.values():
                     t.release()
-            texs = {o.name: self.ctx.texture(size, o.components, dtype="f4") for o in p.outputs}
+            texs = {o.name: self.ctx.texture(size, o.components, dtype=o.dtype) for o in p.outputs}
             for t in texs.values():
                 t.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
             fbo = self.ctx.framebuffer(color_attachments=list(texs.values()))
@@ -196,7 +198,9 @@ class Renderer:
         width, height = size or scene.render.size
         if width < 1 or height < 1:
             raise RenderError(f"frame size {width}x{height} is empty")
-        gen = codegen.generate(scene, bounds=settings.bounds)
+        gen = codegen.generate(scene, bounds=settings.bounds, general_frames=frozenset(self._general_frames))
+        # a node seen rotated or scaled keeps a full frame from now on: editing it compiles once
+        self._general_frames |= {fn.node.name for fn in gen.flat.nodes if fn.spec.has_space and not fn.translation_only}
         prep = method.extras.get("prepare")
         inflation = prep(scene, gen, settings) if prep else None
         data = gen.pack(scene, inflation)
@@ -317,7 +321,8 @@ class Renderer:
     @staticmethod
     def _read(tex) -> np.ndarray:
         w, h = tex.size
-        return np.frombuffer(tex.read(), dtype=np.float32).reshape(h, w, tex.components).copy()
+        dtype = np.uint32 if tex.dtype == "u4" else np.float32
+        return np.frombuffer(tex.read(), dtype=dtype).reshape(h, w, tex.components).copy()
 
     def _read_frame(self, scene, s, method, passes, textures, width, height, frame_ms, pass_ms, compile_ms,
                     compiles, gen) -> Frame:

@@ -22,6 +22,8 @@ class TraceSettings:
     tile_size: int = 1024            # largest square drawn by one call (GPU watchdogs)
     project_hits: int = 0            # extra t += f(p) steps after a hit (consistent normals)
     bounds: bool = False             # map() also skips subtrees and cutters by their bounds (see README)
+    cull: bool = False               # evaluate, per tile of rays and per shadow ray, only what can reach it
+    profile_cut: int = 0             # profiling only (eval/profile.py): parts of the full pass left out
     count_primitives: bool = False   # instrumented build: count primitive evaluations per pixel
     relax_b: float = 0.3             # auto-relaxation: weight of the newest slope sample
     omega_max: float = 1.99          # auto-relaxation: cap on the over-relaxation factor
@@ -69,6 +71,7 @@ class TraceSettings:
         _range(self, "cone_eps", 1e-3, 100.0)
         _range(self, "prepass_max_steps", 1, 1_000_000)
         _range(self, "shadow_cutoff", 0.0, 0.5)
+        _range(self, "profile_cut", 0, 15)
         return self
 
     def with_(self, **changes) -> "TraceSettings":

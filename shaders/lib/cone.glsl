@@ -14,7 +14,8 @@ float coneMarch(Ray r, float t, inout float side, float coneTan, float coneRadiu
                 inout float steps, out bool escaped) {
     escaped = true;
     float grow = (uOrtho != 0) ? 0.0 : coneTan;
-    for (int i = 0; i < maxSteps; i++) {
+    int i = 0;
+    do {                        // (tested at the end of the body: see trace/sphere.glsl)
         float d = map(r.ro + t * r.rd);
         steps += 1.0;
         if (side == 0.0) side = (d < 0.0) ? -1.0 : 1.0;
@@ -24,6 +25,6 @@ float coneMarch(Ray r, float t, inout float side, float coneTan, float coneRadiu
         t += gap / (1.0 + grow);
         float far = r.tmax * (1.0 + 2.0 * grow);      // the texel's rays end no later than this
         if (t >= far) { t = far; break; }
-    }
+    } while (++i < maxSteps);
     return t;
 }

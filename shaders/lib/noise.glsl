@@ -42,10 +42,11 @@ float sdTerrain(vec3 p, float amplitude, float frequency, float octaves, float s
     float h = 0.0;
     float amp = amplitude;
     uint s = uint(seed + 0.5);
-    for (int i = 0; i < n; i++) {
+    int i = 0;
+    do {                        // (at least one octave; tested at the end: see trace/sphere.glsl)
         h += amp * valueNoise(x, s + uint(i) * 1013u);
         x = vec2(0.8 * x.x - 0.6 * x.y, 0.6 * x.x + 0.8 * x.y) * 2.0;
         amp *= 0.5;
-    }
+    } while (++i < n);
     return p.z - h;
 }

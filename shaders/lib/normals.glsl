@@ -10,10 +10,11 @@ vec3 safeNormalize(vec3 v) {
 // step factor for a bound, which is what converts field values into distances.
 vec3 calcNormal(vec3 p, float h, out float slope) {
     vec3 n = vec3(0.0);
-    for (int i = uZero; i < 4; i++) {
+    int i = uZero;             // (uZero: a loop, not four copies of map(); tested at the end of the body)
+    do {
         vec3 e = 0.5773502692 * (2.0 * vec3(float(((i + 3) >> 1) & 1), float((i >> 1) & 1), float(i & 1)) - 1.0);
         n += e * map(p + e * h);
-    }
+    } while (++i < 4);
     slope = length(n) * 0.75 / h;
     return safeNormalize(n);
 }

@@ -12,8 +12,8 @@ float softShadowFrom(vec3 ro, vec3 rd, float tmin, float tmax, float k, float ep
     if (res <= cutoff) return 0.0;
     float ph = 1e20;
     float t = tmin;
-    for (int i = 0; i < uShadowMaxSteps; i++) {
-        if (t >= tmax) break;
+    int i = 0;
+    if (t < tmax) do {              // (tested at the end of the body: see trace/sphere.glsl)
         float h = map(ro + rd * t);
         steps += 1.0;
         if (h < eps) return 0.0;
@@ -25,7 +25,7 @@ float softShadowFrom(vec3 ro, vec3 rd, float tmin, float tmax, float k, float ep
         if (res <= cutoff) return 0.0;
         ph = h;
         t += h;
-    }
+    } while (++i < uShadowMaxSteps && t < tmax);
     res = clamp(res, 0.0, 1.0);
     return res * res * (3.0 - 2.0 * res);
 }

@@ -19,8 +19,13 @@ uniform sampler2D uParent;
 layout(location = 0) out vec4 outLevel;   // head start t, side, evaluations
 
 void main() {
-    loadNodes();
     vec2 texel = floor(gl_FragCoord.xy);
+#if CULL
+    gMask = cullMask(pixelFrustum(texel * float(uLevelFactor) - 1.0, (texel + 1.0) * float(uLevelFactor) + 1.0, 0.0));
+    loadNodes(gMask);
+#else
+    loadNodes(ALL_SLOTS);
+#endif
     Ray r = cameraRay((texel + 0.5) * float(uLevelFactor));
     float halfDiagonal = float(uLevelFactor) * (uViewplane.z / uFrameSize.x) * 0.70710678 * 1.01;
     float steps = 0.0;

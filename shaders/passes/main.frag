@@ -13,15 +13,34 @@
 #include "lib/shading.glsl"
 
 uniform int uSppSide;          // samples per axis: 1, 2 or 4 (1, 4 or 16 per pixel)
+#if CULL
+uniform usampler2D uCullMask;  // the slots each tile of CULL_TILE x CULL_TILE pixels can reach
+#endif
 uniform float uHitEpsShade;    // fraction of the footprint used for normals and shadow offsets
 
 layout(location = 0) out vec4 outColor;   // linear rgb, alpha
 layout(location = 1) out vec4 outAux;     // depth (1e10: no hit), primary steps, shadow steps, step-limit samples
 layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMITIVES builds), samples not traced
 
+// PROFILE_CUT (addon/eval/profile.py; 0 in every real build) leaves parts of the frame out to time
+// them: 1 shading (lights, shadows, sky, fog), 2 normals, 4 materials (map() for mapMat()),
+// 8 everything (the pass writes constants: the pipeline's own cost).
+#ifndef PROFILE_CUT
+#define PROFILE_CUT 0
+#endif
+
 void main() {
-    loadNodes();
+#if PROFILE_CUT & 8
+    outColor = vec4(uWorldColor, 1.0); outAux = vec4(1e10, 0.0, 0.0, 0.0); outCounts = vec4(0.0);
+    return;
+#endif
     vec2 pixel = floor(gl_FragCoord.xy);
+#if CULL
+    gMask = texelFetch(uCullMask, ivec2(pixel) / CULL_TILE, 0);
+    loadNodes(gMask);
+#else
+    loadNodes(ALL_SLOTS);
+#endif
     gPixel = pixel;
     vec3 acc = vec3(0.0);
     float zmin = 1e10;
@@ -29,12 +48,15 @@ void main() {
     float shadowSteps = 0.0;
     float limited = 0.0;
     float untraced = 0.0;
-    for (int sy = 0; sy < uSppSide; sy++) {
-        for (int sx = 0; sx < uSppSide; sx++) {
+    // (loops here and below test at the end of their body: see trace/sphere.glsl)
+    int sampleIndex = 0;
+    do {
+            int sx = sampleIndex % uSppSide, sy = sampleIndex / uSppSide;
             vec2 sub = (vec2(float(sx), float(sy)) + 0.5) / float(uSppSide);
             Ray r = cameraRay(pixel + sub);
             Start st = startT(r, pixel);
             Trace tr = traceRay(r, st.t, st.side, VALIDATE_START);
+            if (tr.status == 1) tr.t = projectHit(r, tr.t, tr.side, tr.steps);
             primarySteps += tr.steps;
             if (tr.steps == 0.0) untraced += 1.0;
             if (tr.status == 2) limited += 1.0;
@@ -42,22 +64,34 @@ void main() {
             if (tr.status != 0) {
                 vec3 p = r.ro + tr.t * r.rd;
                 float fp = footprint(r, tr.t);
+#if PROFILE_CUT & 4
+                SdfM m = SdfM(map(p), vec4(0.5));
+#else
                 SdfM m = mapMat(p);
+#endif
                 if (tr.status == 1 || abs(m.d) < fp) {
                     float slope;
+#if PROFILE_CUT & 2
+                    vec3 n = -r.rd;
+                    slope = 1.0;
+#else
                     vec3 n = calcNormal(p, 0.5 * fp, slope) * tr.side;
+#endif
                     float eps = uHitEpsShade * fp;
                     // lift the shadow origin clear of the surface in distance, not field, units:
                     // a bound field (slope < 1) would otherwise shadow its own surface
                     slope = clamp(slope, 0.05, 1.0);
                     float lift = (abs(m.d) + 2.0 * eps) / slope;
+#if PROFILE_CUT & 1
+                    c = m.m.rgb * (0.5 + 0.5 * n.z);
+#else
                     c = applyFog(shade(p, n, -r.rd, m.m, eps, lift, slope, shadowSteps), tr.t);
+#endif
                     zmin = min(zmin, tr.t * r.zscale);
                 }
             }
             acc += c;
-        }
-    }
+    } while (++sampleIndex < uSppSide * uSppSide);
     outColor = vec4(acc / float(uSppSide * uSppSide), 1.0);
     outAux = vec4(zmin, primarySteps, shadowSteps, limited);
 #if COUNT_PRIMITIVES

@@ -46,25 +46,32 @@ layout(location = 5) out vec4 outShadow3;
 #endif
 
 void main() {
-    loadNodes();
     vec2 texel = floor(gl_FragCoord.xy);
+#if CULL
+    gMask = cullMask(pixelFrustum(texel * float(uLowFactor) - 1.0, (texel + 1.0) * float(uLowFactor) + 1.0, 0.0));
+    loadNodes(gMask);
+#else
+    loadNodes(ALL_SLOTS);
+#endif
     Ray r = cameraRay((texel + 0.5) * float(uLowFactor));
     float t = r.tmin;
     float side = 1.0;
     float steps = 0.0;
     bool escaped = true;
 #if HEAD_START_MODE == 0
-    for (int i = 0; i < uPreMaxSteps; i++) {
+    int i = 0;
+    side = 0.0;
+    do {                        // (tested at the end of the body: see trace/sphere.glsl)
         float d = mapPre(r.ro + t * r.rd);
         steps += 1.0;
-        if (i == 0) side = (d < 0.0) ? -1.0 : 1.0;
+        if (side == 0.0) side = (d < 0.0) ? -1.0 : 1.0;
         d *= side;
         float eps = (EARLY_TERMINATION == 0) ? uHitEps * footprint(r, t)
                   : (uEarlyEpsFootprint > 0.0) ? uEarlyEpsFootprint * lowFootprint(r, t) : uEarlyEps;
         if (d < eps) { escaped = false; break; }
         t += d;
         if (t >= r.tmax) { t = 0.9 * r.tmax; break; }     // not a proof: let the full pass look
-    }
+    } while (++i < uPreMaxSteps);
 #else
     side = 0.0;
     t = coneMarch(r, t, side, uConeTan, uConeRadius, uConeEps, uPreMaxSteps, steps, escaped);
@@ -88,10 +95,11 @@ void main() {
         steps += 5.0;       // the normal's four evaluations and the residual's one
         vec3 o = p + n * lift;
         liftOut = lift;
-        for (int i = 0; i < PREPASS_SHADOW_LIGHTS; i++) {
+        int i = 0;
+        do {
             vec2 v = prepassShadow(i, o, n, lift, eps, slope, shadowEarlyEps(lowFp), shadowSteps);
             if ((i & 1) == 0) { sh[i >> 1].xy = v; } else { sh[i >> 1].zw = v; }
-        }
+        } while (++i < PREPASS_SHADOW_LIGHTS);
     }
     outShadow0 = sh[0];
 #endif

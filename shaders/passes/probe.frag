@@ -11,7 +11,7 @@ uniform int uVariant;        // 0: map, 1: mapMat (distance), 2: mapPre
 layout(location = 0) out vec4 outValue;   // distance, then mapMat's rgb
 
 void main() {
-    loadNodes();
+    loadNodes(ALL_SLOTS);
     vec3 p = texelFetch(uPoints, ivec2(gl_FragCoord.xy), 0).xyz;
     if (uVariant == 1) {
         SdfM m = mapMat(p);

@@ -3,47 +3,56 @@
 // long: go back and continue with omega = 1. Termination on the screen-space error, the
 // distance against the pixel footprint (uHitEps of it); the candidate with the smallest
 // error is kept, so a ray that runs out of steps still reports its best point. The start
-// (side, validation of a head start) is trace/start.glsl's.
+// (side, validation of a head start) is trace/start.glsl's; the loop tests at the end of
+// its body, after the evaluation (see trace/sphere.glsl).
 
 uniform float uHitEps;
 uniform int uMaxSteps;
-uniform int uProjectHits;
 uniform float uOmega;
 
 #include "trace/start.glsl"
 
+struct Enhanced { float omega; float t; float candidateT; float candidateError; float previousRadius;
+                  float stepLength; };
+
+// Takes the field at s.t: 1 on a hit, 0 past the far end, -1 to go on (s.stepLength set).
+int enhancedUpdate(inout Enhanced s, Ray r, float signedRadius) {
+    float radius = abs(signedRadius);
+    bool sorFail = s.omega > 1.0 && (radius + s.previousRadius) < s.stepLength;
+    if (sorFail) {
+        s.stepLength -= s.omega * s.stepLength;     // the paper's listing: back inside the last sphere
+        s.omega = 1.0;
+    } else {
+        s.stepLength = signedRadius * s.omega;
+    }
+    s.previousRadius = radius;
+    float error = radius / footprint(r, s.t);
+    if (!sorFail && error < s.candidateError) {
+        s.candidateT = s.t;
+        s.candidateError = error;
+    }
+    if (!sorFail && error < uHitEps) return 1;
+    return (s.t > r.tmax) ? 0 : -1;
+}
+
 Trace traceRay(Ray r, float t0, float side, int validate) {
     if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
-    float omega = uOmega;
-    float t = t0;
     float steps = 0.0;
-    float signedRadius = traceFirst(r, t, side, validate, steps);
-    float candidateT = t;
-    float candidateError = 1e30;
-    float previousRadius = 0.0;
-    float stepLength = 0.0;
-    for (int i = 1; i <= uMaxSteps; i++) {
-        float radius = abs(signedRadius);
-        bool sorFail = omega > 1.0 && (radius + previousRadius) < stepLength;
-        if (sorFail) {
-            stepLength -= omega * stepLength;     // the paper's listing: back inside the last sphere
-            omega = 1.0;
-        } else {
-            stepLength = signedRadius * omega;
-        }
-        previousRadius = radius;
-        float error = radius / footprint(r, t);
-        if (!sorFail && error < candidateError) {
-            candidateT = t;
-            candidateError = error;
-        }
-        if (!sorFail && error < uHitEps) return Trace(projectHit(r, t, side, steps), steps, 1, side);
-        if (t > r.tmax) return Trace(t, steps, 0, side);
-        if (i == uMaxSteps) break;
-        t += stepLength;
-        signedRadius = side * map(r.ro + t * r.rd);
+    Enhanced s = Enhanced(uOmega, t0, t0, 1e30, 0.0, 0.0);
+    float signedRadius = traceFirst(r, s.t, side, validate, steps);
+    s.candidateT = s.t;
+    int k = enhancedUpdate(s, r, signedRadius);
+    if (k == 1) return Trace(s.t, steps, 1, side);
+    if (k == 0) return Trace(s.t, steps, 0, side);
+    int i = 1;
+    if (uMaxSteps > 1) do {
+        s.t += s.stepLength;
+        signedRadius = side * map(r.ro + s.t * r.rd);
         steps += 1.0;
-    }
+        k = enhancedUpdate(s, r, signedRadius);
+        if (k == 1) return Trace(s.t, steps, 1, side);
+        if (k == 0) return Trace(s.t, steps, 0, side);
+    } while (++i < uMaxSteps);
     // out of steps: the best candidate, if it is within a pixel of a surface
-    return Trace(candidateT, steps, candidateError < 1.0 ? 2 : 0, side);
+    return Trace(s.candidateT, steps, s.candidateError < 1.0 ? 2 : 0, side);
 }

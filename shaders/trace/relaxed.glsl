@@ -5,11 +5,11 @@
 // uOmegaMax. A step whose spheres do not overlap is rejected: the ray stays, forgets the
 // slope and takes a plain sphere-tracing step. So no surface can lie in a skipped gap,
 // and the hit test is sphere tracing's (a fraction uHitEps of the pixel footprint).
-// The start (side, validation of a head start) is trace/start.glsl's.
+// The start (side, validation of a head start) is trace/start.glsl's; the loop tests at
+// the end of its body, after the evaluation (see trace/sphere.glsl).
 
 uniform float uHitEps;
 uniform int uMaxSteps;
-uniform int uProjectHits;
 uniform float uRelaxB;
 uniform float uOmegaMax;
 
@@ -20,11 +20,12 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
     float t = t0;
     float steps = 0.0;
     float d = traceFirst(r, t, side, validate, steps);
+    if (d < uHitEps * footprint(r, t)) return Trace(t, steps, 1, side);
+    if (t + d > r.tmax) return Trace(t + d, steps, 0, side);
     float m = -1.0;
     float z = d;
-    for (int i = 1; i < uMaxSteps; i++) {
-        if (d < uHitEps * footprint(r, t)) return Trace(projectHit(r, t, side, steps), steps, 1, side);
-        if (t + d > r.tmax) return Trace(t + d, steps, 0, side);
+    int i = 1;
+    if (uMaxSteps > 1) do {
         float T = t + z;
         float D = side * map(r.ro + T * r.rd);
         steps += 1.0;
@@ -37,6 +38,8 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
         }
         float omega = clamp(2.0 / max(1.0 - m, 1e-6), 1.0, uOmegaMax);
         z = max(d * omega, 0.0);
-    }
+        if (d < uHitEps * footprint(r, t)) return Trace(t, steps, 1, side);
+        if (t + d > r.tmax) return Trace(t + d, steps, 0, side);
+    } while (++i < uMaxSteps);
     return Trace(t, steps, 2, side);
 }

@@ -20,12 +20,15 @@ float traceFirst(Ray r, inout float t, inout float side, int validate, inout flo
     return d * side;
 }
 
-// uProjectHits extra evaluations move a hit onto the surface, so that loose thresholds
-// still shade consistently.
+// PROJECT_HITS extra evaluations move a hit onto the surface, so that loose thresholds still
+// shade consistently (main.frag applies it once, after whichever tracer ran).
 float projectHit(Ray r, float t, float side, inout float steps) {
-    for (int j = 0; j < uProjectHits; j++) {
+#if PROJECT_HITS > 0
+    int j = 0;
+    do {
         t += side * map(r.ro + t * r.rd);
         steps += 1.0;
-    }
+    } while (++j < PROJECT_HITS);
+#endif
     return t;
 }

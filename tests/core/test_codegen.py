@@ -17,9 +17,9 @@ def test_map_holds_exactly_the_kinds_used():
     gen = codegen.generate(_scene())
     src = gen.functions["map"]
     called = set(re.findall(r"\b(sd\w+|op\w+)\(", src))
-    assert called == {"sdSphere", "sdBox", "opUnion"}
+    assert called == {"sdSphere", "sdBox"}                       # a union is a running min()
     bounded = codegen.generate(_scene(), bounds=True).functions["map"]
-    assert set(re.findall(r"\b(sd\w+|op\w+)\(", bounded)) == {"sdSphere", "sdBox"}   # min() and bound tests
+    assert set(re.findall(r"\b(sd\w+|op\w+)\(", bounded)) == {"sdSphere", "sdBox"}   # and bound tests
     assert gen.kinds_used == ("box", "sphere", "union")
 
 

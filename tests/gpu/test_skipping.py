@@ -95,7 +95,7 @@ def test_prepass_off_gives_the_sphere_image_exactly(renderer):
     from addon.core import preset
     scene = preset.load("sponza")
     gt = renderer.render(scene, ground_truth(), size=SIZE)
-    off = renderer.render(scene, method_defaults("skipping").with_(prepass=False, full_trace="sphere",
+    off = renderer.render(scene, method_defaults("skipping").with_(prepass=False, full_trace="sphere", cull=False,
                                                                    hit_eps=ground_truth().hit_eps), size=SIZE)
     assert np.array_equal(gt.rgba, off.rgba) and np.array_equal(gt.depth, off.depth)
     assert off.stats["steps"]["prepass"] == 0

@@ -231,11 +231,11 @@ def _bound_ball(a, boxes):
 # ---- combination operators ------------------------------------------------------
 
 def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params=(), exact=True, weakness="",
-             bound_grow=None, tightness=None):
+             bound_grow=None, tightness=None, cull_operands=""):
     return register(NodeKind(
         name=name, category=COMBINE, label=label, description=description, params=tuple(params),
         glsl=glsl, glsl_material=glsl_m, exact=exact, weakness=weakness, reference=reference,
-        bound_op=bound_op, bound_grow=bound_grow, tightness=tightness,
+        bound_op=bound_op, bound_grow=bound_grow, tightness=tightness, cull_operands=cull_operands,
         min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
 
 
@@ -243,10 +243,10 @@ _K = Param("k", "float", 0.25, 0.0, 1e3, "m", "blend radius")
 
 _combine("union", "Union", "Everything in any operand.",
          "opUnion({a}, {b})", "opUnionM({a}, {b})", lambda a, b: np.minimum(a, b), _bound_union,
-         exact=False, weakness="exact outside the shapes, a bound inside where they overlap")
+         exact=False, weakness="exact outside the shapes, a bound inside where they overlap", cull_operands="members")
 _combine("subtraction", "Subtraction", "The first operand minus all the others.",
          "opSubtraction({a}, {b})", "opSubtractionM({a}, {b})", lambda a, b: np.maximum(a, -b), _bound_subtraction,
-         exact=False, weakness="a bound: underestimates near the cut")
+         exact=False, weakness="a bound: underestimates near the cut", cull_operands="cutters")
 def _intersection_tightness(a, _aabb=None) -> float:
     """max(a, b) is at least the larger distance to the operands' boxes, and per axis the distance to
     the overlap of two axis-aligned boxes is the larger of the two: at most sqrt(2) times that."""
@@ -259,11 +259,13 @@ _combine("intersection", "Intersection", "What all operands share.",
 _combine("smooth_union", "Smooth Union", "A union blended over a radius k.",
          "opSmoothUnion({a}, {b}, {k})", "opSmoothUnionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_union(a, b, k), _bound_union, params=(_K,),
-         exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"])
+         exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"],
+         cull_operands="members")
 _combine("smooth_subtraction", "Smooth Subtraction", "A subtraction blended over a radius k.",
          "opSmoothSubtraction({a}, {b}, {k})", "opSmoothSubtractionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_subtraction(a, b, k), _bound_subtraction, params=(_K,),
-         exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"])
+         exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"],
+         cull_operands="cutters")
 _combine("smooth_intersection", "Smooth Intersection", "An intersection blended over a radius k.",
          "opSmoothIntersection({a}, {b}, {k})", "opSmoothIntersectionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_intersection(a, b, k), _bound_intersection, params=(_K,),
@@ -272,12 +274,64 @@ _combine("smooth_intersection", "Smooth Intersection", "An intersection blended 
 
 # ---- domain operators -------------------------------------------------------------
 
+def _translations(offsets) -> list:
+    out = []
+    for o in offsets:
+        m = np.eye(4)
+        m[:3, 3] = o
+        out.append(m)
+    return out
+
+
+def _repeat_copies(a, limit):
+    s = np.asarray(a["spacing"], dtype=np.float64)
+    n = np.asarray(a["count"], dtype=np.int64)
+    axes = []
+    for i in range(3):
+        if s[i] <= 1e-30:
+            axes.append([0.0])
+        elif n[i] == 0:
+            return None                                  # endless
+        else:
+            axes.append(list(s[i] * (np.arange(n[i]) - 0.5 * (n[i] - 1))))
+    if len(axes[0]) * len(axes[1]) * len(axes[2]) > limit:
+        return []
+    return _translations([(x, y, z) for x in axes[0] for y in axes[1] for z in axes[2]])
+
+
+def _mirror_copies(a, limit):
+    on = [i for i in range(3) if a["axes"][i]]
+    out = []
+    for mask in range(1 << len(on)):
+        m = np.eye(4)
+        for j, i in enumerate(on):
+            if mask >> j & 1:
+                m[i, i] = -1.0
+        out.append(m)
+    return out
+
+
+def _polar_copies(a, limit):
+    n = max(int(a["count"]), 1)
+    if n > limit:
+        return []
+    out = []
+    for k in range(n):
+        c, s = math.cos(2 * math.pi * k / n), math.sin(2 * math.pi * k / n)
+        m = np.eye(4)
+        m[:2, :2] = ((c, -s), (s, c))
+        out.append(m)
+    return out
+
+
 def _domain(name, label, description, params, glsl, reference, bound_op, exact=True, weakness="",
-            lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5), tightness=None):
+            lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5), tightness=None,
+            copies=None):
     return register(NodeKind(
         name=name, category=DOMAIN, label=label, description=description, params=tuple(params),
         glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
-        bound_op=bound_op, warp=warp, warp_axes=warp_axes, tightness=tightness,
+        bound_op=bound_op, warp=warp, warp_axes=warp_axes, tightness=tightness, copies=copies,
+        cull_operands="members" if copies is not None else "",
         min_children=1, max_children=None, has_space=True, display=display))
 
 
@@ -285,7 +339,7 @@ _domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axi
         [Param("spacing", "vec3", (2.0, 2.0, 0.0), 0.0, 1e4, "m", "cell size per axis; 0 means no repetition"),
          Param("count", "ivec3", (0, 0, 0), 0, 1_000_000, "", "cells per axis; 0 means endless")],
         "opRepeat({p}, {spacing}, {count})",
-        lambda p, spacing, count: op_repeat(p, spacing, count), _bound_repeat,
+        lambda p, spacing, count: op_repeat(p, spacing, count), _bound_repeat, copies=_repeat_copies,
         exact=False, weakness="exact for operands mirror-symmetric inside their cell; operands that cross "
                                "it are seen through up to 3 neighbouring cells per axis (a change of structure) "
                                "with a bound on the cells beyond; asymmetric operands that fit can be "
@@ -295,14 +349,14 @@ _domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axi
 _domain("mirror", "Mirror", "Mirrors the operands across the local planes x=0, y=0, z=0 that are on.",
         [Param("axes", "bvec3", (True, False, False), None, None, "", "mirror across x=0, y=0, z=0")],
         "opMirror({p}, {axes})",
-        lambda p, axes: op_mirror(p, axes), _bound_mirror,
+        lambda p, axes: op_mirror(p, axes), _bound_mirror, copies=_mirror_copies,
         exact=False, weakness="exact for operands on the positive side of each plane",
         display=("ARROWS", lambda a: 0.5))
 
 _domain("polar_repeat", "Polar Repeat", "Copies of the operands around the local Z axis; place them along +X.",
         [Param("count", "int", 6, 1, 4096, "", "copies around the axis")],
         "opPolarRepeat({p}, {count})",
-        lambda p, count: op_polar_repeat(p, count), _bound_around_z,
+        lambda p, count: op_polar_repeat(p, count), _bound_around_z, copies=_polar_copies,
         exact=False, weakness="exact only while the operands stay inside their sector",
         display=("CIRCLE", lambda a: 0.5))
 
