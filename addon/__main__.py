@@ -174,9 +174,12 @@ def cmd_preview(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """preset -> headless Blender -> accelerated render; PSNR against the ground truth."""
+    """preset -> headless Blender -> accelerated render; PSNR against the ground truth. Frames are timed
+    warm: the first frame of a program also compiles it and builds the driver's variants."""
+    import statistics
     from .core.fileio import atomic_write_text
     from .core.imagefile import write_exr, write_png
+    from .eval import plots
     from .eval.metrics import compare_frames
     from .gpu.renderer import Renderer
     from .gpu.settings import ground_truth, method_defaults
@@ -187,19 +190,33 @@ def cmd_demo(args) -> int:
     scene = _load_scene(args)
     size = args.size or scene.render.size
     r = Renderer()
-    test = r.render(scene, method_defaults(args.method), size=size)
-    ref = r.render(scene, ground_truth(), size=size)
+
+    def timed(settings):
+        first = r.render(scene, settings, size=size)
+        warm = [r.render(scene, settings, size=size) for _ in range(WARM_RUNS)]
+        return (first.stats["frame_ms"], first.stats["compile_ms"], statistics.median(f.stats["frame_ms"] for f in warm),
+                warm[-1])
+    cold_test, compile_test, warm_test, test = timed(method_defaults(args.method))
+    cold_ref, _, warm_ref, ref = timed(ground_truth())
     write_png(out_dir / "demo.png", test.rgba)
     write_exr(out_dir / "demo.exr", test.rgba, test.depth, test.steps)
     m = compare_frames(ref, test)
-    stats = dict(test.stats, ground_truth=ref.stats, metrics=m)
+    plots.comparison(ref, test, out_dir / "demo_compare.png",
+                     f"{scene.name}, {size[0]}x{size[1]}: ground truth, {args.method}, FLIP error, evaluations per pixel")
+    stats = dict(test.stats, ground_truth=ref.stats, metrics=m, warm_frame_ms=warm_test, first_frame_ms=cold_test,
+                 ground_truth_warm_frame_ms=warm_ref, ground_truth_first_frame_ms=cold_ref)
     atomic_write_text(out_dir / "demo.json", json.dumps(stats, indent=2, default=str) + "\n")
     st = test.stats
     psnr = "inf" if math.isinf(m["psnr"]) else f"{m['psnr']:.1f}"
-    print(f"{st['method']} {st['width']}x{st['height']}: {st['frame_ms']:.0f} ms, {st['steps_per_pixel']:.1f} "
-          f"steps/px ({ref.stats['steps_per_pixel'] / st['steps_per_pixel']:.2f}x fewer than sphere), "
-          f"PSNR {psnr} dB vs sphere [{st['device']}] -> {out_dir}/demo.png, demo.exr")
+    print(f"{st['method']} {st['width']}x{st['height']}: {warm_test:.0f} ms a warm frame ({cold_test:.0f} ms the first, "
+          f"after a {compile_test / 1e3:.1f} s compile), {warm_ref / warm_test:.2f}x faster than sphere ({warm_ref:.0f} ms; "
+          f"first frames {cold_ref / cold_test:.2f}x), {st['steps_per_pixel']:.1f} steps/px "
+          f"({ref.stats['steps_per_pixel'] / st['steps_per_pixel']:.2f}x fewer than sphere), PSNR {psnr} dB vs sphere "
+          f"[{st['device']}] -> {out_dir}/demo.png, demo.exr, demo_compare.png")
     return 0
+
+
+WARM_RUNS = 3
 
 
 def cmd_gallery(args) -> int:
@@ -235,6 +252,21 @@ def cmd_profile(args) -> int:
     return 0
 
 
+def cmd_micro(args) -> int:
+    from .core.fileio import atomic_write_text
+    from .eval import micro
+    from .gpu.context import create_context, renderer_string
+    out = _check_output(args.out, (".md",), "--out")
+    if args.runs < 1:
+        raise UsageError(f"--runs {args.runs}: give 1 or more")
+    ctx = create_context()
+    text = micro.table(micro.run(args.size, args.runs, ctx), renderer_string(ctx), args.size)
+    print(text)
+    if out:
+        atomic_write_text(out, f"# Driver microbenchmarks\n\n`python -m addon micro --out {args.out}`\n\n{text}\n")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .eval import bench
     out = Path(args.out)
@@ -255,22 +287,32 @@ def cmd_bench(args) -> int:
         figures = sorted(out.glob("steps_*.png")) + sorted(out.glob("flip_*.png"))
         _bench_report(rows, meta, out, figures, args.readme)
         return 0
+    from .core import preset
     configs = [bench.parse_config(m) for m in args.methods]
     if args.ablation:
         configs += bench.ablation_configs()
     if args.sweeps:
         configs += bench.sweep_configs()
+    for name in args.scenes:          # a bad scene is one line now, not after an hour of rendering
+        preset.load(name)
     shadow_modes = tuple({"off": False, "on": True}[s] for s in args.shadows)
     out.mkdir(parents=True, exist_ok=True)
-    progress = bench.Progress(bench.count_frames(configs, args.scenes, args.spp, shadow_modes))
-    figures = bench.FigureCollector(args.spp[0], shadow_modes[0])
-    rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
-                     progress=progress, on_frame=figures)
-    progress.close()
-    written = figures.write(out)
     command = "python -m addon " + shlex.join(args.argv) if args.command_line is None else args.command_line
     meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup,
             "spp": list(args.spp), "shadows": list(shadow_modes), "compile_run": "full size"}
+    done: list[dict] = []
+    if args.resume and (out / "results.json").exists():
+        done, old = bench.load_json(out / "results.json")
+        done = [r for r in done if [r["width"], r["height"]] == list(args.size)]
+        meta["resumed"] = True
+    progress = bench.Progress(bench.count_frames(configs, args.scenes, args.spp, shadow_modes) - len(done))
+    figures = bench.FigureCollector(args.spp[0], shadow_modes[0])
+    # every new row is written at once: an interrupted run keeps what it measured (and --resume goes on)
+    rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
+                     progress=progress, on_frame=figures, done=done,
+                     on_row=lambda rows: bench.save_json(rows, out / "results.json", meta))
+    progress.close()
+    written = figures.write(out)
     bench.save_json(rows, out / "results.json", meta)
     _bench_report(rows, meta, out, written, args.readme)
     return 0
@@ -296,9 +338,18 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     def group(g):
         return list(dict.fromkeys(r["label"] for r in rows if r["group"] == g))
     labels, variant_labels, sweep_labels = group("method"), group("variant"), group("sweep")
-    shown = labels + variant_labels + ["sphere"]
+    shown = labels + variant_labels + ["sphere"] + group("fixed")
     device = tables.device_line(rows)
     md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: {bench.timing_note(meta)}, compile time excluded.\n"]
+    head = [lab for lab in ["sphere"] + labels + variant_labels
+            if lab.split(":")[0] in ("sphere", "relaxed", "ipr", "skipping") and
+            (":" not in lab or lab.endswith(":cull=true"))]
+    head = list(dict.fromkeys(head))
+    headline = {spp: tables.headline(rows, spp, head) for spp in spps}
+    shipped = {spp: tables.shipped(rows, spp, "skipping") for spp in spps}
+    for spp in spps:
+        md.append(f"## Speed-ups over plain sphere tracing, spp {spp}\n\n{headline[spp]}\n\n"
+                  f"## The shipped method against its rivals, spp {spp}\n\n{shipped[spp]}\n")
     for spp in spps:
         for sh in shadow_modes:
             md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
@@ -321,6 +372,8 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     made = f"\n\n{device} Made by `{command}`."
     sections = {}
     for spp in spps:
+        sections[f"bench-headline-spp{spp}"] = headline[spp] + made
+        sections[f"bench-shipped-spp{spp}"] = shipped[spp] + made
         for sh in shadow_modes:
             sections[f"bench-spp{spp}-{'shadows' if sh else 'noshadows'}"] = tables.summary(rows, spp, sh, shown) + made
     if group("ablation"):
@@ -390,6 +443,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "omega, relaxed's b (at the first spp and shadow setting)")
     b.add_argument("--readme", help="rewrite this README's benchmark sections")
     b.add_argument("--out", required=True, help="output folder: results.json, results.md")
+    b.add_argument("--resume", action="store_true",
+                   help="keep the rows of an interrupted run's results.json in --out and render only the rest "
+                        "(their frame times then come from two processes)")
     b.add_argument("--tables-from", metavar="RESULTS_JSON", nargs="+",
                    help="render nothing: rebuild results.md, the plots and the README sections from earlier "
                         "runs' results.json (several merge)")
@@ -401,6 +457,12 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--rounds", type=int, default=5, help="interleaved timed rounds (the fastest run is kept)")
     _add_trace_options(pr)
     pr.set_defaults(func=cmd_profile, no_blender=True, blend=None)
+
+    mi = sub.add_parser("micro", help="microbenchmarks of the GL driver: branches, loops, uniform reads")
+    mi.add_argument("--size", type=_size, default=(960, 540))
+    mi.add_argument("--runs", type=int, default=4, help="timed runs per case (the fastest is kept)")
+    mi.add_argument("--out", help="also write the table to this .md file")
+    mi.set_defaults(func=cmd_micro)
 
     from .eval import stress
     stress.add_parser(sub)

@@ -49,6 +49,17 @@ def method_config(name: str) -> Config:
     return Config(name, method_defaults(name))
 
 
+FIXED_LABEL = "fixed cost"
+
+
+def fixed_cost_config() -> Config:
+    """The frame with the trace cut to one step and shading as usual: every ray starts at the ground
+    truth's hit (the oracle with no margin) and takes one evaluation. What a frame costs whatever
+    the tracer: the floor under every speed-up (Amdahl's)."""
+    return Config(FIXED_LABEL, method_defaults("oracle").with_(oracle_margin=0.0, max_steps=1), "fixed",
+                  "the trace cut to one step, shading as usual")
+
+
 def ablation_configs() -> list[Config]:
     """The paper's Table 2: its method with both parts, without scaling, without early termination."""
     paper = method_defaults("skipping").with_(head_start="paper", full_trace="sphere")
@@ -125,6 +136,7 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
     px = frame.width * frame.height
     st = frame.stats
     m = metrics.compare_frames(ref, frame)
+    evaluations = st["steps"]["total"]
     return {
         "scene": scene_name, "scene_title": scene.name, "label": cfg.label, "group": cfg.group,
         "method": cfg.method, "note": cfg.note, "width": frame.width, "height": frame.height, "spp": spp,
@@ -132,6 +144,7 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
         "compile_ms": st["compile_ms"], "device": st["device"], "program_compiles": st["program_compiles"],
         "steps": st["steps"], "prepass_steps": st.get("prepass_steps", {}),
         "steps_per_pixel": st["steps_per_pixel"],
+        "ms_per_million_evaluations": st["frame_ms"] / (evaluations / 1e6) if evaluations > 0 else None,
         "primary_per_pixel": st["steps"]["primary"] / px, "shadow_per_pixel": st["steps"]["shadow"] / px,
         "prepass_per_pixel": st["steps"]["prepass"] / px,
         "psnr": None if math.isinf(m["psnr"]) else m["psnr"], "psnr_infinite": math.isinf(m["psnr"]),
@@ -144,36 +157,49 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
     }
 
 
+def scene_key(name: str) -> str:
+    """A preset name as it stands, a preset path as its file's stem: the name of its rows and plots."""
+    return Path(name).stem if ("/" in name or name.endswith(".json")) else name
+
+
+def row_key(r: dict) -> tuple:
+    return (r["scene"], r["spp"], r["shadows"], r["label"], r["width"], r["height"])
+
+
 def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), shadow_modes=(False, True),
         repeats: int = 3, warmup: int = 1, renderer: Renderer | None = None,
-        on_frame: Callable | None = None, progress: Progress | None = None) -> list[dict]:
-    """Rows of results; `on_frame(scene, config, frame, ref, spp, shadows)` sees every frame.
-    Sweep configurations run at the first spp and shadow setting only."""
+        on_frame: Callable | None = None, progress: Progress | None = None,
+        on_row: Callable[[list[dict]], None] | None = None, done: list[dict] | None = None,
+        fixed: bool = True) -> list[dict]:
+    """Rows of results; `on_frame(scene, config, frame, ref, spp, shadows)` sees every frame and
+    `on_row(rows)` every new row (to write them as they come). Rows in `done` (an interrupted
+    run's) are kept and their configurations not rendered again. Sweep configurations run at the
+    first spp and shadow setting only; with `fixed`, each frame also gets its fixed-cost row."""
     renderer = renderer or Renderer()
-    rows = []
+    rows = list(done or [])
+    have = {row_key(r) for r in rows}
     for scene_name in scenes:
         base = preset.load(scene_name)
+        key = scene_key(scene_name)
         for spp in spps:
             for shadows in shadow_modes:
                 scene = base.with_render(spp=spp, shadows=shadows)
                 gt_cfg = method_config("sphere")
+                todo = [cfg for cfg in [gt_cfg, *configs, *([fixed_cost_config()] if fixed else [])]
+                        if _runs_at(cfg, spp, shadows, spps, shadow_modes)
+                        and (key, spp, shadows, cfg.label, size[0], size[1]) not in have
+                        and (cfg.label != "sphere" or cfg is gt_cfg)]
+                if not todo:
+                    continue
                 ref = timed_render(renderer, scene, gt_cfg.settings, size, repeats, warmup)
-                rows.append(_row(scene_name, base, gt_cfg, ref, ref, spp, shadows))
-                if on_frame:
-                    on_frame(scene_name, gt_cfg, ref, ref, spp, shadows)
-                if progress:
-                    progress.step(f"{scene_name} spp{spp} {'sh' if shadows else 'no-sh'} sphere")
                 frames = {"sphere": ref}
-                for cfg in configs:
-                    if cfg.label == "sphere":
-                        continue
-                    if cfg.group in ("variant", "ablation") and spp != spps[0]:
-                        continue
-                    if cfg.group == "sweep" and (spp != spps[0] or shadows != shadow_modes[0]):
-                        continue
-                    extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
-                    frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
-                    rows.append(_row(scene_name, base, cfg, frame, ref, spp, shadows))
+                for cfg in todo:
+                    if cfg is gt_cfg:
+                        frame = ref
+                    else:
+                        extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
+                        frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
+                    rows.append(_row(key, base, cfg, frame, ref, spp, shadows))
                     frames[cfg.label] = frame
                     twin = cfg.label.replace(":bounds=true", "") if cfg.label.endswith(":bounds=true") else None
                     if twin in frames:       # the same method without bounding volumes: the same image?
@@ -181,14 +207,24 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                         p = metrics.psnr(a, b2)
                         rows[-1]["psnr_vs_bounded"] = None if math.isinf(p) else p
                     if on_frame:
-                        on_frame(scene_name, cfg, frame, ref, spp, shadows)
+                        on_frame(key, cfg, frame, ref, spp, shadows)
+                    if on_row:
+                        on_row(rows)
                     if progress:
-                        progress.step(f"{scene_name} spp{spp} {'sh' if shadows else 'no-sh'} {cfg.label}")
+                        progress.step(f"{key} spp{spp} {'sh' if shadows else 'no-sh'} {cfg.label}")
     return rows
 
 
-def count_frames(configs, scenes, spps, shadow_modes) -> int:
-    n = sum(1 for c in configs if c.label != "sphere" and c.group == "method") + 1
+def _runs_at(cfg: Config, spp, shadows, spps, shadow_modes) -> bool:
+    if cfg.group in ("variant", "ablation") and spp != spps[0]:
+        return False
+    if cfg.group == "sweep" and (spp != spps[0] or shadows != shadow_modes[0]):
+        return False
+    return True
+
+
+def count_frames(configs, scenes, spps, shadow_modes, fixed: bool = True) -> int:
+    n = sum(1 for c in configs if c.label != "sphere" and c.group == "method") + 1 + int(fixed)
     first_spp = sum(1 for c in configs if c.group in ("variant", "ablation"))
     sweeps = sum(1 for c in configs if c.group == "sweep")
     return len(scenes) * (n * len(spps) * len(shadow_modes) + first_spp * len(shadow_modes) + sweeps)
@@ -228,8 +264,11 @@ def load_json(path: Path) -> tuple[list[dict], dict]:
 
 def timing_note(meta: dict) -> str:
     """How a run's frame times were taken, for the tables' headers."""
-    return meta.get("timing") or (f"the median of {meta['repeats']} runs after the compiling run"
+    note = meta.get("timing") or (f"the median of {meta['repeats']} runs after the compiling run"
                                   + (f" and {meta['warmup']} more warm-up runs" if meta["warmup"] else ""))
+    if meta.get("resumed"):
+        note += " (a resumed run: some rows were timed in an earlier process)"
+    return note
 
 
 def _json_default(o):
@@ -297,7 +336,7 @@ class FigureCollector:
         self.flips: dict[str, dict] = {}
 
     def __call__(self, scene_name, cfg: Config, frame, ref, spp, shadows):
-        if spp != self.spp or shadows != self.shadows or cfg.group == "sweep":
+        if spp != self.spp or shadows != self.shadows or cfg.group in ("sweep", "fixed"):
             return
         self.steps.setdefault(scene_name, {})[cfg.label] = frame.steps / max(spp, 1)
         if cfg.label != "sphere":

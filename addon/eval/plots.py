@@ -42,7 +42,8 @@ def time_vs_error(rows: list[dict], path: Path, spp: int = 1, shadows: bool = Fa
     from .tables import gpu_times
     absolute = gpu_times(rows)                # a CPU rasteriser's times: relative to sphere's only
     for i, scene in enumerate(scenes):
-        sel = [r for r in rows if r["scene"] == scene and r["spp"] == spp and r["shadows"] == shadows]
+        sel = [r for r in rows if r["scene"] == scene and r["spp"] == spp and r["shadows"] == shadows
+               and r.get("group") != "fixed"]
         gt_ms = next((r["frame_ms"] for r in sel if r["label"] == "sphere"), None)
         if not absolute and gt_ms:
             sel = [dict(r, frame_ms=r["frame_ms"] / gt_ms) for r in sel]
@@ -105,5 +106,30 @@ def flip_maps(maps: dict[str, np.ndarray], path: Path, title: str) -> None:
         ax.imshow(img)
         ax.set_title(f"{name}: FLIP {mean:.4f}", fontsize=8)
         ax.axis("off")
+    fig.suptitle(title, fontsize=9)
+    _save(fig, path)
+
+
+def comparison(ref, test, path: Path, title: str) -> None:
+    """One picture of a frame: the ground truth, the accelerated image, their FLIP error map (the
+    evaluator's magma colours) and the accelerated primary rays' evaluations per pixel."""
+    from . import metrics
+    plt = _plt()
+    a, b = metrics.display(ref.rgba), metrics.display(test.rgba)
+    flip_img = metrics.flip_error_image(np.ascontiguousarray(a[::-1]), np.ascontiguousarray(b[::-1]))
+    mean_flip = metrics.flip(a, b)
+    steps = test.steps / max(int(test.stats.get("spp", 1)), 1)
+    h, w = a.shape[:2]
+    fig, axes = plt.subplots(1, 4, figsize=(4 * 3.2, 3.2 * h / w + 0.6), squeeze=False)
+    panels = [(a[::-1], f"ground truth ({ref.stats['method']})"), (b[::-1], f"{test.stats['method']}"),
+              (flip_img, f"FLIP error {mean_flip:.4f}")]
+    for ax, (img, label) in zip(axes[0], panels):
+        ax.imshow(img)
+        ax.set_title(label, fontsize=8)
+        ax.axis("off")
+    im = axes[0][3].imshow(steps[::-1], cmap="inferno", vmin=0, vmax=max(float(np.percentile(steps, 99.5)), 1.0))
+    axes[0][3].set_title(f"evaluations per pixel: {steps.mean():.1f}", fontsize=8)
+    axes[0][3].axis("off")
+    fig.colorbar(im, ax=axes[0][3], shrink=0.8)
     fig.suptitle(title, fontsize=9)
     _save(fig, path)

@@ -40,11 +40,22 @@ def _speedup(r, g) -> str:
     return f"{g['frame_ms'] / r['frame_ms']:.2f}x" if g and r["frame_ms"] > 0 else "-"
 
 
+def _ms_per_meval(r, g, absolute: bool) -> str:
+    """Frame time per million SDF evaluations: in ms on a GPU, else relative to sphere's."""
+    mine, theirs = r.get("ms_per_million_evaluations"), g.get("ms_per_million_evaluations") if g else None
+    if mine is None:
+        return "-"
+    if absolute:
+        return f"{mine:.2f}"
+    return f"{mine / theirs:.2f}" if theirs else "-"
+
+
 def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) -> str:
     """One row per scene and configuration: time, evaluations, their ratios to sphere, errors."""
     absolute = gpu_times(rows)
     header = ["scene", "method"] + (["frame ms"] if absolute else []) + [
-        "faster than sphere", "evals / px (pre + primary + shadow)", "fewer evals than sphere",
+        "faster than sphere", "ms per M evals" if absolute else "time per eval / sphere's",
+        "evals / px (pre + primary + shadow)", "fewer evals than sphere",
         "primitive evals / px", "untraced px", "PSNR dB", "SSIM", "FLIP", "missed px"]
     body = []
     for r in rows:
@@ -53,7 +64,7 @@ def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) 
         g = _gt(rows, r)
         body.append([
             _title(r["scene"]), r["label"]] + ([f"{r['frame_ms']:.0f}"] if absolute else []) + [
-            _speedup(r, g),
+            _speedup(r, g), _ms_per_meval(r, g, absolute),
             f"{r['steps_per_pixel']:.1f} ({r['prepass_per_pixel']:.1f} + {r['primary_per_pixel']:.1f} + "
             f"{r['shadow_per_pixel']:.1f})",
             f"{g['steps_per_pixel'] / r['steps_per_pixel']:.2f}x" if g else "",
@@ -146,4 +157,58 @@ def bounds_table(rows: list[dict]) -> str:
                      f"{off['primitive_per_pixel'] / max(on['primitive_per_pixel'], 1e-9):.2f}x",
                      ] + ([f"{on['frame_ms']:.0f}", f"{off['frame_ms']:.0f}"] if absolute else []) + [
                      f"{on['frame_ms'] / max(off['frame_ms'], 1e-9):.2f}", "identical" if p is None else f"{p:.1f}"])
+    return markdown_table(header, body)
+
+
+def _find(rows, r, label):
+    return next((q for q in rows if _key(q) == _key(r) and q["label"] == label), None)
+
+
+def headline(rows: list[dict], spp: int, labels: list[str], skipping: str = "skipping",
+             rivals: tuple[str, ...] = ("relaxed", "ipr")) -> str:
+    """Per scene and shadow setting: each method's speed-up over plain sphere tracing with its
+    evaluations per pixel, the fixed cost of the frame, sphere's time per evaluation against
+    relaxed's; then what the shipped method buys over its rivals with the same culling."""
+    absolute = gpu_times(rows)
+    header = ["scene", "shadows"] + labels + ["fixed cost (share of sphere's frame)",
+                                              "sphere's time per eval / relaxed's"]
+    body = []
+    for g in rows:
+        if g["label"] != "sphere" or g["spp"] != spp:
+            continue
+        cells = [_title(g["scene"]), "on" if g["shadows"] else "off"]
+        for lab in labels:
+            r = _find(rows, g, lab)
+            cells.append("-" if r is None else
+                         (f"{r['frame_ms']:.0f} ms" if absolute and lab == "sphere" else _speedup(r, g))
+                         + (f" ({r['steps_per_pixel']:.1f})" if r else ""))
+        fixed = _find(rows, g, "fixed cost")
+        cells.append(f"{100 * fixed['frame_ms'] / g['frame_ms']:.0f} %" if fixed else "-")
+        rel = _find(rows, g, "relaxed")
+        cells.append(f"{g['ms_per_million_evaluations'] / rel['ms_per_million_evaluations']:.2f}"
+                     if rel and rel.get("ms_per_million_evaluations") else "-")
+        body.append(cells)
+    return markdown_table(header, body)
+
+
+def shipped(rows: list[dict], spp: int, skipping: str, culled: str = ":cull=true",
+            rivals: tuple[str, ...] = ("relaxed", "ipr")) -> str:
+    """The shipped method against plain sphere tracing and its rivals with the same culling as it:
+    speed-ups, primitive evaluations, missed surfaces and PSNR against same-spp sphere."""
+    header = ["scene", "shadows", "faster than sphere"] + [f"faster than {r}" for r in rivals] + [
+        "primitive evals / px: sphere / it", "missed px", "PSNR dB"]
+    body = []
+    for r in rows:
+        if r["label"] != skipping or r["spp"] != spp:
+            continue
+        g = _gt(rows, r)
+        same = culled if r["settings"].get("cull") else ""
+        cells = [_title(r["scene"]), "on" if r["shadows"] else "off", _speedup(r, g)]
+        for rival in rivals:
+            q = _find(rows, r, rival + same) or _find(rows, r, rival)
+            cells.append(f"{q['frame_ms'] / r['frame_ms']:.2f}x" if q else "-")
+        pp = (g or {}).get("primitive_per_pixel"), r.get("primitive_per_pixel")
+        cells.append(f"{pp[0] / pp[1]:.1f}x ({pp[0]:.0f} / {pp[1]:.0f})" if None not in pp and pp[1] else "-")
+        cells += [f"{r['missed_pixels']} ({100 * r['missed_fraction']:.4f} %)", _psnr(r)]
+        body.append(cells)
     return markdown_table(header, body)

@@ -25,7 +25,7 @@ old
 ROW_KEYS = {"scene", "label", "method", "width", "height", "spp", "shadows", "frame_ms", "frame_ms_runs",
             "compile_ms", "device", "steps", "steps_per_pixel", "prepass_per_pixel", "primary_per_pixel",
             "shadow_per_pixel", "psnr", "ssim", "flip", "missed_pixels", "missed_fraction",
-            "primitive_per_pixel", "untraced_fraction", "settings"}
+            "primitive_per_pixel", "untraced_fraction", "settings", "ms_per_million_evaluations"}
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def bench_run(tmp_path_factory):
     assert code == 0, err
     # the progress bar: one line per frame (not a terminal here), counting up to the total
     progress = [line for line in err.splitlines() if line.startswith("[")]
-    assert [line.split("] ")[1].split()[0] for line in progress] == ["1/3", "2/3", "3/3"]
+    assert [line.split("] ")[1].split()[0] for line in progress] == ["1/4", "2/4", "3/4", "4/4"]
     assert "ETA" in progress[-1] and "#" * 28 in progress[-1]
     return out, readme
 
@@ -49,13 +49,16 @@ def test_results_json_has_a_row_per_run_with_the_contract_fields(bench_run):
     out, _ = bench_run
     data = json.loads((out / "results.json").read_text())
     rows = data["rows"]
-    assert [r["label"] for r in rows] == ["sphere", "skipping", "skipping:bounds=true"]
+    assert [r["label"] for r in rows] == ["sphere", "skipping", "skipping:bounds=true", "fixed cost"]
     for r in rows:
         assert ROW_KEYS <= set(r), ROW_KEYS - set(r)
         assert len(r["frame_ms_runs"]) == 2 and r["frame_ms"] > 0
         assert set(r["steps"]) >= {"prepass", "primary", "shadow", "total"}
         assert r["primitive_per_pixel"] > 0
-    sphere, skipping, bounded = rows
+        assert r["ms_per_million_evaluations"] == pytest.approx(r["frame_ms"] / (r["steps"]["total"] / 1e6))
+    sphere, skipping, bounded, fixed = rows
+    # the fixed cost: every ray starts at the ground truth's hit and takes one step, shaded as usual
+    assert fixed["group"] == "fixed" and fixed["primary_per_pixel"] <= 1.0 and fixed["missed_pixels"] == 0
     assert sphere["psnr_infinite"] and sphere["flip"] == 0.0
     assert skipping["prepass_per_pixel"] > 0 and skipping["steps_per_pixel"] < sphere["steps_per_pixel"]
     assert bounded["primitive_per_pixel"] < skipping["primitive_per_pixel"]
@@ -117,3 +120,31 @@ def test_tables_from_several_runs_merges_their_rows_and_names_both_commands(benc
     text = readme.read_text()
     assert "| Primitives | skipping |" in text.split("bench-spp4-noshadows:end")[0]
     assert "--spp 4`" in text and "` and `python -m addon bench --spp 4`" in text
+
+
+def test_an_interrupted_run_keeps_its_rows_and_resumes_where_it_stopped(tmp_path):
+    """Rows are written as they come; --resume renders only what results.json lacks; a preset path
+    names its rows and plots after the file."""
+    out = tmp_path / "b"
+    scene = tmp_path / "my scene.json"
+    shutil.copy("presets/primitives.json", scene)
+    args = ["bench", "--scenes", str(scene), "--spp", "1", "--shadows", "off", "--size", "32x18",
+            "--repeats", "1", "--warmup", "0", "--out", out]
+    code, _, err = run_main(*args, "--methods", "sphere", "relaxed")
+    assert code == 0, err
+    first = json.loads((out / "results.json").read_text())["rows"]
+    assert [r["label"] for r in first] == ["sphere", "relaxed", "fixed cost"]
+    assert {r["scene"] for r in first} == {"my scene"} and (out / "steps_my scene.png").exists()
+    code, _, err = run_main(*args, "--methods", "sphere", "relaxed", "skipping", "--resume")
+    assert code == 0, err
+    progress = [line for line in err.splitlines() if line.startswith("[")]
+    assert len(progress) == 1 and "skipping" in progress[0]          # only the new configuration ran
+    data = json.loads((out / "results.json").read_text())
+    assert [r["label"] for r in data["rows"]] == ["sphere", "relaxed", "fixed cost", "skipping"]
+    assert data["rows"][:3] == first and data["meta"]["resumed"]
+
+
+def test_a_bad_scene_is_one_line_before_anything_renders(tmp_path):
+    code, _, err = run_main("bench", "--scenes", "primitives", "no/such/scene.json", "--out", tmp_path / "b")
+    assert code == 2 and err.count("\n") == 1 and "scene.json" in err
+    assert not (tmp_path / "b" / "results.json").exists()

@@ -27,9 +27,9 @@ def _sample_positions(w, h, spp_side):
     return np.concatenate(pts), np.concatenate(texels)
 
 
-def head_starts_never_pass_a_surface(renderer, scene, spp_side=2):
-    frame = renderer.render(scene, method_defaults("skipping").with_(head_start="conservative", lowres_factor=F),
-                            size=SIZE)
+def head_starts_never_pass_a_surface(renderer, scene, spp_side=2, **settings):
+    frame = renderer.render(scene, method_defaults("skipping").with_(head_start="conservative", lowres_factor=F,
+                                                                     **settings), size=SIZE)
     head = frame.low["head_start"][..., 0]
     pix, tex = _sample_positions(*SIZE, spp_side)
     ro, rd, tmin, _ = pixel_rays(scene.camera, *SIZE, pix)
