@@ -31,19 +31,14 @@ test: venv
 test-random: venv
 	HYPOTHESIS_PROFILE=random $(PY) -m pytest tests/core tests/gpu tests/fuzz
 
-# the README's benchmark (about an hour on 2 CPU cores with llvmpipe): every method at 1 sample
-# per pixel with the variants, the ablation and the sweeps; then 4 samples per pixel; then the
-# tables, plots and README sections from both
-BENCH_SPP1 := sphere enhanced relaxed ipr skipping oracle skipping:head_start=paper skipping:full_trace=sphere \
-              skipping:bounds=true sphere:bounds=true
-BENCH_SPP4 := sphere enhanced relaxed ipr skipping oracle
+# the README's benchmark (about 40 minutes on 2 CPU cores with llvmpipe): every method at 1 sample per
+# pixel, the published methods with and without culling, the shipped one's variants, the paper's
+# ablation and the sweeps, without and with shadows; then the tables, plots and README sections
+BENCH_SPP1 := sphere enhanced relaxed relaxed:cull=true ipr ipr:cull=true skipping skipping:cull=true oracle \
+              sphere:cull=true skipping:head_start=paper skipping:full_trace=sphere skipping:bounds=true
 bench: venv
 	$(PY) -m addon bench --methods $(BENCH_SPP1) --ablation --sweeps --spp 1 --shadows off on --size 960x540 \
-	  --repeats 2 --warmup 0 --out docs/bench
-	$(PY) -m addon bench --methods $(BENCH_SPP4) --spp 4 --shadows off on --size 960x540 --repeats 2 --warmup 0 \
-	  --out docs/bench-spp4
-	$(PY) -m addon bench --tables-from docs/bench/results.json docs/bench-spp4/results.json --out docs/bench \
-	  --readme README.md
+	  --repeats 3 --warmup 0 --out docs/bench --readme README.md
 
 stress: venv
 	$(PY) -m addon stress --out out/stress

@@ -244,11 +244,16 @@ def cmd_profile(args) -> int:
     from .eval import profile
     if args.rounds < 1:
         raise UsageError(f"--rounds {args.rounds}: give 1 or more")
+    from .core.fileio import atomic_write_text
+    out = _check_output(args.out, (".md",), "--out")
     scene = _apply_overrides(_load_scene(args), args)
     rows = profile.profile(scene, _settings(args), args.size, args.rounds)
-    print(f"{scene.name}, {args.size[0]}x{args.size[1]}, {args.method}, spp {scene.render.spp}, "
-          f"shadows {'on' if scene.render.shadows else 'off'}: the fastest of {args.rounds} interleaved runs")
-    print(profile.table(rows))
+    text = (f"{scene.name}, {args.size[0]}x{args.size[1]}, {args.method}, spp {scene.render.spp}, "
+            f"shadows {'on' if scene.render.shadows else 'off'}: the fastest of {args.rounds} interleaved runs "
+            f"[{rows[0].device}]\n\n{profile.table(rows)}\n")
+    print(text, end="")
+    if out:
+        atomic_write_text(out, f"`python -m addon {shlex.join(args.argv)}`\n\n{text}")
     return 0
 
 
@@ -455,6 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--preset", required=True, help="preset name or path")
     pr.add_argument("--size", type=_size, default=(960, 540))
     pr.add_argument("--rounds", type=int, default=5, help="interleaved timed rounds (the fastest run is kept)")
+    pr.add_argument("--out", help="also write the table to this .md file")
     _add_trace_options(pr)
     pr.set_defaults(func=cmd_profile, no_blender=True, blend=None)
 

@@ -24,6 +24,7 @@ class ProfileRow:
     frame_ms: float
     evaluations_per_pixel: float
     pass_ms: dict
+    device: str = ""
 
 
 def _rows(settings: TraceSettings) -> list[tuple[str, TraceSettings, bool]]:
@@ -56,7 +57,7 @@ def profile(scene, settings: TraceSettings, size, rounds: int = 5, renderer: Ren
     out = []
     for (label, _, _), ms, f in zip(rows, best, frames):
         px = f.width * f.height
-        out.append(ProfileRow(label, ms, f.stats["steps"]["total"] / px, f.stats["pass_ms"]))
+        out.append(ProfileRow(label, ms, f.stats["steps"]["total"] / px, f.stats["pass_ms"], f.stats["device"]))
     return out
 
 
@@ -64,7 +65,9 @@ def table(rows: list[ProfileRow]) -> str:
     frame, fixed = rows[0], rows[1]
     lines = ["| part of the frame | ms | share of the frame | evaluations / px |", "|---|---|---|---|"]
     lines.append(f"| {frame.label} | {frame.frame_ms:.1f} | 100 % | {frame.evaluations_per_pixel:.2f} |")
-    parts = [("the trace beyond its first step", frame.frame_ms - fixed.frame_ms)]
+    pre = sum(ms for name, ms in frame.pass_ms.items() if name != "main")
+    parts = [("passes before the full one (pre-pass, pyramid, culling)", pre),
+             ("the trace beyond its first step", frame.frame_ms - fixed.frame_ms - pre)]
     names = ["shading (lights, shadows, sky, fog)", "normals (four evaluations)", "materials (mapMat)",
              "node data reads, the first evaluation, ray set-up"]
     for name, a, b in zip(names, rows[1:5], rows[2:6]):

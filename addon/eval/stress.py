@@ -20,11 +20,16 @@ from ..core import catalog
 from ..core.fileio import atomic_write_text
 from ..core.scene import Camera, Light, Material, RenderSettings, Scene, World, make_node
 from ..gpu.renderer import Renderer
-from ..gpu.settings import ground_truth, method_defaults
+from ..gpu.settings import ground_truth
 from . import metrics
 from .report import markdown_table
 
-STRESS_METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping")
+STRESS_METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping", "skipping:cull=true")
+
+
+def _method_settings(label: str):
+    from .bench import parse_config
+    return parse_config(label).settings
 SIZE = (128, 72)
 
 
@@ -183,6 +188,42 @@ def steep_warps():
     return _scene([tw, bd, fl, tr])
 
 
+def thin_wires():
+    # wires a fiftieth of a pixel thick at 10 m, strung across the frame in front of a wall
+    wires = [make_node(f"wire{i}", "capsule", {"radius": 0.002, "height": 12.0}, location=(0, 6.0 + 0.8 * i, 0.4 + 0.35 * i),
+                       rotation_euler=(0, 1.5708 - 0.05 * i, 0)) for i in range(6)]
+    wall = make_node("wall", "box", {"size": (20, 0.2, 8)}, location=(0, 12, 2))
+    return _scene(wires + [wall, make_node("ground", "plane")])
+
+
+def far_hundreds_of_metres():
+    # a street of posts out to 600 m: content hundreds of metres away, a few pixels wide
+    posts = make_node("posts", "repeat", {"spacing": (0.0, 40.0, 0.0), "count": (0, 15, 0)}, location=(1.5, 320, 0),
+                      children=[make_node("post", "cylinder", {"radius": 0.3, "height": 6.0}, location=(0, 0, 3))])
+    return _scene([posts, make_node("ground", "plane", material=Material(checker_size=2.0))],
+                  Camera(location=(0, -10, 2.0), rotation_euler=(1.55, 0, 0), lens=60, clip_end=2000.0))
+
+
+def bumpy_grazing():
+    # bumpy ground seen at a grazing angle from just above it
+    ground = make_node("ground", "terrain", {"amplitude": 0.4, "frequency": 0.6, "octaves": 5, "seed": 7})
+    return _scene([ground], Camera(location=(0, 0, 0.9), rotation_euler=(math.radians(87.0), 0, 0.2), lens=35,
+                                   clip_end=300.0))
+
+
+def smooth_rows():
+    # rows of smooth blends, each a smooth union of a ball and a box under a smooth subtraction
+    rows = []
+    for i in range(5):
+        blend = make_node(f"blend{i}", "smooth_union", {"k": 0.05 + 0.1 * i}, children=[
+            make_node(f"ball{i}", "sphere", {"radius": 0.35}, location=(0.0, 0, 0.35)),
+            make_node(f"block{i}", "box", {"size": (0.5, 0.5, 0.5)}, location=(0.35, 0, 0.25))])
+        rows.append(make_node(f"row{i}", "smooth_subtraction", {"k": 0.05}, location=(-2.0 + i, 1.0 + 0.6 * i, 0),
+                              children=[blend, make_node(f"bore{i}", "cylinder", {"radius": 0.12, "height": 2.0},
+                                                         location=(0.1, 0, 0.3), rotation_euler=(1.5708, 0, 0))]))
+    return _scene(rows + [make_node("ground", "plane")])
+
+
 CASES = [
     Case("far_content", "content 2e4 to 9e4 m from the camera", far_content),
     Case("tiny_features", "features of 1e-4 m, 2 mm from the camera", tiny_features),
@@ -202,6 +243,11 @@ CASES = [
     Case("parameter_extremes", "every primitive with its parameters at the ends of their ranges", parameter_extremes),
     Case("steep_warps", "twist, bend, 64 flutes and a steep terrain (step factors far below 1)", steep_warps,
          max_step_limit_fraction=0.02),
+    Case("thin_wires", "wires a fiftieth of a pixel thick, 6 to 10 m away", thin_wires, max_missed_fraction=0.004),
+    Case("far_hundreds", "posts from 300 to 900 m away, a few pixels wide", far_hundreds_of_metres),
+    Case("bumpy_grazing", "bumpy ground at a grazing angle from 0.9 m above it", bumpy_grazing,
+         max_step_limit_fraction=0.03),
+    Case("smooth_rows", "rows of smooth unions under smooth subtractions", smooth_rows),
 ]
 
 
@@ -214,7 +260,7 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
     passed = True
     nan_total = 0
     for m in methods:
-        frame = renderer.render(scene, method_defaults(m), size=size)
+        frame = renderer.render(scene, _method_settings(m), size=size)
         nonfinite = int(np.count_nonzero(~np.isfinite(frame.rgba).all(axis=-1)) +
                         np.count_nonzero(~np.isfinite(frame.depth)))
         limited = float(np.count_nonzero(frame.step_limit)) / px
