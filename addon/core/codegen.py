@@ -116,7 +116,10 @@ class _Emitter:
         b = int(base_expr) + fn.frame_texels
         if not fn.checker:
             return self.N(b)
-        return f"nodeMaterialRows({self.N(b)}, {self.N(b + 1)}, {q})"
+        f = int(base_expr)
+        rows = ("vec4(1.0, 0.0, 0.0, 0.0), vec4(0.0, 1.0, 0.0, 0.0), vec4(0.0, 0.0, 1.0, 0.0)" if fn.translation_only
+                else f"{self.N(f)}, {self.N(f + 1)}, {self.N(f + 2)}")
+        return f"nodeMaterialRows({self.N(b)}, {self.N(b + 1)}, {q}, {rows})"
 
     def param_exprs(self, fn: FlatNode, base_expr: str) -> dict[str, str]:
         out = {}

@@ -16,8 +16,8 @@ from ..core.errors import RenderError
 from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
 
-MAX_PREPASS_SHADOW_LIGHTS = 8        # four RGBA targets of two lights each; later lights trace in full
-SHADOW_TARGETS = 4
+MAX_PREPASS_SHADOW_LIGHTS = 6        # an RGBA target each (with the head start and the counts, 8); later
+SHADOW_TARGETS = 6                   # lights trace in full
 
 
 def _trace_uniforms(s: TraceSettings) -> dict:
@@ -78,7 +78,7 @@ def _prepass_defines(s: TraceSettings, d: dict) -> dict:
 
 
 def _lowres_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
-    return {"uLowFactor": s.lowres_factor, "uShadowEarlyEps": s.early_eps}
+    return {"uLowFactor": s.lowres_factor}
 
 
 def _prepass_uniforms(s: TraceSettings, info: FrameInfo) -> dict:

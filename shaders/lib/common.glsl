@@ -28,19 +28,37 @@ vec3 xf(vec3 p, int b) {
 }
 
 // Colour (rgb) and roughness (a) at local point q, from a primitive's two material texels:
-// rgb + roughness, and the checker's rgb + square size (0: off).
-vec4 nodeMaterialRows(vec4 base, vec4 checker, vec3 q) {
+// rgb + roughness, and the checker's rgb + square size (0: off); r0..r2 are the rows of the
+// primitive's frame (what turns world lengths and directions into local ones). The checker is
+// box-filtered over the footprint the shading point stands for (gFilterWidth world units wide,
+// on the surface with normal gFilterNormal): the integral of each axis's square wave over the
+// footprint's extent along it, so a far checker turns to its average instead of aliasing.
+float gFilterWidth = 0.0;
+vec3 gFilterNormal = vec3(0.0, 0.0, 1.0);
+
+vec4 nodeMaterialRows(vec4 base, vec4 checker, vec3 q, vec4 r0, vec4 r1, vec4 r2) {
 #if CHECKER
     if (checker.w > 0.0) {
-        // the quarter-square shift in z keeps a checkered plane at z = 0 off a boundary
-        vec3 cell = floor(q / checker.w + vec3(0.0, 0.0, 0.25));
-        if (mod(cell.x + cell.y + cell.z, 2.0) >= 1.0) base.rgb = checker.rgb;
+        vec3 x = q / checker.w + vec3(0.0, 0.0, 0.25);     // the quarter shift keeps a plane at z = 0 off a boundary
+        vec3 nl = vec3(dot(r0.xyz, gFilterNormal), dot(r1.xyz, gFilterNormal), dot(r2.xyz, gFilterNormal));
+        float scale = length(nl);                         // local units per world unit along the normal
+        nl /= max(scale, 1e-30);
+        vec3 w = gFilterWidth * scale / checker.w * sqrt(max(vec3(1.0) - nl * nl, vec3(0.0))) + 1e-6;
+        vec3 s = 1.0 - 2.0 * mod(floor(x), 2.0);          // each axis's square wave, unfiltered
+        // filtered: (F(x + w/2) - F(x - w/2)) / w with F the triangle wave that integrates it, where w
+        // is wide enough for float32 to resolve it
+        vec3 f = 2.0 * (abs(fract((x - 0.5 * w) * 0.5) - 0.5) - abs(fract((x + 0.5 * w) * 0.5) - 0.5)) / w;
+        vec3 i = mix(s, f, step(vec3(1e-3) * max(abs(x), vec3(1.0)), w));
+        base.rgb = mix(base.rgb, checker.rgb, 0.5 - 0.5 * i.x * i.y * i.z);
     }
 #endif
     return base;
 }
 
-vec4 nodeMaterial(int b, vec3 q) { return nodeMaterialRows(D(b + NODE_MAT), D(b + NODE_MAT + 1), q); }
+vec4 nodeMaterial(int b, vec3 q) {
+    return nodeMaterialRows(D(b + NODE_MAT), D(b + NODE_MAT + 1), q, D(b + NODE_XFORM), D(b + NODE_XFORM + 1),
+                            D(b + NODE_XFORM + 2));
+}
 
 // ---- camera (Blender's model; the view plane is computed in addon/core/camera.py)
 

@@ -1,16 +1,18 @@
 // What the pre-pass and the full pass that reads it agree on about the low-res buffer.
 
 uniform int uLowFactor;            // texels are uLowFactor x uLowFactor full-resolution pixels
-uniform float uShadowEarlyEps;     // scene units; the pre-pass shadow rays stop this close to an occluder
 
 float lowFootprint(Ray r, float t) { return float(uLowFactor) * footprint(r, t); }
 
 // The texel's ray, through its centre.
 Ray texelRay(ivec2 texel) { return cameraRay((vec2(texel) + 0.5) * float(uLowFactor)); }
 
-// A low-res shadow ray stops this close to an occluder, and only beyond four times this
-// distance from its origin (closer, it sees its own surface). Two low-res footprints on
-// top of the setting: full-resolution rays whose origins lie within that of the low-res
-// origin (twice as close for lights at a finite distance) cannot have passed an occluder
-// in the part they skip.
-float shadowEarlyEps(float lowFp) { return uShadowEarlyEps + 2.0 * lowFp; }
+// The clearance a low-res shadow ray keeps for its texel's pixels: their shadow rays leave from
+// within about a low-res footprint of its origin (two, with the lifts), so one that kept
+// occluders this far outside its penumbra cone answers for theirs.
+float shadowReuseClearance(float lowFp) { return 2.0 * lowFp; }
+
+// The penumbra cone a shadow ray's estimate can feel, per unit of distance along it: within twice
+// t / hardness of the ray (the improved estimate's k d / (t - y) stays at or above 1 while the
+// field is there, as d is at least sqrt(3) / 2 of it).
+float penumbraCone(float k) { return 2.0 / max(k, 1e-6); }

@@ -1,7 +1,11 @@
-// Shadow rays of the pre-pass. A light's result is (t, res): the distance the low-res
-// shadow ray travelled before it stopped, and its penumbra estimate so far. t is negative
-// when the ray stopped at an occluder (hit, full attenuation, or closer than the early
-// epsilon) and the full pass must trace on from there; positive when it reached the light.
+// Shadow rays of the pre-pass. A light's result is (t_from, t_to, clearance): between t_from and
+// t_to the texel's shadow ray kept every occluder clear of its penumbra cone, widened by
+// `clearance` metres (t_to is the light's distance if it reached the light so). Before t_from it
+// was still leaving its own surface. A full-resolution shadow ray whose origin lies within
+// `clearance` of the texel's (start/headstart.glsl) traces its own first stretch, as its own
+// surface is its own, skips from t_from to t_to, where no occluder is within reach of its
+// penumbra, and is lit from there if t_to is the light's distance, else traces on. It inherits
+// no estimate, so no pixel takes a penumbra its own geometry would not give.
 
 // Sphere-trace the exact field from the head start to a quarter of the low-res footprint:
 // the surface point the texel's shadow rays leave from.
@@ -17,51 +21,51 @@ float convergeLow(Ray r, float t, float side, inout float steps) {
 }
 
 #if PREPASS_SHADOW_LIGHTS > 0
-// Toward light `light` from o (lifted off the surface with normal n by `lift`), as the
-// full pass would, with an early exit on full attenuation and an early stop near an
-// occluder once clear of the ray's own surface.
-vec2 prepassShadowTrace(LightSample s, vec3 o, float lift, float eps, float slope, float earlyEps,
-                        inout float steps);
+vec4 prepassShadowTrace(LightSample s, vec3 o, float lift, float target, inout float steps);
 
-vec2 prepassShadow(int light, vec3 o, vec3 n, float lift, float eps, float slope, float earlyEps,
-                   inout float steps) {
+// Toward light `light` from o (lifted off the surface with normal n by `lift`): where the
+// clearance holds `target` (what the texel's pixels' origins can be away from o).
+vec4 prepassShadow(int light, vec3 o, vec3 n, float lift, float target, inout float steps) {
     LightSample s = lightSample(light, o);
     // facing away here says nothing about the texel's other pixels: let them trace
-    if (!s.shadows || dot(n, s.L) <= 0.0 || max(s.E.r, max(s.E.g, s.E.b)) <= 0.0) return vec2(-lift, 1.0);
+    if (!s.shadows || dot(n, s.L) <= 0.0 || max(s.E.r, max(s.E.g, s.E.b)) <= 0.0) return vec4(0.0, 0.0, -1.0, 0.0);
 #if CULL
     uvec4 texelMask = gMask;
-    gMask = cullMask(makeCone(o, s.L, s.dist, eps, 1.0 / max(s.k, 1e-6)));
+    gMask = cullMask(makeCone(o, s.L, s.dist, target, penumbraCone(s.k)));
     loadNodes(gMask);
 #endif
-    vec2 v = prepassShadowTrace(s, o, lift, eps, slope, earlyEps, steps);
+    vec4 v = prepassShadowTrace(s, o, lift, target, steps);
 #if CULL
     gMask = texelMask;
 #endif
     return v;
 }
 
-vec2 prepassShadowTrace(LightSample s, vec3 o, float lift, float eps, float slope, float earlyEps,
-                        inout float steps) {
-    float k = s.k / slope;
-    float guard = 4.0 * earlyEps;
-    float res = 1.0;
-    float ph = 1e20;
+vec4 prepassShadowTrace(LightSample s, vec3 o, float lift, float target, inout float steps) {
+    float cone = penumbraCone(s.k);
     float t = lift;
-    if (t >= s.dist) return vec2(s.dist, res);
+    float h = map(o + s.L * t);
+    steps += 1.0;
+    float from = -1.0;              // where the stretch clear of everything began (-1: not yet)
+    float clearance = 1e30;
     int i = 0;
-    do {                        // (tested at the end of the body: see trace/sphere.glsl)
-        float h = map(o + s.L * t);
-        steps += 1.0;
-        if (h < eps) return vec2(-t, res);
-        float y = h * h / (2.0 * ph);
-        float d = sqrt(max(0.0, h * h - y * y));
-        if (t - y > 0.0) res = min(res, k * d / (t - y));
-        if (res <= uShadowCutoff) return vec2(-t, res);
-        if (h < earlyEps && t > guard) return vec2(-t, res);
-        ph = h;
-        t += h;
-        if (t >= s.dist) return vec2(s.dist, res);
-    } while (++i < uShadowMaxSteps);
-    return vec2(-t, res);
+    do {                            // (tested at the end of the body: see trace/sphere.glsl)
+        if (h < 0.05 * target) break;                     // an occluder: the full rays trace it
+        float next = min(t + h, s.dist);
+        float hn = (next < s.dist) ? map(o + s.L * next) : h;
+        steps += (next < s.dist) ? 1.0 : 0.0;
+        // between two samples the field is at least half the smaller one (each bounds it there):
+        // the clearance of the whole step, against the cone at its far end
+        float c = 0.5 * min(h, hn) - cone * next;
+        if (c >= target) {
+            if (from < 0.0) from = t;
+            clearance = min(clearance, c);
+        } else if (from >= 0.0) {
+            return vec4(from, t, clearance, 0.0);        // the clear stretch ends here
+        }
+        t = next;
+        h = hn;
+    } while (t < s.dist && ++i < uShadowMaxSteps);
+    return (from >= 0.0) ? vec4(from, t, clearance, 0.0) : vec4(0.0, 0.0, -1.0, 0.0);
 }
 #endif

@@ -7,13 +7,21 @@
 // radius, or 1 / tan of a sun's half angle). `res` enters as the estimate of what came
 // before tmin (1 when tracing from the surface) and the march stops once it falls below
 // `cutoff` (0: never). Counts its evaluations into steps.
-float softShadowFrom(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, float res, float cutoff,
-                     inout float steps) {
-    if (res <= cutoff) return 0.0;
+// Where t reaches skipFrom it jumps to skipTo (a stretch known to be clear of everything within
+// reach of the penumbra: start/headstart.glsl), and is done if that is past tmax.
+float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, float cutoff,
+                         float skipFrom, float skipTo, inout float steps) {
+    float res = 1.0;
     float ph = 1e20;
     float t = tmin;
     int i = 0;
     if (t < tmax) do {              // (tested at the end of the body: see trace/sphere.glsl)
+        if (t >= skipFrom) {
+            t = max(t, skipTo);
+            ph = 1e20;
+            skipFrom = 1e30;
+            if (t >= tmax) break;
+        }
         float h = map(ro + rd * t);
         steps += 1.0;
         if (h < eps) return 0.0;
@@ -31,6 +39,6 @@ float softShadowFrom(vec3 ro, vec3 rd, float tmin, float tmax, float k, float ep
 }
 
 float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
-    return softShadowFrom(ro, rd, tmin, tmax, k, eps, 1.0, 0.0, steps);
+    return softShadowSkipping(ro, rd, tmin, tmax, k, eps, 0.0, 1e30, 1e30, steps);
 }
 #endif

@@ -64,19 +64,23 @@ void main() {
             if (tr.status != 0) {
                 vec3 p = r.ro + tr.t * r.rd;
                 float fp = footprint(r, tr.t);
+                float slope;
+#if PROFILE_CUT & 2
+                vec3 n = -r.rd;
+                slope = 1.0;
+#else
+                vec3 n = calcNormal(p, 0.5 * fp, slope) * tr.side;
+#endif
+                // what this sample's shading point stands for on the surface: its share of the
+                // pixel's footprint, stretched where the surface is seen at a grazing angle
+                gFilterWidth = fp / float(uSppSide) / max(abs(dot(n, r.rd)), 0.05);
+                gFilterNormal = n;
 #if PROFILE_CUT & 4
                 SdfM m = SdfM(map(p), vec4(0.5));
 #else
                 SdfM m = mapMat(p);
 #endif
                 if (tr.status == 1 || abs(m.d) < fp) {
-                    float slope;
-#if PROFILE_CUT & 2
-                    vec3 n = -r.rd;
-                    slope = 1.0;
-#else
-                    vec3 n = calcNormal(p, 0.5 * fp, slope) * tr.side;
-#endif
                     float eps = uHitEpsShade * fp;
                     // lift the shadow origin clear of the surface in distance, not field, units:
                     // a bound field (slope < 1) would otherwise shadow its own surface

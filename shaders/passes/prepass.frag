@@ -10,8 +10,8 @@
 // the texel can pass a surface before the head start.
 //
 // With PREPASS_SHADOW_LIGHTS > 0, the ray then converges onto the surface and traces a
-// shadow ray toward each of the first lights; it stops on full attenuation, or early
-// near an occluder, and leaves the full pass its start and its estimate so far.
+// shadow ray toward each of the first lights, and leaves the full pass the stretch of it that
+// no occluder comes near (lib/prepass_shadow.glsl).
 
 #include "lib/common.glsl"
 #include "lib/sdf.glsl"
@@ -35,14 +35,20 @@ layout(location = 1) out vec4 outSteps;   // primary evaluations, shadow evaluat
 #if PREPASS_SHADOW_LIGHTS > 0
 layout(location = 2) out vec4 outShadow0;
 #endif
-#if PREPASS_SHADOW_LIGHTS > 2
+#if PREPASS_SHADOW_LIGHTS > 1
 layout(location = 3) out vec4 outShadow1;
 #endif
-#if PREPASS_SHADOW_LIGHTS > 4
+#if PREPASS_SHADOW_LIGHTS > 2
 layout(location = 4) out vec4 outShadow2;
 #endif
-#if PREPASS_SHADOW_LIGHTS > 6
+#if PREPASS_SHADOW_LIGHTS > 3
 layout(location = 5) out vec4 outShadow3;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 4
+layout(location = 6) out vec4 outShadow4;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 5
+layout(location = 7) out vec4 outShadow5;
 #endif
 
 void main() {
@@ -81,8 +87,8 @@ void main() {
     float liftOut = 0.0;
     float shadowSteps = 0.0;
 #if PREPASS_SHADOW_LIGHTS > 0
-    vec4 sh[4];
-    for (int i = 0; i < 4; i++) sh[i] = vec4(0.0, 1.0, 0.0, 1.0);
+    vec4 sh[6];
+    for (int i = 0; i < 6; i++) sh[i] = vec4(0.0, 0.0, -1.0, 0.0);   // nothing to reuse
     if (!escaped) {
         tsurf = convergeLow(r, head, side, steps);
         vec3 p = r.ro + tsurf * r.rd;
@@ -97,20 +103,25 @@ void main() {
         liftOut = lift;
         int i = 0;
         do {
-            vec2 v = prepassShadow(i, o, n, lift, eps, slope, shadowEarlyEps(lowFp), shadowSteps);
-            if ((i & 1) == 0) { sh[i >> 1].xy = v; } else { sh[i >> 1].zw = v; }
+            sh[i] = prepassShadow(i, o, n, lift, shadowReuseClearance(lowFp), shadowSteps);
         } while (++i < PREPASS_SHADOW_LIGHTS);
     }
     outShadow0 = sh[0];
 #endif
-#if PREPASS_SHADOW_LIGHTS > 2
+#if PREPASS_SHADOW_LIGHTS > 1
     outShadow1 = sh[1];
 #endif
-#if PREPASS_SHADOW_LIGHTS > 4
+#if PREPASS_SHADOW_LIGHTS > 2
     outShadow2 = sh[2];
 #endif
-#if PREPASS_SHADOW_LIGHTS > 6
+#if PREPASS_SHADOW_LIGHTS > 3
     outShadow3 = sh[3];
+#endif
+#if PREPASS_SHADOW_LIGHTS > 4
+    outShadow4 = sh[4];
+#endif
+#if PREPASS_SHADOW_LIGHTS > 5
+    outShadow5 = sh[5];
 #endif
     outHead = vec4(head, tsurf, side, liftOut);
 #if COUNT_PRIMITIVES

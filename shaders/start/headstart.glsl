@@ -1,10 +1,10 @@
 // Rays start from the pre-pass. A primary ray starts at its texel's head start (the side
 // of the surfaces the texel's ray began on comes along, so a start that lies inside a
 // surface is noticed and restarts from the camera). A shadow ray toward one of the first
-// PREPASS_SHADOW_LIGHTS lights starts where its texel's low-res shadow ray stopped, with
-// that ray's penumbra estimate, when its origin is close enough to the low-res origin for
-// the skipped part to be free; it needs no tracing at all when the low-res ray reached the
-// light.
+// PREPASS_SHADOW_LIGHTS lights skips what its texel's low-res shadow ray proved free of
+// occluders within reach of its penumbra (lib/prepass_shadow.glsl), when its origin is close
+// enough to the low-res one: all of it (the ray is lit) or its first part; it inherits no
+// estimate.
 
 #include "lib/lowres.glsl"
 
@@ -12,14 +12,20 @@ uniform sampler2D uHeadStart;
 #if PREPASS_SHADOW_LIGHTS > 0
 uniform sampler2D uShadowStart0;
 #endif
-#if PREPASS_SHADOW_LIGHTS > 2
+#if PREPASS_SHADOW_LIGHTS > 1
 uniform sampler2D uShadowStart1;
 #endif
-#if PREPASS_SHADOW_LIGHTS > 4
+#if PREPASS_SHADOW_LIGHTS > 2
 uniform sampler2D uShadowStart2;
 #endif
-#if PREPASS_SHADOW_LIGHTS > 6
+#if PREPASS_SHADOW_LIGHTS > 3
 uniform sampler2D uShadowStart3;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 4
+uniform sampler2D uShadowStart4;
+#endif
+#if PREPASS_SHADOW_LIGHTS > 5
+uniform sampler2D uShadowStart5;
 #endif
 
 struct Start { float t; float side; };
@@ -30,21 +36,27 @@ Start startT(Ray r, vec2 pixel) {
 }
 
 #if SHADOWS
-vec2 shadowStart(int light, ivec2 texel) {
-    vec4 v = vec4(0.0);
+vec4 shadowStart(int light, ivec2 texel) {
+    vec4 v = vec4(0.0, 0.0, -1.0, 0.0);
 #if PREPASS_SHADOW_LIGHTS > 0
-    if (light < 2) v = texelFetch(uShadowStart0, texel, 0);
+    if (light == 0) v = texelFetch(uShadowStart0, texel, 0);
+#endif
+#if PREPASS_SHADOW_LIGHTS > 1
+    else if (light == 1) v = texelFetch(uShadowStart1, texel, 0);
 #endif
 #if PREPASS_SHADOW_LIGHTS > 2
-    else if (light < 4) v = texelFetch(uShadowStart1, texel, 0);
+    else if (light == 2) v = texelFetch(uShadowStart2, texel, 0);
+#endif
+#if PREPASS_SHADOW_LIGHTS > 3
+    else if (light == 3) v = texelFetch(uShadowStart3, texel, 0);
 #endif
 #if PREPASS_SHADOW_LIGHTS > 4
-    else if (light < 6) v = texelFetch(uShadowStart2, texel, 0);
+    else if (light == 4) v = texelFetch(uShadowStart4, texel, 0);
 #endif
-#if PREPASS_SHADOW_LIGHTS > 6
-    else v = texelFetch(uShadowStart3, texel, 0);
+#if PREPASS_SHADOW_LIGHTS > 5
+    else if (light == 5) v = texelFetch(uShadowStart5, texel, 0);
 #endif
-    return ((light & 1) == 0) ? v.xy : v.zw;
+    return v;
 }
 
 float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
@@ -54,22 +66,17 @@ float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, floa
         vec4 head = texelFetch(uHeadStart, texel, 0);
         Ray rc = texelRay(texel);
         if (head.y < rc.tmax) {
-            float lowFp = lowFootprint(rc, head.y);
-            // distance from this origin to the low-res one, and how it can grow on the way
+            // how far this ray's points can be from the texel's ray's: the origins' distance (and
+            // the texel's lift), twice that toward a light at a finite distance, where the rays meet
             float delta = (length(ro - (rc.ro + head.y * rc.rd)) + head.w) * (isSun(light) ? 1.0 : 2.0);
-            float early = shadowEarlyEps(lowFp);
-            if (delta < early) {
-                vec2 v = shadowStart(light, texel);
-                if (v.x >= 0.0) {                      // the low-res ray reached the light
-                    float res = clamp(v.y, 0.0, 1.0);
-                    return (res <= uShadowCutoff) ? 0.0 : res * res * (3.0 - 2.0 * res);
-                }
-                float t0 = max(tmin, -v.x - delta - early);
-                return softShadowFrom(ro, rd, t0, tmax, k, eps, v.y, uShadowCutoff, steps);
+            vec4 v = shadowStart(light, texel);
+            if (delta <= v.z) {
+                // its own first stretch, then nothing within reach of its penumbra up to v.y
+                return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, v.x, v.y, steps);
             }
         }
     }
 #endif
-    return softShadowFrom(ro, rd, tmin, tmax, k, eps, 1.0, uShadowCutoff, steps);
+    return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, 1e30, 1e30, steps);
 }
 #endif

@@ -150,25 +150,23 @@ def test_supersampling_reuses_the_head_start(renderer):
 
 
 @pytest.mark.parametrize("name", ["columns", "primitives"])
-def test_accelerated_shadows_save_evaluations_and_keep_the_image(renderer, name):
-    """Shadow rays traced in the pre-pass stop early near an occluder (or on full attenuation:
-    at these hardnesses the early stop comes first); full-resolution shadow rays start where their
-    texel's stopped, or need no tracing where it reached the light: fewer shadow evaluations than
-    tracing them from the surface, and the image stays close to sphere's."""
+def test_accelerated_shadows_inherit_nothing_and_save_where_it_is_safe(renderer, name):
+    """A full-resolution shadow ray skips only the stretch its texel's low-res ray proved clear of
+    every occluder within reach of its penumbra, and traces the rest itself: the image is the one
+    without the pre-pass's shadow rays (no pixel takes its texel's penumbra), and under a sun,
+    whose rays mostly leave the surface clear of everything, it takes fewer evaluations."""
     from addon.core import preset
     from addon.eval.metrics import compare_frames
     scene = preset.load(name).with_render(shadows=True)
-    size = (96, 54)
-    gt = renderer.render(scene, ground_truth(), size=size)
+    size = (192, 108)
     fast = method_defaults("skipping")
     on = renderer.render(scene, fast, size=size)
     off = renderer.render(scene, fast.with_(shadow_prepass=False), size=size)
     shadow = lambda f: f.stats["steps"]["shadow"]                       # noqa: E731 (full pass)
     pre_shadow = lambda f: f.stats["prepass_steps"]["shadow"]           # noqa: E731
     assert pre_shadow(on) > 0 and pre_shadow(off) == 0
-    assert shadow(on) < 0.8 * shadow(off)                              # full-res shadow rays start ahead
-    assert shadow(on) + pre_shadow(on) < shadow(gt)                    # and the pre-pass pays for itself
-    m = compare_frames(gt, on)
-    # 30 dB at this tiny frame (24 texels across: every penumbra edge is a large share of the
-    # pixels); the 960x540 benchmark shows 35 dB or more on the paper's scenes
-    assert m["psnr"] > 30 and m["missed_pixels"] <= 0.0001 * size[0] * size[1] + 1
+    assert shadow(on) <= shadow(off)
+    if name == "primitives":
+        assert shadow(on) < 0.8 * shadow(off)
+    m = compare_frames(off, on)
+    assert m["psnr"] > 45 and m["missed_pixels"] == 0, m

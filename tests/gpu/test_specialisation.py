@@ -35,7 +35,7 @@ def test_no_shadow_loop_without_shadow_casting_lights(renderer):
     assert calls(main_source(renderer, lit), "shadowVisibility") >= 1
     for scene in (dark, off):
         src = main_source(renderer, scene)
-        assert calls(src, "shadowVisibility") == 0 and calls(src, "softShadowFrom") == 0
+        assert calls(src, "shadowVisibility") == 0 and calls(src, "softShadowSkipping") == 0
 
 
 def test_no_ao_fog_or_checker_code_unless_used(renderer):
