@@ -130,6 +130,9 @@ def cmd_render(args) -> int:
         _check_output(args.blend, (".blend",), "--blend")
     settings = _settings(args)
     scene = _apply_overrides(_load_scene(args), args)
+    if args.converged:
+        from .gpu.settings import CONVERGED_SPP, converged
+        settings, scene = converged(), scene.with_render(spp=CONVERGED_SPP)
     frame = Renderer().render(scene, settings, size=args.size)
     write_frame(out, frame)
     if stats_path:
@@ -149,9 +152,26 @@ def cmd_compare(args) -> int:
         raise UsageError(f"{args.test}: size {test['rgb'].shape[1]}x{test['rgb'].shape[0]} differs from "
                          f"{args.ref}: {ref['rgb'].shape[1]}x{ref['rgb'].shape[0]}")
     m = compare(ref["rgb"], test["rgb"], ref.get("Z"), test.get("Z"))
+    conv = None
+    if args.converged:
+        from .eval.metrics import display, flip, psnr, ssim
+        c = read_image(args.converged)
+        if c["rgb"].shape != ref["rgb"].shape:
+            raise UsageError(f"--converged {args.converged}: size {c['rgb'].shape[1]}x{c['rgb'].shape[0]} differs "
+                             f"from {args.ref}: {ref['rgb'].shape[1]}x{ref['rgb'].shape[0]}")
+        a = display(c["rgb"])
+        conv = {}
+        for name, img in (("ref", ref), ("test", test)):
+            b = display(img["rgb"])
+            conv[name] = {"psnr": psnr(a, b), "ssim": ssim(a, b), "flip": flip(a, b)}
+        conv["added_psnr_db"] = conv["ref"]["psnr"] - conv["test"]["psnr"]
+        conv["added_flip"] = (conv["test"]["flip"] - conv["ref"]["flip"]) / max(conv["ref"]["flip"], 1e-12)
     if args.json:
-        print(json.dumps({k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in m.items()}
-                         | {"psnr_infinite": math.isinf(m["psnr"])}, indent=2))
+        def clean(d):
+            return {k: (clean(v) if isinstance(v, dict) else None if isinstance(v, float) and math.isinf(v) else v)
+                    for k, v in d.items()}
+        print(json.dumps(clean(m) | {"psnr_infinite": math.isinf(m["psnr"])}
+                         | ({"converged": clean(conv)} if conv else {}), indent=2))
     else:
         psnr = "inf" if math.isinf(m["psnr"]) else f"{m['psnr']:.2f}"
         line = f"PSNR {psnr} dB  SSIM {m['ssim']:.5f}  FLIP {m['flip']:.6f}"
@@ -160,6 +180,10 @@ def cmd_compare(args) -> int:
         else:
             line += "  missed: n/a (needs EXR files with Z)"
         print(line)
+        if conv:
+            print(f"against {args.converged}: REF PSNR {conv['ref']['psnr']:.2f} dB FLIP {conv['ref']['flip']:.5f}, "
+                  f"TEST PSNR {conv['test']['psnr']:.2f} dB FLIP {conv['test']['flip']:.5f}; TEST adds "
+                  f"{conv['added_psnr_db']:+.2f} dB and {100 * conv['added_flip']:+.1f} % FLIP over REF")
     return 0
 
 
@@ -313,8 +337,13 @@ def cmd_bench(args) -> int:
     progress = bench.Progress(bench.count_frames(configs, args.scenes, args.spp, shadow_modes) - len(done))
     figures = bench.FigureCollector(args.spp[0], shadow_modes[0])
     # every new row is written at once: an interrupted run keeps what it measured (and --resume goes on)
+    from .eval.converged import ConvergedCache
+    cache = None if args.no_converged else ConvergedCache(Path(args.converged_cache) if args.converged_cache
+                                                          else out / "converged")
+    if cache is not None:
+        meta["converged"] = "sphere, 16 spp, hit threshold 0.01 of the footprint, 4096 steps (1024 shadow steps)"
     rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
-                     progress=progress, on_frame=figures, done=done,
+                     progress=progress, on_frame=figures, done=done, converged_cache=cache,
                      on_row=lambda rows: bench.save_json(rows, out / "results.json", meta))
     progress.close()
     written = figures.write(out)
@@ -355,6 +384,9 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     for spp in spps:
         md.append(f"## Speed-ups over plain sphere tracing, spp {spp}\n\n{headline[spp]}\n\n"
                   f"## The shipped method against its rivals, spp {spp}\n\n{shipped[spp]}\n")
+    accuracy = tables.accuracy(rows) if any(r.get("added_psnr_db") is not None for r in rows) else None
+    if accuracy:
+        md.append(f"## Against the converged image ({meta.get('converged', 'see eval/converged.py')})\n\n{accuracy}\n")
     for spp in spps:
         for sh in shadow_modes:
             md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
@@ -376,6 +408,8 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     readme = Path(readme)
     made = f"\n\n{device} Made by `{command}`."
     sections = {}
+    if accuracy:
+        sections["bench-accuracy"] = accuracy + made
     for spp in spps:
         sections[f"bench-headline-spp{spp}"] = headline[spp] + made
         sections[f"bench-shipped-spp{spp}"] = shipped[spp] + made
@@ -408,6 +442,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="output image, .exr (R G B A Z steps) or .png")
     r.add_argument("--stats", help="write the frame's stats JSON here")
     r.add_argument("--no-blender", action="store_true", help="build the scene model directly, without bpy")
+    r.add_argument("--converged", action="store_true",
+                   help="the converged image every error is measured against (sphere, 16 spp, hit threshold 0.01 "
+                        "of the footprint, 4096 steps), whatever --method and --spp say")
     _add_trace_options(r)
     r.set_defaults(func=cmd_render)
 
@@ -415,6 +452,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("ref")
     c.add_argument("test")
     c.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    c.add_argument("--converged", metavar="FILE",
+                   help="also measure REF and TEST against this converged image (render --converged) and give "
+                        "the error TEST adds over REF")
     c.set_defaults(func=cmd_compare)
 
     pv = sub.add_parser("preview", help="the add-on's preview image, made by its operators in headless Blender")
@@ -448,6 +488,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "omega, relaxed's b (at the first spp and shadow setting)")
     b.add_argument("--readme", help="rewrite this README's benchmark sections")
     b.add_argument("--out", required=True, help="output folder: results.json, results.md")
+    b.add_argument("--converged-cache", metavar="DIR",
+                   help="where the converged images are kept between runs (default: OUT/converged)")
+    b.add_argument("--no-converged", action="store_true",
+                   help="measure against same-spp sphere only, not against the converged image")
     b.add_argument("--resume", action="store_true",
                    help="keep the rows of an interrupted run's results.json in --out and render only the rest "
                         "(their frame times then come from two processes)")

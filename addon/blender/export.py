@@ -39,7 +39,15 @@ def export_render(scene, filepath, compare: bool = False, progress: Callable[[in
     mean_flip = metrics.flip(a, b)
     progress(3)
     written.append(write_image(Path(f"{stem}_flip.png"), _as_rgba(metrics.flip_error_image(a, b))))
+    from ..eval.converged import ConvergedCache, against
+    conv = ConvergedCache().rgba(renderer, model, size)
+    c_test, c_ref = against(conv, test.rgba), against(conv, ref.rgba)
     result = {"method": test.stats["method"], "reference": "sphere", "width": size[0], "height": size[1],
+              "converged": {"settings": "sphere, 16 spp, hit threshold 0.01 of the footprint, 4096 steps",
+                            "psnr": _finite(c_test["psnr"]), "flip": c_test["flip"],
+                            "reference_psnr": _finite(c_ref["psnr"]), "reference_flip": c_ref["flip"],
+                            "added_psnr_db": c_ref["psnr"] - c_test["psnr"],
+                            "added_flip": (c_test["flip"] - c_ref["flip"]) / max(c_ref["flip"], 1e-12)},
               "psnr": metrics.psnr(a, b), "flip": mean_flip,
               "missed_pixels": int(metrics.missed_surface(ref.depth, test.depth).sum()),
               "steps_per_pixel": test.stats["steps_per_pixel"],
@@ -55,6 +63,10 @@ def export_render(scene, filepath, compare: bool = False, progress: Callable[[in
     written.append(metrics_path)
     progress(4)
     return written
+
+
+def _finite(v: float):
+    return None if v == float("inf") else v
 
 
 def _as_rgba(display_rgb: np.ndarray) -> np.ndarray:

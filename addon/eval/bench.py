@@ -132,12 +132,18 @@ def timed_render(renderer: Renderer, scene, settings: TraceSettings, size, repea
     return frame
 
 
-def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows) -> dict:
+def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgba=None) -> dict:
     px = frame.width * frame.height
     st = frame.stats
     m = metrics.compare_frames(ref, frame)
     evaluations = st["steps"]["total"]
-    return {
+    conv = {}
+    if converged_rgba is not None:
+        from .converged import against
+        c = against(converged_rgba, frame.rgba)
+        conv = {"psnr_converged": None if math.isinf(c["psnr"]) else c["psnr"], "ssim_converged": c["ssim"],
+                "flip_converged": c["flip"]}
+    return {**conv,
         "scene": scene_name, "scene_title": scene.name, "label": cfg.label, "group": cfg.group,
         "method": cfg.method, "note": cfg.note, "width": frame.width, "height": frame.height, "spp": spp,
         "shadows": shadows, "frame_ms": st["frame_ms"], "frame_ms_runs": st.get("frame_ms_runs", []),
@@ -170,11 +176,13 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
         repeats: int = 3, warmup: int = 1, renderer: Renderer | None = None,
         on_frame: Callable | None = None, progress: Progress | None = None,
         on_row: Callable[[list[dict]], None] | None = None, done: list[dict] | None = None,
-        fixed: bool = True) -> list[dict]:
+        fixed: bool = True, converged_cache=None) -> list[dict]:
     """Rows of results; `on_frame(scene, config, frame, ref, spp, shadows)` sees every frame and
     `on_row(rows)` every new row (to write them as they come). Rows in `done` (an interrupted
     run's) are kept and their configurations not rendered again. Sweep configurations run at the
-    first spp and shadow setting only; with `fixed`, each frame also gets its fixed-cost row."""
+    first spp and shadow setting only; with `fixed`, each frame also gets its fixed-cost row. With a
+    `converged_cache` (eval/converged.py) every row is also measured against the converged image of
+    its frame, and the error it adds over sphere tracing at the same sample count."""
     renderer = renderer or Renderer()
     rows = list(done or [])
     have = {row_key(r) for r in rows}
@@ -192,6 +200,7 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                 if not todo:
                     continue
                 ref = timed_render(renderer, scene, gt_cfg.settings, size, repeats, warmup)
+                conv = converged_cache.rgba(renderer, scene, size, key) if converged_cache is not None else None
                 frames = {"sphere": ref}
                 for cfg in todo:
                     if cfg is gt_cfg:
@@ -199,7 +208,8 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                     else:
                         extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
                         frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
-                    rows.append(_row(key, base, cfg, frame, ref, spp, shadows))
+                    rows.append(_row(key, base, cfg, frame, ref, spp, shadows, conv))
+                    add_converged_deltas(rows)
                     frames[cfg.label] = frame
                     twin = cfg.label.replace(":bounds=true", "") if cfg.label.endswith(":bounds=true") else None
                     if twin in frames:       # the same method without bounding volumes: the same image?
@@ -213,6 +223,18 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                     if progress:
                         progress.step(f"{key} spp{spp} {'sh' if shadows else 'no-sh'} {cfg.label}")
     return rows
+
+
+def add_converged_deltas(rows: list[dict]) -> None:
+    """The error each row adds over sphere tracing at the same sample count, both measured against the
+    converged image: dB of PSNR lost (`added_psnr_db`) and the relative rise of FLIP (`added_flip`)."""
+    spheres = {(r["scene"], r["spp"], r["shadows"], r["width"], r["height"]): r for r in rows if r["label"] == "sphere"}
+    for r in rows:
+        g = spheres.get((r["scene"], r["spp"], r["shadows"], r["width"], r["height"]))
+        if g is None or r.get("psnr_converged") is None or g.get("psnr_converged") is None:
+            continue
+        r["added_psnr_db"] = g["psnr_converged"] - r["psnr_converged"]
+        r["added_flip"] = (r["flip_converged"] - g["flip_converged"]) / max(g["flip_converged"], 1e-12)
 
 
 def _runs_at(cfg: Config, spp, shadows, spps, shadow_modes) -> bool:

@@ -53,10 +53,12 @@ def _ms_per_meval(r, g, absolute: bool) -> str:
 def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) -> str:
     """One row per scene and configuration: time, evaluations, their ratios to sphere, errors."""
     absolute = gpu_times(rows)
+    conv = any(r.get("psnr_converged") is not None for r in rows)
     header = ["scene", "method"] + (["frame ms"] if absolute else []) + [
         "faster than sphere", "ms per M evals" if absolute else "time per eval / sphere's",
         "evals / px (pre + primary + shadow)", "fewer evals than sphere",
-        "primitive evals / px", "untraced px", "PSNR dB", "SSIM", "FLIP", "missed px"]
+        "primitive evals / px", "untraced px", "PSNR dB", "SSIM", "FLIP", "missed px"] + (
+        ["PSNR / FLIP vs converged", "adds over sphere (dB, FLIP)"] if conv else [])
     body = []
     for r in rows:
         if r["spp"] != spp or r["shadows"] != shadows or (labels and r["label"] not in labels):
@@ -71,7 +73,39 @@ def summary(rows: list[dict], spp: int = 1, shadows: bool = False, labels=None) 
             f"{r['primitive_per_pixel']:.0f}" if r.get("primitive_per_pixel") is not None else "-",
             f"{100 * r.get('untraced_fraction', 0.0):.1f} %",
             _psnr(r), f"{r['ssim']:.5f}", f"{r['flip']:.5f}",
-            f"{r['missed_pixels']} ({100 * r['missed_fraction']:.4f} %)"])
+            f"{r['missed_pixels']} ({100 * r['missed_fraction']:.4f} %)"] + ([_converged(r), _added(r)] if conv else []))
+    return markdown_table(header, body)
+
+
+def _converged(r) -> str:
+    if r.get("flip_converged") is None:
+        return "-"
+    p = r.get("psnr_converged")
+    return f"{'inf' if p is None else f'{p:.2f}'} / {r['flip_converged']:.4f}"
+
+
+def _added(r) -> str:
+    if r.get("added_psnr_db") is None:
+        return "-"
+    return f"{r['added_psnr_db']:+.2f} dB, {100 * r['added_flip']:+.1f} %"
+
+
+def accuracy(rows: list[dict], label: str = "skipping") -> str:
+    """Against the converged image, per scene, shadow setting and sample count: sphere tracing's
+    error, the method's, what the method adds (dB of PSNR and FLIP, relative), and its shadow-ray
+    evaluations against sphere tracing's."""
+    header = ["scene", "shadows", "spp", "sphere: PSNR / FLIP", f"{label}: PSNR / FLIP", "adds (dB)", "adds (FLIP)",
+              "fewer shadow evals than sphere"]
+    body = []
+    for r in rows:
+        if r["label"] != label or r.get("added_psnr_db") is None:
+            continue
+        g = _gt(rows, r)
+        sh_g = g["shadow_per_pixel"] if g else 0.0
+        sh_r = r["shadow_per_pixel"] + r.get("prepass_steps", {}).get("shadow", 0.0) / (r["width"] * r["height"])
+        body.append([_title(r["scene"]), "on" if r["shadows"] else "off", str(r["spp"]), _converged(g), _converged(r),
+                     f"{r['added_psnr_db']:+.2f}", f"{100 * r['added_flip']:+.1f} %",
+                     f"{sh_g / sh_r:.2f}x" if r["shadows"] and sh_r > 0 else "-"])
     return markdown_table(header, body)
 
 

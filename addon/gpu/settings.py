@@ -107,3 +107,12 @@ SKIPPING_DEFAULTS = dict(hit_eps=0.05, project_hits=0)
 def ground_truth() -> TraceSettings:
     """The converged reference: tight threshold, high step limit."""
     return TraceSettings(method="sphere", max_steps=1024, hit_eps=0.05)
+
+
+CONVERGED_SPP = 16
+
+
+def converged() -> TraceSettings:
+    """The converged image every method's error is measured against (with CONVERGED_SPP samples per
+    pixel): sphere tracing to a hit threshold of 0.01 of the footprint, 4096 steps, 1024 shadow steps."""
+    return TraceSettings(method="sphere", max_steps=4096, hit_eps=0.01, shadow_max_steps=1024)

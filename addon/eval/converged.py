@@ -1,0 +1,59 @@
+"""The converged image of a frame: what every method's error is measured against.
+
+Sphere tracing with CONVERGED_SPP samples per pixel (each sample's checker filtered over its own
+share of the pixel), a hit threshold of 0.01 of the footprint and 4096 steps (1024 for shadow
+rays): close to the pixel's true average, where two 1-sample images that differ by a hair in
+where their rays land would disagree about a far checker's squares. A frame's converged image
+is the same at every sample count, so it is made once per scene, shadow setting and size, and
+kept in a cache folder (an EXR named after a hash of the scene, the size and the settings), so a
+benchmark run, or the next one, does not pay for it twice.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from ..core.imagefile import read_image, write_exr
+from ..gpu.frame import Frame
+from ..gpu.settings import CONVERGED_SPP, converged
+
+
+def key(scene, size) -> str:
+    text = repr((scene.with_render(spp=CONVERGED_SPP), tuple(size), sorted(converged().to_dict().items())))
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+class ConvergedCache:
+    """Converged frames by (scene, size): in memory, and as EXR files in `folder` when given."""
+
+    def __init__(self, folder: Path | None = None):
+        self.folder = Path(folder) if folder is not None else None
+        self._frames: dict[str, np.ndarray] = {}
+        self.rendered = 0
+
+    def rgba(self, renderer, scene, size, label: str = "scene") -> np.ndarray:
+        k = key(scene, size)
+        if k in self._frames:
+            return self._frames[k]
+        path = self.folder / f"{label}_{size[0]}x{size[1]}_{k}.exr" if self.folder else None
+        if path is not None and path.is_file():
+            img = read_image(path)
+            rgba = np.concatenate([img["rgb"], img["alpha"][..., None]], axis=-1).astype(np.float32)
+        else:
+            frame: Frame = renderer.render(scene.with_render(spp=CONVERGED_SPP), converged(), size=size)
+            rgba = frame.rgba
+            self.rendered += 1
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                write_exr(path, frame.rgba, frame.depth, frame.steps)
+        self._frames[k] = rgba
+        return rgba
+
+
+def against(converged_rgba: np.ndarray, rgba: np.ndarray) -> dict:
+    """PSNR, SSIM and FLIP of an image against the converged one."""
+    from . import metrics
+    a, b = metrics.display(converged_rgba), metrics.display(rgba)
+    return {"psnr": metrics.psnr(a, b), "ssim": metrics.ssim(a, b), "flip": metrics.flip(a, b)}
