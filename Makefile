@@ -31,14 +31,23 @@ test: venv
 test-random: venv
 	HYPOTHESIS_PROFILE=random $(PY) -m pytest tests/core tests/gpu tests/fuzz
 
-# the README's benchmark (about 40 minutes on 2 CPU cores with llvmpipe): every method at 1 sample per
-# pixel, the published methods with and without culling, the shipped one's variants, the paper's
-# ablation and the sweeps, without and with shadows; then the tables, plots and README sections
+# the README's benchmark (about two hours on 2 CPU cores with llvmpipe): at 960x540, every method at 1
+# sample per pixel, the published methods with and without culling, the shipped one's variants and the
+# paper's ablation; the main methods at 4 samples; at 480x270 the main methods at 1 and 4 samples; every
+# frame also against its converged image; then the tables, plots and README sections from all three
 BENCH_SPP1 := sphere enhanced relaxed relaxed:cull=true ipr ipr:cull=true skipping skipping:cull=true oracle \
-              sphere:cull=true skipping:head_start=paper skipping:full_trace=sphere skipping:bounds=true
+              skipping:head_start=paper skipping:full_trace=sphere skipping:bounds=true skipping:lowres_factor=8 \
+              skipping:shadow_prepass=false
+BENCH_MAIN := sphere relaxed ipr skipping
 bench: venv
-	$(PY) -m addon bench --methods $(BENCH_SPP1) --ablation --sweeps --spp 1 --shadows off on --size 960x540 \
-	  --repeats 3 --warmup 0 --out docs/bench --readme README.md
+	$(PY) -m addon bench --methods $(BENCH_SPP1) --ablation --spp 1 --shadows off on --size 960x540 \
+	  --repeats 3 --warmup 0 --out docs/bench
+	$(PY) -m addon bench --methods $(BENCH_MAIN) --spp 4 --shadows off on --size 960x540 \
+	  --repeats 3 --warmup 0 --out docs/bench-spp4 --converged-cache docs/bench/converged
+	$(PY) -m addon bench --methods $(BENCH_MAIN) --spp 1 4 --shadows off on --size 480x270 \
+	  --repeats 3 --warmup 0 --out docs/bench-480
+	$(PY) -m addon bench --tables-from docs/bench/results.json docs/bench-spp4/results.json \
+	  docs/bench-480/results.json --out docs/bench --readme README.md
 
 stress: venv
 	$(PY) -m addon stress --out out/stress

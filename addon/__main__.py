@@ -358,8 +358,11 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     from .core.fileio import atomic_write_text
     from .eval import bench, plots, tables
     from .eval.report import replace_section
-    spps = meta.get("spp") or sorted({r["spp"] for r in rows})
-    shadow_modes = meta.get("shadows") or sorted({r["shadows"] for r in rows})
+    all_rows = rows
+    rows = tables.largest_size(all_rows)          # the tables of one frame size; other sizes below
+    others = [r for r in all_rows if (r["width"], r["height"]) != (rows[0]["width"], rows[0]["height"])]
+    spps = sorted({r["spp"] for r in rows})
+    shadow_modes = sorted({r["shadows"] for r in rows})
     written = list(figures)
     for spp in spps:
         for sh in shadow_modes:
@@ -379,12 +382,13 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
             if lab.split(":")[0] in ("sphere", "relaxed", "ipr", "skipping") and
             (":" not in lab or lab.endswith(":cull=true"))]
     head = list(dict.fromkeys(head))
-    headline = {spp: tables.headline(rows, spp, head) for spp in spps}
-    shipped = {spp: tables.shipped(rows, spp, "skipping") for spp in spps}
+    big = tables.largest_size(rows)
+    headline = {spp: tables.headline(big, spp, head) for spp in spps}
+    shipped = {spp: tables.shipped(big, spp, "skipping") for spp in spps}
     for spp in spps:
         md.append(f"## Speed-ups over plain sphere tracing, spp {spp}\n\n{headline[spp]}\n\n"
                   f"## The shipped method against its rivals, spp {spp}\n\n{shipped[spp]}\n")
-    accuracy = tables.accuracy(rows) if any(r.get("added_psnr_db") is not None for r in rows) else None
+    accuracy = tables.accuracy(all_rows) if any(r.get("added_psnr_db") is not None for r in all_rows) else None
     if accuracy:
         md.append(f"## Against the converged image ({meta.get('converged', 'see eval/converged.py')})\n\n{accuracy}\n")
     for spp in spps:
@@ -400,6 +404,12 @@ def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme
     if sweep_labels:
         md.append(f"## Parameter sweeps (spp {spps[0]}, {'shadows' if shadow_modes[0] else 'no shadows'})\n\n" +
                   tables.summary(rows, spps[0], shadow_modes[0], sweep_labels + ["sphere"]) + "\n")
+    for w, h in sorted({(r["width"], r["height"]) for r in others}, reverse=True):
+        sized = [r for r in others if (r["width"], r["height"]) == (w, h)]
+        for spp in sorted({r["spp"] for r in sized}):
+            for sh in sorted({r["shadows"] for r in sized}):
+                md.append(f"## {w}x{h}, spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
+                          tables.summary(sized, spp, sh) + "\n")
     md.append("## Figures\n\n" + "\n".join(f"![{Path(p).stem}]({Path(p).name})" for p in written) + "\n")
     atomic_write_text(out / "results.md", "\n".join(md))
     print("\n".join(md))

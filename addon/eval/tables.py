@@ -9,7 +9,13 @@ SCENE_TITLES = {"primitives": "Primitives", "columns": "Columns", "temple": "Tem
 
 
 def _key(r):
-    return (r["scene"], r["spp"], r["shadows"])
+    return (r["scene"], r["spp"], r["shadows"], r["width"], r["height"])
+
+
+def largest_size(rows: list[dict]) -> list[dict]:
+    """The rows of the largest frame size among them (the README's tables are of one size)."""
+    w, h = max(((r["width"], r["height"]) for r in rows), key=lambda s: s[0] * s[1])
+    return [r for r in rows if (r["width"], r["height"]) == (w, h)]
 
 
 def _gt(rows, r):
@@ -94,16 +100,18 @@ def accuracy(rows: list[dict], label: str = "skipping") -> str:
     """Against the converged image, per scene, shadow setting and sample count: sphere tracing's
     error, the method's, what the method adds (dB of PSNR and FLIP, relative), and its shadow-ray
     evaluations against sphere tracing's."""
-    header = ["scene", "shadows", "spp", "sphere: PSNR / FLIP", f"{label}: PSNR / FLIP", "adds (dB)", "adds (FLIP)",
-              "fewer shadow evals than sphere"]
+    header = ["scene", "size", "shadows", "spp", "sphere: PSNR / FLIP", f"{label}: PSNR / FLIP", "adds (dB)",
+              "adds (FLIP)", "fewer shadow evals than sphere"]
     body = []
-    for r in rows:
-        if r["label"] != label or r.get("added_psnr_db") is None:
-            continue
+    order = sorted((r for r in rows if r["label"] == label and r.get("added_psnr_db") is not None),
+                   key=lambda r: (list(SCENE_TITLES).index(r["scene"]) if r["scene"] in SCENE_TITLES else 99,
+                                  r["scene"], -r["width"], r["shadows"], r["spp"]))
+    for r in order:
         g = _gt(rows, r)
         sh_g = g["shadow_per_pixel"] if g else 0.0
         sh_r = r["shadow_per_pixel"] + r.get("prepass_steps", {}).get("shadow", 0.0) / (r["width"] * r["height"])
-        body.append([_title(r["scene"]), "on" if r["shadows"] else "off", str(r["spp"]), _converged(g), _converged(r),
+        body.append([_title(r["scene"]), f"{r['width']}x{r['height']}", "on" if r["shadows"] else "off", str(r["spp"]),
+                     _converged(g), _converged(r),
                      f"{r['added_psnr_db']:+.2f}", f"{100 * r['added_flip']:+.1f} %",
                      f"{sh_g / sh_r:.2f}x" if r["shadows"] and sh_r > 0 else "-"])
     return markdown_table(header, body)
