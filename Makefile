@@ -10,7 +10,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 WHEEL_PLATFORMS := --platform manylinux_2_28_x86_64 --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64
 PIP_WHEELS = $(PY) -m pip download --quiet --no-deps --only-binary=:all: --implementation cp -d wheels -r requirements-extension.txt
 
-.PHONY: venv demo test test-random bench stress extension clean
+.PHONY: venv demo test test-random bench stress extension matrix matrix-venvs clean
 
 venv: $(STAMP)
 
@@ -52,7 +52,8 @@ bench: venv
 stress: venv
 	$(PY) -m addon stress --out out/stress
 
-# the installable zip, with every wheel it needs bundled (no network at install time)
+# the installable zips, one per platform (linux-x64, windows-x64, macos-arm64), each with the wheels
+# that platform needs bundled (no network at install time) and only what the extension imports
 extension: venv
 	@mkdir -p wheels dist
 	@for py in 3.11 3.13; do \
@@ -62,8 +63,31 @@ extension: venv
 	done
 	@missing=$$(sed -n 's|^ *"\./\(wheels/[^"]*\)",|\1|p' blender_manifest.toml | while read w; do test -f "$$w" || echo "$$w"; done); \
 	  if [ -n "$$missing" ]; then echo "wheels listed in blender_manifest.toml but not fetched: $$missing"; exit 1; fi
-	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist
-	$(PY) $(BLENDER_EXT) validate dist/fast_sdf_preview-$(VERSION).zip
+	@rm -f dist/fast_sdf_preview-*.zip
+	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist --split-platforms
+	@for z in dist/fast_sdf_preview-$(VERSION)-*.zip; do $(PY) $(BLENDER_EXT) validate $$z || exit 1; done
+
+# the Blender tier of the tests (tests/blender: the add-on from the source tree, and the built zip
+# installed into a Blender with nothing else) in a bare bpy of every supported line: 4.2 LTS, 4.5 LTS
+# and 5.0 on Python 3.11, the newest release (5.3) on Python 3.13 (pyenv's, or set PYTHON313=)
+PYTHON313 ?= $(shell for p in $$(command -v python3.13) $$HOME/.pyenv/versions/3.13*/bin/python3.13; do \
+  $$p -c 'import sys' 2>/dev/null && echo $$p && break; done)
+MATRIX := 4.2.23:$(PYTHON) 4.5.17:$(PYTHON) 5.0.1:$(PYTHON) 5.3.1:$(PYTHON313)
+matrix-venvs:
+	@for spec in $(MATRIX); do \
+	  v=$${spec%%:*}; py=$${spec#*:}; env=.venv-matrix/bpy-$$v; \
+	  test -n "$$py" || { echo "no Python for bpy $$v (Python 3.13 is needed for 5.3: set PYTHON313=)"; exit 2; }; \
+	  test -f $$env/.installed && continue; \
+	  echo "bpy $$v with $$py"; \
+	  $$py -m venv $$env && $$env/bin/python -m pip install --quiet bpy==$$v -r requirements-matrix.txt \
+	    && touch $$env/.installed || exit 1; \
+	done
+
+matrix: venv matrix-venvs extension
+	@for spec in $(MATRIX); do \
+	  v=$${spec%%:*}; echo "== Blender $$v"; \
+	  .venv-matrix/bpy-$$v/bin/python -m pytest tests/blender || exit 1; \
+	done
 
 clean:
 	rm -rf out dist build .pytest_cache

@@ -5,8 +5,8 @@ _registered = False
 
 
 def _classes():
-    from . import operators, properties, ui
-    return properties.CLASSES + operators.CLASSES + ui.CLASSES
+    from . import operators, prefs, properties, ui
+    return prefs.CLASSES + properties.CLASSES + operators.CLASSES + ui.CLASSES
 
 
 def register():

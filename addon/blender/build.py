@@ -67,11 +67,14 @@ def _build_node(node: Node, parent, order: int, coll, made: list) -> None:
         _build_node(child, obj, i, coll, made)
 
 
-def build_scene(model: Scene, scene=None, collection_name: str | None = None) -> list:
+def build_scene(model: Scene, scene=None, collection_name: str | None = None, camera: bool = True,
+                world: bool = True, render: bool = True) -> list:
     """Create the model's objects in `scene` (default: the context scene). Returns the new objects.
 
-    Camera, lights, world and render settings of the scene are set from the model. On an
-    error half way, everything created so far is removed again: the scene is untouched.
+    With `camera`, `world` and `render` (the defaults) the scene's camera, world and render
+    settings (resolution, samples, shadows, ambient occlusion, fog) are the preset's; without,
+    the scene keeps its own. Lights always come with the preset. On an error half way,
+    everything created so far is removed again: the scene is untouched.
     """
     scene = scene or bpy.context.scene
     made: list = []
@@ -80,13 +83,16 @@ def build_scene(model: Scene, scene=None, collection_name: str | None = None) ->
         coll = _collection(collection_name or model.name, scene)
         for i, root in enumerate(model.objects):
             _build_node(root, None, i, coll, made)
-        made.append(_build_camera(model, scene, coll))
+        if camera or scene.camera is None:
+            made.append(_build_camera(model, scene, coll))
         for i, li in enumerate(model.lights):
             obj = _build_light(li, coll)
             obj[ORDER_KEY] = i
             made.append(obj)
-        _apply_world(model, scene)
-        _apply_render(model, scene)
+        if world or scene.world is None:
+            _apply_world(model, scene)
+        if render:
+            _apply_render(model, scene)
         scene[PRESET_NAME_KEY] = model.name
     except Exception:
         for obj in made:
@@ -157,12 +163,33 @@ def world_background(world):
     return None
 
 
+def ensure_world_nodes(world):
+    """The world's Background node, made if it has none: on 4.2 and 4.5 `worlds.new` gives a world
+    without a node tree, which renders its plain colour at strength 1 (5.0 always has nodes)."""
+    bg = world_background(world)
+    if bg is not None:
+        return bg
+    if getattr(world, "node_tree", None) is None and hasattr(world, "use_nodes"):
+        world.use_nodes = True          # the default tree: Background -> World Output
+        bg = world_background(world)
+        if bg is not None:
+            return bg
+    tree = getattr(world, "node_tree", None)
+    if tree is None:
+        return None
+    bg = tree.nodes.new("ShaderNodeBackground")
+    out = next((n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputWorld"), None) \
+        or tree.nodes.new("ShaderNodeOutputWorld")
+    tree.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    return bg
+
+
 def _apply_world(model: Scene, scene):
     if scene.world is None:
         scene.world = bpy.data.worlds.new("World")
     w = scene.world
     w.color = model.world.color
-    bg = world_background(w)
+    bg = ensure_world_nodes(w)
     if bg is not None:
         bg.inputs["Color"].default_value = (*model.world.color, 1.0)
         bg.inputs["Strength"].default_value = model.world.strength

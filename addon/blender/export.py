@@ -12,35 +12,67 @@ from ..core.errors import OutputError
 from ..core.fileio import atomic_write_text
 from ..core.imagefile import write_frame, write_image
 from ..gpu.settings import ground_truth
-from .preview import _renderer, preview_size, scene_model, trace_settings
+from .preview import _renderer, gl_worker, preview_size, scene_model, trace_settings
 
 
-def export_render(scene, filepath, compare: bool = False, progress: Callable[[int], None] = lambda i: None) -> list:
+def check_path(filepath) -> Path:
     path = Path(filepath)
     ext = path.suffix.lower()
     if ext not in (".exr", ".png"):
         raise OutputError(f"{path}: unsupported format '{path.suffix}'; use .exr or .png")
     if not path.parent.is_dir():
         raise OutputError(f"{path}: the folder {path.parent} does not exist")
-    model = scene_model(scene)
-    size = preview_size(scene)
-    renderer = _renderer()
-    test = renderer.render(model, trace_settings(scene), size=size)
-    progress(1)
-    written = [write_frame(path, test)]
+    return path
+
+
+def export_render(scene, filepath, compare: bool = False, progress: Callable[[int], None] = lambda i: None) -> list:
+    """Background mode: read the scene and render on this thread."""
+    check_path(filepath)
+    return export_model(scene_model(scene), trace_settings(scene), preview_size(scene), filepath, compare,
+                        _renderer(), progress)
+
+
+def export_task(scene, filepath, compare: bool = False):
+    """The interface: read the scene here (main thread), render and write on the GL thread. Returns
+    the task: its progress counts the steps, setting its `cancelled` stops it between steps."""
+    check_path(filepath)
+    model, settings, size = scene_model(scene), trace_settings(scene), preview_size(scene)
+
+    def run(renderer, task):
+        return export_model(model, settings, size, filepath, compare, renderer,
+                            progress=lambda i: setattr(task, "progress", i), cancelled=task.cancelled.is_set)
+    return gl_worker().run(run)
+
+
+def export_model(model, settings, size, filepath, compare: bool, renderer, progress: Callable[[int], None] = lambda i: None,
+                 cancelled: Callable[[], bool] = lambda: False) -> list:
+    """Render and write the export from a scene read earlier (no bpy here: the interface runs this on
+    its GL thread); `cancelled` is asked between the steps."""
+    path = check_path(filepath)
+    ext = path.suffix.lower()
+
+    def step(i):
+        progress(i)
+        if cancelled():
+            raise OutputError(f"{path}: export cancelled (what was written stays: {', '.join(map(str, written))})"
+                              if written else f"{path}: export cancelled, nothing written")
+    written: list = []
+    test = renderer.render(model, settings, size=size)
+    written.append(write_frame(path, test))
+    step(1)
     if not compare:
         return written
     ref = renderer.render(model, ground_truth(), size=size)
-    progress(2)
+    step(2)
     stem = path.with_suffix("")
     written.append(write_frame(Path(f"{stem}_sphere{ext}"), ref))
     from ..eval import metrics
     a, b = metrics.display(ref.rgba), metrics.display(test.rgba)
     mean_flip = metrics.flip(a, b)
-    progress(3)
     written.append(write_image(Path(f"{stem}_flip.png"), _as_rgba(metrics.flip_error_image(a, b))))
     from ..eval.converged import ConvergedCache, against
     conv = ConvergedCache().rgba(renderer, model, size)
+    step(3)
     c_test, c_ref = against(conv, test.rgba), against(conv, ref.rgba)
     result = {"method": test.stats["method"], "reference": "sphere", "width": size[0], "height": size[1],
               "converged": {"settings": "sphere, 16 spp, hit threshold 0.01 of the footprint, 4096 steps",

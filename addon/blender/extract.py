@@ -71,24 +71,128 @@ def sdf_objects(scene) -> list:
     return [o for o in scene.objects if is_sdf(o) and not o.hide_render]
 
 
+def _effective_parent(obj, members: set[str]):
+    """The SDF operator whose operand obj is, or None (a root: also under a primitive, which takes
+    no operands, or under a parent that is not in the scene's SDF tree)."""
+    parent = _sdf_parent(obj)
+    if parent is not None and (parent.name not in members or
+                               catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
+        return None
+    return parent
+
+
 def extract_nodes(scene) -> tuple[Node, ...]:
-    objs = sdf_objects(scene)
-    members = set(o.name for o in objs)
-    children: dict[str | None, list] = {}
-    for o in objs:
-        parent = _sdf_parent(o)
-        if parent is not None and (parent.name not in members or
-                                   catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
-            parent = None               # primitives take no operands: their children stand alone
-        children.setdefault(parent.name if parent else None, []).append((o, parent))
+    return SceneReader().read_nodes(scene)
 
-    def build(obj, parent) -> Node:
-        kids = sorted(children.get(obj.name, []), key=lambda e: (e[0].sdf.order, e[0].name))
-        return Node(name=obj.name, kind=obj.sdf.kind, params=_params(obj), transform=_transform(obj, parent),
-                    material=_material(obj), children=tuple(build(c, obj) for c, _ in kids))
 
-    roots = sorted(children.get(None, []), key=lambda e: (e[0].sdf.order, e[0].name))
-    return tuple(build(o, None) for o, _ in roots)
+def _leaf(obj, parent) -> tuple:
+    """What of an object its node holds besides its operands."""
+    return _params(obj), _transform(obj, parent), _material(obj)
+
+
+class SceneReader:
+    """Reads the scene model again after an edit, touching only the objects the edit changed.
+
+    `read(scene, changed)` with the names of the objects an edit changed (the depsgraph's
+    updates) re-reads those objects' parameters, transforms and materials, and rebuilds the nodes
+    on their paths to the roots; every other node is the same object as last time, so that
+    core/incremental.py skips it. Anything that may change the tree (an object added, removed,
+    renamed, re-parented, re-ordered, hidden, or its kind changed) or `changed=None` reads the
+    whole scene."""
+
+    def __init__(self):
+        self._scene_ptr = None
+        self._count = -1
+        self._structure: dict[str, tuple] = {}     # name -> (kind, parent name, order)
+        self._leaves: dict[str, tuple] = {}
+        self._children: dict[str | None, list[str]] = {}
+        self._nodes: dict[str, Node] = {}
+        self._roots: tuple[Node, ...] = ()
+        self._lights: list[str] = []                # every light object, in the preset's order
+        self.last_read = "full"                     # "full" or the count of objects re-read
+
+    # ---- the tree ----
+
+    def read_nodes(self, scene, changed=None) -> tuple[Node, ...]:
+        if changed is None or not self._update(scene, changed):
+            self._full(scene)
+        return self._roots
+
+    def _full(self, scene) -> None:
+        objs = sdf_objects(scene)
+        members = {o.name for o in objs}
+        self._scene_ptr, self._count = scene.as_pointer(), len(scene.objects)
+        self._structure, self._leaves, self._nodes = {}, {}, {}
+        entries: dict[str | None, list] = {}
+        for o in objs:
+            parent = _effective_parent(o, members)
+            self._structure[o.name] = (o.sdf.kind, parent.name if parent else None, o.sdf.order)
+            self._leaves[o.name] = _leaf(o, parent)
+            entries.setdefault(parent.name if parent else None, []).append(o)
+        self._children = {k: [o.name for o in sorted(v, key=lambda o: (o.sdf.order, o.name))]
+                          for k, v in entries.items()}
+        self._roots = tuple(self._build(name, None) for name in self._children.get(None, []))
+        self._lights = [o.name for o in sorted(scene.objects, key=lambda o: (o.get(ORDER_KEY, 1 << 30), o.name))
+                        if o.type == "LIGHT"]
+        self.last_read = "full"
+
+    def _build(self, name: str, dirty: set[str] | None) -> Node:
+        if dirty is not None and name not in dirty:
+            return self._nodes[name]
+        params, transform, material = self._leaves[name]
+        node = Node(name=name, kind=self._structure[name][0], params=params, transform=transform,
+                    material=material, children=tuple(self._build(c, dirty) for c in self._children.get(name, [])))
+        self._nodes[name] = node
+        return node
+
+    def _update(self, scene, changed) -> bool:
+        """Re-read the changed objects; False when the tree may have changed (read it all)."""
+        if scene.as_pointer() != self._scene_ptr or len(scene.objects) != self._count:
+            return False
+        objects = scene.objects
+        dirty: set[str] = set()
+        for name in changed:
+            obj = objects.get(name)
+            known = name in self._structure
+            if obj is None:
+                if known:
+                    return False                     # removed or renamed
+                continue
+            if not (is_sdf(obj) and not obj.hide_render):
+                if known:
+                    return False
+                continue
+            if not known:
+                return False                         # became an SDF node, or shown again
+            parent = _sdf_parent(obj)
+            if parent is not None and (parent.name not in self._structure or
+                                       catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
+                parent = None
+            if (obj.sdf.kind, parent.name if parent else None, obj.sdf.order) != self._structure[name]:
+                return False
+            self._leaves[name] = _leaf(obj, parent)
+            dirty.add(name)
+        if dirty:
+            up = set()
+            for name in dirty:
+                while name is not None and name not in up:
+                    up.add(name)
+                    name = self._structure[name][1]
+            self._roots = tuple(self._build(name, up) for name in self._children.get(None, []))
+        self.last_read = len(dirty)
+        return True
+
+    # ---- the scene ----
+
+    def read(self, scene=None, changed=None, view_matrix=None) -> Scene:
+        scene = scene or bpy.context.scene
+        objects = self.read_nodes(scene, changed)
+        found = (scene.objects.get(n) for n in self._lights)
+        lights = tuple(_light(o) for o in found if o is not None and o.type == "LIGHT" and not o.hide_render
+                       and o.data.type in ("SUN", "POINT", "SPOT", "AREA"))
+        name = scene.get(PRESET_NAME_KEY, scene.name)
+        return Scene(name=str(name), camera=_camera(scene, view_matrix), lights=lights, world=_world(scene),
+                     render=_render(scene), objects=objects)
 
 
 def _camera(scene, view_matrix=None) -> Camera:
@@ -149,9 +253,5 @@ def _render(scene) -> RenderSettings:
 
 
 def extract_scene(scene=None, view_matrix=None) -> Scene:
-    scene = scene or bpy.context.scene
-    lights = tuple(_light(o) for o in sorted(scene.objects, key=lambda o: (o.get(ORDER_KEY, 1 << 30), o.name))
-                   if o.type == "LIGHT" and not o.hide_render and o.data.type in ("SUN", "POINT", "SPOT", "AREA"))
-    name = scene.get(PRESET_NAME_KEY, scene.name)
-    return Scene(name=str(name), camera=_camera(scene, view_matrix), lights=lights, world=_world(scene),
-                 render=_render(scene), objects=extract_nodes(scene))
+    """The whole scene, read afresh."""
+    return SceneReader().read(scene, view_matrix=view_matrix)

@@ -14,6 +14,9 @@ def fresh_scene():
     """An empty factory scene with the add-on registered."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     register()
+    from . import preview
+    preview.stop_live()
+    preview.set_background_live(False)
     return bpy.context.scene
 
 

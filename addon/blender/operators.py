@@ -1,16 +1,21 @@
-"""Operators of the contract (sdf.*). Heavy modules are imported inside execute."""
+"""Operators of the contract (sdf.*). Heavy modules are imported inside execute.
+
+In the interface every GL call runs on the preview's GL thread (blender/preview.py): the
+refresh while the preview is off and the export are queued there and waited for modally (a
+progress bar, Esc cancels the export); in background mode (`blender -b`, the bpy module) they
+run at once on the calling thread, which has no Blender GL context to disturb.
+"""
 from __future__ import annotations
+
+from pathlib import Path
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
+from bpy_extras.object_utils import AddObjectHelper, add_object_align_init
 
 from ..core import catalog
 from ..core.errors import SDFError
-
-
-def _kind_items(self, context):
-    return [(k.name, k.label, k.description) for k in catalog.kinds()]
 
 
 def is_operator_object(obj) -> bool:
@@ -18,14 +23,23 @@ def is_operator_object(obj) -> bool:
             and catalog.get(obj.sdf.kind).category != catalog.PRIMITIVE)
 
 
-class SDF_OT_add_primitive(bpy.types.Operator):
+def _editable_scene(context) -> bool:
+    return context.scene is not None and context.scene.library is None
+
+
+class SDF_OT_add_primitive(bpy.types.Operator, AddObjectHelper):
     """Add an SDF node (a primitive or an operator) as an empty at the 3D cursor; with an operator
     selected, the new node becomes its last operand"""
     bl_idname = "sdf.add_primitive"
     bl_label = "Add SDF Node"
     bl_options = {"REGISTER", "UNDO"}
 
-    kind: EnumProperty(name="Kind", items=[(k.name, k.label, k.description) for k in catalog.kinds()])
+    kind: EnumProperty(name="Kind", items=[(k.name, k.label, k.description) for k in catalog.kinds()],
+                       description="The node to add")
+
+    @classmethod
+    def poll(cls, context):
+        return _editable_scene(context) and (context.mode == "OBJECT" or bpy.app.background)
 
     def execute(self, context):
         from .build import new_sdf_empty
@@ -35,10 +49,12 @@ class SDF_OT_add_primitive(bpy.types.Operator):
             parent = None
         coll = parent.users_collection[0] if parent is not None else context.collection
         obj = new_sdf_empty(spec.label, spec.name, collection=coll)
-        obj.location = context.scene.cursor.location
+        obj.matrix_world = add_object_align_init(context, self)     # Align, Location, Rotation as for any object
         if parent is not None:
+            world = obj.matrix_world.copy()
             obj.parent = parent
             obj.matrix_parent_inverse = parent.matrix_world.inverted()
+            obj.matrix_world = world
             siblings = [c.sdf.order for c in parent.children if c is not obj]
             obj.sdf.order = max(siblings, default=-1) + 1
         for o in context.selected_objects:
@@ -55,13 +71,19 @@ class SDF_OT_move_operand(bpy.types.Operator):
     bl_label = "Move Operand"
     bl_options = {"REGISTER", "UNDO"}
 
-    direction: EnumProperty(items=[("UP", "Up", "Earlier"), ("DOWN", "Down", "Later")])
-    name: StringProperty(description="The operand to move (default: the active object)")
+    direction: EnumProperty(items=[("UP", "Up", "Earlier"), ("DOWN", "Down", "Later")], name="Direction",
+                            description="Earlier or later among the operands")
+    name: StringProperty(name="Operand", description="The operand to move (default: the active object)")
+
+    @classmethod
+    def poll(cls, context):
+        return _editable_scene(context)
 
     def execute(self, context):
         obj = bpy.data.objects.get(self.name) if self.name else context.active_object
         if obj is None or obj.parent is None or not is_operator_object(obj.parent):
-            self.report({"ERROR"}, "The node to move must be an operand of an SDF operator")
+            self.report({"ERROR"}, "The node to move must be an operand of an SDF operator: select an empty "
+                                   "parented to an operator")
             return {"CANCELLED"}
         ordered = sorted(obj.parent.children, key=lambda c: (c.sdf.order, c.name))
         i = ordered.index(obj)
@@ -73,26 +95,68 @@ class SDF_OT_move_operand(bpy.types.Operator):
         return {"FINISHED"}
 
 
+def _use_camera():
+    return BoolProperty(name="Camera", default=True,
+                        description="Use the preset's camera (off: keep the scene's, if it has one)")
+
+
+def _use_world():
+    return BoolProperty(name="World", default=True,
+                        description="Use the preset's world colour and strength (off: keep the scene's)")
+
+
+def _use_render():
+    return BoolProperty(name="Render Settings", default=True,
+                        description="Use the preset's resolution, samples, shadows, ambient occlusion and fog "
+                                    "(off: keep the scene's)")
+
+
+def _draw_use(op):
+    col = op.layout.column(heading="Use the Preset's")
+    col.prop(op, "use_camera")
+    col.prop(op, "use_world")
+    col.prop(op, "use_render")
+
+
+def _load_preset(op, context, filepath):
+    from ..core import preset
+    from .build import build_scene
+    try:
+        model = preset.load(filepath)       # validated in full before anything is created
+        build_scene(model, context.scene, camera=op.use_camera, world=op.use_world, render=op.use_render)
+    except SDFError as e:
+        op.report({"ERROR"}, str(e))
+        return {"CANCELLED"}
+    took = [w for w, on in (("camera", op.use_camera), ("world", op.use_world),
+                            ("render settings", op.use_render)) if on]
+    op.report({"INFO"}, f"Loaded preset '{model.name}': {model.node_count} nodes, {len(model.lights)} lights"
+                        + (f"; the preset's {', '.join(took)}" if took else
+                           "; the scene's camera, world and render settings kept"))
+    return {"FINISHED"}
+
+
 class SDF_OT_load_preset(bpy.types.Operator, ImportHelper):
-    """Load an SDF preset (JSON) into the scene as empties, with its camera, lights and world"""
+    """Load an SDF preset (JSON) into the scene as empties, with its lights, and (unless kept) its
+    camera, world and render settings"""
     bl_idname = "sdf.load_preset"
     bl_label = "Load SDF Preset"
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH")
+    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="The preset to load")
+    use_camera: _use_camera()
+    use_world: _use_world()
+    use_render: _use_render()
+
+    @classmethod
+    def poll(cls, context):
+        return _editable_scene(context)
+
+    def draw(self, context):
+        _draw_use(self)
 
     def execute(self, context):
-        from ..core import preset
-        from .build import build_scene
-        try:
-            model = preset.load(self.filepath)       # validated in full before anything is created
-            build_scene(model, context.scene)
-        except SDFError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"Loaded preset '{model.name}': {model.node_count} nodes")
-        return {"FINISHED"}
+        return _load_preset(self, context, self.filepath)
 
 
 class SDF_OT_save_preset(bpy.types.Operator, ExportHelper):
@@ -101,7 +165,11 @@ class SDF_OT_save_preset(bpy.types.Operator, ExportHelper):
     bl_label = "Save SDF Preset"
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH")
+    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the preset")
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
 
     def execute(self, context):
         from ..core import preset
@@ -121,18 +189,58 @@ def _report_frame(op, stats):
                         f"{stats['frame_ms']:.0f} ms, {stats['steps_per_pixel']:.1f} evaluations/px")
 
 
+class _GLTask:
+    """Waits modally for a task on the GL thread: a progress bar while it runs, Esc to cancel (where
+    the task can stop between steps); the interface stays live meanwhile."""
+
+    _task = None
+    _timer = None
+    _steps = 1
+
+    def wait_modal(self, context, task, steps: int = 1):
+        self._task, self._steps = task, steps
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.05, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0, steps)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        task = self._task
+        if event.type == "ESC" and event.value == "PRESS":
+            task.cancelled.set()
+            return {"RUNNING_MODAL"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        wm = context.window_manager
+        wm.progress_update(min(task.progress, self._steps))
+        if not task.done.is_set():
+            return {"RUNNING_MODAL"}
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        return self.finished(context, task)
+
+    def finished(self, context, task):
+        raise NotImplementedError
+
+
 class SDF_OT_preview_toggle(bpy.types.Operator):
     """Turn the live SDF preview on or off; it is shown in an Image Editor as "SDF Preview\""""
     bl_idname = "sdf.preview_toggle"
     bl_label = "Toggle SDF Preview"
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
 
     def execute(self, context):
         from . import preview
         scene = context.scene
         if bpy.app.background:
             # no interface and no running timers: render now, at the scene's resolution
-            scene.sdf_preview.live = not scene.sdf_preview.live
-            if not scene.sdf_preview.live:
+            on = not preview.is_live()
+            preview.set_background_live(on)
+            if not on:
                 return {"FINISHED"}
             try:
                 _report_frame(self, preview.render_now(scene))
@@ -140,62 +248,163 @@ class SDF_OT_preview_toggle(bpy.types.Operator):
                 self.report({"ERROR"}, str(e))
                 return {"CANCELLED"}
             return {"FINISHED"}
-        if scene.sdf_preview.live:
-            preview.stop_live(scene)
+        if preview.is_live():
+            preview.stop_live()
             return {"FINISHED"}
         w, h = preview.preview_size(scene)
         preview.preview_image(w, h)
         preview.show_in_image_editor(context)
-        preview.start_live(scene)
+        preview.start_live()
         return {"FINISHED"}
 
 
-class SDF_OT_preview_refresh(bpy.types.Operator):
+class SDF_OT_preview_refresh(_GLTask, bpy.types.Operator):
     """Render the SDF preview again now"""
     bl_idname = "sdf.preview_refresh"
     bl_label = "Refresh SDF Preview"
 
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
+
     def execute(self, context):
         from . import preview
         scene = context.scene
-        if bpy.app.background or not scene.sdf_preview.live:
+        if bpy.app.background:
             try:
                 _report_frame(self, preview.render_now(scene))
             except SDFError as e:
                 self.report({"ERROR"}, str(e))
                 return {"CANCELLED"}
             return {"FINISHED"}
-        preview.live.mark_dirty()
+        if preview.is_live():
+            preview.live.edit(None)
+            preview.live.tick()
+            return {"FINISHED"}
+        try:
+            task = preview.refresh_task(scene)
+        except SDFError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        return self.wait_modal(context, task)
+
+    def finished(self, context, task):
+        from . import preview
+        if task.error is not None:
+            preview._set_error(context.scene, str(task.error))
+            self.report({"ERROR"}, str(task.error))
+            return {"CANCELLED"}
+        preview._set_error(context.scene, "")
+        preview.show_frame(task.result)
+        _report_frame(self, task.result.stats)
         return {"FINISHED"}
 
 
-class SDF_OT_export_render(bpy.types.Operator, ExportHelper):
+FORMATS = {"OPEN_EXR": ".exr", "PNG": ".png"}
+
+
+class SDF_OT_export_render(_GLTask, bpy.types.Operator, ExportHelper):
     """Render the SDF scene with the preview's settings and write EXR (R G B A Z steps) or PNG; with
     Compare, also the ground truth, a FLIP error map and a metrics JSON beside it"""
     bl_idname = "sdf.export_render"
     bl_label = "Export SDF Render"
     filename_ext = ".exr"
     filter_glob: StringProperty(default="*.exr;*.png", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH")
+    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the render")
+    file_format: EnumProperty(
+        name="File Format", default="OPEN_EXR", description="What to write; the file name's extension follows",
+        items=[("OPEN_EXR", "OpenEXR", "Linear half-float R G B A, with Z and the steps per pixel"),
+               ("PNG", "PNG", "8-bit sRGB RGBA, as the preview looks")])
+    checked_format: StringProperty(default="OPEN_EXR", options={"HIDDEN", "SKIP_SAVE"})
     compare: BoolProperty(name="Compare with Ground Truth", default=False,
                           description="Also write the sphere-traced ground truth, a FLIP error map and metrics")
 
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
+
+    def check(self, context):
+        """The file browser's check: a typed .png or .exr chooses the format; choosing the format
+        changes the extension. True when something changed (the browser redraws)."""
+        path = self.filepath
+        if not path:
+            return False
+        stem, ext = _split_ext(path)
+        by_ext = {v: k for k, v in FORMATS.items()}
+        changed = False
+        if self.file_format != self.checked_format or ext.lower() not in by_ext:
+            want = FORMATS[self.file_format]
+            if ext != want:
+                self.filepath = (stem if ext.lower() in by_ext else path) + want
+                changed = True
+        elif by_ext[ext.lower()] != self.file_format:
+            self.file_format = by_ext[ext.lower()]
+            changed = True
+        self.checked_format = self.file_format
+        return changed
+
+    def draw(self, context):
+        self.layout.prop(self, "file_format")
+        self.layout.prop(self, "compare")
+
     def execute(self, context):
-        from .export import export_render
-        wm = context.window_manager
-        steps = 4 if self.compare else 1
-        wm.progress_begin(0, steps)
+        from . import export
+        if bpy.app.background:
+            try:
+                written = export.export_render(context.scene, self.filepath, compare=self.compare)
+            except SDFError as e:
+                self.report({"ERROR"}, str(e))
+                return {"CANCELLED"}
+            self.report({"INFO"}, "Wrote " + ", ".join(str(p) for p in written))
+            return {"FINISHED"}
         try:
-            written = export_render(context.scene, self.filepath, compare=self.compare,
-                                    progress=lambda i: wm.progress_update(i))
+            task = export.export_task(context.scene, self.filepath, compare=self.compare)
         except SDFError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        finally:
-            wm.progress_end()
-        self.report({"INFO"}, "Wrote " + ", ".join(str(p) for p in written))
+        self.report({"INFO"}, "Exporting (Esc cancels)")
+        return self.wait_modal(context, task, steps=4 if self.compare else 1)
+
+    def finished(self, context, task):
+        if task.error is not None:
+            self.report({"ERROR"}, str(task.error))
+            return {"CANCELLED"}
+        self.report({"INFO"}, "Wrote " + ", ".join(str(p) for p in task.result))
         return {"FINISHED"}
 
 
+def _split_ext(path: str) -> tuple[str, str]:
+    p = Path(path)
+    return (path[:-len(p.suffix)], p.suffix) if p.suffix else (path, "")
+
+
+class SDF_OT_load_bundled_preset(bpy.types.Operator):
+    """Load one of the presets that come with the add-on (the paper's scenes)"""
+    bl_idname = "sdf.load_bundled_preset"
+    bl_label = "Load Bundled Preset"
+    bl_options = {"REGISTER", "UNDO"}
+
+    preset: StringProperty(name="Preset", description="The bundled preset's name (presets/<name>.json)")
+    use_camera: _use_camera()
+    use_world: _use_world()
+    use_render: _use_render()
+
+    @classmethod
+    def poll(cls, context):
+        return _editable_scene(context)
+
+    def draw(self, context):
+        _draw_use(self)
+
+    def execute(self, context):
+        from ..core import preset
+        try:
+            path = preset.resolve(self.preset)
+        except SDFError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        return _load_preset(self, context, path)
+
+
 CLASSES = (SDF_OT_add_primitive, SDF_OT_move_operand, SDF_OT_load_preset, SDF_OT_save_preset,
-           SDF_OT_preview_toggle, SDF_OT_preview_refresh, SDF_OT_export_render)
+           SDF_OT_preview_toggle, SDF_OT_preview_refresh, SDF_OT_export_render, SDF_OT_load_bundled_preset)

@@ -1,12 +1,13 @@
 """The live preview: the image "SDF Preview", refreshed after edits.
 
-In the interface a depsgraph handler marks the preview dirty, a timer coalesces bursts of
-edits, extracts the scene on the main thread and hands it to a worker thread that owns
-the GL context (an EGL context made current on Blender's main thread would not give
-Blender its own back); the timer then writes the finished pixels into the image: first a
-quick low-resolution frame, then the full one. In background mode (`blender -b`, the bpy
-module) there is no GL context to protect and timers do not run while a script blocks,
-so preview_toggle and preview_refresh render synchronously on the calling thread.
+In the interface a depsgraph handler notes each edit, and a timer drives the loop of
+core/preview_loop.py: whenever the worker thread (which owns the GL context: an EGL
+context made current on Blender's main thread would not give Blender its own back) is idle
+and something changed, the scene is read on the main thread and handed to it, so a drag
+shows a frame each time one is done; while nothing changes, more samples accumulate into
+the same image. Exports and one-off refreshes run on that thread too. In background mode
+(`blender -b`, the bpy module) there is no GL context to protect and timers do not run
+while a script blocks, so preview_toggle and preview_refresh render synchronously.
 
 A failed render (a shader that does not compile, a bad value) is reported in the panel;
 the last good preview stays.
@@ -20,6 +21,7 @@ import time
 from dataclasses import dataclass
 
 import bpy
+import numpy as np
 
 from ..core.errors import SDFError
 from ..core.scene import Scene
@@ -27,9 +29,8 @@ from ..gpu.settings import TraceSettings, method_defaults
 from .extract import extract_scene
 
 IMAGE_NAME = "SDF Preview"
-DEBOUNCE_S = 0.08                 # edits closer together than this make one refresh
-TIMER_S = 0.03
-QUICK_DIVISOR = 4                 # the first, quick frame of a refresh: a quarter of the size
+TIMER_S = 0.01          # the timer's period while a frame is in flight or refinement goes on
+IDLE_TIMER_S = 0.1      # and when there is nothing to do (an edit submits from the depsgraph handler)
 
 
 # ---- settings and sizes ----------------------------------------------------------------
@@ -80,11 +81,15 @@ def preview_image(width: int, height: int):
 
 def show_frame(frame, final: bool = True) -> None:
     """Main thread only: the frame's pixels and stats into the preview image."""
-    img = preview_image(frame.width, frame.height)
-    img.pixels.foreach_set(frame.rgba.ravel())     # bottom row first, as Blender images are
+    show_pixels(frame.rgba, frame.width, frame.height, frame.stats if final else None)
+
+
+def show_pixels(rgba, width: int, height: int, stats: dict | None = None) -> None:
+    img = preview_image(width, height)
+    img.pixels.foreach_set(np.ascontiguousarray(rgba, dtype=np.float32).ravel())   # bottom row first
     img.update()
-    if final:
-        img["sdf_stats"] = json.dumps(frame.stats, default=str)
+    if stats is not None:
+        img["sdf_stats"] = json.dumps(stats, default=str)
     for window in getattr(bpy.context.window_manager, "windows", []):
         for area in window.screen.areas:
             if area.type == "IMAGE_EDITOR":
@@ -101,25 +106,42 @@ def last_stats() -> dict | None:
         return None
 
 
+def _image_editors():
+    wm = bpy.context.window_manager
+    for window in getattr(wm, "windows", []):
+        for area in window.screen.areas:
+            if area.type == "IMAGE_EDITOR":
+                yield area
+
+
 def show_in_image_editor(context) -> bool:
-    """Show the preview in an Image Editor, opening one if none is open. False when there is no UI."""
+    """Show the preview as Blender shows a render: in an Image Editor that is open (one already
+    showing the preview or a render first), else where the Render preferences' "Display Mode"
+    (`render_display_type`) puts a render: a new window, the full screen or the largest area, or
+    nowhere. False when there is no interface or nothing was opened."""
     if bpy.app.background or context.window is None:
         return False
     img = bpy.data.images.get(IMAGE_NAME)
-    for area in context.screen.areas:
-        if area.type == "IMAGE_EDITOR":
-            area.spaces.active.image = img
-            return True
-    # none open: turn the largest area that is not a 3D viewport into one, or else open a window
-    candidates = [a for a in context.screen.areas if a.type not in ("VIEW_3D", "PROPERTIES", "OUTLINER")]
-    if candidates:
-        area = max(candidates, key=lambda a: a.width * a.height)
-    else:
-        bpy.ops.wm.window_new()
-        area = bpy.context.window_manager.windows[-1].screen.areas[0]
-    area.type = "IMAGE_EDITOR"
-    area.spaces.active.image = img
-    return True
+    editors = list(_image_editors())
+    if editors:
+        def rank(area):
+            shown = area.spaces.active.image
+            return (shown is not None and shown.name == IMAGE_NAME, shown is not None and shown.type == "RENDER_RESULT",
+                    area.width * area.height)
+        area = max(editors, key=rank)
+        area.spaces.active.image = img
+        return True
+    if context.preferences.view.render_display_type == "NONE":
+        return False
+    # what Blender does for F11 after a render: it opens the Image Editor per the display mode
+    try:
+        bpy.ops.render.view_show("INVOKE_DEFAULT")
+    except RuntimeError:
+        return False
+    for area in _image_editors():
+        area.spaces.active.image = img
+        return True
+    return False
 
 
 # ---- synchronous rendering (background mode) -------------------------------------------
@@ -158,152 +180,330 @@ def release_sync_renderer():
 
 # ---- the live preview (interface) ------------------------------------------------------
 
-@dataclass
-class _Request:
-    serial: int
-    model: Scene
-    settings: TraceSettings
-    size: tuple[int, int]
+class Task:
+    """Work for the GL thread that the caller waits on (an export, a one-off refresh)."""
+
+    def __init__(self, fn):
+        self.fn = fn
+        self.done = threading.Event()
+        self.result = None
+        self.error: BaseException | None = None
+        self.cancelled = threading.Event()
+        self.progress = 0
+        self.thread = ""                 # the thread it ran on (the GL thread's name)
 
 
 class Worker:
-    """A thread that owns a GL context and renders the latest request; results go to a queue."""
+    """The thread that owns a GL context and does every GL call the interface makes: the preview's
+    frames (core/preview_loop.py's worker: idle, submit, poll) and tasks (export, refresh), so
+    Blender's own GL context on the main thread is never touched."""
 
-    def __init__(self):
+    THREAD_NAME = "sdf-preview-gl"
+
+    def __init__(self, device_index: int = 0):
         self.requests: queue.Queue = queue.Queue()
         self.results: queue.Queue = queue.Queue()
-        self.thread = threading.Thread(target=self._run, name="sdf-preview", daemon=True)
+        self._busy = False
+        self.device = ""
+        self.device_index = device_index        # read on the main thread: bpy is not thread-safe
+        self.started = threading.Event()
+        self.thread = threading.Thread(target=self._run, name=self.THREAD_NAME, daemon=True)
         self.thread.start()
 
-    def submit(self, req: _Request) -> None:
-        # only the newest request matters: drop the ones not started yet
+    @property
+    def idle(self) -> bool:
+        return not self._busy and self.requests.empty()
+
+    def submit(self, job) -> None:
+        self._busy = True
+        self.requests.put(job)
+
+    def run(self, fn) -> Task:
+        """Run fn(renderer, task) on the GL thread; the returned task says when it is done."""
+        task = Task(fn)
+        self.requests.put(task)
+        return task
+
+    def poll(self) -> list:
+        out = []
         try:
             while True:
-                self.requests.get_nowait()
+                out.append(self.results.get_nowait())
         except queue.Empty:
             pass
-        self.requests.put(req)
+        return out
 
     def stop(self) -> None:
         self.requests.put(None)
-        self.thread.join(timeout=5.0)
+        self.thread.join(timeout=10.0)
 
     def _run(self):
         from ..gpu.renderer import Renderer
         try:
-            renderer = Renderer()
-        except SDFError as e:
-            self.results.put(("error", -1, str(e)))
-            return
+            renderer = Renderer(device_index=self.device_index)
+            self.device = renderer.device
+        except BaseException as e:       # no GL: every request fails with the reason
+            renderer, failure = None, e
+        self.started.set()
         try:
             while True:
                 req = self.requests.get()
                 if req is None:
                     break
+                if isinstance(req, Task):
+                    req.thread = threading.current_thread().name
+                    try:
+                        if renderer is None:
+                            raise failure
+                        req.result = req.fn(renderer, req)
+                    except BaseException as e:
+                        req.error = e
+                    finally:
+                        req.done.set()
+                    continue
                 try:
-                    w, h = req.size
-                    quick = (max(1, w // QUICK_DIVISOR), max(1, h // QUICK_DIVISOR))
-                    if quick != req.size:
-                        self.results.put(("quick", req.serial, renderer.render(req.model, req.settings, size=quick)))
-                    if not self.requests.empty():
-                        continue            # already outdated: start on the newer one
-                    self.results.put(("final", req.serial, renderer.render(req.model, req.settings, size=req.size)))
-                except SDFError as e:
-                    self.results.put(("error", req.serial, str(e)))
-                except Exception as e:  # a bug must not kill the preview thread silently
-                    self.results.put(("error", req.serial, f"{type(e).__name__}: {e}"))
+                    if renderer is None:
+                        raise failure
+                    self.results.put((req, render_pass(renderer, req)))
+                except Exception as e:   # a failed frame (or a bug) is reported; the thread goes on
+                    self.results.put((req, e if isinstance(e, SDFError) else RuntimeError(f"{type(e).__name__}: {e}")))
+                finally:
+                    self._busy = False
         finally:
-            renderer.release()
+            if renderer is not None:
+                renderer.release()
+
+
+def render_pass(renderer, job):
+    """One pass of the preview: the job's edit at one sample per pixel, at its place in the grid of the
+    panel's samples; refinement passes reuse the pre-pass of the first."""
+    model, settings, size = job.payload
+    side = max(1, int(round(job.passes ** 0.5)))
+    return renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
+                           filter_side=side, reuse_passes=job.pass_index > 0)
 
 
 class LivePreview:
-    def __init__(self):
-        self.worker: Worker | None = None
-        self.dirty_since: float | None = None
-        self.serial = 0
-        self.shown = 0
+    """The interface's live preview: the loop of core/preview_loop.py driven by a timer, a worker
+    thread for GL, the image written on the main thread. Its state lives here, in the running
+    Blender, not in the file: saving and reopening, undo or switching scenes cannot leave it half
+    on (load_post stops it, undo_post and a scene switch read the scene afresh).
 
-    def mark_dirty(self):
-        self.dirty_since = time.perf_counter()
+    `worker_factory` and `clock` are for tests: a stand-in worker and a driven clock."""
+
+    def __init__(self, worker_factory=None, clock=time.perf_counter):
+        self.worker_factory = worker_factory
+        self.clock = clock
+        self.worker = None
+        self.loop = None
+        self.running = False
+        self.error = ""
+        self.reader = None
+        self.pending: set | None = None          # objects changed since the last capture (None: all)
+        self.scene_ptr = None                    # the scene the preview shows (a switch reads afresh)
+        self.capture_ms: list[float] = []        # main-thread time per capture (the latency benchmark)
+
+    @property
+    def device(self) -> str:
+        return getattr(self.worker, "device", "") if self.worker is not None else ""
+
+    def ensure_worker(self):
+        if self.worker is None:
+            if self.worker_factory is not None:
+                self.worker = self.worker_factory()
+            else:
+                from .prefs import device_index
+                self.worker = Worker(device_index())
+        return self.worker
+
+    def start(self) -> None:
+        from ..core.preview_loop import PreviewLoop
+        from .extract import SceneReader
+        self.ensure_worker()
+        self.reader = SceneReader()
+        self.loop = PreviewLoop(self.worker, capture=self.capture, show=self._show,
+                                passes=lambda: int(bpy.context.scene.sdf_preview.spp), report=self._report)
+        self.running = True
+        self.pending = None
+        self.edit()
+
+    def edit(self, names=None) -> None:
+        """Something the preview shows changed: `names` of the objects, or None (read everything)."""
+        if not self.running or self.loop is None:
+            return
+        if names is None or self.pending is None:
+            self.pending = None
+        else:
+            self.pending |= set(names)
+        self.loop.edit(self.clock())
+
+    def capture(self):
+        """Main thread: what the next frame renders (core/preview_loop.py calls it on submit)."""
+        t0 = time.perf_counter()
+        scene = bpy.context.scene
+        changed, self.pending = self.pending, set()
+        if scene.as_pointer() != self.scene_ptr:
+            changed, self.scene_ptr = None, scene.as_pointer()
+        view = viewport_view_matrix() if scene.camera is None else None
+        try:
+            model = self.reader.read(scene, changed, view_matrix=view)
+        except Exception:
+            from .extract import SceneReader
+            self.reader = SceneReader()              # read everything next time
+            self.pending = None
+            raise
+        out = (model, trace_settings(scene), preview_size(scene))
+        self.capture_ms.append((time.perf_counter() - t0) * 1e3)
+        return out
 
     def tick(self):
-        scene = bpy.context.scene
-        if scene is None or not scene.sdf_preview.live:
+        """The timer: poll the worker, show what is done, submit what is next. Returns the next interval."""
+        if not self.running or self.loop is None:
             return None
-        if self.worker is None:
-            self.worker = Worker()
-        now = time.perf_counter()
-        if self.dirty_since is not None and now - self.dirty_since >= DEBOUNCE_S:
-            self.dirty_since = None
-            try:
-                self.serial += 1
-                self.worker.submit(_Request(self.serial, scene_model(scene), trace_settings(scene),
-                                            preview_size(scene)))
-            except SDFError as e:
-                scene.sdf_preview.last_error = str(e)
-        while True:
-            try:
-                kind, serial, payload = self.worker.results.get_nowait()
-            except queue.Empty:
-                break
-            if kind == "error":
-                scene.sdf_preview.last_error = payload          # the last good image stays
-            elif serial >= self.shown:
-                self.shown = serial
-                show_frame(payload, final=(kind == "final"))
-                if kind == "final":
-                    scene.sdf_preview.last_error = ""
-        return TIMER_S
+        try:
+            scene = bpy.context.scene
+            if scene is not None and scene.as_pointer() != self.scene_ptr:
+                self.edit(None)            # another scene in the window: show that one
+            self.loop.tick(self.clock())
+        except Exception as e:           # never let the timer die silently: report and go on
+            self._report(f"{type(e).__name__}: {e}")
+        return TIMER_S if self.loop.submitted is not None or self.loop.pending_work() else IDLE_TIMER_S
 
-    def stop(self):
+    def _show(self, shown, frame) -> None:
+        stats = dict(shown.stats)
+        stats["device"] = self.device or stats.get("device", "")
+        show_pixels(shown.rgba, frame.width, frame.height, stats)
+        self._report("")
+
+    def _report(self, message: str) -> None:
+        self.error = message
+        _set_error(bpy.context.scene, message)
+
+    def stop(self) -> None:
+        self.running = False
+        self.loop = None
+        self.reader = None
         if self.worker is not None:
-            self.worker.stop()
+            stop = getattr(self.worker, "stop", None)
+            if stop is not None:
+                stop()
             self.worker = None
 
 
+def _set_error(scene, message: str) -> None:
+    try:
+        if scene is not None and scene.sdf_preview.last_error != message:
+            scene.sdf_preview.last_error = message
+    except (AttributeError, ReferenceError):
+        pass
+
+
 live = LivePreview()
+_background_on = False      # background mode: the toggle's state (no timer, no thread)
 
 
 def _timer():
     return live.tick()
 
 
-def start_live(scene) -> None:
-    scene.sdf_preview.live = True
-    live.mark_dirty()
+def is_live() -> bool:
+    return live.running or (bpy.app.background and _background_on)
+
+
+def start_live() -> None:
+    live.start()
     if not bpy.app.timers.is_registered(_timer):
-        bpy.app.timers.register(_timer, first_interval=TIMER_S)
+        bpy.app.timers.register(_timer, first_interval=TIMER_S, persistent=True)
 
 
-def stop_live(scene) -> None:
-    scene.sdf_preview.live = False
+def stop_live() -> None:
     if bpy.app.timers.is_registered(_timer):
         bpy.app.timers.unregister(_timer)
     live.stop()
+
+
+def set_background_live(on: bool) -> None:
+    global _background_on
+    _background_on = bool(on)
+
+
+# ---- one-off work on the GL thread (interface) ------------------------------------------
+
+def gl_worker() -> Worker:
+    """The GL thread: the live preview's, or one started for this work (it stays for the next)."""
+    return live.ensure_worker()
+
+
+def refresh_task(scene) -> Task:
+    """Render the preview once on the GL thread; the task's result is the frame (show it with
+    show_frame on the main thread)."""
+    model, settings, size = capture_once(scene)
+    return gl_worker().run(lambda renderer, task: renderer.render(model, settings, size=size))
+
+
+def capture_once(scene):
+    return scene_model(scene), trace_settings(scene), preview_size(scene)
+
+
+# ---- handlers ---------------------------------------------------------------------------
+
+_WATCHED = ("Object", "Light", "Camera", "World", "Scene", "Collection")
 
 
 @bpy.app.handlers.persistent
 def on_depsgraph_update(scene, depsgraph):
-    """Mark the preview dirty when anything it shows changed; the timer does the work."""
-    if not scene.sdf_preview.live:
+    """Note what the edit changed (objects by name; anything else: read it all) and submit at once
+    if the GL thread is idle; the timer picks the frame up."""
+    if not live.running:
         return
+    names, other = set(), False
     for update in depsgraph.updates:
         idb = update.id
-        if isinstance(idb, (bpy.types.Object, bpy.types.Light, bpy.types.Camera, bpy.types.World,
-                            bpy.types.Scene)):
-            live.mark_dirty()
-            return
+        kind = type(idb).__name__
+        if kind == "Object":
+            names.add(idb.original.name if getattr(idb, "original", None) is not None else idb.name)
+        elif kind in _WATCHED:
+            other = True
+    if other and not names:
+        live.edit(set())           # settings, world, camera data: the tree is read from the cache
+    elif names or other:
+        live.edit(names)
+    else:
+        return
+    live.tick()
+
+
+@bpy.app.handlers.persistent
+def on_load_post(*_args):
+    """A file was opened: its scenes never carry a running preview; stop ours and its thread, and
+    forget errors saved with the file (they were about a preview that is not running)."""
+    stop_live()
+    set_background_live(False)
+    for scene in bpy.data.scenes:
+        _set_error(scene, "")
+
+
+@bpy.app.handlers.persistent
+def on_undo_post(*_args):
+    """Undo or redo replaced the data under the preview: read it all again."""
+    live.edit(None)
+
+
+_HANDLERS = (("depsgraph_update_post", on_depsgraph_update), ("load_post", on_load_post),
+             ("undo_post", on_undo_post), ("redo_post", on_undo_post))
 
 
 def register_handlers():
-    if on_depsgraph_update not in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.append(on_depsgraph_update)
+    for name, fn in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if fn not in handlers:
+            handlers.append(fn)
 
 
 def unregister_handlers():
-    if on_depsgraph_update in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.remove(on_depsgraph_update)
-    if bpy.app.timers.is_registered(_timer):
-        bpy.app.timers.unregister(_timer)
-    live.stop()
+    for name, fn in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, name)
+        if fn in handlers:
+            handlers.remove(fn)
+    stop_live()
     release_sync_renderer()

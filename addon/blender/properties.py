@@ -21,37 +21,71 @@ def param_group_name(kind: str) -> str:
     return f"params_{kind}"
 
 
+def _display_update(self, context):
+    """An empty's display follows its node: kind and size from the catalog's display rule."""
+    obj = getattr(self, "id_data", None)
+    if obj is None or getattr(obj, "type", "") != "EMPTY" or obj.sdf.kind == "NONE":
+        return
+    from .build import display_for
+    dtype, size = display_for(obj.sdf.kind, param_values(obj))
+    if obj.empty_display_type != dtype:
+        obj.empty_display_type = dtype
+    if abs(obj.empty_display_size - size) > 1e-6 * max(size, 1.0):
+        obj.empty_display_size = size
+
+
+SOFT_LENGTH = 10.0          # metres: the slider's range; typing goes to the hard limit
+SOFT_COUNT = 64
+
+
 def _blender_property(p: Param):
-    kw = {"name": p.name.replace("_", " ").title(), "description": p.description or p.name}
+    desc = p.description[:1].upper() + p.description[1:] if p.description else p.display_name
+    kw = {"name": p.display_name, "description": desc, "update": _display_update}
     lo = p.min if p.min is not None else None
     hi = p.max if p.max is not None else None
     if p.type == "float":
         subtype = "DISTANCE" if p.unit == "m" else "ANGLE" if p.unit == "rad" else "NONE"
         kw.update(default=float(p.default), subtype=subtype, precision=4 if p.unit != "rad" else 3)
+        if p.unit == "m":
+            kw["unit"] = "LENGTH"
+        elif p.unit == "rad":
+            kw["unit"] = "ROTATION"
         if lo is not None:
             kw["min"] = lo
         if hi is not None:
             kw["max"] = hi
+        if p.unit in ("m", "rad/m", ""):
+            soft = SOFT_LENGTH
+            kw["soft_min"] = max(lo, -soft) if lo is not None else -soft
+            kw["soft_max"] = min(hi, soft) if hi is not None else soft
         if subtype == "ANGLE":
             kw["step"] = 100
         return FloatProperty(**kw)
     if p.type == "int":
         kw.update(default=int(p.default), min=int(lo) if lo is not None else -INT_MAX,
-                  max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX)
+                  max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX,
+                  soft_max=int(min(hi, SOFT_COUNT)) if hi is not None else SOFT_COUNT)
+        kw["soft_min"] = kw["min"] if kw["min"] >= 0 else -SOFT_COUNT
         return IntProperty(**kw)
     if p.type == "bool":
         return BoolProperty(default=bool(p.default), **kw)
     if p.type == "vec3":
         kw.update(size=3, default=tuple(float(v) for v in p.default),
                   subtype="XYZ_LENGTH" if p.unit == "m" else "XYZ")
+        if p.unit == "m":
+            kw["unit"] = "LENGTH"
         if lo is not None:
             kw["min"] = lo
         if hi is not None:
             kw["max"] = hi
+        kw["soft_min"] = max(lo, -SOFT_LENGTH) if lo is not None else -SOFT_LENGTH
+        kw["soft_max"] = min(hi, SOFT_LENGTH) if hi is not None else SOFT_LENGTH
         return FloatVectorProperty(**kw)
     if p.type == "ivec3":
         kw.update(size=3, default=tuple(int(v) for v in p.default), subtype="XYZ",
-                  min=int(lo) if lo is not None else -INT_MAX, max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX)
+                  min=int(lo) if lo is not None else -INT_MAX, max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX,
+                  soft_min=0 if (lo is not None and lo >= 0) else -SOFT_COUNT,
+                  soft_max=int(min(hi, SOFT_COUNT)) if hi is not None else SOFT_COUNT)
         return IntVectorProperty(**kw)
     if p.type == "bvec3":
         return BoolVectorProperty(size=3, default=tuple(bool(v) for v in p.default), subtype="XYZ", **kw)
@@ -73,15 +107,19 @@ def _kind_items():
 PARAM_GROUPS = [_make_param_group(k) for k in catalog.kinds()]
 
 _object_annotations = {
-    "kind": EnumProperty(name="SDF Kind", items=_kind_items(), default="NONE",
-                         description="What this empty is in the SDF scene"),
-    "order": IntProperty(name="Operand Order", default=0, min=0,
-                         description="Position among the operands of the parent operator (subtraction: 0 is the base)"),
-    "color": FloatVectorProperty(name="Color", subtype="COLOR", size=3, default=(0.8, 0.8, 0.8), min=0.0, max=1.0),
-    "roughness": FloatProperty(name="Roughness", default=0.5, min=0.0, max=1.0),
+    "kind": EnumProperty(name="SDF Kind", items=_kind_items(), default="NONE", update=_display_update,
+                         description="What this empty is in the SDF scene (None: an ordinary empty)"),
+    "order": IntProperty(name="Operand Order", default=0, min=0, soft_max=SOFT_COUNT,
+                         description="Position among the operands of the parent operator (subtraction: 0 is the "
+                                     "shape the others are cut from)"),
+    "color": FloatVectorProperty(name="Color", subtype="COLOR", size=3, default=(0.8, 0.8, 0.8), min=0.0, max=1.0,
+                                 description="Base colour of the surface (linear)"),
+    "roughness": FloatProperty(name="Roughness", default=0.5, min=0.0, max=1.0, subtype="FACTOR",
+                               description="0: a sharp highlight, 1: none (diffuse)"),
     "checker_color": FloatVectorProperty(name="Checker Color", subtype="COLOR", size=3, default=(0.1, 0.1, 0.1),
-                                         min=0.0, max=1.0),
-    "checker_size": FloatProperty(name="Checker Size", default=0.0, min=0.0, max=1e4, subtype="DISTANCE",
+                                         min=0.0, max=1.0, description="Colour of every other checker square"),
+    "checker_size": FloatProperty(name="Checker Size", default=0.0, min=0.0, max=1e4, soft_max=SOFT_LENGTH,
+                                  subtype="DISTANCE", unit="LENGTH",
                                   description="Size of a checker square in the node's local space; 0 turns it off"),
 }
 for _group, _kind in zip(PARAM_GROUPS, catalog.kinds()):
@@ -90,29 +128,47 @@ for _group, _kind in zip(PARAM_GROUPS, catalog.kinds()):
 SDFObjectProps = type("SDFObjectProps", (bpy.types.PropertyGroup,), {"__annotations__": _object_annotations})
 
 
-_SPP_ITEMS = [("1", "1", "One sample per pixel"), ("4", "4", "4 samples (2x2)"), ("16", "16", "16 samples (4x4)")]
+_SPP_ITEMS = [("1", "1", "One sample per pixel"), ("4", "4", "4 samples per pixel (2x2)"),
+              ("16", "16", "16 samples per pixel (4x4)")]
 _MODE_ITEMS = [("conservative", "Conservative", "Cone test: a head start never passes a surface its pixels see"),
-               ("paper", "Paper", "The paper's head start: inflated SDFs and a large epsilon")]
+               ("paper", "Paper", "The paper's head start: inflated SDFs and a large epsilon (can miss thin "
+                                  "features)")]
+METHOD_LABELS = {
+    "sphere": ("Sphere Tracing", "Plain sphere tracing (Hart 1996): the reference"),
+    "enhanced": ("Enhanced", "Over-relaxed sphere tracing (Keinert et al. 2014)"),
+    "relaxed": ("Auto-Relaxed", "Auto-relaxed sphere tracing (Bán and Valasek 2023)"),
+    "ipr": ("Inverted Pyramid", "Inverted pyramid rendering (Polychronakis et al. 2023)"),
+    "skipping": ("Skipping Spheres", "A low-resolution pre-pass gives every ray a head start (the paper); "
+                                     "the fastest here"),
+}
+_METHOD_ITEMS = [(m, *METHOD_LABELS.get(m, (m.title(), ""))) for m in METHODS]
 
 
 class SDFSceneSettings(bpy.types.PropertyGroup):
-    method: EnumProperty(name="Method", items=[(m, m.title(), "") for m in METHODS], default="skipping")
+    method: EnumProperty(name="Method", default="skipping", description="How the preview traces its rays",
+                         items=_METHOD_ITEMS)
     lowres_factor: IntProperty(name="Low-res Factor", default=4, min=2, max=8,
                                description="The pre-pass runs at 1/factor of the resolution per axis")
-    scale_factor: FloatProperty(name="SDF Scale", default=1.005, min=1.0, max=2.0, precision=4,
-                                description="Pre-pass inflation of every primitive about its origin")
-    early_eps: FloatProperty(name="Early Epsilon", default=0.05, min=1e-5, max=10.0, precision=4,
-                             subtype="DISTANCE", description="Pre-pass termination distance (scene units)")
-    head_start_mode: EnumProperty(name="Head Start", items=_MODE_ITEMS, default="conservative")
-    spp: EnumProperty(name="Samples", items=_SPP_ITEMS, default="1")
-    shadows: BoolProperty(name="Shadows", default=True)
-    ambient_occlusion: BoolProperty(name="Ambient Occlusion", default=False)
-    fog_density: FloatProperty(name="Fog Density", default=0.0, min=0.0, max=100.0, precision=4)
+    scale_factor: FloatProperty(name="SDF Scale", default=1.005, min=1.0, max=2.0, soft_max=1.1, precision=4,
+                                description="Pre-pass inflation of every primitive about its origin (paper mode)")
+    early_eps: FloatProperty(name="Early Epsilon", default=0.05, min=1e-5, max=10.0, soft_max=0.5, precision=4,
+                             subtype="DISTANCE", unit="LENGTH",
+                             description="Pre-pass termination distance (paper mode)")
+    head_start_mode: EnumProperty(name="Head Start", items=_MODE_ITEMS, default="conservative",
+                                  description="How the pre-pass decides how far a full-resolution ray may skip")
+    spp: EnumProperty(name="Samples", items=_SPP_ITEMS, default="1",
+                      description="Samples per pixel: the live preview shows 1 at once, then accumulates the rest "
+                                  "while nothing changes")
+    shadows: BoolProperty(name="Shadows", default=True, description="Soft shadows from every light that casts them")
+    ambient_occlusion: BoolProperty(name="Ambient Occlusion", default=False,
+                                    description="Darken creases and contact points")
+    fog_density: FloatProperty(name="Fog Density", default=0.0, min=0.0, max=100.0, soft_max=1.0, precision=4,
+                               description="Exponential fog per metre; 0 turns it off")
     resolution_percentage: IntProperty(name="Preview Resolution %", default=100, min=1, max=100, subtype="PERCENTAGE",
                                        description="Preview size relative to the scene's render resolution")
-    live: BoolProperty(name="Live Preview", default=False)
-    # last frame, for the N-panel
-    last_error: StringProperty(name="Last Error", default="")
+    # the last failure, for the panels (the live preview's own state is not saved: blender/preview.py)
+    last_error: StringProperty(name="Last Error", default="",
+                               description="Why the last preview frame failed")
 
 
 CLASSES = (*PARAM_GROUPS, SDFObjectProps, SDFSceneSettings)

@@ -81,6 +81,77 @@ class OBJECT_PT_sdf_node(bpy.types.Panel):
                 down.direction, down.name = "DOWN", child.name
 
 
+def wrapped_lines(text: str, width_px: float) -> list[str]:
+    """The text in lines that fit a panel `width_px` wide (about 7 pixels a character at 1x)."""
+    import textwrap
+    scale = getattr(getattr(bpy.context, "preferences", None), "system", None)
+    ui_scale = getattr(scale, "ui_scale", 1.0) or 1.0
+    chars = max(16, int(width_px / (7.0 * ui_scale)))
+    out = []
+    for para in text.splitlines() or [""]:
+        out.extend(textwrap.wrap(para, chars, break_long_words=True, break_on_hyphens=False) or [""])
+    return out
+
+
+def _region_width(context) -> float:
+    region = getattr(context, "region", None)
+    return float(getattr(region, "width", 0) or 300)
+
+
+def draw_error(layout, context, message: str) -> None:
+    """A failure as wrapped lines in a red box, the first with the error icon."""
+    box = layout.box()
+    box.alert = True
+    col = box.column(align=True)
+    for i, line in enumerate(wrapped_lines(message, _region_width(context) - 40)):
+        col.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
+
+
+def draw_status(layout, context) -> None:
+    """The last frame (method, size, samples, time, evaluations), the device, and the error if any:
+    shared by the 3D view's N-panel and the Image Editor's sidebar."""
+    from .preview import is_live, last_stats, live
+    from .prefs import is_software
+    stats = last_stats()
+    box = layout.box()
+    if stats:
+        samples = stats.get("accumulated_samples", stats.get("spp", 1))
+        box.label(text=f"{stats['method']} {stats['width']}x{stats['height']}, {samples} spp")
+        box.label(text=f"{stats['frame_ms']:.1f} ms, {stats['steps_per_pixel']:.1f} evaluations/px")
+        box.label(text=f"programs compiled: {stats['program_compiles']}")
+    else:
+        box.label(text="No preview rendered yet")
+    device = live.device or (stats or {}).get("device", "")
+    if device:
+        for i, line in enumerate(wrapped_lines(f"Device: {device}", _region_width(context) - 40)):
+            box.label(text=line, icon="DESKTOP" if i == 0 else "BLANK1")
+        if is_software(device):
+            warn = box.column(align=True)
+            warn.alert = True
+            for i, line in enumerate(wrapped_lines("A CPU (software) driver renders the preview: it is far "
+                                                   "slower than a GPU. Choose the GPU in the add-on's preferences.",
+                                                   _region_width(context) - 40)):
+                warn.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
+    message = live.error if is_live() and live.error else context.scene.sdf_preview.last_error
+    if message:
+        draw_error(layout, context, message)
+
+
+class VIEW3D_MT_sdf_presets(bpy.types.Menu):
+    """The presets that come with the add-on"""
+    bl_idname = "VIEW3D_MT_sdf_presets"
+    bl_label = "Load Preset"
+
+    def draw(self, context):
+        from ..core.preset import PRESET_DIR
+        layout = self.layout
+        for path in sorted(PRESET_DIR.glob("*.json")):
+            op = layout.operator("sdf.load_bundled_preset", text=path.stem.replace("_", " ").title())
+            op.preset = path.stem
+        layout.separator()
+        layout.operator("sdf.load_preset", text="From File...", icon="FILEBROWSER")
+
+
 class VIEW3D_PT_sdf_preview(bpy.types.Panel):
     """The N-panel: preview toggle, method and settings, the last frame's stats, presets and export."""
     bl_idname = "VIEW3D_PT_sdf_preview"
@@ -90,12 +161,13 @@ class VIEW3D_PT_sdf_preview(bpy.types.Panel):
     bl_category = "SDF"
 
     def draw(self, context):
-        from .preview import last_stats
+        from .preview import is_live
         s = context.scene.sdf_preview
         layout = self.layout
+        on = is_live()
         row = layout.row(align=True)
-        row.operator("sdf.preview_toggle", text="Stop Preview" if s.live else "Start Preview",
-                     icon="PAUSE" if s.live else "PLAY", depress=s.live)
+        row.operator("sdf.preview_toggle", text="Stop Preview" if on else "Start Preview",
+                     icon="PAUSE" if on else "PLAY", depress=on)
         row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
         col = layout.column()
         col.use_property_split = True
@@ -111,26 +183,40 @@ class VIEW3D_PT_sdf_preview(bpy.types.Panel):
         col.prop(s, "ambient_occlusion")
         col.prop(s, "fog_density")
         col.prop(s, "resolution_percentage")
-        stats = last_stats()
-        box = layout.box()
-        if stats:
-            box.label(text=f"{stats['method']} {stats['width']}x{stats['height']}, {stats['spp']} spp")
-            box.label(text=f"{stats['frame_ms']:.1f} ms, {stats['steps_per_pixel']:.1f} evaluations/px")
-            box.label(text=f"programs compiled: {stats['program_compiles']}")
-        else:
-            box.label(text="No preview rendered yet")
-        if s.last_error:
-            err = layout.box()
-            err.alert = True
-            for i, line in enumerate(s.last_error.split(": ", 1)):
-                err.label(text=line, icon="ERROR" if i == 0 else "NONE")
+        draw_status(layout, context)
         row = layout.row(align=True)
-        row.operator("sdf.load_preset", text="Load Preset", icon="IMPORT")
+        row.menu(VIEW3D_MT_sdf_presets.bl_idname, text="Load Preset", icon="IMPORT")
         row.operator("sdf.save_preset", text="Save Preset", icon="EXPORT")
         layout.operator("sdf.export_render", icon="RENDER_STILL")
 
 
-CLASSES = (*CATEGORY_MENUS, VIEW3D_MT_sdf_add, OBJECT_PT_sdf_node, VIEW3D_PT_sdf_preview)
+class IMAGE_PT_sdf_preview(bpy.types.Panel):
+    """The Image Editor's sidebar, when it shows the preview: its state, errors and the toggle."""
+    bl_idname = "IMAGE_PT_sdf_preview"
+    bl_label = "SDF Preview"
+    bl_space_type = "IMAGE_EDITOR"
+    bl_region_type = "UI"
+    bl_category = "SDF"
+
+    @classmethod
+    def poll(cls, context):
+        from .preview import IMAGE_NAME
+        space = getattr(context, "space_data", None)
+        image = getattr(space, "image", None)
+        return image is not None and image.name == IMAGE_NAME
+
+    def draw(self, context):
+        from .preview import is_live
+        on = is_live()
+        row = self.layout.row(align=True)
+        row.operator("sdf.preview_toggle", text="Stop Preview" if on else "Start Preview",
+                     icon="PAUSE" if on else "PLAY", depress=on)
+        row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
+        draw_status(self.layout, context)
+
+
+CLASSES = (*CATEGORY_MENUS, VIEW3D_MT_sdf_add, VIEW3D_MT_sdf_presets, OBJECT_PT_sdf_node, VIEW3D_PT_sdf_preview,
+           IMAGE_PT_sdf_preview)
 
 
 def register_menus():

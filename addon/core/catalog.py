@@ -33,6 +33,11 @@ class Param:
     max: float | None = None
     unit: str = ""                 # "m", "rad", "rad/m", "" (count or ratio)
     description: str = ""
+    label: str = ""                # the name shown in the interface (default: from the name)
+
+    @property
+    def display_name(self) -> str:
+        return self.label or self.name.replace("_", " ").title()
 
     def __post_init__(self):
         if self.type not in _FLOAT_SIZES:

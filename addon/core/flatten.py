@@ -20,7 +20,7 @@ import numpy as np
 from . import catalog
 from .catalog import DOMAIN, MODIFIER, PRIMITIVE, NodeKind
 from .bounds import Aabb, expand, transform_aabb, union_bounds
-from .mathutil import affine_inverse, max_singular_value, min_singular_value
+from .mathutil import affine_inverse, singular_values
 from .scene import Node, Scene
 
 # Texel layout of a node's block in the data texture (one texel = 4 floats). The GLSL
@@ -35,6 +35,7 @@ TRANSLATION_FRAME_TEXELS = 2   # a frame that only translates: translation + fac
 MATERIAL_TEXELS = 2
 BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame)
 UNBOUNDED_HALF = 1e30
+_EYE3 = np.eye(3)
 DEGENERATE_SCALE = 1e-12
 LIGHT_TEXELS = 4
 DATA_WIDTH = 1024         # texels per row of the data texture
@@ -57,6 +58,8 @@ class FlatNode:
     reach: tuple[int, int, int] = (0, 0, 0)   # repeat: neighbouring cells evaluated per axis
     cell_bound: float = 1e30              # repeat: a bound on every cell beyond the reach
     tightness: float = 1.0                # a lower bound on field / distance over the subtree (<= 1)
+    scale_range: tuple[float, float] = (1.0, 1.0)   # framed nodes: the composite's (min, max) singular value
+    cluster: tuple[int, int] | None = None   # a member of a loop: (its group's first member, its cluster)
     # structure that lets the generated code read and compute less (a change of it recompiles):
     translation_only: bool = False        # the frame only translates: q = p + t (one texel, no rotation)
     checker: bool = False                 # a primitive whose material has a checker (a second texel)
@@ -77,7 +80,7 @@ class FlatNode:
     @property
     def degenerate(self) -> bool:
         """A frame whose scale is zero along some axis flattens everything in it to nothing."""
-        return self.composite is not None and min_singular_value(self.composite) < DEGENERATE_SCALE
+        return self.composite is not None and self.scale_range[0] < DEGENERATE_SCALE
 
     @property
     def live_children(self) -> list["FlatNode"]:
@@ -195,22 +198,15 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset()) -> FlatS
     nodes: list[FlatNode] = []
     counter = itertools.count()
 
-    def visit(node: Node, parent_world: np.ndarray, frame_world: np.ndarray) -> FlatNode:
+    def visit(node: Node, parent_world: np.ndarray, frame_inv: np.ndarray) -> FlatNode:
         spec = catalog.get(node.kind)
         world = parent_world @ node.transform.matrix()
         fn = FlatNode(index=next(counter), node=node, spec=spec, world=world,
                       composite=None, inv_composite=None, dist_factor=1.0)
         nodes.append(fn)
-        if spec.has_space:
-            fn.composite = affine_inverse(frame_world) @ world
-            fn.inv_composite = affine_inverse(fn.composite)
-            child_frame = world
-        else:
-            child_frame = frame_world
-        fn.children = [visit(c, world, child_frame) for c in node.children]
-        _bound_and_factor(fn)
-        if node.name in general_frames:
-            fn.translation_only = False
+        child_frame_inv = _frame(fn, frame_inv)
+        fn.children = [visit(c, world, child_frame_inv) for c in node.children]
+        _bound_and_factor(fn, general_frames)
         return fn
 
     identity = np.eye(4)
@@ -219,6 +215,17 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset()) -> FlatS
     flat = FlatScene(roots=roots, nodes=nodes, data_texels=0, bound=union_bounds([r.bound for r in live]))
     layout(flat)
     return flat
+
+
+def _frame(fn: FlatNode, frame_inv: np.ndarray) -> np.ndarray:
+    """A framed node's composite (its transform relative to the framed ancestor, whose inverse world
+    is `frame_inv`) and its inverse; returns the inverse world frame its children are placed in."""
+    if not fn.spec.has_space:
+        return frame_inv
+    fn.composite = frame_inv @ fn.world
+    fn.inv_composite = affine_inverse(fn.composite)
+    fn.scale_range = singular_values(fn.composite)
+    return affine_inverse(fn.world)
 
 
 # ---- data layout --------------------------------------------------------------------
@@ -231,25 +238,28 @@ LOOP_MIN = 16
 CLUSTER_MIN = 32                  # from this many, the loop runs over bounded clusters
 
 
-def _morton_key(fn: FlatNode, lo: np.ndarray, span: np.ndarray) -> int:
-    if fn.bound is None:
-        return -1
-    c = np.clip((0.5 * (fn.bound[0] + fn.bound[1]) - lo) / span, 0.0, 1.0)
-    x, y, z = (int(v * 1023) for v in c)
-    key = 0
-    for bit in range(10):
-        key |= ((x >> bit) & 1) << (3 * bit) | ((y >> bit) & 1) << (3 * bit + 1) | ((z >> bit) & 1) << (3 * bit + 2)
-    return key
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """10-bit integers with two zero bits between their bits (for a 30-bit Morton code)."""
+    v = v.astype(np.int64) & 0x3FF
+    v = (v | (v << 16)) & 0x030000FF
+    v = (v | (v << 8)) & 0x0300F00F
+    v = (v | (v << 4)) & 0x030C30C3
+    return (v | (v << 2)) & 0x09249249
 
 
 def spatial_order(members: list[FlatNode]) -> list[FlatNode]:
+    """Members in Morton order of their bounds' centres (unbounded ones first), stable."""
     bounded = [m.bound for m in members if m.bound is not None]
     if not bounded:
         return members
     centres = np.array([0.5 * (b[0] + b[1]) for b in bounded])
     lo, hi = centres.min(axis=0), centres.max(axis=0)
     span = np.maximum(hi - lo, 1e-12)
-    return sorted(members, key=lambda m: _morton_key(m, lo, span))
+    q = (np.clip((centres - lo) / span, 0.0, 1.0) * 1023).astype(np.int64)
+    codes = iter((_spread_bits(q[:, 0]) | _spread_bits(q[:, 1]) << 1 | _spread_bits(q[:, 2]) << 2).tolist())
+    keys = [-1 if m.bound is None else next(codes) for m in members]
+    order = sorted(range(len(members)), key=keys.__getitem__)
+    return [members[i] for i in order]
 
 
 def _is_union_like(fn: FlatNode | None) -> bool:
@@ -278,11 +288,12 @@ def layout(flat: FlatScene) -> None:
             for members in order.values():
                 if len(members) >= LOOP_MIN:
                     # a loop reads every member with the general layout (xf(), nodeMaterial())
-                    for m in members:
-                        m.translation_only, m.checker = False, True
                     members = spatial_order(members)
                     size = max(4, math.ceil(math.sqrt(len(members))))
                     group = Group(members, size if len(members) >= CLUSTER_MIN else len(members))
+                    for i, m in enumerate(members):
+                        m.cluster = (members[0].index, i // group.cluster_size)
+                        _grouped_layout(m)
                 for m in members:
                     place(m)
                 if len(members) >= LOOP_MIN:
@@ -304,21 +315,27 @@ def layout(flat: FlatScene) -> None:
     flat.data_texels = nxt
 
 
+def _grouped_layout(fn: FlatNode) -> None:
+    """A loop reads every member with the general layout (xf(), nodeMaterial())."""
+    fn.translation_only, fn.checker = False, True
+
+
 def _fix_param_texels(fn: FlatNode) -> None:
     off = fn.param_offset
     fn.param_texels = {k: (fn.base + off + t, sw) for k, (t, sw) in param_slots(fn.spec).items()}
 
 
 
-def _bound_and_factor(fn: FlatNode) -> None:
+def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()) -> None:
     live = fn.live_children
     a = fn.node.param_dict
     if fn.spec.has_space:
-        fn.translation_only = bool(np.allclose(fn.inv_composite[:3, :3], np.eye(3), rtol=0.0, atol=1e-12))
+        fn.translation_only = (fn.node.name not in general_frames and
+                               bool(np.abs(fn.inv_composite[:3, :3] - _EYE3).max() <= 1e-12))
     if fn.category == PRIMITIVE:
         fn.checker = fn.node.material.has_checker
         fn.local_bound = _as_box(fn.spec.aabb(a)) if fn.spec.aabb else None
-        fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, fn.local_bound)
+        fn.dist_factor = fn.scale_range[0] * fn.spec.step_factor(a, fn.local_bound)
         fn.bound = transform_aabb(fn.composite, fn.local_bound)
         fn.tightness = _own_tightness(fn) * fn.spec.own_tightness(a, None)
         return
@@ -336,7 +353,7 @@ def _bound_and_factor(fn: FlatNode) -> None:
         if fn.spec.name == "repeat":
             fn.reach, fn.cell_bound = repeat_reach(a, inner)
         fn.local_bound = own
-        fn.dist_factor = min_singular_value(fn.composite) * fn.spec.step_factor(a, inner)
+        fn.dist_factor = fn.scale_range[0] * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
         fn.tightness = _own_tightness(fn) * fn.spec.own_tightness(a, inner) * inner_tight
     else:
@@ -348,7 +365,7 @@ def _own_tightness(fn: FlatNode) -> float:
     """What a framed node's distance factor does to field / distance: its step factor times the
     ratio of the smallest to the largest singular value of its composite (1 for rigid, uniformly
     scaled frames). The kind's own tightness (catalog) multiplies in."""
-    top = max_singular_value(fn.composite)
+    top = fn.scale_range[1]
     return float(min(1.0, fn.dist_factor / top)) if top > 0 else 1.0
 
 
@@ -388,6 +405,61 @@ def _as_box(b) -> Aabb | None:
     return np.asarray(b[0], dtype=np.float64), np.asarray(b[1], dtype=np.float64)
 
 
+# ---- refreshing: new values, the same structure ------------------------------------
+
+def shape(fn: FlatNode) -> tuple:
+    """What of a node's values the generated code depends on: a change of it compiles again."""
+    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None)
+
+
+def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozenset[str] = frozenset()
+            ) -> list[FlatNode] | None:
+    """Bring a flattened scene up to date with new values of the same structure (transforms,
+    parameters, materials), in place: only the nodes that changed and their ancestors are computed
+    again, a node that is the same object as before is skipped with its subtree. Returns the nodes
+    whose data changed (re-pack those), or None when the structure changed: kinds, operands, or a
+    value the code depends on (a frame that starts to rotate, a checker, a degenerate scale); the
+    flat scene is then half updated and must be flattened again. Members of a loop keep their
+    place (and cluster) even where they move far: the bounds of the clusters follow them."""
+    if len(objects) != len(flat.roots):
+        return None
+    changed: list[FlatNode] = []
+    identity = np.eye(4)
+    for fn, node in zip(flat.roots, objects):
+        if not _refresh(fn, node, identity, identity, False, general_frames, changed):
+            return None
+    if changed:
+        flat.bound = union_bounds([r.bound for r in flat.live_roots])
+    return changed
+
+
+def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.ndarray, moved: bool,
+             general_frames: frozenset[str], changed: list[FlatNode]) -> bool:
+    if node is fn.node and not moved:
+        return True
+    old = fn.node
+    if node.name != old.name or node.kind != old.kind or len(node.children) != len(fn.children):
+        return False
+    before = shape(fn)
+    moved = moved or node.transform != old.transform
+    fn.node = node
+    if moved:
+        fn.world = parent_world @ node.transform.matrix()
+        child_frame_inv = _frame(fn, frame_inv)
+    else:
+        child_frame_inv = affine_inverse(fn.world) if fn.spec.has_space else frame_inv
+    for c, cn in zip(fn.children, node.children):
+        if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed):
+            return False
+    _bound_and_factor(fn, general_frames)
+    if fn.cluster is not None:
+        _grouped_layout(fn)
+    if shape(fn) != before:
+        return False
+    changed.append(fn)
+    return True
+
+
 # ---- packing ------------------------------------------------------------------------
 
 def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np.ndarray:
@@ -395,36 +467,47 @@ def pack_nodes(flat: FlatScene, inflation: dict[int, float] | None = None) -> np
     data = np.zeros((max(flat.data_texels, 1), 4), dtype=np.float64)
     inflation = inflation or {}
     for fn in flat.nodes:
-        b = fn.base
-        if fn.spec.has_space:
-            if fn.translation_only:
-                data[b] = (*fn.inv_composite[:3, 3], fn.dist_factor)
-            else:
-                data[b:b + 3, :] = fn.inv_composite[:3, :]
-            s = inflation.get(fn.index, 1.0)
-            data[fn.factor_texel] = (fn.dist_factor, s, 1.0 / s, 0.0)
-        if fn.category == PRIMITIVE:
-            m = fn.node.material
-            data[fn.material_texel] = (*m.color, m.roughness)
-            if fn.checker:
-                data[fn.material_texel + 1] = (*m.checker_color, m.checker_size)
-        if fn.warp_values is not None:
-            data[fn.warp_texel] = fn.warp_values
-        if fn.spec.name == "repeat":
-            data[fn.extra_texel] = (fn.cell_bound, *fn.reach)
-            _pack_bound(data, fn.extra_texel + 1, fn.local_bound)     # the cells beyond lie inside it too
-        _pack_bound(data, fn.bound_texel, fn.bound)
-        a = fn.node.param_dict
-        for p in fn.spec.params:
-            texel, swz = fn.param_texels[p.name]
-            vals = p.as_floats(a[p.name])
-            for i, v in enumerate(vals):
-                data[texel, "xyzw".index(swz[i])] = v
+        pack_node(data, fn, inflation)
     for group in flat.groups.values():
         for c in range(group.clusters):
-            cluster = group.members[c * group.cluster_size:(c + 1) * group.cluster_size]
-            _pack_bound(data, group.cluster_base + BOUND_TEXELS * c, union_bounds([m.bound for m in cluster]))
+            pack_cluster(data, group, c)
     return data.astype(np.float32)
+
+
+def pack_node(data: np.ndarray, fn: FlatNode, inflation: dict[int, float]) -> None:
+    """Write one node's block into `data` (texels, 4)."""
+    b = fn.base
+    block = np.zeros((fn.texel_count, 4), dtype=np.float64)
+    if fn.spec.has_space:
+        if fn.translation_only:
+            block[0] = (*fn.inv_composite[:3, 3], fn.dist_factor)
+        else:
+            block[0:3, :] = fn.inv_composite[:3, :]
+        s = inflation.get(fn.index, 1.0)
+        block[fn.factor_texel - b] = (fn.dist_factor, s, 1.0 / s, 0.0)
+    if fn.category == PRIMITIVE:
+        m = fn.node.material
+        block[fn.material_texel - b] = (*m.color, m.roughness)
+        if fn.checker:
+            block[fn.material_texel - b + 1] = (*m.checker_color, m.checker_size)
+    if fn.warp_values is not None:
+        block[fn.warp_texel - b] = fn.warp_values
+    if fn.spec.name == "repeat":
+        block[fn.extra_texel - b] = (fn.cell_bound, *fn.reach)
+        _pack_bound(block, fn.extra_texel - b + 1, fn.local_bound)     # the cells beyond lie inside it too
+    _pack_bound(block, fn.bound_texel - b, fn.bound)
+    a = fn.node.param_dict
+    for p in fn.spec.params:
+        texel, swz = fn.param_texels[p.name]
+        vals = p.as_floats(a[p.name])
+        for i, v in enumerate(vals):
+            block[texel - b, "xyzw".index(swz[i])] = v
+    data[b:b + fn.texel_count] = block
+
+
+def pack_cluster(data: np.ndarray, group: Group, c: int) -> None:
+    cluster = group.members[c * group.cluster_size:(c + 1) * group.cluster_size]
+    _pack_bound(data, group.cluster_base + BOUND_TEXELS * c, union_bounds([m.bound for m in cluster]))
 
 
 def _pack_bound(data: np.ndarray, texel: int, bound: Aabb | None) -> None:

@@ -54,17 +54,32 @@ def decompose_trs(m: np.ndarray) -> tuple[tuple, tuple, tuple]:
 
 
 def affine_inverse(m: np.ndarray) -> np.ndarray:
-    """Inverse of a 4x4 affine matrix; singular (zero-scale) matrices give a pseudo-inverse."""
+    """Inverse of a 4x4 affine matrix; singular (zero-scale) matrices give a pseudo-inverse.
+
+    The 3x3 part is inverted from its cofactors in plain floats: LAPACK's inverse of a matrix this
+    small costs more in call overhead (and, with OpenBLAS's threads on a busy machine, in waiting)
+    than the arithmetic, and flattening inverts two matrices per node."""
     m = np.asarray(m, dtype=np.float64)
+    (a, b, c), (d, e, f), (g, h, i) = m[:3, :3].tolist()
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c0 + b * c1 + c * c2
     inv = np.eye(4, dtype=np.float64)
-    basis = m[:3, :3]
-    if abs(np.linalg.det(basis)) > 1e-300:
-        inv_basis = np.linalg.inv(basis)
+    if abs(det) > 1e-300 and math.isfinite(det):
+        r = 1.0 / det
+        inv_basis = np.array([[c0 * r, (c * h - b * i) * r, (b * f - c * e) * r],
+                              [c1 * r, (a * i - c * g) * r, (c * d - a * f) * r],
+                              [c2 * r, (b * g - a * h) * r, (a * e - b * d) * r]])
     else:
-        inv_basis = np.linalg.pinv(basis)
+        inv_basis = np.linalg.pinv(m[:3, :3])
     inv[:3, :3] = inv_basis
     inv[:3, 3] = -inv_basis @ m[:3, 3]
     return inv
+
+
+def singular_values(m: np.ndarray) -> tuple[float, float]:
+    """(smallest, largest) singular value of the linear part."""
+    s = np.linalg.svd(np.asarray(m, dtype=np.float64)[:3, :3], compute_uv=False)
+    return float(s[-1]), float(s[0])
 
 
 def min_singular_value(m: np.ndarray) -> float:

@@ -8,8 +8,9 @@ from ..core.errors import RenderError
 GL_REQUIRE = 410
 
 
-def create_context():
-    """A headless moderngl context; raises RenderError naming what is missing."""
+def create_context(device_index: int = 0):
+    """A headless moderngl context on EGL device `device_index` (Linux: the GPU to use, where a machine
+    has several); raises RenderError naming what is missing."""
     try:
         import moderngl
     except ImportError as e:
@@ -17,6 +18,8 @@ def create_context():
     kwargs = {"standalone": True, "require": GL_REQUIRE}
     if sys.platform.startswith("linux"):
         kwargs["backend"] = "egl"
+        if device_index:
+            kwargs["device_index"] = int(device_index)
     try:
         return moderngl.create_context(**kwargs)
     except Exception as e:  # glcontext raises plain Exceptions with the loader's message

@@ -6,6 +6,7 @@ tiles so that no single draw call runs long enough to trip a GPU driver's watchd
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ from ..core import codegen
 from ..core.camera import camera_frame, view_plane
 from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
+from ..core.incremental import SceneCache
 from ..core.scene import Scene
 from . import methods
 from .context import create_context, is_software, renderer_string
@@ -51,8 +53,8 @@ class _Program:
 class Renderer:
     """Owns one GL context and everything allocated in it. Not thread-safe: one per thread."""
 
-    def __init__(self, ctx=None):
-        self.ctx = ctx if ctx is not None else create_context()
+    def __init__(self, ctx=None, device_index: int = 0):
+        self.ctx = ctx if ctx is not None else create_context(device_index)
         self.device = renderer_string(self.ctx)
         # on a software rasteriser a uniform read costs several times the arithmetic it feeds, so
         # node data is read once per invocation into globals (README: where the time goes)
@@ -65,8 +67,16 @@ class Renderer:
         self._targets: dict[tuple, tuple] = {}     # (pass, size) -> (fbo, {name: texture})
         self.last_compile_ms = 0.0
         self._general_frames: set[str] = set()
+        self._last_key = None
+        self._scene_cache = SceneCache()        # the last scene's code and data, updated per edit
+        self.last_prepared = None
 
     # ---- resources -----------------------------------------------------------------
+
+    def forget_scene(self) -> None:
+        """Generate the next frame's code and data from scratch (compiled programs stay cached)."""
+        self._scene_cache = SceneCache()
+        self._last_key = None
 
     def release(self) -> None:
         with self.ctx:
@@ -181,14 +191,20 @@ class Renderer:
 
     def render(self, scene: Scene, settings: TraceSettings | None = None,
                size: tuple[int, int] | None = None, method: Method | None = None,
-               inputs: dict[str, np.ndarray] | None = None) -> Frame:
+               inputs: dict[str, np.ndarray] | None = None, sample_center=(0.5, 0.5), filter_side=None,
+               reuse_passes: bool = False) -> Frame:
         """Render a frame. `inputs` are the external textures a method needs ((H, W, C) float
-        arrays, bottom row first), such as the oracle's ground-truth t."""
+        arrays, bottom row first), such as the oracle's ground-truth t. `sample_center` places each
+        sample in its cell of the pixel's grid and `filter_side` says how many samples per axis the
+        checker's filter shares the pixel between (progressive refinement: one sample per pass, at
+        the grid's positions in turn); with `reuse_passes` the passes before the full one are not run
+        again when the last frame had the same scene, settings and size (their targets hold them)."""
         # several renderers (contexts) may live in one thread: make this one current
         with self.ctx:
-            return self._render(scene, settings, size, method, inputs)
+            return self._render(scene, settings, size, method, inputs, sample_center, filter_side, reuse_passes)
 
-    def _render(self, scene, settings, size, method, inputs) -> Frame:
+    def _render(self, scene, settings, size, method, inputs, sample_center=(0.5, 0.5), filter_side=None,
+                reuse_passes=False) -> Frame:
         settings = (settings or TraceSettings()).validated()
         method = method or methods.get(settings.method, settings)
         missing = [n for n in method.external_inputs if n not in (inputs or {})]
@@ -198,19 +214,32 @@ class Renderer:
         width, height = size or scene.render.size
         if width < 1 or height < 1:
             raise RenderError(f"frame size {width}x{height} is empty")
-        gen = codegen.generate(scene, bounds=settings.bounds, general_frames=frozenset(self._general_frames))
-        # a node seen rotated or scaled keeps a full frame from now on: editing it compiles once
-        self._general_frames |= {fn.node.name for fn in gen.flat.nodes if fn.spec.has_space and not fn.translation_only}
         prep = method.extras.get("prepare")
-        inflation = prep(scene, gen, settings) if prep else None
-        data = gen.pack(scene, inflation)
+        prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
+                                             (lambda sc, g: prep(sc, g, settings)) if prep else None)
+        gen, data = prepared.gen, prepared.data
+        if prepared.rebuilt:
+            # a node seen rotated or scaled keeps a full frame from now on: editing it compiles once
+            self._general_frames |= {fn.node.name for fn in gen.flat.nodes
+                                     if fn.spec.has_space and not fn.translation_only}
+        self.last_prepared = prepared
 
         self.last_compile_ms = 0.0
         compiles_before = _PROGRAM_COMPILES
-        programs = [self._program(p, settings, gen) for p in passes]
+        try:
+            programs = [self._program(p, settings, gen) for p in passes]
+        except Exception:
+            self.forget_scene()       # the next frame generates its code afresh, not from this one
+            raise
         compile_ms = self.last_compile_ms
 
         common = self._common_uniforms(scene, settings, gen, width, height)
+        common["uSampleCenter"] = tuple(float(v) for v in sample_center)
+        common["uFilterSide"] = float(filter_side or common["uSppSide"])
+        # the passes before the full one depend on the data, settings and size, not on where samples lie
+        key = (hashlib.sha1(data.tobytes()).hexdigest(), repr(settings), (width, height), gen.topology, method.name)
+        reuse = reuse_passes and key == self._last_key and not inputs
+        self._last_key = key
         info = FrameInfo(width, height, view_plane(scene.camera, width, height), gen.defines)
         self.ctx.finish()
         t0 = time.perf_counter()
@@ -226,6 +255,11 @@ class Renderer:
             pass_ms: dict[str, float] = {}
             for p, prog in zip(passes, programs):
                 tp = time.perf_counter()
+                if reuse and p.name != method.final:
+                    textures.update(self._target(p, (-(-width // p.divisor(settings)),
+                                                     -(-height // p.divisor(settings))))[1])
+                    pass_ms[p.name] = 0.0
+                    continue
                 self._execute(p, prog, settings, common, textures, width, height, info)
                 self.ctx.finish()
                 pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
@@ -374,6 +408,10 @@ class Renderer:
             "topology": gen.topology,
             "settings": s.to_dict(),
             "shadows": bool(gen.defines["SHADOWS"]),
+            # the CPU work before any GL call: code and data brought up to date (core/incremental.py)
+            "prepare_ms": round(self.last_prepared.ms, 3) if self.last_prepared else 0.0,
+            "code_generated": bool(self.last_prepared.rebuilt) if self.last_prepared else True,
+            "nodes_repacked": int(self.last_prepared.repacked) if self.last_prepared else len(gen.flat.nodes),
         }
         if s.count_primitives:
             full = float(counts[..., 0].astype(np.float64).sum())

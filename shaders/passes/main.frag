@@ -13,6 +13,9 @@
 #include "lib/shading.glsl"
 
 uniform int uSppSide;          // samples per axis: 1, 2 or 4 (1, 4 or 16 per pixel)
+uniform vec2 uSampleCenter;    // where in its cell of the pixel's sample grid a sample lies ((0.5, 0.5): the
+                               // centre; progressive refinement renders one sample per pass elsewhere)
+uniform float uFilterSide;     // the samples per axis the checker's filter shares the pixel between
 #if CULL
 uniform usampler2D uCullMask;  // the slots each tile of CULL_TILE x CULL_TILE pixels can reach
 #endif
@@ -52,7 +55,7 @@ void main() {
     int sampleIndex = 0;
     do {
             int sx = sampleIndex % uSppSide, sy = sampleIndex / uSppSide;
-            vec2 sub = (vec2(float(sx), float(sy)) + 0.5) / float(uSppSide);
+            vec2 sub = (vec2(float(sx), float(sy)) + uSampleCenter) / float(uSppSide);
             Ray r = cameraRay(pixel + sub);
             Start st = startT(r, pixel);
             Trace tr = traceRay(r, st.t, st.side, VALIDATE_START);
@@ -73,7 +76,7 @@ void main() {
 #endif
                 // what this sample's shading point stands for on the surface: its share of the
                 // pixel's footprint, stretched where the surface is seen at a grazing angle
-                gFilterWidth = fp / float(uSppSide) / max(abs(dot(n, r.rd)), 0.05);
+                gFilterWidth = fp / uFilterSide / max(abs(dot(n, r.rd)), 0.05);
                 gFilterNormal = n;
 #if PROFILE_CUT & 4
                 SdfM m = SdfM(map(p), vec4(0.5));

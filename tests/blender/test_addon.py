@@ -150,9 +150,9 @@ def test_extraction_of_both_camera_types_and_world(bpy_mod, fresh, ctype):
     obj.location = (0, -5, 1)
     world = bpy_mod.data.worlds.new("W")
     bpy_mod.context.scene.world = world
-    from addon.blender.build import world_background
-    world_background(world).inputs["Color"].default_value = (0.1, 0.2, 0.3, 1.0)
-    world_background(world).inputs["Strength"].default_value = 2.0
+    from addon.blender.build import ensure_world_nodes
+    ensure_world_nodes(world).inputs["Color"].default_value = (0.1, 0.2, 0.3, 1.0)
+    ensure_world_nodes(world).inputs["Strength"].default_value = 2.0
     model = extract_scene(bpy_mod.context.scene)
     c = model.camera
     assert c.type == ctype and c.lens == pytest.approx(35.0) and c.ortho_scale == pytest.approx(7.0)
@@ -190,8 +190,11 @@ def test_preview_toggle_refresh_and_compile_behaviour(bpy_mod, fresh):
     bpy_mod.context.scene.sdf_preview.method = "sphere"
     bpy_mod.ops.sdf.preview_refresh()
     assert _stats(bpy_mod)["method"] == "sphere"
+    from addon.blender import preview
+    assert preview.is_live()
     assert bpy_mod.ops.sdf.preview_toggle() == {"FINISHED"}
-    assert not bpy_mod.context.scene.sdf_preview.live
+    assert not preview.is_live()
+    assert "live" not in bpy_mod.context.scene.sdf_preview.bl_rna.properties, "the preview's state is not saved"
 
 
 def test_panel_settings_drive_the_render(bpy_mod, fresh):
@@ -270,10 +273,16 @@ def test_n_panel_shows_the_last_frame_and_the_error(bpy_mod, fresh):
     assert f"{st['method']} 32x18, 1 spp" in labels
     assert f"{st['frame_ms']:.1f} ms, {st['steps_per_pixel']:.1f} evaluations/px" in labels
     assert f"programs compiled: {st['program_compiles']}" in labels
-    bpy_mod.context.scene.sdf_preview.last_error = "generated/map.glsl:12: 'x' : undeclared identifier"
+    message = ("generated/map.glsl:12: 'undefined_name' : undeclared identifier, and a second clause long "
+               "enough to need wrapping")
+    bpy_mod.context.scene.sdf_preview.last_error = message
     layout = _Layout()
     ui.VIEW3D_PT_sdf_preview.draw(type("P", (), {"layout": layout})(), bpy_mod.context)
-    assert "generated/map.glsl:12" in [t for kind, t in layout.log if kind == "label"]
+    labels = [t for kind, t in layout.log if kind == "label"]
+    start = next(i for i, t in enumerate(labels) if t.startswith("generated/map.glsl:12:"))
+    lines = labels[start:start + len(ui.wrapped_lines(message, 260))]
+    assert len(lines) > 1 and " ".join(lines) == message, "the whole error, wrapped to the panel"
+    assert max(len(t) for t in lines) <= 260 // 7
     bpy_mod.context.scene.sdf_preview.last_error = ""
 
 
@@ -286,8 +295,10 @@ def test_preview_resolution_percentage(bpy_mod, fresh):
 
 
 def _break_the_shader(monkeypatch):
-    """The next structure compiles a map() with an undeclared name (a new topology, no cache hit)."""
+    """The next frame compiles a map() with an undeclared name (a new topology, no cache hit)."""
+    from addon.blender import preview
     from addon.core import codegen
+    preview._renderer().forget_scene()       # generate the code again even where the structure is the same
     real = codegen.generate
 
     def broken(scene, **kw):
@@ -352,50 +363,6 @@ def test_export_render_with_comparison(bpy_mod, fresh, tmp_path):
     lin = read_image(target)["rgb"][::-1]                 # bottom row first -> top row first
     srgb = np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * np.clip(lin, 0, None) ** (1 / 2.4) - 0.055)
     assert np.abs(pixels[..., :3] / 255.0 - np.clip(srgb, 0, 1)).mean() < 0.01
-
-
-def test_live_preview_worker_thread_quick_then_full_and_no_compile_on_move(bpy_mod, fresh):
-    """The interface's path, driven by hand (timers do not run in background mode): the depsgraph
-    handler marks the preview dirty, the timer hands the scene to the worker thread that owns its
-    own GL context, and writes first the quick frame, then the full one."""
-    import time
-
-    from addon.blender import preview
-    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
-    _small(bpy_mod, 64, 36)
-    scene = bpy_mod.context.scene
-    scene.sdf_preview.live = True
-    live = preview.LivePreview()
-    shown = []
-    real_show = preview.show_frame
-
-    def record(frame, final=True):
-        shown.append((frame.width, final, frame.stats["program_compiles"]))
-        real_show(frame, final)
-    preview.show_frame = record
-    try:
-        def run_until(n):
-            deadline = time.time() + 120
-            while len(shown) < n and time.time() < deadline:
-                live.tick()
-                time.sleep(0.02)
-        live.mark_dirty()
-        time.sleep(preview.DEBOUNCE_S)
-        run_until(2)
-        assert [(w, final) for w, final, _ in shown[:2]] == [(16, False), (64, True)]
-        # an edit through the depsgraph handler: a transform change, no compile
-        bpy_mod.data.objects["Sphere"].location.z += 0.3
-        preview.on_depsgraph_update(scene, bpy_mod.context.evaluated_depsgraph_get())
-        live.dirty_since = time.perf_counter() - 1.0       # as if the debounce had passed
-        bpy_mod.context.view_layer.update()
-        run_until(4)
-        assert len(shown) >= 4 and shown[-1][1] is True
-        assert shown[-1][2] == shown[1][2], "moving an empty compiled a program"
-        assert json.loads(bpy_mod.data.images["SDF Preview"]["sdf_stats"])["width"] == 64
-    finally:
-        preview.show_frame = real_show
-        live.stop()
-        scene.sdf_preview.live = False
 
 
 def test_500_preview_refreshes_leave_gl_objects_and_memory_flat(bpy_mod, fresh):

@@ -56,27 +56,45 @@ def _bpy_only_path(tmp: Path) -> Path:
     return farm
 
 
+PLATFORMS = {"linux_x64": "manylinux", "windows_x64": "win_amd64", "macos_arm64": "macosx"}
+
+
 @pytest.fixture(scope="module")
-def extension_zip():
+def extension_zips():
+    """`make extension`'s zips, one per platform."""
     version = next(line.split('"')[1] for line in (ROOT / "blender_manifest.toml").read_text().splitlines()
                    if line.startswith("version"))
-    zip_path = ROOT / "dist" / f"fast_sdf_preview-{version}.zip"
     r = subprocess.run(["make", "extension"], cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    assert zip_path.is_file()
-    return zip_path
+    zips = {plat: ROOT / "dist" / f"fast_sdf_preview-{version}-{plat}.zip" for plat in PLATFORMS}
+    for z in zips.values():
+        assert z.is_file(), z
+    return zips
 
 
-def test_zip_bundles_every_wheel_and_no_tests(extension_zip):
+@pytest.fixture(scope="module")
+def extension_zip(extension_zips):
+    return extension_zips[{"linux": "linux_x64", "win32": "windows_x64", "darwin": "macos_arm64"}[sys.platform]]
+
+
+def test_one_zip_per_platform_with_its_wheels_and_only_what_the_extension_imports(extension_zips):
     import zipfile
-    names = zipfile.ZipFile(extension_zip).namelist()
-    wheels = [n for n in names if n.startswith("wheels/")]
-    for pkg in ("moderngl", "glcontext", "openimageio", "flip_evaluator"):
-        for tag in ("cp311", "cp313"):
-            for plat in ("manylinux", "win_amd64", "macosx"):
-                assert any(pkg in w.lower() and tag in w and plat in w for w in wheels), (pkg, tag, plat)
-    assert "blender_manifest.toml" in names and "__init__.py" in names
-    assert not any(n.startswith(("tests/", ".venv/", "out/", "docs/")) for n in names)
+    for plat, path in extension_zips.items():
+        names = zipfile.ZipFile(path).namelist()
+        wheels = [n for n in names if n.startswith("wheels/")]
+        for pkg in ("moderngl", "glcontext", "openimageio", "flip_evaluator"):
+            for tag in ("cp311", "cp313"):
+                assert any(pkg in w.lower() and tag in w and PLATFORMS[plat] in w for w in wheels), (plat, pkg, tag)
+        others = [w for w in wheels if PLATFORMS[plat] not in w]
+        assert not others, f"{plat}: wheels of other platforms {others}"
+        assert "blender_manifest.toml" in names and "__init__.py" in names
+        assert not any(n.startswith(("tests/", ".venv", "out/", "docs/", "dist/")) for n in names)
+        assert not any(n.startswith("addon/") and n.endswith("__main__.py") for n in names), "the CLI stays out"
+        assert {n for n in names if n.startswith("addon/eval/")} == {
+            "addon/eval/__init__.py", "addon/eval/metrics.py", "addon/eval/converged.py"}
+        assert any(n.startswith("presets/") for n in names) and any(n.startswith("shaders/") for n in names)
+        manifest = zipfile.ZipFile(path).read("blender_manifest.toml").decode()
+        assert f'platforms = ["{plat.replace("_", "-")}"]' in manifest
 
 
 def test_installs_and_works_in_a_bare_blender(extension_zip, tmp_path):

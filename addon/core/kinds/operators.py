@@ -239,7 +239,8 @@ def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params
         min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
 
 
-_K = Param("k", "float", 0.25, 0.0, 1e3, "m", "blend radius")
+_K = Param("k", "float", 0.25, 0.0, 1e3, "m", "how far apart the operands blend into each other",
+           label="Blend Radius")
 
 _combine("union", "Union", "Everything in any operand.",
          "opUnion({a}, {b})", "opUnionM({a}, {b})", lambda a, b: np.minimum(a, b), _bound_union,

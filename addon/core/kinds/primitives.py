@@ -246,8 +246,18 @@ def sd_cut_hollow_sphere(p, r, c, t):
 
 # ---- catalog entries ---------------------------------------------------------
 
+_LENGTHS = {
+    "radius": "radius of the shape",
+    "height": "height along the shape's local Z",
+    "major_radius": "radius of the ring's centre line",
+    "minor_radius": "radius of the tube around the centre line",
+    "radius_bottom": "radius at the bottom end (local -Z)",
+    "radius_top": "radius at the top end (local +Z)",
+}
+
+
 def _m(name, default, lo=0.0, hi=1e4, desc=""):
-    return Param(name, "float", default, lo, hi, "m", desc)
+    return Param(name, "float", default, lo, hi, "m", desc or _LENGTHS.get(name, ""))
 
 
 def _v(name, default, lo=0.0, hi=1e4, desc=""):

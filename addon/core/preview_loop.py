@@ -1,0 +1,131 @@
+"""The live preview's loop, apart from Blender and GL, with a clock a test can drive.
+
+The policy: whenever the worker is idle and something changed, submit the scene as it is
+now (the newest edit wins: edits that came while a frame was rendering are one change), so
+a drag shows a new frame each time one finishes and never waits on a timer; never more than
+one frame in flight; once the frame of the latest edit is shown and nothing changes, refine
+it: more samples, each pass at its own sub-pixel position, accumulated into the same image
+(its size never changes) up to the panel's sample count. A failure keeps the last good
+image and is reported; the loop goes on.
+
+The Blender layer (blender/preview.py) gives it a worker thread that owns the GL context, a
+`capture` that reads the scene on the main thread and a `show` that writes the image; a test
+gives it a stand-in worker and a clock.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Job:
+    serial: int            # the edit the frame shows
+    pass_index: int        # 0: the first frame after the edit; k: refinement pass k
+    passes: int            # passes that make the full-quality image
+    payload: Any = None    # what the worker renders (the scene model, settings, size)
+
+    @property
+    def sample_center(self) -> tuple[float, float]:
+        """This pass's sample position in the pixel: the passes of an n x n grid, in order."""
+        return sample_center(self.pass_index, self.passes)
+
+
+def sample_center(k: int, passes: int) -> tuple[float, float]:
+    side = max(1, int(round(math.sqrt(passes))))
+    return ((k % side) + 0.5) / side, ((k // side) % side + 0.5) / side
+
+
+class Worker(Protocol):
+    @property
+    def idle(self) -> bool: ...
+
+    def submit(self, job: Job) -> None: ...
+
+    def poll(self) -> list[tuple[Job, Any]]:
+        """Finished jobs: (job, frame) or (job, an Exception)."""
+
+
+@dataclass
+class Shown:
+    """What the image holds: the edit, how many passes are accumulated in it, the pixels."""
+    serial: int = -1
+    passes: int = 0
+    rgba: np.ndarray | None = None
+    stats: dict = field(default_factory=dict)
+    at: float = 0.0
+
+
+class PreviewLoop:
+    def __init__(self, worker: Worker, capture: Callable[[], Any], show: Callable[[Shown, Any], None],
+                 passes: Callable[[], int] = lambda: 1, report: Callable[[str], None] = lambda message: None):
+        self.worker = worker
+        self.capture = capture          # the scene as it is now (main thread), or raises
+        self.show = show                # writes the image (main thread)
+        self.passes = passes
+        self.report = report
+        self.serial = 0                 # the newest edit
+        self.submitted: Job | None = None
+        self.shown = Shown()
+        self.edits: list[float] = []    # when each edit came (for latency measurements)
+        self._payload = None
+        self._given_up = -1             # an edit whose frame failed: tried again only after the next edit
+
+    def edit(self, now: float) -> None:
+        self.serial += 1
+        self.edits.append(now)
+
+    def tick(self, now: float) -> None:
+        for job, result in self.worker.poll():
+            self.submitted = None
+            if isinstance(result, Exception):
+                self.report(str(result))            # the last good image stays
+                self._given_up = job.serial
+                continue
+            self._accept(job, result, now)
+        if self.submitted is None and self.worker.idle:
+            job = self._next_job()
+            if job is not None:
+                self.submitted = job
+                self.worker.submit(job)
+
+    def pending_work(self) -> bool:
+        """Something left to show: a newer edit, or passes to accumulate."""
+        if self._given_up == self.serial:
+            return False
+        return self.shown.serial != self.serial or self.shown.passes < max(1, int(self.passes()))
+
+    def _next_job(self) -> Job | None:
+        want = max(1, int(self.passes()))
+        if self._given_up == self.serial:
+            return None
+        if self.shown.serial != self.serial:
+            try:
+                self._payload = self.capture()
+            except Exception as e:                   # a bad value: say so, try again on the next edit
+                self.report(str(e))
+                self._given_up = self.serial
+                return None
+            return Job(self.serial, 0, want, self._payload)
+        if self.shown.passes < want:
+            return Job(self.serial, self.shown.passes, want, self._payload)
+        return None
+
+    def _accept(self, job: Job, frame, now: float) -> None:
+        rgba = np.asarray(frame.rgba, dtype=np.float32)
+        if job.pass_index == 0 or job.serial != self.shown.serial or self.shown.rgba is None \
+                or self.shown.rgba.shape != rgba.shape:
+            self.shown = Shown(job.serial, 1, rgba.copy(), dict(frame.stats), now)
+        elif job.pass_index == self.shown.passes:
+            n = self.shown.passes
+            self.shown.rgba = (self.shown.rgba * n + rgba) / (n + 1)
+            self.shown.passes = n + 1
+            self.shown.stats = dict(frame.stats)
+            self.shown.at = now
+        else:
+            return                                   # a pass of an image that moved on
+        self.shown.stats["accumulated_samples"] = self.shown.passes * int(frame.stats.get("spp", 1))
+        self.show(self.shown, frame)
