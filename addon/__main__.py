@@ -97,6 +97,13 @@ def _settings(args):
     return base.with_(**changes) if changes else base.validated()
 
 
+def _require_bpy():
+    try:
+        from .blender import headless  # noqa: F401  (imports bpy)
+    except ImportError as e:
+        raise UsageError(f"Blender's bpy module is not importable ({e}); run `make venv`") from None
+
+
 def _load_scene(args):
     from .core import preset
     if args.no_blender:
@@ -293,6 +300,38 @@ def cmd_micro(args) -> int:
     print(text)
     if out:
         atomic_write_text(out, f"# Driver microbenchmarks\n\n`python -m addon micro --out {args.out}`\n\n{text}\n")
+    return 0
+
+
+def cmd_latency(args) -> int:
+    """Edit latency of the live preview (needs bpy: the interface's own code, headless)."""
+    import json as _json
+
+    from .core.fileio import atomic_write_text
+    from .eval import latency
+    from .eval.report import replace_section
+    if args.edits < 1:
+        raise UsageError(f"--edits {args.edits}: give 1 or more")
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise UsageError(f"--out {out}: the folder {out.parent} does not exist")
+    for name in args.scenes:
+        if name != latency.GRID_NAME:
+            from .core import preset
+            preset.resolve(name)
+    _require_bpy()
+    from .blender.latency import measure
+    rows = measure(args.scenes, args.size, args.spp, args.edits, grid_size=args.grid_size)
+    out.mkdir(parents=True, exist_ok=True)
+    command = f"python -m addon {shlex.join(args.argv)}"
+    atomic_write_text(out / "results.json", _json.dumps({"command": command, "rows": rows}, indent=1) + "\n")
+    text = (f"`{command}` [{rows[0]['device'] if rows else ''}]: the median of {args.edits} edits each moving one "
+            f"empty; CPU times are the threads' own (time.thread_time), the rest wall-clock:\n\n"
+            f"{latency.table(rows)}\n")
+    atomic_write_text(out / "results.md", "# Edit latency of the live preview\n\n" + text)
+    print(text, end="")
+    if args.readme:
+        replace_section(Path(args.readme), "latency", text)
     return 0
 
 
@@ -523,6 +562,18 @@ def build_parser() -> argparse.ArgumentParser:
     mi.add_argument("--runs", type=int, default=4, help="timed runs per case (the fastest is kept)")
     mi.add_argument("--out", help="also write the table to this .md file")
     mi.set_defaults(func=cmd_micro)
+
+    la = sub.add_parser("latency", help="the live preview's edit latency and CPU time per edit (headless Blender)")
+    la.add_argument("--scenes", nargs="+", default=["primitives", "columns", "temple", "sponza", "grid1200"],
+                    help="presets, and grid1200 (1,200 primitives)")
+    la.add_argument("--size", type=_size, default=(960, 540))
+    la.add_argument("--grid-size", type=_size, default=(240, 135),
+                    help="frame size of grid1200 (its CPU time per edit does not depend on it)")
+    la.add_argument("--spp", type=int, choices=(1, 4, 16), default=4, help="the panel's samples (full quality)")
+    la.add_argument("--edits", type=int, default=10, help="edits per scene (the median is reported)")
+    la.add_argument("--out", default="docs/latency")
+    la.add_argument("--readme", help="rewrite this README's latency section")
+    la.set_defaults(func=cmd_latency)
 
     from .eval import stress
     stress.add_parser(sub)

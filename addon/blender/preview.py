@@ -279,8 +279,11 @@ def render_pass(renderer, job):
     panel's samples; refinement passes reuse the pre-pass of the first."""
     model, settings, size = job.payload
     side = max(1, int(round(job.passes ** 0.5)))
-    return renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
-                           filter_side=side, reuse_passes=job.pass_index > 0)
+    t0 = time.perf_counter()
+    frame = renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
+                            filter_side=side, reuse_passes=job.pass_index > 0)
+    frame.stats["call_ms"] = round((time.perf_counter() - t0) * 1e3, 3)    # with read-back and stats
+    return frame
 
 
 class LivePreview:
@@ -301,7 +304,9 @@ class LivePreview:
         self.reader = None
         self.pending: set | None = None          # objects changed since the last capture (None: all)
         self.scene_ptr = None                    # the scene the preview shows (a switch reads afresh)
-        self.capture_ms: list[float] = []        # main-thread time per capture (the latency benchmark)
+        self.capture_ms: list[float] = []        # main-thread wall time per capture (the latency benchmark)
+        self.capture_cpu_ms: list[float] = []    # and its CPU time
+        self.show_ms: list[float] = []           # writing each frame into the image (main thread)
 
     @property
     def device(self) -> str:
@@ -339,7 +344,7 @@ class LivePreview:
 
     def capture(self):
         """Main thread: what the next frame renders (core/preview_loop.py calls it on submit)."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         scene = bpy.context.scene
         changed, self.pending = self.pending, set()
         if scene.as_pointer() != self.scene_ptr:
@@ -354,6 +359,7 @@ class LivePreview:
             raise
         out = (model, trace_settings(scene), preview_size(scene))
         self.capture_ms.append((time.perf_counter() - t0) * 1e3)
+        self.capture_cpu_ms.append((time.thread_time() - c0) * 1e3)
         return out
 
     def tick(self):
@@ -370,10 +376,12 @@ class LivePreview:
         return TIMER_S if self.loop.submitted is not None or self.loop.pending_work() else IDLE_TIMER_S
 
     def _show(self, shown, frame) -> None:
+        t0 = time.perf_counter()
         stats = dict(shown.stats)
         stats["device"] = self.device or stats.get("device", "")
         show_pixels(shown.rgba, frame.width, frame.height, stats)
         self._report("")
+        self.show_ms.append((time.perf_counter() - t0) * 1e3)
 
     def _report(self, message: str) -> None:
         self.error = message

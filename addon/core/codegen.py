@@ -174,7 +174,10 @@ def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None
     clustered = g.clusters > 1         # large groups always run over bounded clusters
     first_bit = _group_bits(em, g)
     # (do-while loops, tested at the end of the body: a loop tested at the top runs its body once
-    # more, masked, on llvmpipe)
+    # more, masked, on llvmpipe), in a block of their own: the loops of the several kinds under
+    # one parent each declare their counters
+    em.line("{", indent)
+    indent += 1
     if clustered:
         em.line(f"int c = 0;  // {n} x {kind} in clusters of {g.cluster_size}", indent)
         em.line("do {", indent)
@@ -203,6 +206,7 @@ def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None
         em.line(f"}} while (++c < {g.clusters});", indent)
     else:
         em.line(f"}} while (++i < {n});", indent)
+    em.line("}", indent - 1)
     return acc
 
 
@@ -442,13 +446,14 @@ class GeneratedScene:
         return data.reshape(rows, DATA_WIDTH, 4)
 
 
-def structure_defines(scene: Scene) -> dict[str, int]:
-    """Compile-time switches derived from the scene's features (not from its values)."""
+def structure_defines(scene: Scene, checker: bool | None = None) -> dict[str, int]:
+    """Compile-time switches derived from the scene's features (not from its values); `checker`:
+    whether any node has a checker, when the caller knows (saves a walk over every node)."""
     lights = scene.lights
     types = {li.type for li in lights}
     r = scene.render
     shadows = r.shadows and any(li.cast_shadows for li in lights)
-    flat_materials = all(not n.material.has_checker for n in scene.walk())
+    flat_materials = (not checker) if checker is not None else all(not n.material.has_checker for n in scene.walk())
     return {
         "NUM_LIGHTS": len(lights),
         "HAS_SUN": int("SUN" in types),

@@ -75,7 +75,7 @@ class FlatNode:
         """Operators without operands, and nodes scaled to nothing, contribute nothing to the field."""
         if self.degenerate:
             return True
-        return self.category != PRIMITIVE and not self.live_children
+        return self.category != PRIMITIVE and all(c.is_empty for c in self.children)
 
     @property
     def degenerate(self) -> bool:
@@ -441,6 +441,8 @@ def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.n
     if node.name != old.name or node.kind != old.kind or len(node.children) != len(fn.children):
         return False
     before = shape(fn)
+    if old.material.has_checker != node.material.has_checker:
+        return False                        # the scene's CHECKER switch may change with it
     moved = moved or node.transform != old.transform
     fn.node = node
     if moved:

@@ -26,7 +26,8 @@ class Prepared:
     data: np.ndarray            # (rows, DATA_WIDTH, 4) float32, as GeneratedScene.pack writes it
     rebuilt: bool               # flattened and generated again
     repacked: int               # nodes whose data was written (all of them after a rebuild)
-    ms: float                   # time spent here (CPU, before any GL work)
+    ms: float                   # wall time spent here (before any GL work)
+    cpu_ms: float               # CPU time of this thread spent here (llvmpipe's threads may share the cores)
 
 
 class SceneCache:
@@ -39,14 +40,20 @@ class SceneCache:
         self._key = None
         self._inflation: dict[int, float] | None = None
         self._defines: dict | None = None
+        self._boxes_stale = False               # the culling boxes lag the nodes (no frame read them)
 
     def prepare(self, scene: Scene, bounds: bool = False, general_frames: frozenset[str] = frozenset(),
-                inflation: Callable[[Scene, codegen.GeneratedScene], dict | None] | None = None) -> Prepared:
-        t0 = time.perf_counter()
+                inflation: Callable[[Scene, codegen.GeneratedScene], dict | None] | None = None,
+                cull: bool = True) -> Prepared:
+        """`cull`: whether this frame reads the culling boxes (they are packed only then)."""
+        t0, c0 = time.perf_counter(), time.thread_time()
         key = (bounds,)
         gen, data = self._gen, self._data
         changed = None
-        defines = codegen.structure_defines(scene)
+        # a node's checker switching on or off is a structure change (flatten.refresh), so the
+        # scene's CHECKER switch is the last frame's unless the tree is rebuilt
+        defines = codegen.structure_defines(scene, checker=bool(self._defines["CHECKER"])) \
+            if self._defines is not None else None
         if gen is not None and key == self._key and defines == self._defines:
             if scene.objects is self._scene.objects:
                 changed = []
@@ -56,9 +63,11 @@ class SceneCache:
             gen = codegen.generate(scene, bounds=bounds, general_frames=general_frames)
             infl = (inflation(scene, gen) if inflation else None) or {}
             data = gen.pack(scene, infl)
-            self._gen, self._data, self._key, self._inflation, self._defines = gen, data, key, infl, defines
-            self._scene = scene
-            return Prepared(gen, data, True, len(gen.flat.nodes), (time.perf_counter() - t0) * 1e3)
+            self._gen, self._data, self._key, self._inflation = gen, data, key, infl
+            self._defines = codegen.structure_defines(scene)
+            self._scene, self._boxes_stale = scene, False
+            return Prepared(gen, data, True, len(gen.flat.nodes), (time.perf_counter() - t0) * 1e3,
+                            (time.thread_time() - c0) * 1e3)
         infl = (inflation(scene, gen) if inflation else None) or {}
         flat_data = data.reshape(-1, 4)
         if infl != self._inflation:
@@ -71,8 +80,11 @@ class SceneCache:
         if scene.lights != self._scene.lights:
             lights = pack_lights(scene)
             flat_data[gen.light_base:gen.light_base + len(lights)] = lights
-        if gen.cull is not None and gen.cull.slots and changed:
-            boxes = culling.pack_boxes(gen.flat, gen.cull)
-            flat_data[gen.cull_base:gen.cull_base + len(boxes)] = boxes
+        if gen.cull is not None and gen.cull.slots and (changed or self._boxes_stale):
+            if cull:
+                boxes = culling.pack_boxes(gen.flat, gen.cull)
+                flat_data[gen.cull_base:gen.cull_base + len(boxes)] = boxes
+            self._boxes_stale = not cull
         self._scene, self._inflation = scene, infl
-        return Prepared(gen, data, False, len(changed), (time.perf_counter() - t0) * 1e3)
+        return Prepared(gen, data, False, len(changed), (time.perf_counter() - t0) * 1e3,
+                        (time.thread_time() - c0) * 1e3)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.errors import RenderError
 from ..core.imagefile import read_image, write_exr
 from ..gpu.frame import Frame
 from ..gpu.settings import CONVERGED_SPP, converged
@@ -38,12 +39,19 @@ class ConvergedCache:
         if k in self._frames:
             return self._frames[k]
         path = self.folder / f"{label}_{size[0]}x{size[1]}_{k}.exr" if self.folder else None
+        rgba = None
         if path is not None and path.is_file():
             img = read_image(path)
             rgba = np.concatenate([img["rgb"], img["alpha"][..., None]], axis=-1).astype(np.float32)
-        else:
+            if not np.isfinite(rgba).all():
+                rgba = None                  # a damaged cache file: render it again
+        if rgba is None:
             frame: Frame = renderer.render(scene.with_render(spp=CONVERGED_SPP), converged(), size=size)
             rgba = frame.rgba
+            bad = int(np.count_nonzero(~np.isfinite(rgba).all(axis=-1)))
+            if bad:
+                raise RenderError(f"the converged image of {label} at {size[0]}x{size[1]} has {bad} pixels that "
+                                  f"are not finite: it cannot be a reference")
             self.rendered += 1
             if path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)

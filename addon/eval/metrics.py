@@ -30,6 +30,10 @@ def _check_pair(ref: np.ndarray, test: np.ndarray, what: str):
     if ref.shape != test.shape:
         raise MetricError(f"{what}: images differ in size: {ref.shape[1]}x{ref.shape[0]} "
                           f"vs {test.shape[1]}x{test.shape[0]}")
+    for name, img in (("reference", ref), ("test image", test)):
+        bad = int(np.count_nonzero(~np.isfinite(img)))
+        if bad:
+            raise MetricError(f"{what}: the {name} has {bad} values that are not finite (NaN or infinity)")
 
 
 def psnr(ref: np.ndarray, test: np.ndarray) -> float:

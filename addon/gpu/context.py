@@ -14,7 +14,8 @@ def create_context(device_index: int = 0):
     try:
         import moderngl
     except ImportError as e:
-        raise RenderError(f"moderngl is not importable ({e}); run `make venv` or `pip install moderngl glcontext`") from None
+        raise RenderError(f"moderngl is not importable ({e}): in Blender, install the extension's zip for this "
+                          f"platform; from the source tree, run `make venv`") from None
     kwargs = {"standalone": True, "require": GL_REQUIRE}
     if sys.platform.startswith("linux"):
         kwargs["backend"] = "egl"
@@ -29,6 +30,42 @@ def create_context(device_index: int = 0):
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise RenderError(f"no OpenGL {GL_REQUIRE // 100}.{GL_REQUIRE % 100 // 10} context could be created "
                           f"({msg}); {hint}") from None
+
+
+_GL_FINISH = None
+
+
+def _gl_finish_function():
+    """glFinish through ctypes, which lets go of Python's GIL while the call waits: moderngl's own
+    finish() holds it, so a thread waiting for the GPU (on llvmpipe: for the CPU cores to finish
+    the frame) would stop every other Python thread, Blender's interface included. None where the
+    GL library cannot be found (then moderngl's finish is used)."""
+    global _GL_FINISH
+    if _GL_FINISH is None:
+        import ctypes
+        import ctypes.util
+        fn = False
+        names = {"linux": ("libGL.so.1", "libOpenGL.so.0", "libGL.so"), "win32": ("opengl32",),
+                 "darwin": ("/System/Library/Frameworks/OpenGL.framework/OpenGL",)}
+        for name in next((v for k, v in names.items() if sys.platform.startswith(k)), ()):
+            try:
+                lib = ctypes.CDLL(ctypes.util.find_library(name) or name)
+                fn = lib.glFinish
+                fn.restype, fn.argtypes = None, []
+                break
+            except (OSError, AttributeError):
+                continue
+        _GL_FINISH = fn
+    return _GL_FINISH or None
+
+
+def gl_finish(ctx) -> None:
+    """Wait for the context's work to finish without holding the GIL (the context is current)."""
+    fn = _gl_finish_function()
+    if fn is None:
+        ctx.finish()
+    else:
+        fn()
 
 
 def renderer_string(ctx) -> str:

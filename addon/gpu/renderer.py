@@ -19,7 +19,7 @@ from ..core.flatten import DATA_WIDTH
 from ..core.incremental import SceneCache
 from ..core.scene import Scene
 from . import methods
-from .context import create_context, is_software, renderer_string
+from .context import create_context, gl_finish, is_software, renderer_string
 from .frame import Frame
 from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
@@ -216,7 +216,8 @@ class Renderer:
             raise RenderError(f"frame size {width}x{height} is empty")
         prep = method.extras.get("prepare")
         prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
-                                             (lambda sc, g: prep(sc, g, settings)) if prep else None)
+                                             (lambda sc, g: prep(sc, g, settings)) if prep else None,
+                                             cull=settings.cull)
         gen, data = prepared.gen, prepared.data
         if prepared.rebuilt:
             # a node seen rotated or scaled keeps a full frame from now on: editing it compiles once
@@ -241,7 +242,7 @@ class Renderer:
         reuse = reuse_passes and key == self._last_key and not inputs
         self._last_key = key
         info = FrameInfo(width, height, view_plane(scene.camera, width, height), gen.defines)
-        self.ctx.finish()
+        gl_finish(self.ctx)
         t0 = time.perf_counter()
         ubo_texels = self.ubo_texels(gen)
         self._upload(data, ubo_texels)
@@ -261,7 +262,7 @@ class Renderer:
                     pass_ms[p.name] = 0.0
                     continue
                 self._execute(p, prog, settings, common, textures, width, height, info)
-                self.ctx.finish()
+                gl_finish(self.ctx)
                 pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
             frame_ms = (time.perf_counter() - t0) * 1e3
             return self._read_frame(scene, settings, method, passes, textures, width, height, frame_ms, pass_ms,
@@ -321,7 +322,7 @@ class Renderer:
             self.ctx.viewport = rect
             prog.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
             if len(tiles) > 1:
-                self.ctx.finish()
+                gl_finish(self.ctx)
         textures.update(outs)
 
     def evaluate(self, scene: Scene, points: np.ndarray, variant: str = "map",
@@ -410,6 +411,7 @@ class Renderer:
             "shadows": bool(gen.defines["SHADOWS"]),
             # the CPU work before any GL call: code and data brought up to date (core/incremental.py)
             "prepare_ms": round(self.last_prepared.ms, 3) if self.last_prepared else 0.0,
+            "prepare_cpu_ms": round(self.last_prepared.cpu_ms, 3) if self.last_prepared else 0.0,
             "code_generated": bool(self.last_prepared.rebuilt) if self.last_prepared else True,
             "nodes_repacked": int(self.last_prepared.repacked) if self.last_prepared else len(gen.flat.nodes),
         }

@@ -10,6 +10,7 @@ import pytest
 from addon.core import codegen, preset, reference
 from addon.core.incremental import SceneCache
 from addon.core.scene import Light, Material, Transform, make_node
+from addon.eval.latency import grid_scene
 
 
 def _replace_node(nodes, name, fn):
@@ -46,14 +47,6 @@ def moved(dx=0.25, dz=-0.1):
 def first_primitive(scene):
     """The first primitive without a checker."""
     return next(n for n in scene.walk() if n.spec.category == "primitive" and not n.material.has_checker)
-
-
-def grid_scene(count=1200):
-    """Rows of spheres, boxes and tori under one union (loops over clusters), a few rotated."""
-    kinds = [("sphere", {"radius": 0.2}), ("box", {}), ("torus", {})]
-    kids = [make_node(f"P{i}", kinds[i % 3][0], kinds[i % 3][1], location=((i % 40) * 0.5, (i // 40) * 0.5, 0),
-                      rotation_euler=(0, 0, 0.3 if i % 7 == 0 else 0.0)) for i in range(count)]
-    return dataclasses.replace(preset.load("primitives"), objects=(make_node("U", "union", {}, children=kids),))
 
 
 @pytest.mark.parametrize("name", ["primitives", "sponza", "columns", "temple"])
@@ -96,7 +89,7 @@ def test_1200_primitives_moving_one_touches_one_and_its_cluster():
     cache = SceneCache()
     first = cache.prepare(scene)
     assert first.rebuilt and first.gen.flat.groups
-    for i, name in enumerate(["P5", "P600", "P1199"]):
+    for i, name in enumerate(["P5", "P600", "P1199"]):    # rows of spheres, boxes and tori
         scene = edit(scene, name, moved(3.0 * (i + 1), 0.5))     # far: out of its cluster's old bound
         got = cache.prepare(scene)
         assert not got.rebuilt and got.repacked == 2           # the node and the union

@@ -242,3 +242,31 @@ def test_a_rounded_thin_ellipsoid_renders_the_same_twisted_by_nothing_and_with_b
         m = compare_frames(plain, other)
         assert m["missed_pixels"] == 0 and m["psnr"] >= 40, m
         assert np.array_equal(plain.hit, other.hit)
+
+
+def test_loops_of_several_kinds_under_one_parent_compile_and_match_the_reference(renderer):
+    """Two or more same-kind runs under one union (here 1,200 spheres, boxes and tori, and a plain
+    run of 20 of each) each get their own loop counters: they compile, and the field is the
+    reference evaluator's."""
+    import dataclasses
+
+    from addon.core import codegen
+    from addon.core.scene import make_node
+    from addon.eval.latency import grid_scene
+    big = grid_scene(1200)
+    kinds = [("sphere", {"radius": 0.2}), ("box", {}), ("torus", {})]
+    small_kids = [make_node(f"S{i}", kinds[i % 3][0], kinds[i % 3][1], location=(i * 0.3 - 9, 1.0, 0.3))
+                  for i in range(60)]
+    small = dataclasses.replace(big, objects=(make_node("Row", "union", {}, children=small_kids),))
+    import numpy as np
+
+    from addon.core import reference
+    for scene in (big, small):
+        gen = codegen.generate(scene)
+        assert len(gen.flat.groups) == 3
+        pts = np.random.default_rng(3).uniform((-10, -3, -1), (10, 18, 2), (2000, 3))
+        gl = renderer.evaluate(scene, pts).astype(np.float64)
+        ref = reference.evaluate(scene, pts.astype(np.float32).astype(np.float64))
+        assert np.abs(gl - ref).max() <= 2e-4 * max(1.0, np.abs(ref).max())
+        frame = renderer.render(scene.with_render(shadows=False), size=(48, 27))
+        assert frame.stats["nan_pixels"] == 0 and frame.stats["steps_per_pixel"] > 1
