@@ -27,6 +27,23 @@ def display_for(node_kind: str, params: dict) -> tuple[str, float]:
     return dtype, max(size, 1e-3)
 
 
+def sync_display(obj) -> bool:
+    """An empty's display follows its node: kind and size from the catalog's display rule. True
+    when it changed."""
+    if obj is None or obj.type != "EMPTY" or obj.sdf.kind == "NONE":
+        return False
+    from .properties import param_values
+    dtype, size = display_for(obj.sdf.kind, param_values(obj))
+    changed = False
+    if obj.empty_display_type != dtype:
+        obj.empty_display_type = dtype
+        changed = True
+    if abs(obj.empty_display_size - size) > 1e-6 * max(size, 1.0):
+        obj.empty_display_size = size
+        changed = True
+    return changed
+
+
 def new_sdf_empty(name: str, kind: str, params: dict | None = None, collection=None) -> bpy.types.Object:
     """An empty that is an SDF node of `kind`, drawn with a display type that matches its shape."""
     spec = catalog.get(kind)

@@ -15,6 +15,13 @@ def _package() -> str:
     return p
 
 
+def installed() -> bool:
+    """Running as an installed add-on or extension (not imported from the source tree, as the tests
+    and the command line do: preferences of a module Blender does not know as an add-on crash
+    Blender 4.2 when it exits)."""
+    return _package() != "addon"
+
+
 class SDF_AddonPreferences(bpy.types.AddonPreferences):
     bl_idname = _package()
 
@@ -48,4 +55,4 @@ def device_index() -> int:
     return int(getattr(prefs, "device_index", 0))
 
 
-CLASSES = (SDF_AddonPreferences,)
+CLASSES = (SDF_AddonPreferences,) if installed() else ()

@@ -482,6 +482,19 @@ def on_depsgraph_update(scene, depsgraph):
 
 
 @bpy.app.handlers.persistent
+def on_depsgraph_display(scene, depsgraph):
+    """Whether the preview runs or not: an SDF empty whose kind or parameters changed is drawn to
+    match (a sphere's radius, a box's size)."""
+    from .build import sync_display
+    for update in depsgraph.updates:
+        idb = update.id
+        if type(idb).__name__ == "Object":
+            obj = getattr(idb, "original", None) or idb
+            if getattr(obj, "sdf", None) is not None:
+                sync_display(obj)
+
+
+@bpy.app.handlers.persistent
 def on_load_post(*_args):
     """A file was opened: its scenes never carry a running preview; stop ours and its thread, and
     forget errors saved with the file (they were about a preview that is not running)."""
@@ -497,7 +510,8 @@ def on_undo_post(*_args):
     live.edit(None)
 
 
-_HANDLERS = (("depsgraph_update_post", on_depsgraph_update), ("load_post", on_load_post),
+_HANDLERS = (("depsgraph_update_post", on_depsgraph_update), ("depsgraph_update_post", on_depsgraph_display),
+             ("load_post", on_load_post),
              ("undo_post", on_undo_post), ("redo_post", on_undo_post))
 
 

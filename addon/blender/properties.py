@@ -21,26 +21,15 @@ def param_group_name(kind: str) -> str:
     return f"params_{kind}"
 
 
-def _display_update(self, context):
-    """An empty's display follows its node: kind and size from the catalog's display rule."""
-    obj = getattr(self, "id_data", None)
-    if obj is None or getattr(obj, "type", "") != "EMPTY" or obj.sdf.kind == "NONE":
-        return
-    from .build import display_for
-    dtype, size = display_for(obj.sdf.kind, param_values(obj))
-    if obj.empty_display_type != dtype:
-        obj.empty_display_type = dtype
-    if abs(obj.empty_display_size - size) > 1e-6 * max(size, 1.0):
-        obj.empty_display_size = size
-
-
 SOFT_LENGTH = 10.0          # metres: the slider's range; typing goes to the hard limit
 SOFT_COUNT = 64
 
 
 def _blender_property(p: Param):
     desc = p.description[:1].upper() + p.description[1:] if p.description else p.display_name
-    kw = {"name": p.display_name, "description": desc, "update": _display_update}
+    # (no update callbacks: with one registered, the bpy module of Blender 4.2 crashes when Python
+    # exits; an empty's display follows its parameters from a depsgraph handler instead)
+    kw = {"name": p.display_name, "description": desc}
     lo = p.min if p.min is not None else None
     hi = p.max if p.max is not None else None
     if p.type == "float":
@@ -107,7 +96,7 @@ def _kind_items():
 PARAM_GROUPS = [_make_param_group(k) for k in catalog.kinds()]
 
 _object_annotations = {
-    "kind": EnumProperty(name="SDF Kind", items=_kind_items(), default="NONE", update=_display_update,
+    "kind": EnumProperty(name="SDF Kind", items=_kind_items(), default="NONE",
                          description="What this empty is in the SDF scene (None: an ordinary empty)"),
     "order": IntProperty(name="Operand Order", default=0, min=0, soft_max=SOFT_COUNT,
                          description="Position among the operands of the parent operator (subtraction: 0 is the "

@@ -64,4 +64,8 @@ def against(converged_rgba: np.ndarray, rgba: np.ndarray) -> dict:
     """PSNR, SSIM and FLIP of an image against the converged one."""
     from . import metrics
     a, b = metrics.display(converged_rgba), metrics.display(rgba)
-    return {"psnr": metrics.psnr(a, b), "ssim": metrics.ssim(a, b), "flip": metrics.flip(a, b)}
+    try:
+        ssim = metrics.ssim(a, b)
+    except ImportError:      # scikit-image is not bundled with the extension: SSIM is left out in Blender
+        ssim = None
+    return {"psnr": metrics.psnr(a, b), "ssim": ssim, "flip": metrics.flip(a, b)}

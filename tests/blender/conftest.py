@@ -4,9 +4,13 @@ import pytest
 @pytest.fixture(scope="session")
 def bpy_mod():
     bpy = pytest.importorskip("bpy")
-    from addon.blender import register
+    from addon.blender import register, unregister
     register()
-    return bpy
+    yield bpy
+    # a clean end: the bpy module of Blender 4.2 crashes at exit with Python classes still registered
+    from addon.blender import preview
+    preview.live.worker_factory = None
+    unregister()
 
 
 @pytest.fixture

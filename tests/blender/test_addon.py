@@ -414,3 +414,15 @@ def test_bad_inputs_in_blender_report_and_lose_nothing(bpy_mod, fresh, tmp_path,
     assert sorted(q.name for q in tmp_path.iterdir()) == ["keep.exr"], "no temporary file left behind"
     with pytest.raises(RuntimeError):
         bpy_mod.ops.sdf.save_preset(filepath=str(tmp_path / "no_dir" / "p.json"))
+
+
+def test_export_comparison_without_scikit_image(bpy_mod, fresh, tmp_path, monkeypatch):
+    """The extension bundles no scikit-image: the comparison still writes everything, SSIM left out."""
+    import sys
+    monkeypatch.setitem(sys.modules, "skimage", None)
+    monkeypatch.setitem(sys.modules, "skimage.metrics", None)
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy_mod, 32, 18)
+    assert bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "f.exr"), compare=True) == {"FINISHED"}
+    m = json.loads((tmp_path / "f_metrics.json").read_text())
+    assert m["ssim"] is None and m["psnr"] > 20 and m["converged"]["flip"] > 0

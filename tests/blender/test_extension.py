@@ -38,6 +38,11 @@ SCRIPT = textwrap.dedent("""
     out["compiles"] = [first["program_compiles"], second["program_compiles"]]
     out["method"] = second["method"]
     bpy.ops.sdf.export_render(filepath=EXPORT)
+    addon = next(k for k in bpy.context.preferences.addons.keys() if k.endswith("fast_sdf_preview"))
+    out["device_index"] = bpy.context.preferences.addons[addon].preferences.device_index
+    from importlib import import_module
+    prefs = import_module(addon + ".addon.blender.prefs")
+    out["prefs_device_index"] = prefs.device_index()
     print("RESULT " + json.dumps(out))
 """)
 
@@ -114,4 +119,5 @@ def test_installs_and_works_in_a_bare_blender(extension_zip, tmp_path):
     assert out["has_ops"] and out["size"] == [64, 36]
     assert out["compiles"][1] == out["compiles"][0], "moving an empty compiled a program"
     assert out["method"] == "skipping"
+    assert out["device_index"] == 0 and out["prefs_device_index"] == 0, "the add-on's preferences, with the GPU"
     assert export.is_file() and export.stat().st_size > 1000

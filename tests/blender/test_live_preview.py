@@ -385,11 +385,16 @@ def test_empties_follow_their_parameters_and_properties_are_described(bpy_mod, f
     from addon.blender.build import display_for
     from addon.blender.properties import PARAM_GROUPS, SDFSceneSettings
     from addon.core import catalog
+    from addon.blender import preview
+    assert preview.on_depsgraph_display in bpy_mod.app.handlers.depsgraph_update_post
     bpy_mod.ops.sdf.add_primitive(kind="sphere")
     obj = bpy_mod.context.active_object
+    edited = types.SimpleNamespace(updates=[types.SimpleNamespace(id=obj)])    # what the depsgraph reports
     obj.sdf.params_sphere.radius = 2.5
+    preview.on_depsgraph_display(bpy_mod.context.scene, edited)
     assert obj.empty_display_size == pytest.approx(display_for("sphere", {"radius": 2.5})[1])
     obj.sdf.kind = "box"
+    preview.on_depsgraph_display(bpy_mod.context.scene, edited)
     assert obj.empty_display_type == catalog.get("box").display[0]
     for group in (*PARAM_GROUPS, SDFSceneSettings):
         for prop in group.bl_rna.properties:
