@@ -21,7 +21,8 @@ def _oiio():
     try:
         import OpenImageIO as oiio
     except ImportError as e:
-        raise SDFError(f"OpenImageIO is not importable ({e}); run `make venv`") from None
+        raise SDFError(f"OpenImageIO is not importable ({e}): in Blender, install the extension's zip for "
+                       f"this platform; from the source tree, run `make venv`") from None
     return oiio
 
 
