@@ -95,27 +95,26 @@ class SDF_OT_move_operand(bpy.types.Operator):
         return {"FINISHED"}
 
 
-def _use_camera():
-    return BoolProperty(name="Camera", default=True,
-                        description="Use the preset's camera (off: keep the scene's, if it has one)")
+class _PresetOptions:
+    """What a preset replaces: the options of both Load Preset operators, in their redo panel."""
 
+    use_camera: BoolProperty(name="Camera", default=True,
+                             description="Use the preset's camera (off: keep the scene's, if it has one)")
+    use_world: BoolProperty(name="World", default=True,
+                            description="Use the preset's world colour and strength (off: keep the scene's)")
+    use_render: BoolProperty(name="Render Settings", default=True,
+                             description="Use the preset's resolution, samples, shadows, ambient occlusion and fog "
+                                         "(off: keep the scene's)")
 
-def _use_world():
-    return BoolProperty(name="World", default=True,
-                        description="Use the preset's world colour and strength (off: keep the scene's)")
+    @classmethod
+    def poll(cls, context):
+        return _editable_scene(context)
 
-
-def _use_render():
-    return BoolProperty(name="Render Settings", default=True,
-                        description="Use the preset's resolution, samples, shadows, ambient occlusion and fog "
-                                    "(off: keep the scene's)")
-
-
-def _draw_use(op):
-    col = op.layout.column(heading="Use the Preset's")
-    col.prop(op, "use_camera")
-    col.prop(op, "use_world")
-    col.prop(op, "use_render")
+    def draw(self, context):
+        col = self.layout.column(heading="Use the Preset's")
+        col.prop(self, "use_camera")
+        col.prop(self, "use_world")
+        col.prop(self, "use_render")
 
 
 def _load_preset(op, context, filepath):
@@ -135,7 +134,7 @@ def _load_preset(op, context, filepath):
     return {"FINISHED"}
 
 
-class SDF_OT_load_preset(bpy.types.Operator, ImportHelper):
+class SDF_OT_load_preset(_PresetOptions, bpy.types.Operator, ImportHelper):
     """Load an SDF preset (JSON) into the scene as empties, with its lights, and (unless kept) its
     camera, world and render settings"""
     bl_idname = "sdf.load_preset"
@@ -144,16 +143,6 @@ class SDF_OT_load_preset(bpy.types.Operator, ImportHelper):
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
     filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="The preset to load")
-    use_camera: _use_camera()
-    use_world: _use_world()
-    use_render: _use_render()
-
-    @classmethod
-    def poll(cls, context):
-        return _editable_scene(context)
-
-    def draw(self, context):
-        _draw_use(self)
 
     def execute(self, context):
         return _load_preset(self, context, self.filepath)
@@ -378,23 +367,13 @@ def _split_ext(path: str) -> tuple[str, str]:
     return (path[:-len(p.suffix)], p.suffix) if p.suffix else (path, "")
 
 
-class SDF_OT_load_bundled_preset(bpy.types.Operator):
+class SDF_OT_load_bundled_preset(_PresetOptions, bpy.types.Operator):
     """Load one of the presets that come with the add-on (the paper's scenes)"""
     bl_idname = "sdf.load_bundled_preset"
     bl_label = "Load Bundled Preset"
     bl_options = {"REGISTER", "UNDO"}
 
     preset: StringProperty(name="Preset", description="The bundled preset's name (presets/<name>.json)")
-    use_camera: _use_camera()
-    use_world: _use_world()
-    use_render: _use_render()
-
-    @classmethod
-    def poll(cls, context):
-        return _editable_scene(context)
-
-    def draw(self, context):
-        _draw_use(self)
 
     def execute(self, context):
         from ..core import preset

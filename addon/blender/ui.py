@@ -107,6 +107,16 @@ def draw_error(layout, context, message: str) -> None:
         col.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
 
 
+def draw_toggle(layout) -> None:
+    """Start / Stop Preview and Refresh."""
+    from .preview import is_live
+    on = is_live()
+    row = layout.row(align=True)
+    row.operator("sdf.preview_toggle", text="Stop Preview" if on else "Start Preview",
+                 icon="PAUSE" if on else "PLAY", depress=on)
+    row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
+
+
 def draw_status(layout, context) -> None:
     """The last frame (method, size, samples, time, evaluations), the device, and the error if any:
     shared by the 3D view's N-panel and the Image Editor's sidebar."""
@@ -161,14 +171,9 @@ class VIEW3D_PT_sdf_preview(bpy.types.Panel):
     bl_category = "SDF"
 
     def draw(self, context):
-        from .preview import is_live
         s = context.scene.sdf_preview
         layout = self.layout
-        on = is_live()
-        row = layout.row(align=True)
-        row.operator("sdf.preview_toggle", text="Stop Preview" if on else "Start Preview",
-                     icon="PAUSE" if on else "PLAY", depress=on)
-        row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
+        draw_toggle(layout)
         col = layout.column()
         col.use_property_split = True
         col.prop(s, "method")
@@ -206,12 +211,7 @@ class IMAGE_PT_sdf_preview(bpy.types.Panel):
         return image is not None and image.name == IMAGE_NAME
 
     def draw(self, context):
-        from .preview import is_live
-        on = is_live()
-        row = self.layout.row(align=True)
-        row.operator("sdf.preview_toggle", text="Stop Preview" if on else "Start Preview",
-                     icon="PAUSE" if on else "PLAY", depress=on)
-        row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
+        draw_toggle(self.layout)
         draw_status(self.layout, context)
 
 
