@@ -144,6 +144,12 @@ class NodeKind:
     # transforms in the node's frame, (params, limit) -> list of 4x4 arrays, None when endless,
     # [] when there would be more than `limit`.
     copies: Callable[[dict, int], list | None] | None = None
+    # Primitives whose solid under an axis-aligned scale s (3 positive factors) is the same kind
+    # with other parameters: (params, s) -> those parameters, or None where s does not allow it (a
+    # cylinder scaled unequally across its axis). Flattening takes such a scale out of the frame
+    # (core/flatten.py), so the field stays the distance instead of the distance times the smallest
+    # factor: a cube scaled to a 9 mm plate is traced as a plate, without a halo of false hits.
+    absorb_scale: Callable[[dict, Any], dict | None] | None = None
 
     @property
     def param_names(self) -> tuple[str, ...]:

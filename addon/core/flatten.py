@@ -62,9 +62,18 @@ class FlatNode:
     cluster: tuple[int, int] | None = None   # a member of a loop: (its group's first member, its cluster)
     # structure that lets the generated code read and compute less (a change of it recompiles):
     translation_only: bool = False        # the frame only translates: q = p + t (one texel, no rotation)
+    # primitives whose axis-aligned scale was taken out of the frame into their parameters
+    # (catalog's absorb_scale): the factors, and the parameters it gives
+    absorbed_scale: np.ndarray | None = None
+    params: dict | None = None
     checker: bool = False                 # a primitive whose material has a checker (a second texel)
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
+
+    @property
+    def param_values(self) -> dict:
+        """The parameters the node is evaluated with: its own, or those with its scale absorbed."""
+        return self.params if self.params is not None else self.node.param_dict
 
     @property
     def category(self) -> str:
@@ -223,9 +232,36 @@ def _frame(fn: FlatNode, frame_inv: np.ndarray) -> np.ndarray:
     if not fn.spec.has_space:
         return frame_inv
     fn.composite = frame_inv @ fn.world
+    _absorb_scale(fn)
     fn.inv_composite = affine_inverse(fn.composite)
     fn.scale_range = singular_values(fn.composite)
     return affine_inverse(fn.world)
+
+
+ABSORB_TOLERANCE = 1e-6     # relative: Blender's float32 matrices are orthogonal to about 1e-7
+
+
+def _absorb_scale(fn: FlatNode) -> None:
+    """Where a primitive's frame is a rotation times an axis-aligned scale (its linear part has
+    orthogonal columns of unequal lengths) and its kind can take that scale into its parameters,
+    do so: the frame becomes rigid and the field the exact distance, instead of the distance times
+    the smallest factor (whose hit test stops rays in the air beside a thin scaled plate). Not for a
+    checker, whose squares are measured in the node's own, scaled frame."""
+    fn.absorbed_scale = None
+    if fn.category != PRIMITIVE or fn.spec.absorb_scale is None or fn.node.material.has_checker:
+        return
+    a = fn.composite[:3, :3]
+    n = np.linalg.norm(a, axis=0)
+    if n.min() < 1e-6 or n.max() - n.min() <= ABSORB_TOLERANCE * n.max():
+        return
+    gram = a.T @ a
+    if np.abs(gram - np.diag(np.diag(gram))).max() > ABSORB_TOLERANCE * n.max() ** 2:
+        return                                   # sheared: no axis-aligned scale to take out
+    if fn.spec.absorb_scale(fn.node.param_dict, n) is None:
+        return
+    fn.absorbed_scale = n
+    fn.composite = fn.composite.copy()
+    fn.composite[:3, :3] = a / n
 
 
 # ---- data layout --------------------------------------------------------------------
@@ -328,7 +364,11 @@ def _fix_param_texels(fn: FlatNode) -> None:
 
 def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()) -> None:
     live = fn.live_children
-    a = fn.node.param_dict
+    if fn.absorbed_scale is not None:
+        fn.params = fn.spec.absorb_scale(fn.node.param_dict, fn.absorbed_scale)
+    else:
+        fn.params = None
+    a = fn.param_values
     if fn.spec.has_space:
         fn.translation_only = (fn.node.name not in general_frames and
                                bool(np.abs(fn.inv_composite[:3, :3] - _EYE3).max() <= 1e-12))
@@ -498,7 +538,7 @@ def pack_node(data: np.ndarray, fn: FlatNode, inflation: dict[int, float]) -> No
         block[fn.extra_texel - b] = (fn.cell_bound, *fn.reach)
         _pack_bound(block, fn.extra_texel - b + 1, fn.local_bound)     # the cells beyond lie inside it too
     _pack_bound(block, fn.bound_texel - b, fn.bound)
-    a = fn.node.param_dict
+    a = fn.param_values
     for p in fn.spec.params:
         texel, swz = fn.param_texels[p.name]
         vals = p.as_floats(a[p.name])

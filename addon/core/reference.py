@@ -96,7 +96,7 @@ def _groups_union(groups, p, inflation, bounds, acc):
 
 def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | None = None,
                   bounds: bool = False) -> np.ndarray:
-    a = fn.node.param_dict
+    a = fn.param_values
     cat = fn.category
     live = fn.live_children
     if cat == PRIMITIVE:
@@ -165,7 +165,7 @@ def primitive_values(flat: FlatScene, point) -> dict[int, float]:
     def visit(fn: FlatNode, q: np.ndarray):
         if fn.category == PRIMITIVE:
             local = transform_points(fn.inv_composite, q)
-            out[fn.index] = float(fn.spec.reference(local, **fn.node.param_dict)[0])
+            out[fn.index] = float(fn.spec.reference(local, **fn.param_values)[0])
             return
         if fn.category == DOMAIN:
             q = fn.spec.reference(transform_points(fn.inv_composite, q), **fn.node.param_dict)

@@ -143,3 +143,26 @@ def test_the_conservative_head_start_keeps_its_guarantee_with_culling(renderer):
     for scene in (FLOOR_AND_COPIES, preset.load("sponza").with_render(shadows=False)):
         frame, hit = head_starts_never_pass_a_surface(renderer, scene, cull=True)
         assert hit.any() and frame.stats["settings"]["cull"]
+
+
+def test_a_cube_scaled_to_a_plate_renders_as_the_plate_with_and_without_culling(renderer):
+    """A 3 x 0.003 x 1 m plate made by scaling a unit cube is the same image as a box of that size:
+    its scale goes into its size, so no halo of false hits where the field of a scaled frame (the
+    distance times 0.003) fell below the hit threshold in the air beside it, and culling (which
+    left that halo out in the tiles that miss the plate) gives the same image."""
+    from addon.gpu.settings import ground_truth
+    cam = Camera(location=(0, -6, 1.5), rotation_euler=(1.35, 0, 0))
+    lights = (Light(type="SUN", rotation_euler=(0.6, 0.2, 0.3)),)
+    scaled = Scene(camera=cam, lights=lights, render=RenderSettings(shadows=False), objects=(
+        make_node("plate", "box", {"size": (1, 1, 1)}, location=(0, 0, 1), rotation_euler=(0.3, 0.2, 0.4),
+                  scale=(3.0, 0.003, 1.0)),))
+    sized = Scene(camera=cam, lights=lights, render=RenderSettings(shadows=False), objects=(
+        make_node("plate", "box", {"size": (3.0, 0.003, 1.0)}, location=(0, 0, 1), rotation_euler=(0.3, 0.2, 0.4)),))
+    size = (64, 36)
+    ref = renderer.render(sized, ground_truth(), size=size)
+    for scene in (scaled, sized):
+        for cull in (False, True):
+            f = renderer.render(scene, ground_truth().with_(cull=cull), size=size)
+            assert int(f.hit.sum()) == int(ref.hit.sum())
+            np.testing.assert_allclose(f.depth[ref.hit], ref.depth[ref.hit], rtol=1e-4)
+            np.testing.assert_allclose(f.rgba, ref.rgba, atol=2e-3)

@@ -269,11 +269,26 @@ def _rad(name, default, lo=0.0, hi=math.pi, desc=""):
 
 
 def _prim(name, label, description, params, glsl, reference, aabb, exact=True, weakness="",
-          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None):
+          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None, absorb_scale=None):
     return register(NodeKind(
         name=name, category=PRIMITIVE, label=label, description=description,
         params=tuple(params), glsl=glsl, exact=exact, weakness=weakness,
-        reference=reference, aabb=aabb, display=display, lipschitz=lipschitz, tightness=tightness))
+        reference=reference, aabb=aabb, display=display, lipschitz=lipschitz, tightness=tightness,
+        absorb_scale=absorb_scale))
+
+
+def _scaled_size(a, s):
+    """A box or an ellipsoid scaled along its axes: the same kind, its extents times the factors."""
+    return {**a, "size": tuple(float(v) for v in np.asarray(a["size"], dtype=np.float64) * s)}
+
+
+def _scaled_along_z(a, s):
+    """A shape of revolution about Z (cylinder, cone) scaled equally across its axis and by another
+    factor along it: the same kind, its radius and height scaled; None for unequal factors across."""
+    if abs(s[0] - s[1]) > 1e-6 * max(s[0], s[1]):
+        return None
+    r = 0.5 * (s[0] + s[1])
+    return {**a, "radius": float(a["radius"] * r), "height": float(a["height"] * s[2])}
 
 
 def ellipsoid_tightness(a, _aabb=None) -> float:
@@ -300,7 +315,7 @@ _prim("box", "Box", "An axis-aligned box; size is the full extent along X, Y, Z.
       "sdBox({p}, 0.5 * {size})",
       lambda p, size: sd_box(p, 0.5 * np.asarray(size)),
       lambda a: _box_aabb(0.5 * np.asarray(a["size"])),
-      display=("CUBE", lambda a: 0.5 * max(a["size"])))
+      display=("CUBE", lambda a: 0.5 * max(a["size"])), absorb_scale=_scaled_size)
 
 _prim("round_box", "Rounded Box", "A box whose edges are rounded by a radius (within the size).",
       [_v("size", (1.0, 1.0, 1.0), desc="full extents"), _m("radius", 0.1, desc="edge radius")],
@@ -328,14 +343,14 @@ _prim("cylinder", "Cylinder", "A capped cylinder along Z.",
       "sdCylinder({p}, {radius}, {height})",
       lambda p, radius, height: sd_cylinder(p, radius, height),
       lambda a: _box_aabb((a["radius"], a["radius"], 0.5 * a["height"])),
-      display=("SINGLE_ARROW", lambda a: 0.5 * a["height"]))
+      display=("SINGLE_ARROW", lambda a: 0.5 * a["height"]), absorb_scale=_scaled_along_z)
 
 _prim("cone", "Cone", "A cone along Z: base radius at -height/2, apex at +height/2.",
       [_m("radius", 0.5, desc="base radius"), _m("height", 1.0, desc="full height")],
       "sdCone({p}, {radius}, {height})",
       lambda p, radius, height: sd_cone(p, radius, height),
       lambda a: _box_aabb((a["radius"], a["radius"], 0.5 * a["height"])),
-      display=("CONE", lambda a: max(a["radius"], 0.5 * a["height"])))
+      display=("CONE", lambda a: max(a["radius"], 0.5 * a["height"])), absorb_scale=_scaled_along_z)
 
 _prim("plane", "Ground Plane", "The local XY plane, solid below; unbounded.",
       [],
@@ -394,7 +409,7 @@ _prim("ellipsoid", "Ellipsoid", "An ellipsoid; size is the full extent along X, 
                              "thin ellipsoid and far below it inside; outside at least 2 r_min r_max / "
                              "(r_min^2 + r_max^2) of the distance",
       tightness=ellipsoid_tightness,
-      display=("SPHERE", lambda a: 0.5 * max(a["size"])))
+      display=("SPHERE", lambda a: 0.5 * max(a["size"])), absorb_scale=_scaled_size)
 
 _prim("octahedron", "Octahedron", "A regular octahedron; radius is centre to vertex.",
       [_m("radius", 0.6)],
