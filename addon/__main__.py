@@ -67,6 +67,11 @@ def _add_trace_options(ap: argparse.ArgumentParser) -> None:
     sh.add_argument("--no-shadows", dest="shadows", action="store_false", help="soft shadows off")
     ap.add_argument("--max-steps", type=int, help="primary-ray step limit")
     ap.add_argument("--hit-eps", type=float, help="hit threshold as a fraction of the pixel footprint")
+    ap.add_argument("--cull", action="store_true", default=None,
+                    help="evaluate, per 4x4 tile of rays and per shadow ray, only what can reach it (fewer "
+                         "evaluations; slower on a CPU driver: docs/performance.md)")
+    ap.add_argument("--bounds", action="store_true", default=None,
+                    help="map() skips a subtree while its bounding box is farther than the best distance so far")
     sk = ap.add_argument_group("skipping (the paper's method)")
     sk.add_argument("--head-start", choices=("conservative", "paper"),
                     help="conservative (default): a cone test that never passes a surface; paper: inflated SDFs "
@@ -90,7 +95,7 @@ def _settings(args):
     base = method_defaults(args.method)
     changes = {}
     for key in ("max_steps", "hit_eps", "head_start", "lowres_factor", "scaling", "early_termination",
-                "scale_factor", "early_eps", "early_eps_footprint", "full_trace"):
+                "scale_factor", "early_eps", "early_eps_footprint", "full_trace", "cull", "bounds"):
         v = getattr(args, key, None)
         if v is not None:
             changes[key] = v

@@ -39,7 +39,7 @@ def trace_settings(scene) -> TraceSettings:
     p = scene.sdf_preview
     base = method_defaults(p.method)
     return base.with_(lowres_factor=p.lowres_factor, scale_factor=p.scale_factor, early_eps=p.early_eps,
-                      head_start=p.head_start_mode)
+                      head_start=p.head_start_mode, cull=p.cull, bounds=p.bounds)
 
 
 def preview_size(scene) -> tuple[int, int]:

@@ -145,6 +145,13 @@ class SDFSceneSettings(bpy.types.PropertyGroup):
                              description="Pre-pass termination distance (paper mode)")
     head_start_mode: EnumProperty(name="Head Start", items=_MODE_ITEMS, default="conservative",
                                   description="How the pre-pass decides how far a full-resolution ray may skip")
+    cull: BoolProperty(name="Cull per Tile", default=False,
+                       description="Evaluate, per 4x4 tile of rays and per shadow ray, only the nodes that can reach "
+                                   "it: far fewer evaluations, the same image; slower on a CPU driver, which runs "
+                                   "both sides of a branch")
+    bounds: BoolProperty(name="Skip by Bounds", default=False,
+                         description="Skip a subtree while its bounding box is farther than the nearest surface so "
+                                     "far (a GPU saves time by it; a CPU driver does not)")
     spp: EnumProperty(name="Samples", items=_SPP_ITEMS, default="1",
                       description="Samples per pixel: the live preview shows 1 at once, then accumulates the rest "
                                   "while nothing changes")

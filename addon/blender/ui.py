@@ -183,6 +183,8 @@ class VIEW3D_PT_sdf_preview(bpy.types.Panel):
             if s.head_start_mode == "paper":
                 col.prop(s, "scale_factor")
                 col.prop(s, "early_eps")
+        col.prop(s, "cull")
+        col.prop(s, "bounds")
         col.prop(s, "spp")
         col.prop(s, "shadows")
         col.prop(s, "ambient_occlusion")

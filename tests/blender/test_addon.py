@@ -198,7 +198,8 @@ def test_preview_toggle_refresh_and_compile_behaviour(bpy_mod, fresh):
 
 
 def test_panel_settings_drive_the_render(bpy_mod, fresh):
-    """Low-res factor, head-start mode, scale factor, early epsilon, samples, shadows, AO, fog."""
+    """Low-res factor, head-start mode, scale factor, early epsilon, culling, bounds, samples, shadows,
+    AO, fog."""
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
     _small(bpy_mod, 32, 18)
     p = bpy_mod.context.scene.sdf_preview
@@ -207,10 +208,12 @@ def test_panel_settings_drive_the_render(bpy_mod, fresh):
     assert base["spp"] == 1 and base["steps"]["shadow"] > 0
     p.lowres_factor, p.head_start_mode, p.scale_factor, p.early_eps = 8, "paper", 1.02, 0.1
     p.spp, p.shadows, p.ambient_occlusion, p.fog_density = "4", False, True, 0.05
+    p.cull, p.bounds = True, True
     bpy_mod.ops.sdf.preview_refresh()
     st = _stats(bpy_mod)
     ts = st["settings"]
     assert (ts["lowres_factor"], ts["head_start"]) == (8, "paper")
+    assert ts["cull"] is True and ts["bounds"] is True
     assert ts["scale_factor"] == pytest.approx(1.02) and ts["early_eps"] == pytest.approx(0.1)
     assert st["spp"] == 4 and st["steps"]["shadow"] == 0
     from addon.blender.preview import scene_model

@@ -157,6 +157,16 @@ def test_ablation_switches_are_recorded_in_the_stats(tmp_path):
     assert "--no-scaling" in helptext and "--no-early-termination" in helptext
 
 
+def test_culling_and_bounds_are_switches_of_the_command_line(tmp_path):
+    for extra in ([], ["--cull", "--bounds"]):
+        stats = tmp_path / f"s{len(extra)}.json"
+        code, _, err = run_main("render", "--preset", "columns", "--no-blender", "--size", "32x18", "--out",
+                                tmp_path / f"x{len(extra)}.png", "--stats", stats, *extra)
+        assert code == 0, err
+        s = json.loads(stats.read_text())["settings"]
+        assert (s["cull"], s["bounds"]) == ((True, True) if extra else (False, False))
+
+
 def test_early_epsilon_in_footprints_changes_the_prepass_and_is_recorded(tmp_path):
     def prepass(*extra):
         stats = tmp_path / "s.json"
