@@ -7,10 +7,14 @@ goes"): an `if` runs its body whether or not any lane takes it, and so does `dis
 a loop runs its body once more, masked, after its last lane leaves at the top (a do-while
 tested at the end does not); every read of a uniform in a fragment shader is a gather per
 lane, so reading data costs several times the arithmetic it feeds, while reading it once
-into locals costs it once. The same cases on a GPU say what holds there.
+into locals costs it once; and moderngl's finish() holds Python's GIL while it waits for the
+driver, so a thread that renders stalls every other Python thread (Blender's interface) for the
+whole frame, where glFinish called through ctypes lets go of it. The same cases on a GPU say what
+holds there.
 """
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -99,6 +103,51 @@ def _reads(bench: _Bench, steps: int) -> list[Case]:
             for label, decl, body in cases]
 
 
+def _gil(size, finish: str) -> float:
+    """The main thread's longest wait between 2 ms sleeps while another thread, with a context of its
+    own, draws about half a second of work and waits for it with `finish` ("moderngl": ctx.finish();
+    "ctypes": glFinish through ctypes, as the renderer does)."""
+    import moderngl
+
+    from ..gpu.context import gl_finish
+    ready, done, err = threading.Event(), threading.Event(), []
+
+    def work():
+        try:
+            ctx = moderngl.create_context(standalone=True, backend="egl", require=410)
+            bench = _Bench(ctx, size, 0)
+            prog = ctx.program(vertex_shader=VS, fragment_shader=_fragment(
+                "uniform int uN;", f"for (int k = 0; k < uN; k++) {{ {HEAVY} }}"))
+            prog["uN"].value = 1
+            vao = ctx.vertex_array(prog, [])
+            bench.fbo.use()
+            vao.render(vertices=3)                        # builds the variants, untimed
+            ctx.finish()
+            prog["uN"].value = 20
+            ready.set()
+            vao.render(vertices=3)
+            ctx.finish() if finish == "moderngl" else gl_finish(ctx)
+            vao.release(); prog.release(); bench.release(); ctx.release()
+        except Exception as e:                           # reported on the main thread
+            err.append(e)
+        finally:
+            ready.set()
+            done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    ready.wait()
+    longest, last = 0.0, time.perf_counter()
+    while not done.is_set():
+        time.sleep(0.002)
+        now = time.perf_counter()
+        longest, last = max(longest, now - last), now
+    t.join()
+    if err:
+        raise err[0]
+    return longest * 1e3
+
+
 def run(size=(960, 540), runs: int = 4, ctx=None) -> list[Case]:
     import moderngl
     ctx = ctx or moderngl.create_context(standalone=True, backend="egl", require=410)
@@ -126,6 +175,9 @@ def run(size=(960, 540), runs: int = 4, ctx=None) -> list[Case]:
                             t(_fragment(decl, f"int k = 0; do {{ {HEAVY} }} while (++k < uN);"), {"uN": n})))
         for steps in (1, 8):
             out += _reads(bench, steps)
+        for finish, label in (("moderngl", "moderngl's ctx.finish()"), ("ctypes", "glFinish through ctypes")):
+            out.append(Case("GIL", f"the main thread's longest stall while another thread's draw of 20 times "
+                                   f"the work ends in {label}", _gil(size, finish)))
         return out
     finally:
         bench.release()

@@ -1,0 +1,66 @@
+"""What the checker's footprint filter does to the error against the converged image.
+
+Plain sphere tracing of the four paper scenes (shadows off, so only the patterns differ) at 1 and 4
+samples per pixel, each with the checker box-filtered over its sample's footprint, as shipped, and
+point-sampled (a filter width of almost nothing), both against the scene's converged image:
+
+    python -m addon.eval.filtering --size 480x270 --out docs/filtering.md
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+SCENES = ("primitives", "columns", "temple", "sponza")
+
+
+def measure(size=(480, 270), cache: Path | None = None, scenes=SCENES) -> list[dict]:
+    from ..core import preset
+    from ..gpu.renderer import Renderer
+    from ..gpu.settings import ground_truth
+    from .converged import ConvergedCache, against
+    r = Renderer()
+    conv_cache = ConvergedCache(cache)
+    rows = []
+    try:
+        for name in scenes:
+            base = preset.load(name).with_render(shadows=False)
+            conv = conv_cache.rgba(r, base, size, name)
+            for spp in (1, 4):
+                scene = base.with_render(spp=spp)
+                filtered = against(conv, r.render(scene, ground_truth(), size=size).rgba)
+                point = against(conv, r.render(scene, ground_truth(), size=size, filter_side=1e6).rgba)
+                rows.append({"scene": name, "spp": spp, "filtered": filtered, "point": point})
+    finally:
+        r.release()
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| scene | spp | filtered: PSNR / FLIP | point-sampled: PSNR / FLIP | the filter gains |",
+             "|---|---|---|---|---|"]
+    for x in rows:
+        f, p = x["filtered"], x["point"]
+        lines.append(f"| {x['scene']} | {x['spp']} | {f['psnr']:.2f} dB / {f['flip']:.4f} | "
+                     f"{p['psnr']:.2f} dB / {p['flip']:.4f} | {f['psnr'] - p['psnr']:+.2f} dB |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m addon.eval.filtering", description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default="480x270")
+    ap.add_argument("--cache", help="a converged-image cache folder (e.g. docs/bench-480/converged)")
+    ap.add_argument("--out", help="write the table to this Markdown file")
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    text = (f"`python -m addon.eval.filtering --size {args.size}`: plain sphere tracing, shadows off, against "
+            f"the converged image of each frame\n\n{table(measure((w, h), Path(args.cache) if args.cache else None))}\n")
+    print(text, end="")
+    if args.out:
+        from ..core.fileio import atomic_write_text
+        atomic_write_text(Path(args.out), "# The checker's footprint filter\n\n" + text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
