@@ -228,9 +228,10 @@ CASES = [
     Case("far_content", "content 2e4 to 9e4 m from the camera", far_content),
     Case("tiny_features", "features of 1e-4 m, 2 mm from the camera", tiny_features),
     # sphere tracing converges linearly at grazing angles: the rows just below the horizon need more
-    # than the 1024 steps of the methods' defaults (the reference takes 8192)
-    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane,
-         max_step_limit_fraction=0.03),
+    # than 1024 steps (the methods' limit was 1024 until this case and bumpy_grazing showed it: 1.4 %
+    # of the rays ran out, and a row of distant ground went missing; it is 4096 now, which rays in
+    # the paper's scenes never reach; the reference takes 8192)
+    Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane),
     Case("inside_solid", "the camera inside a solid sphere", inside_solid),
     Case("inside_hollow", "the camera inside a hollow room (onion)", inside_hollow),
     Case("nonuniform_scale", "scales of 1000:1 (and 1:500)", nonuniform_scale),
@@ -245,8 +246,7 @@ CASES = [
          max_step_limit_fraction=0.02),
     Case("thin_wires", "wires a fiftieth of a pixel thick, 6 to 10 m away", thin_wires, max_missed_fraction=0.004),
     Case("far_hundreds", "posts from 300 to 900 m away, a few pixels wide", far_hundreds_of_metres),
-    Case("bumpy_grazing", "bumpy ground at a grazing angle from 0.9 m above it", bumpy_grazing,
-         max_step_limit_fraction=0.03),
+    Case("bumpy_grazing", "bumpy ground at a grazing angle from 0.9 m above it", bumpy_grazing),
     Case("smooth_rows", "rows of smooth unions under smooth subtractions", smooth_rows),
 ]
 

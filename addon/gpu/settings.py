@@ -14,7 +14,7 @@ FULL_TRACES = ("relaxed", "sphere")
 @dataclass(frozen=True)
 class TraceSettings:
     method: str = "sphere"
-    max_steps: int = 1024            # primary-ray step limit
+    max_steps: int = 4096            # primary-ray step limit (grazing rays converge linearly: below)
     hit_eps: float = 0.05            # hit threshold as a fraction of the pixel footprint
     shadow_max_steps: int = 256
     shadow_hardness_max: float = 1e4
@@ -106,7 +106,7 @@ SKIPPING_DEFAULTS = dict(hit_eps=0.05, project_hits=0)
 
 def ground_truth() -> TraceSettings:
     """The converged reference: tight threshold, high step limit."""
-    return TraceSettings(method="sphere", max_steps=1024, hit_eps=0.05)
+    return TraceSettings(method="sphere", max_steps=4096, hit_eps=0.05)
 
 
 CONVERGED_SPP = 16
