@@ -7,9 +7,11 @@ goes"): an `if` runs its body whether or not any lane takes it, and so does `dis
 a loop runs its body once more, masked, after its last lane leaves at the top (a do-while
 tested at the end does not); every read of a uniform in a fragment shader is a gather per
 lane, so reading data costs several times the arithmetic it feeds, while reading it once
-into locals costs it once; and moderngl's finish() holds Python's GIL while it waits for the
-driver, so a thread that renders stalls every other Python thread (Blender's interface) for the
-whole frame, where glFinish called through ctypes lets go of it. The same cases on a GPU say what
+into locals costs it once; and a renderer thread that waits for the driver with moderngl's
+ctx.finish() stalls every other Python thread (Blender's interface) for the whole frame, where
+glFinish called through ctypes lets go of the GIL. (A bare draw and ctx.finish() in a thread of its
+own did not stall here; the renderer's frame, its uploads, passes and reads, does: the GIL case
+measures the renderer itself.) The same cases on a GPU say what
 holds there.
 """
 from __future__ import annotations
@@ -103,40 +105,33 @@ def _reads(bench: _Bench, steps: int) -> list[Case]:
             for label, decl, body in cases]
 
 
-def _gil(size, finish: str) -> float:
-    """The main thread's longest wait between 2 ms sleeps while another thread, with a context of its
-    own, draws about half a second of work and waits for it with `finish` ("moderngl": ctx.finish();
-    "ctypes": glFinish through ctypes, as the renderer does)."""
-    import moderngl
-
-    from ..gpu.context import gl_finish
-    ready, done, err = threading.Event(), threading.Event(), []
+def _gil(finish: str, size=(480, 270)) -> float:
+    """The main thread's longest wait between 2 ms sleeps while another thread renders a warm
+    Sponza frame (4 samples) with the add-on's renderer, waiting for the driver with `finish`
+    ("moderngl": its ctx.finish(); "ctypes": glFinish through ctypes, as the renderer does)."""
+    from ..core import preset
+    from ..gpu.renderer import Renderer
+    warm, done, err = threading.Event(), threading.Event(), []
 
     def work():
+        r = None
         try:
-            ctx = moderngl.create_context(standalone=True, backend="egl", require=410)
-            bench = _Bench(ctx, size, 0)
-            prog = ctx.program(vertex_shader=VS, fragment_shader=_fragment(
-                "uniform int uN;", f"for (int k = 0; k < uN; k++) {{ {HEAVY} }}"))
-            prog["uN"].value = 1
-            vao = ctx.vertex_array(prog, [])
-            bench.fbo.use()
-            vao.render(vertices=3)                        # builds the variants, untimed
-            ctx.finish()
-            prog["uN"].value = 20
-            ready.set()
-            vao.render(vertices=3)
-            ctx.finish() if finish == "moderngl" else gl_finish(ctx)
-            vao.release(); prog.release(); bench.release(); ctx.release()
+            r = Renderer(finish=(lambda ctx: ctx.finish()) if finish == "moderngl" else None)
+            scene = preset.load("sponza").with_render(spp=4)
+            r.render(scene, size=size)                    # compiles and builds the variants, untimed
+            warm.set()
+            r.render(scene, size=size)
         except Exception as e:                           # reported on the main thread
             err.append(e)
         finally:
-            ready.set()
+            if r is not None:
+                r.release()
+            warm.set()
             done.set()
 
     t = threading.Thread(target=work)
     t.start()
-    ready.wait()
+    warm.wait()
     longest, last = 0.0, time.perf_counter()
     while not done.is_set():
         time.sleep(0.002)
@@ -176,8 +171,8 @@ def run(size=(960, 540), runs: int = 4, ctx=None) -> list[Case]:
         for steps in (1, 8):
             out += _reads(bench, steps)
         for finish, label in (("moderngl", "moderngl's ctx.finish()"), ("ctypes", "glFinish through ctypes")):
-            out.append(Case("GIL", f"the main thread's longest stall while another thread's draw of 20 times "
-                                   f"the work ends in {label}", _gil(size, finish)))
+            out.append(Case("GIL", f"the main thread's longest stall while another thread renders a warm Sponza "
+                                   f"frame (480x270, 4 samples) waiting with {label}", _gil(finish)))
         return out
     finally:
         bench.release()

@@ -53,8 +53,11 @@ class _Program:
 class Renderer:
     """Owns one GL context and everything allocated in it. Not thread-safe: one per thread."""
 
-    def __init__(self, ctx=None, device_index: int = 0):
+    def __init__(self, ctx=None, device_index: int = 0, finish=None):
         self.ctx = ctx if ctx is not None else create_context(device_index)
+        # how the renderer waits for the GPU: glFinish through ctypes, which lets go of the GIL
+        # (`python -m addon micro` measures moderngl's own ctx.finish() against it)
+        self._finish = finish or gl_finish
         self.device = renderer_string(self.ctx)
         # on a software rasteriser a uniform read costs several times the arithmetic it feeds, so
         # node data is read once per invocation into globals (README: where the time goes)
@@ -242,7 +245,7 @@ class Renderer:
         reuse = reuse_passes and key == self._last_key and not inputs
         self._last_key = key
         info = FrameInfo(width, height, view_plane(scene.camera, width, height), gen.defines)
-        gl_finish(self.ctx)
+        self._finish(self.ctx)
         t0 = time.perf_counter()
         ubo_texels = self.ubo_texels(gen)
         self._upload(data, ubo_texels)
@@ -262,7 +265,7 @@ class Renderer:
                     pass_ms[p.name] = 0.0
                     continue
                 self._execute(p, prog, settings, common, textures, width, height, info)
-                gl_finish(self.ctx)
+                self._finish(self.ctx)
                 pass_ms[p.name] = (time.perf_counter() - tp) * 1e3
             frame_ms = (time.perf_counter() - t0) * 1e3
             return self._read_frame(scene, settings, method, passes, textures, width, height, frame_ms, pass_ms,
@@ -322,7 +325,7 @@ class Renderer:
             self.ctx.viewport = rect
             prog.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
             if len(tiles) > 1:
-                gl_finish(self.ctx)
+                self._finish(self.ctx)
         textures.update(outs)
 
     def evaluate(self, scene: Scene, points: np.ndarray, variant: str = "map",
