@@ -51,9 +51,12 @@ def main(argv=None) -> int:
     ap.add_argument("--size", default="480x270")
     ap.add_argument("--cache", help="a converged-image cache folder (e.g. docs/bench-480/converged)")
     ap.add_argument("--out", help="write the table to this Markdown file")
+    import shlex
+    import sys
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.size.lower().split("x"))
-    text = (f"`python -m addon.eval.filtering --size {args.size}`: plain sphere tracing, shadows off, against "
+    text = (f"`python -m addon.eval.filtering {shlex.join(argv)}`: plain sphere tracing, shadows off, against "
             f"the converged image of each frame\n\n{table(measure((w, h), Path(args.cache) if args.cache else None))}\n")
     print(text, end="")
     if args.out:

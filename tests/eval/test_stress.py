@@ -26,11 +26,12 @@ def test_stress_writes_the_contract_report(tmp_path):
 
 
 def test_a_case_over_its_limits_fails_and_the_command_says_so(renderer):
-    # the grazing plane with no allowance for rays at the step limit: plain sphere tracing hits it
+    # the grazing plane with no allowance for rays at the step limit: plain sphere tracing with the
+    # old limit of 1024 steps runs out there (the rows just below the horizon need ~1500)
     case = next(c for c in stress.CASES if c.name == "grazing_plane")
     strict = dataclasses.replace(case, max_step_limit_fraction=0.0)
-    r = stress.run_case(renderer, strict, methods=("sphere",))
-    assert r["passed"] is False and r["methods"]["sphere"]["step_limit_fraction"] > 0
+    r = stress.run_case(renderer, strict, methods=("sphere:max_steps=1024",))
+    assert r["passed"] is False and r["methods"]["sphere:max_steps=1024"]["step_limit_fraction"] > 0
     assert r["nan_pixels"] == 0
 
 
