@@ -49,6 +49,9 @@ vec3 shade(vec3 p, vec3 n, vec3 v, vec4 m, float eps, float lift, float slope, i
     // sky light: the world colour from above, a third of it bounced back from below
     vec3 col = albedo * uWorldColor * (0.66 + 0.34 * n.z) * occlusion;
 #if NUM_LIGHTS > 0
+#if SHADOWS && defined(SHADOWS_BEGIN)
+    SHADOWS_BEGIN();        // what the method's start reads once per shading point (start/headstart.glsl)
+#endif
     int i = 0;
     do {
         LightSample s = lightSample(i, p);

@@ -36,44 +36,53 @@ Start startT(Ray r, vec2 pixel) {
 }
 
 #if SHADOWS
-vec4 shadowStart(int light, ivec2 texel) {
-    vec4 v = vec4(0.0, 0.0, -1.0, 0.0);
 #if PREPASS_SHADOW_LIGHTS > 0
-    if (light == 0) v = texelFetch(uShadowStart0, texel, 0);
-#endif
+// The texel's shadow records, read once per shading point before the light loop (shadowsBegin,
+// called by shade()): inside the loop the light's index is not a constant, and on llvmpipe a
+// chain of `if (light == k) texelFetch(...)` runs every branch, so each light read every
+// light's record (36 fetches per sample with six lights, for 6 needed).
+vec4 gShadowStarts[PREPASS_SHADOW_LIGHTS];
+vec3 gShadowTexelOrigin = vec3(0.0);     // where the texel's shadow rays left from
+float gShadowTexelLift = 0.0;
+bool gShadowTexelHit = false;            // the texel's ray hit something (its shadow rays exist)
+
+#define SHADOWS_BEGIN() shadowsBegin()
+void shadowsBegin() {
+    ivec2 texel = ivec2(gPixel) / uLowFactor;
+    vec4 head = texelFetch(uHeadStart, texel, 0);
+    Ray rc = texelRay(texel);
+    gShadowTexelHit = head.y < rc.tmax;
+    gShadowTexelOrigin = rc.ro + head.y * rc.rd;
+    gShadowTexelLift = head.w;
+    gShadowStarts[0] = texelFetch(uShadowStart0, texel, 0);
 #if PREPASS_SHADOW_LIGHTS > 1
-    else if (light == 1) v = texelFetch(uShadowStart1, texel, 0);
+    gShadowStarts[1] = texelFetch(uShadowStart1, texel, 0);
 #endif
 #if PREPASS_SHADOW_LIGHTS > 2
-    else if (light == 2) v = texelFetch(uShadowStart2, texel, 0);
+    gShadowStarts[2] = texelFetch(uShadowStart2, texel, 0);
 #endif
 #if PREPASS_SHADOW_LIGHTS > 3
-    else if (light == 3) v = texelFetch(uShadowStart3, texel, 0);
+    gShadowStarts[3] = texelFetch(uShadowStart3, texel, 0);
 #endif
 #if PREPASS_SHADOW_LIGHTS > 4
-    else if (light == 4) v = texelFetch(uShadowStart4, texel, 0);
+    gShadowStarts[4] = texelFetch(uShadowStart4, texel, 0);
 #endif
 #if PREPASS_SHADOW_LIGHTS > 5
-    else if (light == 5) v = texelFetch(uShadowStart5, texel, 0);
+    gShadowStarts[5] = texelFetch(uShadowStart5, texel, 0);
 #endif
-    return v;
 }
+#endif
 
 float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
 #if PREPASS_SHADOW_LIGHTS > 0
-    if (light < PREPASS_SHADOW_LIGHTS) {
-        ivec2 texel = ivec2(gPixel) / uLowFactor;
-        vec4 head = texelFetch(uHeadStart, texel, 0);
-        Ray rc = texelRay(texel);
-        if (head.y < rc.tmax) {
-            // how far this ray's points can be from the texel's ray's: the origins' distance (and
-            // the texel's lift), twice that toward a light at a finite distance, where the rays meet
-            float delta = (length(ro - (rc.ro + head.y * rc.rd)) + head.w) * (isSun(light) ? 1.0 : 2.0);
-            vec4 v = shadowStart(light, texel);
-            if (delta <= v.z) {
-                // its own first stretch, then nothing within reach of its penumbra up to v.y
-                return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, v.x, v.y, steps);
-            }
+    if (light < PREPASS_SHADOW_LIGHTS && gShadowTexelHit) {
+        // how far this ray's points can be from the texel's ray's: the origins' distance (and
+        // the texel's lift), twice that toward a light at a finite distance, where the rays meet
+        float delta = (length(ro - gShadowTexelOrigin) + gShadowTexelLift) * (isSun(light) ? 1.0 : 2.0);
+        vec4 v = gShadowStarts[light];
+        if (delta <= v.z) {
+            // its own first stretch, then nothing within reach of its penumbra up to v.y
+            return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, v.x, v.y, steps);
         }
     }
 #endif
