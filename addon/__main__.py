@@ -372,7 +372,8 @@ def cmd_bench(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m addon " + shlex.join(args.argv) if args.command_line is None else args.command_line
     meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup,
-            "spp": list(args.spp), "shadows": list(shadow_modes), "compile_run": "full size"}
+            "spp": list(args.spp), "shadows": list(shadow_modes), "compile_run": "full size",
+            "rounds": True}
     done: list[dict] = []
     if args.resume and (out / "results.json").exists():
         done, old = bench.load_json(out / "results.json")

@@ -105,31 +105,52 @@ def oracle_inputs(scene, ref) -> dict:
     return {"oracle_t": np.stack([t, np.zeros_like(t)], axis=-1).astype(np.float32)}
 
 
-def timed_render(renderer: Renderer, scene, settings: TraceSettings, size, repeats: int, warmup: int,
-                 inputs: dict | None = None):
-    """Median frame time over `repeats` runs after `warmup` runs; the last frame is returned. The
-    first run, untimed, compiles the programs at the full size: after a compile on a small frame
-    the first full-size run of every method that samples a texture took up to 3x the next one
-    (llvmpipe builds its shader variants for the texture state it meets), which polluted the timing."""
-    compiles = program_compiles()
+def timed_renders(renderer: Renderer, scene, jobs: list[tuple[TraceSettings, dict | None]], size, repeats: int,
+                  warmup: int, inputs_for=None) -> list:
+    """Warm frames of several settings of one scene, timed side by side: each is first rendered
+    once, untimed, at the full size (after a compile on a small frame the first full-size run of
+    every method that samples a texture took up to 3x the next one: llvmpipe builds its shader
+    variants for the texture state it meets), then `warmup` more runs of each, then `repeats`
+    rounds in which every setting renders once in turn, and each gets the median of its rounds.
+    Timing in rounds keeps a slow drift of the machine (another process, a clock change) out of
+    the ratios between methods: timed one after the other, a baseline measured in a slow minute
+    made every method of its frame look up to 40 % faster. `inputs_for(i, firsts)` gives job i's
+    inputs from the first frames of the jobs before it (the oracle's come from sphere's). The
+    frames returned are each job's last, with `frame_ms` the median, `frame_ms_runs` the rounds
+    and `compile_ms` the first run's."""
     if repeats < 1:
         raise SDFError(f"repeats: {repeats}; give 1 or more timed runs")
-    compile_ms = renderer.render(scene, settings, size=size, inputs=inputs).stats["compile_ms"]
-    frame = None
+    jobs = list(jobs)
+    compile_ms, compiles = [], []
+    firsts = []
+    for i, (settings, inputs) in enumerate(jobs):
+        if inputs_for is not None:
+            inputs = inputs_for(i, firsts) or inputs
+            jobs[i] = (settings, inputs)
+        c0 = program_compiles()
+        firsts.append(renderer.render(scene, settings, size=size, inputs=inputs))
+        compile_ms.append(firsts[-1].stats["compile_ms"])
+        compiles.append(program_compiles() - c0)
     for _ in range(warmup):
-        frame = renderer.render(scene, settings, size=size, inputs=inputs)
-    times = []
+        for settings, inputs in jobs:
+            renderer.render(scene, settings, size=size, inputs=inputs)
+    times = [[] for _ in jobs]
+    frames = [None] * len(jobs)
     for _ in range(repeats):
-        frame = renderer.render(scene, settings, size=size, inputs=inputs)
-        times.append(frame.stats["frame_ms"])
-    frame.stats["frame_ms_runs"] = times
-    frame.stats["frame_ms"] = statistics.median(times)
-    frame.stats["compile_ms"] = compile_ms
-    # one more render of the instrumented build (not timed): primitive evaluations per pixel
-    counted = renderer.render(scene, settings.with_(count_primitives=True), size=size, inputs=inputs)
-    frame.stats["primitive_evaluations"] = counted.stats["primitive_evaluations"]
-    frame.stats["compiles"] = program_compiles() - compiles
-    return frame
+        for i, (settings, inputs) in enumerate(jobs):
+            frames[i] = renderer.render(scene, settings, size=size, inputs=inputs)
+            times[i].append(frames[i].stats["frame_ms"])
+    for i, (settings, inputs) in enumerate(jobs):
+        frame = frames[i]
+        frame.stats["frame_ms_runs"] = times[i]
+        frame.stats["frame_ms"] = statistics.median(times[i])
+        frame.stats["compile_ms"] = compile_ms[i]
+        # one more render of the instrumented build (not timed): primitive evaluations per pixel
+        c0 = program_compiles()
+        counted = renderer.render(scene, settings.with_(count_primitives=True), size=size, inputs=inputs)
+        frame.stats["primitive_evaluations"] = counted.stats["primitive_evaluations"]
+        frame.stats["compiles"] = compiles[i] + program_compiles() - c0
+    return frames
 
 
 def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgba=None) -> dict:
@@ -199,15 +220,19 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
                         and (cfg.label != "sphere" or cfg is gt_cfg)]
                 if not todo:
                     continue
-                ref = timed_render(renderer, scene, gt_cfg.settings, size, repeats, warmup)
+                cfgs = [gt_cfg] + [c for c in todo if c is not gt_cfg]
+
+                def inputs_for(i, firsts, cfgs=cfgs, scene=scene):
+                    # the oracle starts from the ground truth's depth: sphere's first frame, job 0
+                    return oracle_inputs(scene, firsts[0]) if cfgs[i].method == "oracle" else None
+                timed = timed_renders(renderer, scene, [(c.settings, None) for c in cfgs], size, repeats, warmup,
+                                      inputs_for=inputs_for)
+                ref = timed[0]
                 conv = converged_cache.rgba(renderer, scene, size, key) if converged_cache is not None else None
                 frames = {"sphere": ref}
-                for cfg in todo:
-                    if cfg is gt_cfg:
-                        frame = ref
-                    else:
-                        extra = oracle_inputs(scene, ref) if cfg.method == "oracle" else None
-                        frame = timed_render(renderer, scene, cfg.settings, size, repeats, warmup, extra)
+                for cfg, frame in zip(cfgs, timed):
+                    if cfg not in todo:
+                        continue                 # the ground truth of rows already measured: the reference only
                     rows.append(_row(key, base, cfg, frame, ref, spp, shadows, conv))
                     add_converged_deltas(rows)
                     frames[cfg.label] = frame
@@ -286,8 +311,14 @@ def load_json(path: Path) -> tuple[list[dict], dict]:
 
 def timing_note(meta: dict) -> str:
     """How a run's frame times were taken, for the tables' headers."""
-    note = meta.get("timing") or (f"the median of {meta['repeats']} runs after the compiling run"
-                                  + (f" and {meta['warmup']} more warm-up runs" if meta["warmup"] else ""))
+    if meta.get("timing"):
+        note = meta["timing"]
+    elif meta.get("rounds"):
+        note = (f"the median of {meta['repeats']} rounds in which every method of a frame renders once in turn, "
+                f"after each one's compiling run" + (f" and {meta['warmup']} more warm-up runs" if meta["warmup"] else ""))
+    else:
+        note = (f"the median of {meta['repeats']} runs after the compiling run"
+                + (f" and {meta['warmup']} more warm-up runs" if meta["warmup"] else ""))
     if meta.get("resumed"):
         note += " (a resumed run: some rows were timed in an earlier process)"
     return note
