@@ -373,7 +373,7 @@ def cmd_bench(args) -> int:
     command = "python -m addon " + shlex.join(args.argv) if args.command_line is None else args.command_line
     meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup,
             "spp": list(args.spp), "shadows": list(shadow_modes), "compile_run": "full size",
-            "rounds": True}
+            "rounds": True, "statistic": "fastest"}
     done: list[dict] = []
     if args.resume and (out / "results.json").exists():
         done, old = bench.load_json(out / "results.json")

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import statistics
 import sys
 import time
 from dataclasses import dataclass, field
@@ -111,12 +110,14 @@ def timed_renders(renderer: Renderer, scene, jobs: list[tuple[TraceSettings, dic
     once, untimed, at the full size (after a compile on a small frame the first full-size run of
     every method that samples a texture took up to 3x the next one: llvmpipe builds its shader
     variants for the texture state it meets), then `warmup` more runs of each, then `repeats`
-    rounds in which every setting renders once in turn, and each gets the median of its rounds.
+    rounds in which every setting renders once in turn, and each gets the fastest of its rounds
+    (on a shared CPU the fastest run is the least disturbed: another process's burst made one
+    round of a frame 1.8x its others, which a median of three still takes when it hits two).
     Timing in rounds keeps a slow drift of the machine (another process, a clock change) out of
     the ratios between methods: timed one after the other, a baseline measured in a slow minute
     made every method of its frame look up to 40 % faster. `inputs_for(i, firsts)` gives job i's
     inputs from the first frames of the jobs before it (the oracle's come from sphere's). The
-    frames returned are each job's last, with `frame_ms` the median, `frame_ms_runs` the rounds
+    frames returned are each job's last, with `frame_ms` the fastest, `frame_ms_runs` the rounds
     and `compile_ms` the first run's."""
     if repeats < 1:
         raise SDFError(f"repeats: {repeats}; give 1 or more timed runs")
@@ -143,7 +144,7 @@ def timed_renders(renderer: Renderer, scene, jobs: list[tuple[TraceSettings, dic
     for i, (settings, inputs) in enumerate(jobs):
         frame = frames[i]
         frame.stats["frame_ms_runs"] = times[i]
-        frame.stats["frame_ms"] = statistics.median(times[i])
+        frame.stats["frame_ms"] = min(times[i])
         frame.stats["compile_ms"] = compile_ms[i]
         # one more render of the instrumented build (not timed): primitive evaluations per pixel
         c0 = program_compiles()
@@ -306,6 +307,16 @@ def load_json(path: Path) -> tuple[list[dict], dict]:
                 r["frame_ms"] = min(r["frame_ms_runs"])
         meta["timing"] = (f"the faster of {meta['repeats']} runs after a compile on a small frame (the first "
                           f"full-size run of a texture-sampling method also builds llvmpipe's shader variants)")
+    if meta.get("rounds") and meta.get("statistic") != "fastest":
+        # timed in rounds but reported as their median: the fastest round is the least disturbed
+        for r in rows:
+            runs = r.get("frame_ms_runs")
+            if runs:
+                fastest = min(runs)
+                if r.get("ms_per_million_evaluations"):
+                    r["ms_per_million_evaluations"] *= fastest / r["frame_ms"]
+                r["frame_ms"] = fastest
+        meta["statistic"] = "fastest"
     return rows, meta
 
 
@@ -314,7 +325,7 @@ def timing_note(meta: dict) -> str:
     if meta.get("timing"):
         note = meta["timing"]
     elif meta.get("rounds"):
-        note = (f"the median of {meta['repeats']} rounds in which every method of a frame renders once in turn, "
+        note = (f"the fastest of {meta['repeats']} rounds in which every method of a frame renders once in turn, "
                 f"after each one's compiling run" + (f" and {meta['warmup']} more warm-up runs" if meta["warmup"] else ""))
     else:
         note = (f"the median of {meta['repeats']} runs after the compiling run"
