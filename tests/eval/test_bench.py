@@ -148,3 +148,29 @@ def test_a_bad_scene_is_one_line_before_anything_renders(tmp_path):
     code, _, err = run_main("bench", "--scenes", "primitives", "no/such/scene.json", "--out", tmp_path / "b")
     assert code == 2 and err.count("\n") == 1 and "scene.json" in err
     assert not (tmp_path / "b" / "results.json").exists()
+
+
+def test_frames_are_timed_in_rounds_and_report_their_fastest(bench_run, tmp_path):
+    """Every row keeps its rounds and reports the fastest; a file timed in rounds whose rows still
+    hold the median (an earlier version) is read back with its fastest round too."""
+    from addon.eval.bench import load_json, timing_note
+    out, _ = bench_run
+    data = json.loads((out / "results.json").read_text())
+    assert data["meta"]["rounds"] is True and data["meta"]["statistic"] == "fastest"
+    for r in data["rows"]:
+        assert r["frame_ms"] == min(r["frame_ms_runs"])
+    old = json.loads(json.dumps(data))
+    del old["meta"]["statistic"]
+    for r in old["rows"]:
+        r["frame_ms_runs"] = [r["frame_ms"] * 1.5, r["frame_ms"], r["frame_ms"] * 2.0]
+        r["frame_ms"] *= 1.5                                       # the median of those three
+        if r.get("ms_per_million_evaluations"):
+            r["ms_per_million_evaluations"] *= 1.5
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(old))
+    rows, meta = load_json(path)
+    for a, b in zip(rows, data["rows"]):
+        assert a["frame_ms"] == pytest.approx(b["frame_ms"])
+        if b.get("ms_per_million_evaluations"):
+            assert a["ms_per_million_evaluations"] == pytest.approx(b["ms_per_million_evaluations"])
+    assert "fastest of" in timing_note(meta)
