@@ -31,7 +31,7 @@ test: venv
 test-random: venv
 	HYPOTHESIS_PROFILE=random $(PY) -m pytest tests/core tests/gpu tests/fuzz
 
-# the README's benchmark (about two hours on 2 CPU cores with llvmpipe): at 960x540, every method at 1
+# the README's benchmark (about 25 minutes on 2 CPU cores with llvmpipe): at 960x540, every method at 1
 # sample per pixel, the published methods with and without culling, the shipped one's variants and the
 # paper's ablation; the main methods at 4 samples; at 480x270 the main methods at 1 and 4 samples; every
 # frame also against its converged image; then the tables, plots and README sections from all three
