@@ -225,3 +225,6 @@ def test_demo_renders_with_skipping_through_blender_and_prints_its_psnr(cli, tmp
     assert stats["metrics"]["psnr"] > 30
     assert read_image(tmp_path / "demo.exr")["rgb"].shape[:2] == (54, 96)
     assert (tmp_path / "demo.png").stat().st_size > 0
+    # warm frames timed, the first frames beside them, and the picture that shows the comparison
+    assert "a warm frame" in line and "the first" in line and "first frames" in line
+    assert read_image(tmp_path / "demo_compare.png")["rgb"].shape[0] > 0
