@@ -54,6 +54,7 @@ def main_pass(trace="trace/sphere.glsl", start: str = "start/camera.glsl", input
         name="main", fragment="passes/main.frag", inputs=("cull_mask", *inputs),
         outputs=(Output("color", 4), Output("aux", 4), Output("counts", 4)),
         defines=lambda s, d: {"VALIDATE_START": 0, "PROJECT_HITS": s.project_hits, "PROFILE_CUT": s.profile_cut,
+                              "SHADOW_COUNT": s.shadow_count,
                               **defines(s, d)},
         aliases=lambda s: {"trace/method.glsl": trace_of(s), "start/method.glsl": start},
         uniforms=lambda s, info: {**_trace_uniforms(s), **uniforms(s, info)},

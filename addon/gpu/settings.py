@@ -25,6 +25,7 @@ class TraceSettings:
     cull: bool = False               # evaluate, per tile of rays and per shadow ray, only what can reach it
     profile_cut: int = 0             # profiling only (eval/profile.py): parts of the full pass left out
     count_primitives: bool = False   # instrumented build: count primitive evaluations per pixel
+    shadow_count: int = 0            # diagnostics only (eval/shadow_budget.py): which shadow steps count
     relax_b: float = 0.3             # auto-relaxation: weight of the newest slope sample
     omega_max: float = 1.99          # auto-relaxation: cap on the over-relaxation factor
     full_trace: str = "relaxed"      # skipping: how the full pass traces from the head start
@@ -72,6 +73,7 @@ class TraceSettings:
         _range(self, "prepass_max_steps", 1, 1_000_000)
         _range(self, "shadow_cutoff", 0.0, 0.5)
         _range(self, "profile_cut", 0, 15)
+        _range(self, "shadow_count", 0, 3)
         return self
 
     def with_(self, **changes) -> "TraceSettings":

@@ -3,6 +3,14 @@
 // spheres, which removes the banding of the plain k * h / t estimate.
 
 #if SHADOWS
+// SHADOW_COUNT (diagnostics only: addon/eval/shadow_budget.py; 0 in every real build) counts
+// only some of the evaluations: 1 those of a ray with a clear stretch to skip, before it skips
+// (its own stretch off its surface), 2 those of such a ray after the skip, 3 those of a ray
+// with no stretch to skip. 1 + 2 + 3 = 0.
+#ifndef SHADOW_COUNT
+#define SHADOW_COUNT 0
+#endif
+
 // Soft shadow toward a light at distance tmax; k is the hardness (distance over light
 // radius, or 1 / tan of a sun's half angle). `res` enters as the estimate of what came
 // before tmin (1 when tracing from the surface) and the march stops once it falls below
@@ -14,6 +22,9 @@ float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, floa
     float res = 1.0;
     float ph = 1e20;
     float t = tmin;
+#if SHADOW_COUNT
+    bool skips = skipFrom < 1e29;
+#endif
     int i = 0;
     if (t < tmax) do {              // (tested at the end of the body: see trace/sphere.glsl)
         if (t >= skipFrom) {
@@ -23,7 +34,15 @@ float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, floa
             if (t >= tmax) break;
         }
         float h = map(ro + rd * t);
+#if SHADOW_COUNT == 0
         steps += 1.0;
+#elif SHADOW_COUNT == 1
+        steps += (skips && skipFrom < 1e29) ? 1.0 : 0.0;
+#elif SHADOW_COUNT == 2
+        steps += (skips && skipFrom >= 1e29) ? 1.0 : 0.0;
+#else
+        steps += skips ? 0.0 : 1.0;
+#endif
         if (h < eps) return 0.0;
         float y = h * h / (2.0 * ph);
         float d = sqrt(max(0.0, h * h - y * y));

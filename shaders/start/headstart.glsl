@@ -76,10 +76,15 @@ void shadowsBegin() {
 float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
 #if PREPASS_SHADOW_LIGHTS > 0
     if (light < PREPASS_SHADOW_LIGHTS && gShadowTexelHit) {
-        // how far this ray's points can be from the texel's ray's: the origins' distance (and
-        // the texel's lift), twice that toward a light at a finite distance, where the rays meet
-        float delta = (length(ro - gShadowTexelOrigin) + gShadowTexelLift) * (isSun(light) ? 1.0 : 2.0);
+        // how far this ray's points can be from the texel's ray's at the same fraction of the way
+        // to the light: at most the distance between their origins (the texel's lifted one)
+        float apart = length(ro - gShadowTexelOrigin) + gShadowTexelLift;
         vec4 v = gShadowStarts[light];
+        // the texel's ray went deeper than that into an occluder: so does this one, which
+        // therefore hits it (sphere tracing cannot step over the inside of a surface)
+        if (apart < v.w) return 0.0;
+        // against the penumbra cones, twice that toward a light at a finite distance
+        float delta = apart * (isSun(light) ? 1.0 : 2.0);
         if (delta <= v.z) {
             // its own first stretch, then nothing within reach of its penumbra up to v.y
             return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, v.x, v.y, steps);

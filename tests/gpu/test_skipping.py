@@ -170,3 +170,28 @@ def test_accelerated_shadows_inherit_nothing_and_save_where_it_is_safe(renderer,
         assert shadow(on) < 0.8 * shadow(off)
     m = compare_frames(off, on)
     assert m["psnr"] > 45 and m["missed_pixels"] == 0, m
+
+def test_a_shadow_ray_whose_texel_passed_deep_through_an_occluder_is_dark_without_evaluating(renderer):
+    """Under a thick slab, each texel's shadow ray goes deeper into the slab than its pixels' rays
+    are from it, so those rays pass inside the slab too: they are dark (as their own trace would
+    say) and evaluate nothing. The image is the one without the pre-pass's shadow rays."""
+    from addon.eval.metrics import compare_frames
+    ground = make_node("ground", "plane", location=(0, 0, 0))
+    slab = make_node("slab", "box", {"size": (3.0, 3.0, 2.0)}, location=(0, 0, 2.5))
+    cam = Camera(location=(0.0, -9.0, 6.0), rotation_euler=(0.9, 0.0, 0.0), lens=35.0, clip_end=100.0)
+    sun = Light(type="SUN", rotation_euler=(0.3, 0.0, 0.0), angle=0.05)   # no face near its terminator
+    scene = Scene(camera=cam, lights=(sun,), objects=(ground, slab), render=RenderSettings(shadows=True))
+    size = (192, 128)
+    fast = method_defaults("skipping")
+    on = renderer.render(scene, fast, size=size)
+    off = renderer.render(scene, fast.with_(shadow_prepass=False), size=size)
+    assert (on.low["shadow_start_0"][..., 3] > 0).any()           # some texels went deep into the slab
+    unshadowed = renderer.render(scene.with_render(shadows=False), fast, size=size)
+    lum = lambda f: f.rgba[..., :3].mean(-1)                             # noqa: E731
+    umbra = off.hit & (off.shadow_steps > 0) & (lum(off) < 0.5 * lum(unshadowed))   # the sun's light is gone
+    assert umbra.sum() > 100
+    free = umbra & (on.shadow_steps == 0)
+    assert free.sum() > 0.5 * umbra.sum(), (free.sum(), umbra.sum())
+    assert on.stats["steps"]["shadow"] < off.stats["steps"]["shadow"]
+    m = compare_frames(off, on)
+    assert m["psnr"] > 50 and m["missed_pixels"] == 0, m
