@@ -59,43 +59,42 @@ def _check_output(path: str | None, exts: tuple[str, ...], what: str) -> Path | 
 
 def _add_trace_options(ap: argparse.ArgumentParser) -> None:
     from .gpu import methods
+    from .gpu.settings import TraceSettings
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=methods.available(),
-                    help=f"tracing method (default: {DEFAULT_METHOD}); sphere is the ground truth")
+                    help=f"{TraceSettings.spec('method').help} (default: {DEFAULT_METHOD})")
     ap.add_argument("--spp", type=int, choices=(1, 4, 16), help="samples per pixel (default: the preset's)")
     sh = ap.add_mutually_exclusive_group()
     sh.add_argument("--shadows", dest="shadows", action="store_true", default=None, help="soft shadows on")
     sh.add_argument("--no-shadows", dest="shadows", action="store_false", help="soft shadows off")
-    ap.add_argument("--max-steps", type=int, help="primary-ray step limit")
-    ap.add_argument("--hit-eps", type=float, help="hit threshold as a fraction of the pixel footprint")
-    ap.add_argument("--cull", action="store_true", default=None,
-                    help="evaluate, per 4x4 tile of rays and per shadow ray, only what can reach it (fewer "
-                         "evaluations; slower on a CPU driver: docs/performance.md)")
-    ap.add_argument("--bounds", action="store_true", default=None,
-                    help="map() skips a subtree while its bounding box is farther than the best distance so far")
-    sk = ap.add_argument_group("skipping (the paper's method)")
-    sk.add_argument("--head-start", choices=("conservative", "paper"),
-                    help="conservative (default): a cone test that never passes a surface; paper: inflated SDFs "
-                         "with early termination")
-    sk.add_argument("--lowres-factor", type=int, help="the pre-pass runs at 1/N of the resolution per axis (2-8)")
-    sk.add_argument("--no-scaling", dest="scaling", action="store_false", default=None,
-                    help="ablation (paper mode): no SDF scaling in the pre-pass")
-    sk.add_argument("--no-early-termination", dest="early_termination", action="store_false", default=None,
-                    help="ablation (paper mode): the pre-pass stops at the normal hit threshold")
-    sk.add_argument("--scale-factor", type=float, help="pre-pass inflation s (default 1.005)")
-    sk.add_argument("--early-eps", type=float, help="early-termination distance in scene units (default 0.05)")
-    sk.add_argument("--early-eps-footprint", type=float,
-                    help="paper mode: early termination at this many low-res pixel footprints instead of "
-                         "--early-eps (0: off)")
-    sk.add_argument("--full-trace", choices=("relaxed", "sphere"),
-                    help="how the full pass traces from the head start (default relaxed)")
+    groups = {"main": ap, "skipping": ap.add_argument_group("skipping (the paper's method)")}
+    for name in _cli_settings():
+        spec, kind = TraceSettings.spec(name), TraceSettings.type_of(name)
+        flag = "--" + name.replace("_", "-")
+        default = getattr(TraceSettings(), name)
+        if kind is bool and default:
+            groups[spec.cli].add_argument("--no-" + flag[2:], dest=name, action="store_false", default=None,
+                                          help=f"turn off {spec.help}")
+        elif kind is bool:
+            groups[spec.cli].add_argument(flag, dest=name, action="store_true", default=None, help=spec.help)
+        else:
+            unit = f" {spec.unit}" if spec.unit else ""
+            num = lambda v: str(int(v)) if float(v).is_integer() and abs(v) < 1e7 else f"{v:g}"  # noqa: E731
+            rng = f", {num(spec.lo)} to {num(spec.hi)}" if spec.lo is not None and spec.hi is not None else ""
+            groups[spec.cli].add_argument(flag, dest=name, type=kind, choices=spec.choices or None,
+                                          help=f"{spec.help} (default {default}{unit}{rng})")
+
+
+def _cli_settings() -> tuple[str, ...]:
+    """The tracer settings the command line offers (their Spec says where)."""
+    from .gpu.settings import TraceSettings
+    return tuple(n for n in TraceSettings.field_names() if TraceSettings.spec(n).cli)
 
 
 def _settings(args):
-    from .gpu.settings import TraceSettings, method_defaults
+    from .gpu.settings import method_defaults
     base = method_defaults(args.method)
     changes = {}
-    for key in ("max_steps", "hit_eps", "head_start", "lowres_factor", "scaling", "early_termination",
-                "scale_factor", "early_eps", "early_eps_footprint", "full_trace", "cull", "bounds"):
+    for key in _cli_settings():
         v = getattr(args, key, None)
         if v is not None:
             changes[key] = v

@@ -27,6 +27,7 @@ from ..core.errors import SDFError
 from ..core.scene import Scene
 from ..gpu.settings import TraceSettings, method_defaults
 from .extract import extract_scene
+from .properties import PANEL_SETTINGS
 
 IMAGE_NAME = "SDF Preview"
 TIMER_S = 0.01          # the timer's period while a frame is in flight or refinement goes on
@@ -37,9 +38,7 @@ IDLE_TIMER_S = 0.1      # and when there is nothing to do (an edit submits from 
 
 def trace_settings(scene) -> TraceSettings:
     p = scene.sdf_preview
-    base = method_defaults(p.method)
-    return base.with_(lowres_factor=p.lowres_factor, scale_factor=p.scale_factor, early_eps=p.early_eps,
-                      head_start=p.head_start_mode, cull=p.cull, bounds=p.bounds)
+    return method_defaults(p.method).with_(**{setting: getattr(p, prop) for prop, setting in PANEL_SETTINGS.items()})
 
 
 def preview_size(scene) -> tuple[int, int]:

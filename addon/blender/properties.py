@@ -12,7 +12,7 @@ from bpy.props import (BoolProperty, BoolVectorProperty, EnumProperty, FloatProp
 
 from ..core import catalog
 from ..core.catalog import Param
-from ..gpu.settings import METHODS
+from ..gpu.settings import HEAD_START_MODES, METHODS, TraceSettings
 
 INT_MAX = 2 ** 31 - 1
 
@@ -25,28 +25,32 @@ SOFT_LENGTH = 10.0          # metres: the slider's range; typing goes to the har
 SOFT_COUNT = 64
 
 
+def _float_limits(kw: dict, p: Param, soft: bool):
+    """A float property's unit and limits: the catalog's hard ones, and a slider range of
+    SOFT_LENGTH either way within them."""
+    if p.unit == "m":
+        kw["unit"] = "LENGTH"
+    if p.min is not None:
+        kw["min"] = p.min
+    if p.max is not None:
+        kw["max"] = p.max
+    if soft:
+        kw["soft_min"] = max(p.min, -SOFT_LENGTH) if p.min is not None else -SOFT_LENGTH
+        kw["soft_max"] = min(p.max, SOFT_LENGTH) if p.max is not None else SOFT_LENGTH
+
+
 def _blender_property(p: Param):
     desc = p.description[:1].upper() + p.description[1:] if p.description else p.display_name
     # (no update callbacks: with one registered, the bpy module of Blender 4.2 crashes when Python
     # exits; an empty's display follows its parameters from a depsgraph handler instead)
     kw = {"name": p.display_name, "description": desc}
-    lo = p.min if p.min is not None else None
-    hi = p.max if p.max is not None else None
+    lo, hi = p.min, p.max
     if p.type == "float":
         subtype = "DISTANCE" if p.unit == "m" else "ANGLE" if p.unit == "rad" else "NONE"
         kw.update(default=float(p.default), subtype=subtype, precision=4 if p.unit != "rad" else 3)
-        if p.unit == "m":
-            kw["unit"] = "LENGTH"
-        elif p.unit == "rad":
+        if p.unit == "rad":
             kw["unit"] = "ROTATION"
-        if lo is not None:
-            kw["min"] = lo
-        if hi is not None:
-            kw["max"] = hi
-        if p.unit in ("m", "rad/m", ""):
-            soft = SOFT_LENGTH
-            kw["soft_min"] = max(lo, -soft) if lo is not None else -soft
-            kw["soft_max"] = min(hi, soft) if hi is not None else soft
+        _float_limits(kw, p, soft=p.unit in ("m", "rad/m", ""))
         if subtype == "ANGLE":
             kw["step"] = 100
         return FloatProperty(**kw)
@@ -61,14 +65,7 @@ def _blender_property(p: Param):
     if p.type == "vec3":
         kw.update(size=3, default=tuple(float(v) for v in p.default),
                   subtype="XYZ_LENGTH" if p.unit == "m" else "XYZ")
-        if p.unit == "m":
-            kw["unit"] = "LENGTH"
-        if lo is not None:
-            kw["min"] = lo
-        if hi is not None:
-            kw["max"] = hi
-        kw["soft_min"] = max(lo, -SOFT_LENGTH) if lo is not None else -SOFT_LENGTH
-        kw["soft_max"] = min(hi, SOFT_LENGTH) if hi is not None else SOFT_LENGTH
+        _float_limits(kw, p, soft=True)
         return FloatVectorProperty(**kw)
     if p.type == "ivec3":
         kw.update(size=3, default=tuple(int(v) for v in p.default), subtype="XYZ",
@@ -119,9 +116,10 @@ SDFObjectProps = type("SDFObjectProps", (bpy.types.PropertyGroup,), {"__annotati
 
 _SPP_ITEMS = [("1", "1", "One sample per pixel"), ("4", "4", "4 samples per pixel (2x2)"),
               ("16", "16", "16 samples per pixel (4x4)")]
-_MODE_ITEMS = [("conservative", "Conservative", "Cone test: a head start never passes a surface its pixels see"),
-               ("paper", "Paper", "The paper's head start: inflated SDFs and a large epsilon (can miss thin "
-                                  "features)")]
+_MODE_LABELS = {"conservative": ("Conservative", "Cone test: a head start never passes a surface its pixels see"),
+                "paper": ("Paper", "The paper's head start: inflated SDFs and a large epsilon (can miss thin "
+                                   "features)")}
+_MODE_ITEMS = [(m, *_MODE_LABELS[m]) for m in HEAD_START_MODES]
 METHOD_LABELS = {
     "sphere": ("Sphere Tracing", "Plain sphere tracing (Hart 1996): the reference"),
     "enhanced": ("Enhanced", "Over-relaxed sphere tracing (Keinert et al. 2014)"),
@@ -133,25 +131,40 @@ METHOD_LABELS = {
 _METHOD_ITEMS = [(m, *METHOD_LABELS.get(m, (m.title(), ""))) for m in METHODS]
 
 
+def _trace_property(setting: str, label: str, **ui):
+    """A panel property for one tracer setting: its default, range, unit and tooltip from the
+    setting's own description (gpu/settings.py); `ui` adds what only the interface has (soft
+    limits, precision, enum items)."""
+    spec, kind = TraceSettings.spec(setting), TraceSettings.type_of(setting)
+    kw = dict(name=label, default=getattr(TraceSettings(), setting),
+              description=spec.help[:1].upper() + spec.help[1:], **ui)
+    if kind is bool:
+        return BoolProperty(**kw)
+    if kind is str:
+        return EnumProperty(**kw)
+    kw.update(min=spec.lo, max=spec.hi)
+    if kind is int:
+        return IntProperty(**kw)
+    if spec.unit == "m":
+        kw.update(subtype="DISTANCE", unit="LENGTH")
+    return FloatProperty(**kw)
+
+
+# the panel's tracer properties and the setting each one sets (preview.trace_settings); the names
+# are those saved in .blend files
+PANEL_SETTINGS = {"lowres_factor": "lowres_factor", "scale_factor": "scale_factor", "early_eps": "early_eps",
+                  "head_start_mode": "head_start", "cull": "cull", "bounds": "bounds"}
+
+
 class SDFSceneSettings(bpy.types.PropertyGroup):
     method: EnumProperty(name="Method", default="skipping", description="How the preview traces its rays",
                          items=_METHOD_ITEMS)
-    lowres_factor: IntProperty(name="Low-res Factor", default=4, min=2, max=8,
-                               description="The pre-pass runs at 1/factor of the resolution per axis")
-    scale_factor: FloatProperty(name="SDF Scale", default=1.005, min=1.0, max=2.0, soft_max=1.1, precision=4,
-                                description="Pre-pass inflation of every primitive about its origin (paper mode)")
-    early_eps: FloatProperty(name="Early Epsilon", default=0.05, min=1e-5, max=10.0, soft_max=0.5, precision=4,
-                             subtype="DISTANCE", unit="LENGTH",
-                             description="Pre-pass termination distance (paper mode)")
-    head_start_mode: EnumProperty(name="Head Start", items=_MODE_ITEMS, default="conservative",
-                                  description="How the pre-pass decides how far a full-resolution ray may skip")
-    cull: BoolProperty(name="Cull per Tile", default=False,
-                       description="Evaluate, per 4x4 tile of rays and per shadow ray, only the nodes that can reach "
-                                   "it: far fewer evaluations, the same image; slower on a CPU driver, which runs "
-                                   "both sides of a branch")
-    bounds: BoolProperty(name="Skip by Bounds", default=False,
-                         description="Skip a subtree while its bounding box is farther than the nearest surface so "
-                                     "far (a GPU saves time by it; a CPU driver does not)")
+    lowres_factor: _trace_property("lowres_factor", "Low-res Factor")
+    scale_factor: _trace_property("scale_factor", "SDF Scale", soft_max=1.1, precision=4)
+    early_eps: _trace_property("early_eps", "Early Epsilon", soft_max=0.5, precision=4)
+    head_start_mode: _trace_property("head_start", "Head Start", items=_MODE_ITEMS)
+    cull: _trace_property("cull", "Cull per Tile")
+    bounds: _trace_property("bounds", "Skip by Bounds")
     spp: EnumProperty(name="Samples", items=_SPP_ITEMS, default="1",
                       description="Samples per pixel: the live preview shows 1 at once, then accumulates the rest "
                                   "while nothing changes")

@@ -343,36 +343,24 @@ def _json_default(o):
 
 def parse_config(spec: str) -> Config:
     """'skipping' or 'skipping:head_start=paper,lowres_factor=8': a method and setting overrides."""
-    from dataclasses import fields as dc_fields
-
     from ..core.errors import SDFError
     name, _, overrides = spec.partition(":")
     cfg = method_config(name)
     if not overrides:
         return cfg
-    types = {f.name: f.type for f in dc_fields(TraceSettings)}
+    names = [n for n in TraceSettings.field_names() if n != "method"]
     changes = {}
     for item in overrides.split(","):
         key, eq, raw = item.partition("=")
         key = key.strip()
-        if not eq or key not in types or key == "method":
+        if not eq or key not in names:
             raise SDFError(f"--methods {spec}: '{item}' is not SETTING=VALUE with a known setting "
-                           f"(settings: {', '.join(k for k in types if k != 'method')})")
-        t = types[key] if isinstance(types[key], str) else types[key].__name__
+                           f"(settings: {', '.join(names)})")
         try:
-            if t == "bool":
-                if raw.lower() not in ("true", "false", "1", "0", "on", "off"):
-                    raise ValueError(raw)
-                value = raw.lower() in ("true", "1", "on")
-            elif t == "int":
-                value = int(raw)
-            elif t == "float":
-                value = float(raw)
-            else:
-                value = raw
+            changes[key] = TraceSettings.parse(key, raw)
         except ValueError:
-            raise SDFError(f"--methods {spec}: {key} must be a {t}, got '{raw}'") from None
-        changes[key] = value
+            raise SDFError(f"--methods {spec}: {key} must be a {TraceSettings.type_of(key).__name__}, "
+                           f"got '{raw}'") from None
     return Config(spec, cfg.settings.with_(**changes), "variant")
 
 

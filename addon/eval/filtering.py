@@ -8,7 +8,6 @@ point-sampled (a filter width of almost nothing), both against the scene's conve
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 SCENES = ("primitives", "columns", "temple", "sponza")
@@ -47,22 +46,14 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m addon.eval.filtering", description=__doc__.splitlines()[0])
-    ap.add_argument("--size", default="480x270")
-    ap.add_argument("--cache", help="a converged-image cache folder (e.g. docs/bench-480/converged)")
-    ap.add_argument("--out", help="write the table to this Markdown file")
-    import shlex
-    import sys
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = ap.parse_args(argv)
-    w, h = (int(v) for v in args.size.lower().split("x"))
-    text = (f"`python -m addon.eval.filtering {shlex.join(argv)}`: plain sphere tracing, shadows off, against "
-            f"the converged image of each frame\n\n{table(measure((w, h), Path(args.cache) if args.cache else None))}\n")
-    print(text, end="")
-    if args.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(Path(args.out), "# The checker's footprint filter\n\n" + text)
-    return 0
+    from . import page
+
+    def body(args, size):
+        return (f"plain sphere tracing, shadows off, against the converged image of each frame\n\n"
+                f"{table(measure(size, Path(args.cache) if args.cache else None))}\n")
+    return page.main("addon.eval.filtering", __doc__, "The checker's footprint filter", body,
+                     lambda ap: ap.add_argument("--cache", help="a converged-image cache folder "
+                                                               "(e.g. docs/bench-480/converged)"), argv)
 
 
 if __name__ == "__main__":

@@ -21,9 +21,6 @@ own shadow.
 """
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
 SCENES = ("primitives", "columns", "temple", "sponza")
 PARTS = ((1, "own stretch before the skip"), (2, "after the skip"), (3, "rays with nothing to skip"))
 
@@ -66,25 +63,16 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    import shlex
-    import sys
-    ap = argparse.ArgumentParser(prog="python -m addon.eval.shadow_budget", description=__doc__.splitlines()[0])
-    ap.add_argument("--size", default="480x270")
-    ap.add_argument("--lowres-factor", type=int, nargs="+", default=[4],
-                    help="the pre-pass's resolution divisors to measure (one table each)")
-    ap.add_argument("--out", help="write the table to this Markdown file")
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = ap.parse_args(argv)
-    w, h = (int(v) for v in args.size.lower().split("x"))
-    text = (f"`python -m addon.eval.shadow_budget {shlex.join(argv)}`: shadow-ray evaluations per pixel, "
-            f"shadows on, 1 sample per pixel\n")
-    for factor in args.lowres_factor:
-        text += f"\n**Pre-pass at 1/{factor} of the resolution**\n\n{table(measure((w, h), lowres_factor=factor))}\n"
-    print(text, end="")
-    if args.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(Path(args.out), "# Where the shadow evaluations go\n\n" + __doc__.split("\n\n", 1)[1] + "\n" + text)
-    return 0
+    from . import page
+
+    def body(args, size):
+        return "shadow-ray evaluations per pixel, shadows on, 1 sample per pixel\n" + "".join(
+            f"\n**Pre-pass at 1/{f} of the resolution**\n\n{table(measure(size, lowres_factor=f))}\n"
+            for f in args.lowres_factor)
+    return page.main("addon.eval.shadow_budget", __doc__, "Where the shadow evaluations go", body,
+                     lambda ap: ap.add_argument("--lowres-factor", type=int, nargs="+", default=[4],
+                                                help="the pre-pass's resolution divisors to measure (one table "
+                                                     "each)"), argv, with_doc=True)
 
 
 if __name__ == "__main__":

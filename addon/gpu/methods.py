@@ -13,7 +13,7 @@ from ..core import reference
 from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
 from ..core.errors import RenderError
-from .passes import FrameInfo, Method, Output, Pass
+from .passes import Counter, FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
 
 MAX_PREPASS_SHADOW_LIGHTS = 6        # an RGBA target each (with the head start and the counts, 8); later
@@ -132,9 +132,9 @@ def _skipping() -> Method:
     return Method("skipping", (cull_pass(), prepass, main),
                   "low-res pre-pass head start (inflated SDFs + early termination, or a cone test), then "
                   "sphere tracing at full resolution",
-                  extras={"prepare": inflation,
-                          "prepass_step_outputs": (("prepass_steps", 0), ("prepass_steps", 1)),
-                          "prepass_primitive_outputs": (("prepass_steps", 2),)}).check()
+                  prepare=inflation,
+                  counters=(Counter("prepass_steps", 0, "primary"), Counter("prepass_steps", 1, "shadow"),
+                            Counter("prepass_steps", 2, "primitives"))).check()
 
 
 # ---- baselines ------------------------------------------------------------------------
@@ -183,9 +183,8 @@ def _ipr() -> Method:
                      uniforms=lambda s, info: {"uFinestFactor": ipr_factors(s)[-1]},
                      input_filter=lambda s, name: name == f"ipr_level_{s.ipr_levels - 1}")
     return Method("ipr", (cull_pass(), *passes, main), "inverted pyramid: cone-marched levels 1/16 .. 1/2, then full res",
-                  extras={"prepass_step_outputs": tuple((f"ipr_level_{lv}", 2) for lv in range(max_levels)),
-                          "prepass_primitive_outputs": tuple((f"ipr_level_{lv}", 3) for lv in range(max_levels))}
-                  ).check()
+                  counters=(*(Counter(f"ipr_level_{lv}", 2, "primary") for lv in range(max_levels)),
+                            *(Counter(f"ipr_level_{lv}", 3, "primitives") for lv in range(max_levels)))).check()
 
 
 def _oracle() -> Method:
@@ -205,10 +204,6 @@ def _skipping_without_prepass() -> Method:
 
 _BUILDERS = {"sphere": _sphere, "skipping": _skipping, "enhanced": _enhanced, "relaxed": _relaxed,
              "ipr": _ipr, "oracle": _oracle}
-
-
-def register(name: str, builder) -> None:
-    _BUILDERS[name] = builder
 
 
 def get(name: str, settings: TraceSettings | None = None) -> Method:

@@ -8,8 +8,7 @@ graph is checked when built: every input must be written by an earlier pass.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
-
+from typing import Callable, NamedTuple
 
 from ..core.errors import RenderError
 from .settings import TraceSettings
@@ -69,14 +68,25 @@ class Pass:
         return divs.pop()
 
 
+class Counter(NamedTuple):
+    """A channel of a pass before the full one that counts per texel: SDF evaluations of the
+    primary or the shadow rays ("primary", "shadow"), or primitive evaluations ("primitives")."""
+    texture: str
+    channel: int
+    counts: str
+
+
 @dataclass(frozen=True)
 class Method:
     name: str
     passes: tuple[Pass, ...]
     description: str = ""
     final: str = "main"                             # the pass whose outputs are the frame
-    extras: dict = field(default_factory=dict)
     external_inputs: tuple[str, ...] = ()           # textures the caller provides (the oracle's)
+    # what the earlier passes count (the frame's prepass steps and primitive evaluations)
+    counters: tuple[Counter, ...] = ()
+    # before the data are packed: (scene, generated code, settings) -> per-node inflation (skipping)
+    prepare: Callable | None = None
 
     def check(self) -> "Method":
         written: set[str] = set(self.external_inputs)
@@ -91,4 +101,7 @@ class Method:
                 written.add(o.name)
         if not any(p.name == self.final for p in self.passes):
             raise RenderError(f"method {self.name}: no final pass '{self.final}'")
+        for c in self.counters:
+            if c.texture not in written or c.counts not in ("primary", "shadow", "primitives"):
+                raise RenderError(f"method {self.name}: counter {c} reads no target or counts nothing known")
         return self

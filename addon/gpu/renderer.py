@@ -217,7 +217,7 @@ class Renderer:
         width, height = size or scene.render.size
         if width < 1 or height < 1:
             raise RenderError(f"frame size {width}x{height} is empty")
-        prep = method.extras.get("prepare")
+        prep = method.prepare
         prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
                                              (lambda sc, g: prep(sc, g, settings)) if prep else None,
                                              cull=settings.cull)
@@ -368,20 +368,19 @@ class Renderer:
         aux = self._read(textures["aux"])
         counts = self._read(textures["counts"])
         low: dict[str, np.ndarray] = {}
-        prepass_steps = 0.0
         for p in passes:
             if p.name == method.final:
                 continue
             for o in p.outputs:
                 arr = self._read(textures[o.name])
                 low[o.name] = arr
-        prepass_parts = []
-        for tex_name, channel in method.extras.get("prepass_step_outputs", ()):
-            if tex_name in low:
-                prepass_parts.append(float(low[tex_name][..., channel].astype(np.float64).sum()))
-        prepass_steps = float(sum(prepass_parts))
-        prepass_prims = sum(float(low[t][..., ch].astype(np.float64).sum())
-                            for t, ch in method.extras.get("prepass_primitive_outputs", ()) if t in low)
+        # what the passes before the full one counted (a disabled level of the pyramid wrote nothing)
+        counted = {"primary": 0.0, "shadow": 0.0, "primitives": 0.0}
+        for c in method.counters:
+            if c.texture in low:
+                counted[c.counts] += float(low[c.texture][..., c.channel].astype(np.float64).sum())
+        prepass_steps = counted["primary"] + counted["shadow"]
+        prepass_prims = counted["primitives"]
         primary = float(aux[..., 1].astype(np.float64).sum())
         shadow = float(aux[..., 2].astype(np.float64).sum())
         total = prepass_steps + primary + shadow
@@ -394,9 +393,7 @@ class Renderer:
             "spp": scene.render.spp,
             "frame_ms": round(frame_ms, 3),
             "steps": {"prepass": prepass_steps, "primary": primary, "shadow": shadow, "total": total},
-            "prepass_steps": ({"primary": prepass_parts[0], "shadow": prepass_parts[1]}
-                              if method.name == "skipping" and len(prepass_parts) == 2
-                              else {"primary": prepass_steps, "shadow": 0.0}),
+            "prepass_steps": {"primary": counted["primary"], "shadow": counted["shadow"]},
             "steps_per_pixel": total / pixels,
             "program_compiles": _PROGRAM_COMPILES,
             "device": self.device,

@@ -1,7 +1,7 @@
 """Tracer settings: one typed dataclass for every method's parameters, validated once."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 from ..core.errors import RenderError
 
@@ -12,68 +12,89 @@ FULL_TRACES = ("relaxed", "sphere")
 
 
 @dataclass(frozen=True)
+class Spec:
+    """How one tracer setting may be set: its valid range or choices, what it means (the help
+    shown by the command line and Blender's tooltip), its unit, and where it is offered. Every
+    consumer derives from it: validation, the command line (addon/__main__.py), the benchmark's
+    SETTING=VALUE overrides (eval/bench.py), Blender's panel properties (blender/properties.py)."""
+    help: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] = ()
+    noun: str = ""                   # for a choice: what the value names ("unknown <noun> 'x'")
+    unit: str = ""                   # "m" for scene units
+    cli: str = ""                    # offered on the command line: "" no, "main", or the group "skipping"
+
+
+def setting(default, help: str, **spec):
+    return field(default=default, metadata={"spec": Spec(help, **spec)})
+
+
+@dataclass(frozen=True)
 class TraceSettings:
-    method: str = "sphere"
-    max_steps: int = 4096            # primary-ray step limit (grazing rays converge linearly: below)
-    hit_eps: float = 0.05            # hit threshold as a fraction of the pixel footprint
-    shadow_max_steps: int = 256
-    shadow_hardness_max: float = 1e4
-    ao_distance: float = 0.5         # metres the ambient occlusion looks out along the normal
-    tile_size: int = 1024            # largest square drawn by one call (GPU watchdogs)
-    project_hits: int = 0            # extra t += f(p) steps after a hit (consistent normals)
-    bounds: bool = False             # map() also skips subtrees and cutters by their bounds (see README)
-    cull: bool = False               # evaluate, per tile of rays and per shadow ray, only what can reach it
-    profile_cut: int = 0             # profiling only (eval/profile.py): parts of the full pass left out
-    count_primitives: bool = False   # instrumented build: count primitive evaluations per pixel
-    shadow_count: int = 0            # diagnostics only (eval/shadow_budget.py): which shadow steps count
-    relax_b: float = 0.3             # auto-relaxation: weight of the newest slope sample
-    omega_max: float = 1.99          # auto-relaxation: cap on the over-relaxation factor
-    full_trace: str = "relaxed"      # skipping: how the full pass traces from the head start
-    omega: float = 1.5               # enhanced: the over-relaxation factor (the paper's "0.5" read as 1.5)
-    ipr_levels: int = 4              # ipr: pyramid levels, texels of 2^levels .. 2 pixels
-    oracle_margin: float = 2.0       # oracle: rays start this many pixel footprints before the true hit
+    """The tracer's settings; the defaults are the ground truth's (sphere tracing) and the shipped
+    method's alike."""
+    method: str = setting("sphere", "tracing method; sphere is the ground truth",
+                          choices=METHODS + BENCH_ONLY_METHODS, noun="method")
+    # grazing rays converge linearly, so the limit is high: no ray of the paper's scenes reaches 1024
+    max_steps: int = setting(4096, "primary-ray step limit", lo=1, hi=1_000_000, cli="main")
+    hit_eps: float = setting(0.05, "hit threshold as a fraction of the pixel footprint", lo=1e-6, hi=100.0,
+                             cli="main")
+    shadow_max_steps: int = setting(256, "shadow-ray step limit", lo=1, hi=1_000_000)
+    shadow_hardness_max: float = setting(1e4, "cap on a light's shadow hardness (distance over its radius)")
+    ao_distance: float = setting(0.5, "how far the ambient occlusion looks out along the normal", lo=1e-4, hi=1e4,
+                                 unit="m")
+    tile_size: int = setting(1024, "largest square drawn by one call (GPU watchdogs)", lo=16, hi=1 << 15)
+    project_hits: int = setting(0, "extra t += f(p) steps after a hit (consistent normals)", lo=0, hi=8)
+    cull: bool = setting(False, "evaluate, per 4x4 tile of rays and per shadow ray, only what can reach it (fewer "
+                                "evaluations; slower on a CPU driver: docs/performance.md)", cli="main")
+    bounds: bool = setting(False, "map() skips a subtree while its bounding box is farther than the best distance "
+                                  "so far", cli="main")
+    profile_cut: int = setting(0, "profiling only (eval/profile.py): parts of the full pass left out", lo=0, hi=15)
+    count_primitives: bool = setting(False, "instrumented build: count primitive evaluations per pixel")
+    shadow_count: int = setting(0, "diagnostics only (eval/shadow_budget.py): which shadow steps count", lo=0, hi=3)
+    relax_b: float = setting(0.3, "auto-relaxation: weight of the newest slope sample", lo=0.0, hi=1.0)
+    omega_max: float = setting(1.99, "auto-relaxation: cap on the over-relaxation factor", lo=1.0, hi=2.0)
+    full_trace: str = setting("relaxed", "how the full pass traces from the head start", choices=FULL_TRACES,
+                              noun="full-pass tracer", cli="skipping")
+    omega: float = setting(1.5, "enhanced: the over-relaxation factor (the paper's \"0.5\" read as 1.5)",
+                           lo=1.0, hi=2.0)
+    ipr_levels: int = setting(4, "ipr: pyramid levels, texels of 2^levels .. 2 pixels", lo=1, hi=6)
+    oracle_margin: float = setting(2.0, "oracle: rays start this many pixel footprints before the true hit",
+                                   lo=0.0, hi=1e3)
     # -- the pre-pass of the head-start methods (skipping)
-    prepass: bool = True             # off: rays start at the camera (the full pass alone)
-    lowres_factor: int = 4           # the pre-pass runs at 1/factor of the resolution per axis
-    head_start: str = "conservative" # "paper": inflated SDFs + early epsilon; "conservative": cone test
-    scaling: bool = True             # paper mode: inflate each primitive about its origin
-    scale_factor: float = 1.005      # the inflation s (deflation 1/s where the camera is inside)
-    early_termination: bool = True   # paper mode: stop at early_eps instead of the hit threshold
-    early_eps: float = 0.05          # scene units
-    early_eps_footprint: float = 0.0 # if > 0: early termination at this multiple of the low-res footprint
-    cone_eps: float = 0.5            # conservative mode: stop when the cone is this many pixels from a surface
-    validate_start: bool = True      # a head start inside a surface restarts the ray from the camera
-    prepass_max_steps: int = 512
-    shadow_prepass: bool = True      # shadow rays in the pre-pass give the full pass its start
-    shadow_cutoff: float = 0.01      # accelerated shadows stop once the penumbra estimate is below this
+    prepass: bool = setting(True, "off: rays start at the camera (the full pass alone)")
+    lowres_factor: int = setting(4, "the pre-pass runs at 1/N of the resolution per axis", lo=2, hi=8,
+                                 cli="skipping")
+    head_start: str = setting("conservative", "conservative: a cone test that never passes a surface; paper: "
+                                              "inflated SDFs with early termination",
+                              choices=HEAD_START_MODES, noun="head start mode", cli="skipping")
+    scaling: bool = setting(True, "SDF scaling in the pre-pass (paper mode; off for the ablation)", cli="skipping")
+    scale_factor: float = setting(1.005, "pre-pass inflation s of every primitive about its origin (paper mode; "
+                                         "deflation 1/s where the camera is inside)", lo=1.0, hi=2.0, cli="skipping")
+    early_termination: bool = setting(True, "early termination: the pre-pass stops at the early epsilon, "
+                                            "not the hit threshold (paper mode; off for the ablation)", cli="skipping")
+    early_eps: float = setting(0.05, "early-termination distance (paper mode)", lo=1e-6, hi=1e3, unit="m",
+                               cli="skipping")
+    early_eps_footprint: float = setting(0.0, "paper mode: early termination at this many low-res pixel "
+                                              "footprints instead of the early epsilon (0: off)", lo=0.0, hi=1e3,
+                                         cli="skipping")
+    cone_eps: float = setting(0.5, "conservative mode: stop when the cone is this many pixels from a surface",
+                              lo=1e-3, hi=100.0)
+    validate_start: bool = setting(True, "a head start inside a surface restarts the ray from the camera")
+    prepass_max_steps: int = setting(512, "pre-pass step limit", lo=1, hi=1_000_000)
+    shadow_prepass: bool = setting(True, "shadow rays in the pre-pass give the full pass's shadow rays their start")
+    shadow_cutoff: float = setting(0.01, "accelerated shadows stop once the penumbra estimate is below this",
+                                   lo=0.0, hi=0.5)
 
     def validated(self) -> "TraceSettings":
-        if self.method not in METHODS + BENCH_ONLY_METHODS:
-            raise RenderError(f"unknown method '{self.method}' (choose from {', '.join(METHODS)})")
-        _range(self, "max_steps", 1, 1_000_000)
-        _range(self, "hit_eps", 1e-6, 100.0)
-        _range(self, "shadow_max_steps", 1, 1_000_000)
-        _range(self, "tile_size", 16, 1 << 15)
-        _range(self, "ao_distance", 1e-4, 1e4)
-        _range(self, "project_hits", 0, 8)
-        _range(self, "lowres_factor", 2, 8)
-        _range(self, "relax_b", 0.0, 1.0)
-        _range(self, "omega_max", 1.0, 2.0)
-        _range(self, "omega", 1.0, 2.0)
-        _range(self, "ipr_levels", 1, 6)
-        _range(self, "oracle_margin", 0.0, 1e3)
-        if self.full_trace not in FULL_TRACES:
-            raise RenderError(f"unknown full-pass tracer '{self.full_trace}' (choose from {', '.join(FULL_TRACES)})")
-        if self.head_start not in HEAD_START_MODES:
-            raise RenderError(f"unknown head start mode '{self.head_start}' (choose from {', '.join(HEAD_START_MODES)})")
-        _range(self, "scale_factor", 1.0, 2.0)
-        _range(self, "early_eps", 1e-6, 1e3)
-        _range(self, "early_eps_footprint", 0.0, 1e3)
-        _range(self, "cone_eps", 1e-3, 100.0)
-        _range(self, "prepass_max_steps", 1, 1_000_000)
-        _range(self, "shadow_cutoff", 0.0, 0.5)
-        _range(self, "profile_cut", 0, 15)
-        _range(self, "shadow_count", 0, 3)
+        for f in fields(self):
+            spec, v = f.metadata["spec"], getattr(self, f.name)
+            if spec.choices and v not in spec.choices:
+                shown = METHODS if f.name == "method" else spec.choices     # the oracle is the benchmark's own
+                raise RenderError(f"unknown {spec.noun} '{v}' (choose from {', '.join(shown)})")
+            if (spec.lo is not None and v < spec.lo) or (spec.hi is not None and v > spec.hi):
+                raise RenderError(f"setting {f.name} = {v!r} is out of range [{spec.lo}, {spec.hi}]")
         return self
 
     def with_(self, **changes) -> "TraceSettings":
@@ -86,29 +107,37 @@ class TraceSettings:
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
 
+    @staticmethod
+    def spec(name: str) -> Spec:
+        return _FIELDS[name].metadata["spec"]
 
-def _range(s: TraceSettings, name: str, lo, hi):
-    v = getattr(s, name)
-    if not (lo <= v <= hi):
-        raise RenderError(f"setting {name} = {v!r} is out of range [{lo}, {hi}]")
+    @staticmethod
+    def type_of(name: str) -> type:
+        return {"bool": bool, "int": int, "float": float, "str": str}[_FIELDS[name].type]
+
+    @classmethod
+    def parse(cls, name: str, raw: str):
+        """A setting's value from text (the benchmark's SETTING=VALUE): raises ValueError."""
+        t = cls.type_of(name)
+        if t is bool:
+            if raw.lower() not in ("true", "false", "1", "0", "on", "off"):
+                raise ValueError(raw)
+            return raw.lower() in ("true", "1", "on")
+        return t(raw)
+
+
+_FIELDS = {f.name: f for f in fields(TraceSettings)}
 
 
 def method_defaults(method: str) -> TraceSettings:
     """The settings a user gets when naming only the method."""
-    if method == "sphere":
-        return ground_truth()
-    if method == "skipping":
-        return TraceSettings(method=method, **SKIPPING_DEFAULTS).validated()
     return TraceSettings(method=method).validated()
 
 
-# The accelerated method's own defaults, chosen from the measurements in the README.
-SKIPPING_DEFAULTS = dict(hit_eps=0.05, project_hits=0)
-
-
 def ground_truth() -> TraceSettings:
-    """The converged reference: tight threshold, high step limit."""
-    return TraceSettings(method="sphere", max_steps=4096, hit_eps=0.05)
+    """Plain sphere tracing with the class defaults: what every method's image is compared with at
+    the same sample count (the converged image, below, is what the error is measured against)."""
+    return TraceSettings(method="sphere")
 
 
 CONVERGED_SPP = 16
