@@ -149,8 +149,8 @@ def cmd_render(args) -> int:
     if stats_path:
         atomic_write_text(stats_path, frame.stats_json() + "\n")
     st = frame.stats
-    print(f"{st['method']} {st['width']}x{st['height']} spp {st['spp']}: {st['frame_ms']:.1f} ms, "
-          f"{st['steps_per_pixel']:.2f} steps/px -> {out}")
+    print(f"{st.method} {st.width}x{st.height} spp {st.spp}: {st.frame_ms:.1f} ms, "
+          f"{st.steps_per_pixel:.2f} steps/px -> {out}")
     return 0
 
 
@@ -229,7 +229,7 @@ def cmd_demo(args) -> int:
     def timed(settings):
         first = r.render(scene, settings, size=size)
         warm = [r.render(scene, settings, size=size) for _ in range(WARM_RUNS)]
-        return (first.stats["frame_ms"], first.stats["compile_ms"], statistics.median(f.stats["frame_ms"] for f in warm),
+        return (first.stats.frame_ms, first.stats.compile_ms, statistics.median(f.stats.frame_ms for f in warm),
                 warm[-1])
     cold_test, compile_test, warm_test, test = timed(method_defaults(args.method))
     cold_ref, _, warm_ref, ref = timed(ground_truth())
@@ -238,16 +238,16 @@ def cmd_demo(args) -> int:
     m = compare_frames(ref, test)
     plots.comparison(ref, test, out_dir / "demo_compare.png",
                      f"{scene.name}, {size[0]}x{size[1]}: ground truth, {args.method}, FLIP error, evaluations per pixel")
-    stats = dict(test.stats, ground_truth=ref.stats, metrics=m, warm_frame_ms=warm_test, first_frame_ms=cold_test,
+    stats = dict(test.stats.to_dict(), ground_truth=ref.stats.to_dict(), metrics=m, warm_frame_ms=warm_test, first_frame_ms=cold_test,
                  ground_truth_warm_frame_ms=warm_ref, ground_truth_first_frame_ms=cold_ref)
     atomic_write_text(out_dir / "demo.json", json.dumps(stats, indent=2, default=str) + "\n")
     st = test.stats
     psnr = "inf" if math.isinf(m["psnr"]) else f"{m['psnr']:.1f}"
-    print(f"{st['method']} {st['width']}x{st['height']}: {warm_test:.0f} ms a warm frame ({cold_test:.0f} ms the first, "
+    print(f"{st.method} {st.width}x{st.height}: {warm_test:.0f} ms a warm frame ({cold_test:.0f} ms the first, "
           f"after a {compile_test / 1e3:.1f} s compile), {warm_ref / warm_test:.2f}x faster than sphere ({warm_ref:.0f} ms; "
-          f"first frames {cold_ref / cold_test:.2f}x), {st['steps_per_pixel']:.1f} steps/px "
-          f"({ref.stats['steps_per_pixel'] / st['steps_per_pixel']:.2f}x fewer than sphere), PSNR {psnr} dB vs sphere "
-          f"[{st['device']}] -> {out_dir}/demo.png, demo.exr, demo_compare.png")
+          f"first frames {cold_ref / cold_test:.2f}x), {st.steps_per_pixel:.1f} steps/px "
+          f"({ref.stats.steps_per_pixel / st.steps_per_pixel:.2f}x fewer than sphere), PSNR {psnr} dB vs sphere "
+          f"[{st.device}] -> {out_dir}/demo.png, demo.exr, demo_compare.png")
     return 0
 
 

@@ -74,7 +74,7 @@ def export_model(model, settings, size, filepath, compare: bool, renderer, progr
     conv = ConvergedCache().rgba(renderer, model, size)
     step(3)
     c_test, c_ref = against(conv, test.rgba), against(conv, ref.rgba)
-    result = {"method": test.stats["method"], "reference": "sphere", "width": size[0], "height": size[1],
+    result = {"method": test.stats.method, "reference": "sphere", "width": size[0], "height": size[1],
               "converged": {"settings": "sphere, 16 spp, hit threshold 0.01 of the footprint, 4096 steps",
                             "psnr": _finite(c_test["psnr"]), "flip": c_test["flip"],
                             "reference_psnr": _finite(c_ref["psnr"]), "reference_flip": c_ref["flip"],
@@ -82,9 +82,9 @@ def export_model(model, settings, size, filepath, compare: bool, renderer, progr
                             "added_flip": (c_test["flip"] - c_ref["flip"]) / max(c_ref["flip"], 1e-12)},
               "psnr": metrics.psnr(a, b), "flip": mean_flip,
               "missed_pixels": int(metrics.missed_surface(ref.depth, test.depth).sum()),
-              "steps_per_pixel": test.stats["steps_per_pixel"],
-              "reference_steps_per_pixel": ref.stats["steps_per_pixel"],
-              "frame_ms": test.stats["frame_ms"], "reference_frame_ms": ref.stats["frame_ms"]}
+              "steps_per_pixel": test.stats.steps_per_pixel,
+              "reference_steps_per_pixel": ref.stats.steps_per_pixel,
+              "frame_ms": test.stats.frame_ms, "reference_frame_ms": ref.stats.frame_ms}
     try:
         result["ssim"] = metrics.ssim(a, b)
     except ImportError:

@@ -69,7 +69,7 @@ def measure(scenes, size, spp: int, edits: int, grid_size=None, timeout_s: float
                 preview.on_depsgraph_update(scene, _Updates(obj))          # the handler submits at once
                 wait(shown_edit, "image of the edit")
                 t_first = time.perf_counter() - t0
-                first = dict(live.loop.shown.stats)
+                first = live.loop.shown.stats.to_dict()
                 wait(lambda: shown_edit() and live.loop.shown.passes >= spp, "full-quality image")
                 t_full = time.perf_counter() - t0
                 assert len(live.capture_ms) == shows_before + 1, "one capture per edit"

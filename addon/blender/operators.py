@@ -174,8 +174,8 @@ class SDF_OT_save_preset(bpy.types.Operator, ExportHelper):
 
 
 def _report_frame(op, stats):
-    op.report({"INFO"}, f"SDF preview {stats['width']}x{stats['height']} ({stats['method']}): "
-                        f"{stats['frame_ms']:.0f} ms, {stats['steps_per_pixel']:.1f} evaluations/px")
+    op.report({"INFO"}, f"SDF preview {stats.width}x{stats.height} ({stats.method}): "
+                        f"{stats.frame_ms:.0f} ms, {stats.steps_per_pixel:.1f} evaluations/px")
 
 
 class _GLTask:

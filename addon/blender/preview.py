@@ -18,7 +18,6 @@ import json
 import queue
 import threading
 import time
-from dataclasses import dataclass
 
 import bpy
 import numpy as np
@@ -80,7 +79,7 @@ def preview_image(width: int, height: int):
 
 def show_frame(frame, final: bool = True) -> None:
     """Main thread only: the frame's pixels and stats into the preview image."""
-    show_pixels(frame.rgba, frame.width, frame.height, frame.stats if final else None)
+    show_pixels(frame.rgba, frame.width, frame.height, frame.stats.to_dict() if final else None)
 
 
 def show_pixels(rgba, width: int, height: int, stats: dict | None = None) -> None:
@@ -281,7 +280,7 @@ def render_pass(renderer, job):
     t0 = time.perf_counter()
     frame = renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
                             filter_side=side, reuse_passes=job.pass_index > 0)
-    frame.stats["call_ms"] = round((time.perf_counter() - t0) * 1e3, 3)    # with read-back and stats
+    frame.stats.call_ms = round((time.perf_counter() - t0) * 1e3, 3)    # with read-back and stats
     return frame
 
 
@@ -376,8 +375,8 @@ class LivePreview:
 
     def _show(self, shown, frame) -> None:
         t0 = time.perf_counter()
-        stats = dict(shown.stats)
-        stats["device"] = self.device or stats.get("device", "")
+        stats = shown.stats.to_dict()
+        stats["device"] = self.device or stats["device"]
         show_pixels(shown.rgba, frame.width, frame.height, stats)
         self._report("")
         self.show_ms.append((time.perf_counter() - t0) * 1e3)

@@ -14,8 +14,9 @@ gives it a stand-in worker and a clock.
 """
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 import numpy as np
@@ -55,7 +56,7 @@ class Shown:
     serial: int = -1
     passes: int = 0
     rgba: np.ndarray | None = None
-    stats: dict = field(default_factory=dict)
+    stats: Any = None                # the latest frame's stats (FrameStats), with accumulated_samples
     at: float = 0.0
 
 
@@ -118,14 +119,14 @@ class PreviewLoop:
         rgba = np.asarray(frame.rgba, dtype=np.float32)
         if job.pass_index == 0 or job.serial != self.shown.serial or self.shown.rgba is None \
                 or self.shown.rgba.shape != rgba.shape:
-            self.shown = Shown(job.serial, 1, rgba.copy(), dict(frame.stats), now)
+            self.shown = Shown(job.serial, 1, rgba.copy(), copy.copy(frame.stats), now)
         elif job.pass_index == self.shown.passes:
             n = self.shown.passes
             self.shown.rgba = (self.shown.rgba * n + rgba) / (n + 1)
             self.shown.passes = n + 1
-            self.shown.stats = dict(frame.stats)
+            self.shown.stats = copy.copy(frame.stats)
             self.shown.at = now
         else:
             return                                   # a pass of an image that moved on
-        self.shown.stats["accumulated_samples"] = self.shown.passes * int(frame.stats.get("spp", 1))
+        self.shown.stats.accumulated_samples = self.shown.passes * frame.stats.spp
         self.show(self.shown, frame)

@@ -12,7 +12,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -130,7 +130,7 @@ def timed_renders(renderer: Renderer, scene, jobs: list[tuple[TraceSettings, dic
             jobs[i] = (settings, inputs)
         c0 = program_compiles()
         firsts.append(renderer.render(scene, settings, size=size, inputs=inputs))
-        compile_ms.append(firsts[-1].stats["compile_ms"])
+        compile_ms.append(firsts[-1].stats.compile_ms)
         compiles.append(program_compiles() - c0)
     for _ in range(warmup):
         for settings, inputs in jobs:
@@ -140,17 +140,17 @@ def timed_renders(renderer: Renderer, scene, jobs: list[tuple[TraceSettings, dic
     for _ in range(repeats):
         for i, (settings, inputs) in enumerate(jobs):
             frames[i] = renderer.render(scene, settings, size=size, inputs=inputs)
-            times[i].append(frames[i].stats["frame_ms"])
+            times[i].append(frames[i].stats.frame_ms)
     for i, (settings, inputs) in enumerate(jobs):
         frame = frames[i]
-        frame.stats["frame_ms_runs"] = times[i]
-        frame.stats["frame_ms"] = min(times[i])
-        frame.stats["compile_ms"] = compile_ms[i]
+        frame.stats.frame_ms_runs = times[i]
+        frame.stats.frame_ms = min(times[i])
+        frame.stats.compile_ms = compile_ms[i]
         # one more render of the instrumented build (not timed): primitive evaluations per pixel
         c0 = program_compiles()
         counted = renderer.render(scene, settings.with_(count_primitives=True), size=size, inputs=inputs)
-        frame.stats["primitive_evaluations"] = counted.stats["primitive_evaluations"]
-        frame.stats["compiles"] = compiles[i] + program_compiles() - c0
+        frame.stats.primitive_evaluations = counted.stats.primitive_evaluations
+        frame.stats.compiles = compiles[i] + program_compiles() - c0
     return frames
 
 
@@ -158,7 +158,7 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgb
     px = frame.width * frame.height
     st = frame.stats
     m = metrics.compare_frames(ref, frame)
-    evaluations = st["steps"]["total"]
+    evaluations = st.steps.total
     conv = {}
     if converged_rgba is not None:
         from .converged import against
@@ -168,19 +168,19 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgb
     return {**conv,
         "scene": scene_name, "scene_title": scene.name, "label": cfg.label, "group": cfg.group,
         "method": cfg.method, "note": cfg.note, "width": frame.width, "height": frame.height, "spp": spp,
-        "shadows": shadows, "frame_ms": st["frame_ms"], "frame_ms_runs": st.get("frame_ms_runs", []),
-        "compile_ms": st["compile_ms"], "device": st["device"], "program_compiles": st["program_compiles"],
-        "steps": st["steps"], "prepass_steps": st.get("prepass_steps", {}),
-        "steps_per_pixel": st["steps_per_pixel"],
-        "ms_per_million_evaluations": st["frame_ms"] / (evaluations / 1e6) if evaluations > 0 else None,
-        "primary_per_pixel": st["steps"]["primary"] / px, "shadow_per_pixel": st["steps"]["shadow"] / px,
-        "prepass_per_pixel": st["steps"]["prepass"] / px,
+        "shadows": shadows, "frame_ms": st.frame_ms, "frame_ms_runs": st.frame_ms_runs or [],
+        "compile_ms": st.compile_ms, "device": st.device, "program_compiles": st.program_compiles,
+        "steps": asdict(st.steps), "prepass_steps": asdict(st.prepass_steps),
+        "steps_per_pixel": st.steps_per_pixel,
+        "ms_per_million_evaluations": st.frame_ms / (evaluations / 1e6) if evaluations > 0 else None,
+        "primary_per_pixel": st.steps.primary / px, "shadow_per_pixel": st.steps.shadow / px,
+        "prepass_per_pixel": st.steps.prepass / px,
         "psnr": None if math.isinf(m["psnr"]) else m["psnr"], "psnr_infinite": math.isinf(m["psnr"]),
         "ssim": m["ssim"], "flip": m["flip"], "missed_pixels": m["missed_pixels"],
         "missed_fraction": m["missed_fraction"], "depth_max_rel": m["depth_max_rel"],
-        "step_limit_samples": st["step_limit_samples"], "nan_pixels": st["nan_pixels"],
-        "primitive_per_pixel": st["primitive_evaluations"]["per_pixel"] if "primitive_evaluations" in st else None,
-        "untraced_fraction": st.get("untraced_fraction", 0.0), "bounds": st.get("bounds", True),
+        "step_limit_samples": st.step_limit_samples, "nan_pixels": st.nan_pixels,
+        "primitive_per_pixel": st.primitive_evaluations.per_pixel if st.primitive_evaluations else None,
+        "untraced_fraction": st.untraced_fraction, "bounds": st.bounds,
         "settings": cfg.settings.to_dict(),
     }
 

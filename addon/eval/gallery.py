@@ -45,10 +45,10 @@ def gallery(out_dir: Path, size: tuple[int, int], scenes=PAPER_SCENES,
         nonfinite = int(np.count_nonzero(~np.isfinite(frame.rgba).all(axis=-1)))
         rows.append({
             "scene": name, "title": direct.name, "image": image.name, "nodes": direct.node_count,
-            "lights": len(direct.lights), "primary_per_px": st["steps"]["primary"] / px,
-            "shadow_per_px": st["steps"]["shadow"] / px, "total_per_px": st["steps_per_pixel"],
-            "step_limit_fraction": limited, "nonfinite_pixels": nonfinite, "frame_ms": st["frame_ms"],
-            "same_through_blender": same, "device": st["device"],
+            "lights": len(direct.lights), "primary_per_px": st.steps.primary / px,
+            "shadow_per_px": st.steps.shadow / px, "total_per_px": st.steps_per_pixel,
+            "step_limit_fraction": limited, "nonfinite_pixels": nonfinite, "frame_ms": st.frame_ms,
+            "same_through_blender": same, "device": st.device,
             "passed": nonfinite == 0 and limited < STEP_LIMIT_MAX_FRACTION and same is not False,
         })
     return rows

@@ -118,10 +118,10 @@ def comparison(ref, test, path: Path, title: str) -> None:
     a, b = metrics.display(ref.rgba), metrics.display(test.rgba)
     flip_img = metrics.flip_error_image(np.ascontiguousarray(a[::-1]), np.ascontiguousarray(b[::-1]))
     mean_flip = metrics.flip(a, b)
-    steps = test.steps / max(int(test.stats.get("spp", 1)), 1)
+    steps = test.steps / max(test.stats.spp, 1)
     h, w = a.shape[:2]
     fig, axes = plt.subplots(1, 4, figsize=(4 * 3.2, 3.2 * h / w + 0.6), squeeze=False)
-    panels = [(a[::-1], f"ground truth ({ref.stats['method']})"), (b[::-1], f"{test.stats['method']}"),
+    panels = [(a[::-1], f"ground truth ({ref.stats.method})"), (b[::-1], f"{test.stats.method}"),
               (flip_img, f"FLIP error {mean_flip:.4f}")]
     for ax, (img, label) in zip(axes[0], panels):
         ax.imshow(img)

@@ -52,12 +52,12 @@ def profile(scene, settings: TraceSettings, size, rounds: int = 5, renderer: Ren
     for _ in range(rounds):
         for i, (_, s, needs) in enumerate(rows):
             f = renderer.render(scene, s, size=size, inputs=oracle if needs else None)
-            if f.stats["frame_ms"] < best[i]:
-                best[i], frames[i] = f.stats["frame_ms"], f
+            if f.stats.frame_ms < best[i]:
+                best[i], frames[i] = f.stats.frame_ms, f
     out = []
     for (label, _, _), ms, f in zip(rows, best, frames):
         px = f.width * f.height
-        out.append(ProfileRow(label, ms, f.stats["steps"]["total"] / px, f.stats["pass_ms"], f.stats["device"]))
+        out.append(ProfileRow(label, ms, f.stats.steps.total / px, f.stats.pass_ms, f.stats.device))
     return out
 
 

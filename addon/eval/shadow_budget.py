@@ -38,11 +38,10 @@ def measure(size=(480, 270), scenes=SCENES, spp: int = 1, lowres_factor: int = 4
             sphere = r.render(scene, ground_truth(), size=size).stats
             skipping = method_defaults("skipping").with_(lowres_factor=lowres_factor)
             full = r.render(scene, skipping, size=size).stats
-            row = {"scene": name, "sphere": sphere["steps"]["shadow"] / px,
-                   "skipping": full["steps"]["shadow"] / px,
-                   "prepass": full["prepass_steps"]["shadow"] / px}
+            row = {"scene": name, "sphere": sphere.steps.shadow / px, "skipping": full.steps.shadow / px,
+                   "prepass": full.prepass_steps.shadow / px}
             for code, _ in PARTS:
-                row[code] = r.render(scene, skipping.with_(shadow_count=code), size=size).stats["steps"]["shadow"] / px
+                row[code] = r.render(scene, skipping.with_(shadow_count=code), size=size).stats.steps.shadow / px
             rows.append(row)
     finally:
         r.release()

@@ -275,7 +275,7 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
                              "missed_pixels": int(missed.sum()), "missed_fraction": float(missed.mean()),
                              "depth_max_rel": depth["max_rel"], "depth_median_rel": depth["median_rel"],
                              "hit_fraction": float(frame.hit.mean()),
-                             "steps_per_pixel": frame.stats["steps_per_pixel"], "passed": bool(ok)}
+                             "steps_per_pixel": frame.stats.steps_per_pixel, "passed": bool(ok)}
         passed &= ok
         nan_total += nonfinite
     out["passed"] = bool(passed)

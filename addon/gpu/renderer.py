@@ -20,7 +20,7 @@ from ..core.incremental import SceneCache
 from ..core.scene import Scene
 from . import methods
 from .context import create_context, gl_finish, is_software, renderer_string
-from .frame import Frame
+from .frame import Frame, FrameStats, PrepassSteps, PrimitiveEvaluations, Steps
 from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
 from .shaders import build_source, compile_program
@@ -386,38 +386,25 @@ class Renderer:
         total = prepass_steps + primary + shadow
         pixels = width * height
         rgba = color
-        stats = {
-            "method": method.name,
-            "width": width,
-            "height": height,
-            "spp": scene.render.spp,
-            "frame_ms": round(frame_ms, 3),
-            "steps": {"prepass": prepass_steps, "primary": primary, "shadow": shadow, "total": total},
-            "prepass_steps": {"primary": counted["primary"], "shadow": counted["shadow"]},
-            "steps_per_pixel": total / pixels,
-            "program_compiles": _PROGRAM_COMPILES,
-            "device": self.device,
-            "compiles_this_frame": compiles,
-            "compile_ms": round(compile_ms, 3),
-            "pass_ms": {k: round(v, 3) for k, v in pass_ms.items()},
-            "step_limit_samples": int(aux[..., 3].sum()),
-            "untraced_samples": int(counts[..., 1].sum()),
-            "untraced_fraction": float(counts[..., 1].sum()) / (pixels * scene.render.spp),
-            "bounds": bool(s.bounds),
-            "nan_pixels": int(np.count_nonzero(~np.isfinite(rgba).all(axis=-1))),
-            "node_count": len(gen.flat.nodes),
-            "topology": gen.topology,
-            "settings": s.to_dict(),
-            "shadows": bool(gen.defines["SHADOWS"]),
+        prep = self.last_prepared
+        stats = FrameStats(
+            method=method.name, width=width, height=height, spp=scene.render.spp, frame_ms=round(frame_ms, 3),
+            steps=Steps(prepass_steps, primary, shadow, total),
+            prepass_steps=PrepassSteps(counted["primary"], counted["shadow"]),
+            steps_per_pixel=total / pixels, program_compiles=_PROGRAM_COMPILES, device=self.device,
+            compiles_this_frame=compiles, compile_ms=round(compile_ms, 3),
+            pass_ms={k: round(v, 3) for k, v in pass_ms.items()},
+            step_limit_samples=int(aux[..., 3].sum()), untraced_samples=int(counts[..., 1].sum()),
+            untraced_fraction=float(counts[..., 1].sum()) / (pixels * scene.render.spp), bounds=bool(s.bounds),
+            nan_pixels=int(np.count_nonzero(~np.isfinite(rgba).all(axis=-1))), node_count=len(gen.flat.nodes),
+            topology=gen.topology, settings=s, shadows=bool(gen.defines["SHADOWS"]),
             # the CPU work before any GL call: code and data brought up to date (core/incremental.py)
-            "prepare_ms": round(self.last_prepared.ms, 3) if self.last_prepared else 0.0,
-            "prepare_cpu_ms": round(self.last_prepared.cpu_ms, 3) if self.last_prepared else 0.0,
-            "code_generated": bool(self.last_prepared.rebuilt) if self.last_prepared else True,
-            "nodes_repacked": int(self.last_prepared.repacked) if self.last_prepared else len(gen.flat.nodes),
-        }
+            prepare_ms=round(prep.ms, 3) if prep else 0.0, prepare_cpu_ms=round(prep.cpu_ms, 3) if prep else 0.0,
+            code_generated=bool(prep.rebuilt) if prep else True,
+            nodes_repacked=int(prep.repacked) if prep else len(gen.flat.nodes))
         if s.count_primitives:
             full = float(counts[..., 0].astype(np.float64).sum())
-            stats["primitive_evaluations"] = {"prepass": prepass_prims, "full": full, "total": prepass_prims + full,
-                                              "per_pixel": (prepass_prims + full) / pixels}
+            stats.primitive_evaluations = PrimitiveEvaluations(prepass_prims, full, prepass_prims + full,
+                                                               (prepass_prims + full) / pixels)
         return Frame(rgba=rgba, depth=aux[..., 0].copy(), steps=aux[..., 1].copy(),
                      shadow_steps=aux[..., 2].copy(), step_limit=aux[..., 3].copy(), stats=stats, low=low)

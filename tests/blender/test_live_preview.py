@@ -7,11 +7,13 @@ import ctypes
 import json
 import threading
 import types
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from addon.gpu.frame import FrameStats
 
 ROOT = Path(__file__).resolve().parents[2]
 FRAME_TIME = 0.1         # the stand-in worker's time per frame (driven clock), unless a test sets one
@@ -39,7 +41,7 @@ class StandInFrame:
     rgba: np.ndarray
     width: int
     height: int
-    stats: dict = field(default_factory=dict)
+    stats: FrameStats
 
 
 class StandInWorker:
@@ -66,9 +68,8 @@ class StandInWorker:
         model, settings, (w, h) = job.payload
         x = min((n for n in model.walk() if n.name.startswith("Sphere")), key=lambda n: n.name).transform.location[0]
         rgba = np.full((h, w, 4), x, np.float32)
-        return [(job, StandInFrame(rgba, w, h, {"method": "stand-in", "width": w, "height": h, "spp": 1,
-                                                "frame_ms": self.frame_time * 1e3, "steps_per_pixel": 1.0,
-                                                "program_compiles": 0}))]
+        return [(job, StandInFrame(rgba, w, h, FrameStats("stand-in", w, h, 1, frame_ms=self.frame_time * 1e3,
+                                                          steps_per_pixel=1.0)))]
 
     def stop(self):
         self.stopped = True
@@ -197,7 +198,7 @@ def test_export_and_refresh_run_on_the_gl_thread(bpy_mod, fresh, tmp_path):
         task = preview.refresh_task(scene)
         assert task.done.wait(180) and task.error is None, task.error
         assert task.thread == preview.Worker.THREAD_NAME != threading.current_thread().name
-        assert task.result.width == 32 and task.result.stats["method"] == "skipping"
+        assert task.result.width == 32 and task.result.stats.method == "skipping"
         target = tmp_path / "frame.png"
         task = export.export_task(scene, str(target), compare=True)
         assert task.done.wait(300) and task.error is None, task.error

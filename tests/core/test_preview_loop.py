@@ -1,12 +1,13 @@
 """The live preview's loop with a driven clock and a stand-in worker that takes a fixed time per
 frame: frames while dragging, the last edit shown promptly, refinement while idle into an image
 whose size never changes, errors that keep the last image."""
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from addon.core.preview_loop import PreviewLoop, sample_center
+from addon.gpu.frame import FrameStats
 
 TICK = 0.01          # the timer's period (the Blender timer runs at this rate)
 SIZE = (8, 6)
@@ -15,7 +16,7 @@ SIZE = (8, 6)
 @dataclass
 class FakeFrame:
     rgba: np.ndarray
-    stats: dict = field(default_factory=dict)
+    stats: FrameStats
 
 
 class StandInWorker:
@@ -43,7 +44,8 @@ class StandInWorker:
             return [(job, RuntimeError("shaders/x.glsl:1: broken"))]
         # a frame whose pixels say which edit and which sample position it is
         value = job.payload["value"] + job.sample_center[0]
-        return [(job, FakeFrame(np.full((SIZE[1], SIZE[0], 4), value, np.float32), {"spp": 1}))]
+        return [(job, FakeFrame(np.full((SIZE[1], SIZE[0], 4), value, np.float32),
+                                 FrameStats("stand-in", SIZE[0], SIZE[1], 1)))]
 
 
 class Clock:

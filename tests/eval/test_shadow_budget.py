@@ -21,4 +21,4 @@ def test_counting_only_part_of_the_shadow_steps_changes_no_pixel(renderer):
     a = renderer.render(scene, s, size=(64, 36))
     b = renderer.render(scene, s.with_(shadow_count=3), size=(64, 36))
     assert np.array_equal(a.rgba, b.rgba)
-    assert b.stats["steps"]["shadow"] < a.stats["steps"]["shadow"]
+    assert b.stats.steps.shadow < a.stats.steps.shadow

@@ -109,6 +109,6 @@ def test_any_node_tree_renders_without_nan(renderer, tree, method):
     frame = renderer.render(scene, method_defaults(method).with_(max_steps=256, prepass_max_steps=128,
                                                                  shadow_max_steps=64), size=SIZE)
     assert np.isfinite(frame.rgba).all()
-    assert frame.stats["nan_pixels"] == 0
+    assert frame.stats.nan_pixels == 0
     assert np.isfinite(frame.depth).all()
     assert frame.steps.max() <= 2 * 256 + 8          # bounded, whatever the field (a restart doubles it)

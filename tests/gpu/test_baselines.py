@@ -77,7 +77,7 @@ def test_ipr_head_starts_never_pass_the_first_surface(renderer):
         head = finest[ys // 2, xs // 2]
         hit = np.isfinite(t)
         assert np.all(head[hit] <= t[hit] * (1 + 1e-6))
-        assert f.stats["steps"]["prepass"] > 0
+        assert f.stats.steps.prepass > 0
         # where geometry is, every level's head start is at or beyond its parent's filtered one
         levels = [f.low[f"ipr_level_{i}"][..., 0] for i in range(4)]
         for coarse, fine in zip(levels, levels[1:]):
@@ -88,12 +88,12 @@ def test_ipr_head_starts_never_pass_the_first_surface(renderer):
 
 def test_enhanced_overrelaxation_and_relaxed_slope_take_fewer_steps(renderer):
     _name, scene = next(simple_scenes())
-    plain = renderer.render(scene, ground_truth(), size=SIZE).stats["steps"]["primary"]
-    enhanced = renderer.render(scene, method_defaults("enhanced"), size=SIZE).stats["steps"]["primary"]
-    relaxed = renderer.render(scene, method_defaults("relaxed"), size=SIZE).stats["steps"]["primary"]
+    plain = renderer.render(scene, ground_truth(), size=SIZE).stats.steps.primary
+    enhanced = renderer.render(scene, method_defaults("enhanced"), size=SIZE).stats.steps.primary
+    relaxed = renderer.render(scene, method_defaults("relaxed"), size=SIZE).stats.steps.primary
     assert enhanced < plain and relaxed < plain
     # omega = 1 is plain sphere tracing with the enhanced bookkeeping
-    one = renderer.render(scene, method_defaults("enhanced").with_(omega=1.0), size=SIZE).stats["steps"]["primary"]
+    one = renderer.render(scene, method_defaults("enhanced").with_(omega=1.0), size=SIZE).stats.steps.primary
     assert one >= enhanced
 
 

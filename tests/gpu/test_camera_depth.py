@@ -106,4 +106,4 @@ def test_box_depth_is_analytic(renderer, name):
     assert np.all(frame.hit[solid])
     assert not np.any(frame.hit[~np.isfinite(z_ref) & (slack < -0.05)])
     _check_depth(scene, cam, size, frame, z_ref, solid)
-    assert frame.stats["step_limit_samples"] == 0
+    assert frame.stats.step_limit_samples == 0

@@ -119,7 +119,7 @@ def test_culling_keeps_the_paper_scenes_and_cuts_primitive_evaluations(renderer)
             # a square's colour (38 dB there, 42 to 88 dB on the others)
             assert m["missed_fraction"] <= 0.003 and m["psnr"] >= 35, (name, method, m)
             assert np.mean(plain.hit != culled.hit) <= 0.003, (name, method)
-            fewer = plain.stats["primitive_evaluations"]["per_pixel"] / culled.stats["primitive_evaluations"]["per_pixel"]
+            fewer = plain.stats.primitive_evaluations.per_pixel / culled.stats.primitive_evaluations.per_pixel
             assert fewer >= 1.5, (name, method, fewer)
 
 
@@ -142,7 +142,7 @@ def test_the_conservative_head_start_keeps_its_guarantee_with_culling(renderer):
     from tests.gpu.test_skipping import head_starts_never_pass_a_surface
     for scene in (FLOOR_AND_COPIES, preset.load("sponza").with_render(shadows=False)):
         frame, hit = head_starts_never_pass_a_surface(renderer, scene, cull=True)
-        assert hit.any() and frame.stats["settings"]["cull"]
+        assert hit.any() and frame.stats.settings.cull
 
 
 def test_a_cube_scaled_to_a_plate_renders_as_the_plate_with_and_without_culling(renderer):

@@ -30,12 +30,12 @@ def test_values_and_transforms_do_not_compile(renderer):
     # none again for that node, whatever it does next (back to no rotation included)
     renderer.render(_transformed(_scene(), location=(0.3, 0.0, 0.0)), ground_truth())
     frame = renderer.render(_transformed(_scene(), location=(2.0, 1.0, 0.5), scale=(1.0, 2.0, 0.5)), ground_truth())
-    assert frame.stats["compiles_this_frame"] == 1
+    assert frame.stats.compiles_this_frame == 1
     before = program_compiles()
     for transform in (dict(location=(1.0, 0.0, 0.0), rotation_euler=(0.3, 0.2, 0.1)), dict(scale=(2.0, 2.0, 2.0)),
                       dict(location=(0.5, 0.5, 0.0))):
         frame = renderer.render(_transformed(_scene(), **transform), ground_truth())
-        assert frame.stats["compiles_this_frame"] == 0
+        assert frame.stats.compiles_this_frame == 0
     assert program_compiles() == before
 
 

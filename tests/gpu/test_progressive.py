@@ -19,7 +19,7 @@ def test_sixteen_one_sample_passes_make_the_sixteen_sample_frame(renderer):
         f = renderer.render(one, settings, size=SIZE, sample_center=sample_center(k, 16), filter_side=4,
                             reuse_passes=True)
         if k > 0:
-            assert f.stats["pass_ms"]["prepass"] == 0.0          # the pre-pass ran once
+            assert f.stats.pass_ms["prepass"] == 0.0          # the pre-pass ran once
         acc += f.rgba
     acc /= 16
     assert np.abs(acc - full.rgba).max() < 2e-3
@@ -30,8 +30,8 @@ def test_reused_passes_give_the_same_frame(renderer):
     settings = method_defaults("skipping")
     first = renderer.render(scene, settings, size=SIZE)
     again = renderer.render(scene, settings, size=SIZE, reuse_passes=True)
-    assert again.stats["pass_ms"]["prepass"] == 0.0
+    assert again.stats.pass_ms["prepass"] == 0.0
     assert np.array_equal(first.rgba, again.rgba)
     moved = scene.with_render(shadows=not scene.render.shadows)
     other = renderer.render(moved, settings, size=SIZE, reuse_passes=True)      # another frame: runs it
-    assert other.stats["pass_ms"]["prepass"] > 0.0
+    assert other.stats.pass_ms["prepass"] > 0.0

@@ -48,7 +48,7 @@ def test_every_light_type_casts_a_shadow(renderer, ltype):
     assert lum(on, ASIDE) > 0.1
     assert lum(on, UNDER) < 0.3 * lum(off, UNDER)
     assert lum(no_cast, UNDER) == pytest.approx(lum(off, UNDER), rel=1e-5)
-    assert on.stats["steps"]["shadow"] > 0 and off.stats["steps"]["shadow"] == 0
+    assert on.stats.steps.shadow > 0 and off.stats.steps.shadow == 0
 
 
 def test_softness_follows_the_light_size(renderer):
@@ -92,9 +92,9 @@ def test_supersampling_sums_steps_and_smooths_edges(renderer):
     one = renderer.render(s, ground_truth())
     four = renderer.render(s.with_render(spp=4), ground_truth())
     sixteen = renderer.render(s.with_render(spp=16), ground_truth())
-    assert four.stats["spp"] == 4 and sixteen.stats["spp"] == 16
-    ratio4 = four.stats["steps"]["primary"] / one.stats["steps"]["primary"]
-    ratio16 = sixteen.stats["steps"]["primary"] / one.stats["steps"]["primary"]
+    assert four.stats.spp == 4 and sixteen.stats.spp == 16
+    ratio4 = four.stats.steps.primary / one.stats.steps.primary
+    ratio16 = sixteen.stats.steps.primary / one.stats.steps.primary
     assert 3.5 < ratio4 < 4.5 and 14 < ratio16 < 18
     # 16 samples are closer to 4 samples than 1 sample is: the edges converge
     assert np.abs(sixteen.rgba - four.rgba).mean() < np.abs(sixteen.rgba - one.rgba).mean()
@@ -106,7 +106,7 @@ def test_camera_inside_a_solid_sees_the_inner_surface(renderer):
               render=RenderSettings(resolution=(16, 12)))
     f = renderer.render(s, ground_truth())
     assert f.hit.all()
-    assert np.allclose(f.depth.max(), 3.0, rtol=0.3) and f.stats["nan_pixels"] == 0
+    assert np.allclose(f.depth.max(), 3.0, rtol=0.3) and f.stats.nan_pixels == 0
 
 
 def test_no_gl_context_says_what_to_install():

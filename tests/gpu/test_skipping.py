@@ -98,11 +98,11 @@ def test_prepass_off_gives_the_sphere_image_exactly(renderer):
     off = renderer.render(scene, method_defaults("skipping").with_(prepass=False, full_trace="sphere", cull=False,
                                                                    hit_eps=ground_truth().hit_eps), size=SIZE)
     assert np.array_equal(gt.rgba, off.rgba) and np.array_equal(gt.depth, off.depth)
-    assert off.stats["steps"]["prepass"] == 0
+    assert off.stats.steps.prepass == 0
     # the pre-pass is not branched around: no pre-pass program runs at all
-    assert list(off.stats["pass_ms"]) == ["main"] and list(gt.stats["pass_ms"]) == ["main"]
+    assert list(off.stats.pass_ms) == ["main"] and list(gt.stats.pass_ms) == ["main"]
     on = renderer.render(scene, method_defaults("skipping"), size=SIZE)
-    assert list(on.stats["pass_ms"]) == ["prepass", "main"]
+    assert list(on.stats.pass_ms) == ["prepass", "main"]
 
 
 @pytest.mark.parametrize("mode", ["paper", "conservative"])
@@ -110,14 +110,14 @@ def test_stats_count_each_pass_and_add_up(renderer, mode):
     from addon.core import preset
     scene = preset.load("columns")
     f = renderer.render(scene, method_defaults("skipping").with_(head_start=mode), size=SIZE)
-    s = f.stats["steps"]
-    assert s["prepass"] > 0 and s["primary"] > 0 and s["shadow"] > 0
-    assert s["total"] == s["prepass"] + s["primary"] + s["shadow"]
-    assert s["prepass"] == f.stats["prepass_steps"]["primary"] + f.stats["prepass_steps"]["shadow"]
-    assert f.stats["prepass_steps"]["shadow"] > 0
-    assert s["primary"] == pytest.approx(float(f.steps.sum()))
-    assert f.stats["steps_per_pixel"] == pytest.approx(s["total"] / (SIZE[0] * SIZE[1]))
-    assert f.stats["settings"]["head_start"] == mode
+    s = f.stats.steps
+    assert s.prepass > 0 and s.primary > 0 and s.shadow > 0
+    assert s.total == s.prepass + s.primary + s.shadow
+    assert s.prepass == f.stats.prepass_steps.primary + f.stats.prepass_steps.shadow
+    assert f.stats.prepass_steps.shadow > 0
+    assert s.primary == pytest.approx(float(f.steps.sum()))
+    assert f.stats.steps_per_pixel == pytest.approx(s.total / (SIZE[0] * SIZE[1]))
+    assert f.stats.settings.head_start == mode
 
 
 def test_inflation_follows_the_paper():
@@ -145,7 +145,7 @@ def test_supersampling_reuses_the_head_start(renderer):
     scene = preset.load("primitives").with_render(spp=4, shadows=False)
     f1 = renderer.render(scene.with_render(spp=1), method_defaults("skipping"), size=SIZE)
     f4 = renderer.render(scene, method_defaults("skipping"), size=SIZE)
-    assert f4.stats["steps"]["prepass"] == f1.stats["steps"]["prepass"]
+    assert f4.stats.steps.prepass == f1.stats.steps.prepass
     head_starts_never_pass_a_surface(renderer, scene, spp_side=2)
 
 
@@ -162,8 +162,8 @@ def test_accelerated_shadows_inherit_nothing_and_save_where_it_is_safe(renderer,
     fast = method_defaults("skipping")
     on = renderer.render(scene, fast, size=size)
     off = renderer.render(scene, fast.with_(shadow_prepass=False), size=size)
-    shadow = lambda f: f.stats["steps"]["shadow"]                       # noqa: E731 (full pass)
-    pre_shadow = lambda f: f.stats["prepass_steps"]["shadow"]           # noqa: E731
+    shadow = lambda f: f.stats.steps.shadow                       # noqa: E731 (full pass)
+    pre_shadow = lambda f: f.stats.prepass_steps.shadow           # noqa: E731
     assert pre_shadow(on) > 0 and pre_shadow(off) == 0
     assert shadow(on) <= shadow(off)
     if name == "primitives":
@@ -192,6 +192,6 @@ def test_a_shadow_ray_whose_texel_passed_deep_through_an_occluder_is_dark_withou
     assert umbra.sum() > 100
     free = umbra & (on.shadow_steps == 0)
     assert free.sum() > 0.5 * umbra.sum(), (free.sum(), umbra.sum())
-    assert on.stats["steps"]["shadow"] < off.stats["steps"]["shadow"]
+    assert on.stats.steps.shadow < off.stats.steps.shadow
     m = compare_frames(off, on)
     assert m["psnr"] > 50 and m["missed_pixels"] == 0, m

@@ -180,8 +180,8 @@ def test_bounds_cut_primitive_evaluations_keep_the_image(renderer, name):
     off = renderer.render(scene, method_defaults("skipping").with_(count_primitives=True, bounds=False), size=size)
     from addon.eval.metrics import display, psnr
     assert psnr(display(off.rgba), display(on.rgba)) >= 60
-    assert off.stats["primitive_evaluations"]["per_pixel"] >= 2 * on.stats["primitive_evaluations"]["per_pixel"]
-    assert on.stats["steps"]["total"] == pytest.approx(off.stats["steps"]["total"], rel=0.02)
+    assert off.stats.primitive_evaluations.per_pixel >= 2 * on.stats.primitive_evaluations.per_pixel
+    assert on.stats.steps.total == pytest.approx(off.stats.steps.total, rel=0.02)
 
 
 def test_sky_pixels_the_prepass_proves_empty_cost_nothing(renderer):
@@ -190,11 +190,11 @@ def test_sky_pixels_the_prepass_proves_empty_cost_nothing(renderer):
     f = renderer.render(scene, method_defaults("skipping"), size=size)
     gt = renderer.render(scene, ground_truth(), size=size)
     untraced = f.steps == 0
-    assert f.stats["untraced_fraction"] > 0.1            # the sky above the horizon
+    assert f.stats.untraced_fraction > 0.1            # the sky above the horizon
     assert not np.any(gt.hit[untraced]), "an untraced pixel must be one that shows nothing"
-    assert f.stats["untraced_samples"] == int(untraced.sum())
+    assert f.stats.untraced_samples == int(untraced.sum())
     paper = renderer.render(scene, method_defaults("skipping").with_(head_start="paper"), size=size)
-    assert paper.stats["untraced_fraction"] == 0.0       # the paper's head start proves nothing
+    assert paper.stats.untraced_fraction == 0.0       # the paper's head start proves nothing
 
 
 def test_unbounded_subtrees_say_so():
@@ -269,4 +269,4 @@ def test_loops_of_several_kinds_under_one_parent_compile_and_match_the_reference
         ref = reference.evaluate(scene, pts.astype(np.float32).astype(np.float64))
         assert np.abs(gl - ref).max() <= 2e-4 * max(1.0, np.abs(ref).max())
         frame = renderer.render(scene.with_render(shadows=False), size=(48, 27))
-        assert frame.stats["nan_pixels"] == 0 and frame.stats["steps_per_pixel"] > 1
+        assert frame.stats.nan_pixels == 0 and frame.stats.steps_per_pixel > 1
