@@ -367,29 +367,33 @@ _domain("elongate", "Elongate", "Stretches the operands by inserting straight se
         lambda p, size: op_elongate(p, size), _bound_elongate,
         exact=True, display=("ARROWS", lambda a: 0.5))
 
-_domain("twist", "Twist", "Twists the operands around the local Z axis.",
-        [Param("rate", "float", 1.0, -1e3, 1e3, "rad/m", "twist per metre along Z")],
-        "opTwist({p}, {rate})",
-        lambda p, rate: op_twist(p, rate), _bound_around_z,
-        exact=False, weakness="steeper than 1 away from the axis: step factor from the operands' bound, "
-                               "outside which the field is the distance to that bound",
-        lipschitz=lambda a, aabb: _twist_lipschitz(a["rate"], _twist_cylinder(a, aabb)[0]),
-        # the inverse twist is as steep as the twist: the operand's field at the twisted point is at
-        # least the distance over that; outside the cylinder, see warp_tightness
-        tightness=lambda a, aabb: warp_tightness(1.0 / _twist_lipschitz(a["rate"], _twist_cylinder(a, aabb)[0])),
-        warp=_twist_cylinder, warp_axes=(0, 1, 2),
-        display=("SINGLE_ARROW", lambda a: 1.0))
+def _warp(name, label, description, rate, glsl, reference, bound_op, axis, cylinder, warp_axes, lipschitz,
+          inverse_contraction):
+    """A warp (twist, bend): its step factor and tightness from its slope at the radius of the
+    cylinder its operands fill, (rate, radius) -> the warp's Lipschitz constant and 1 / the inverse
+    warp's; outside that cylinder its field is the distance to it (opWarpBound)."""
+    def radius(a, aabb):
+        return cylinder(a, aabb)[0]
+    return _domain(name, label, description, [rate], glsl, reference, bound_op,
+                   exact=False, weakness=f"steeper than 1 away from the {axis}: step factor from the operands' "
+                                         "bound, outside which the field is the distance to that bound",
+                   lipschitz=lambda a, aabb: lipschitz(a["rate"], radius(a, aabb)),
+                   tightness=lambda a, aabb: warp_tightness(inverse_contraction(a["rate"], radius(a, aabb))),
+                   warp=cylinder, warp_axes=warp_axes, display=("SINGLE_ARROW", lambda a: 1.0))
 
-_domain("bend", "Bend", "Bends the local X axis towards +Z.",
-        [Param("rate", "float", 0.5, -1e3, 1e3, "rad/m", "bend per metre along X")],
-        "opBend({p}, {rate})",
-        lambda p, rate: op_bend(p, rate), _bound_ball,
-        exact=False, weakness="steeper than 1 away from the Y axis: step factor from the operands' bound, "
-                               "outside which the field is the distance to that bound",
-        lipschitz=lambda a, aabb: _bend_lipschitz(a["rate"], _bend_cylinder(a, aabb)[0]),
-        tightness=lambda a, aabb: warp_tightness(_bend_inverse_contraction(a["rate"], _bend_cylinder(a, aabb)[0])),
-        warp=_bend_cylinder, warp_axes=(0, 2, 1),
-        display=("SINGLE_ARROW", lambda a: 1.0))
+
+_warp("twist", "Twist", "Twists the operands around the local Z axis.",
+      Param("rate", "float", 1.0, -1e3, 1e3, "rad/m", "twist per metre along Z"),
+      "opTwist({p}, {rate})", lambda p, rate: op_twist(p, rate), _bound_around_z, "axis", _twist_cylinder, (0, 1, 2),
+      _twist_lipschitz,
+      # the inverse twist is as steep as the twist: the operand's field at the twisted point is at
+      # least the distance over that; outside the cylinder, see warp_tightness
+      lambda rate, rho: 1.0 / _twist_lipschitz(rate, rho))
+
+_warp("bend", "Bend", "Bends the local X axis towards +Z.",
+      Param("rate", "float", 0.5, -1e3, 1e3, "rad/m", "bend per metre along X"),
+      "opBend({p}, {rate})", lambda p, rate: op_bend(p, rate), _bound_ball, "Y axis", _bend_cylinder, (0, 2, 1),
+      _bend_lipschitz, _bend_inverse_contraction)
 
 
 # ---- distance modifiers -------------------------------------------------------------
