@@ -5,6 +5,7 @@ from __future__ import annotations
 import statistics
 import time
 
+from ..core.catalog import PRIMITIVE
 from ..eval.latency import GRID_NAME, grid_scene
 
 
@@ -14,8 +15,9 @@ def _scene_model(name: str):
 
 
 def _moved_object(bpy, model):
-    """The empty an edit moves: the first primitive of the scene (not the ground plane)."""
-    names = [n.name for n in model.walk() if n.spec.category == "primitive" and n.kind != "plane"]
+    """The empty an edit moves (along x): the first primitive of the scene that such a move changes
+    (not the ground plane)."""
+    names = [n.name for n in model.walk() if n.spec.category == PRIMITIVE and 0 not in n.spec.invariant_axes]
     return bpy.data.objects[names[0]]
 
 

@@ -71,7 +71,7 @@ class OBJECT_PT_sdf_node(bpy.types.Panel):
                 box.prop(obj.sdf, "checker_color")
         else:
             box = layout.box()
-            box.label(text="Operands" + (" (the first minus the others)" if "subtraction" in spec.name else ""))
+            box.label(text="Operands" + (" (the first minus the others)" if spec.cuts else ""))
             for child in sorted(obj.children, key=lambda c: (c.sdf.order, c.name)):
                 row = box.row(align=True)
                 row.label(text=child.name, icon="EMPTY_DATA")

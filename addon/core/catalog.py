@@ -18,6 +18,10 @@ DOMAIN = "domain"           # folds or warps space for its operands (repeat, twi
 MODIFIER = "modifier"       # changes the distance of its operands (round, onion, ...)
 CATEGORIES = (PRIMITIVE, COMBINE, DOMAIN, MODIFIER)
 
+# What the operands of an operator are to it (NodeKind.operands)
+MEMBERS = "members"         # each one a part of a union: union, smooth union, the copies of a repetition
+CUTTERS = "cutters"         # the operands after the first cut it away: subtraction, smooth subtraction
+
 _FLOAT_SIZES = {"float": 1, "int": 1, "bool": 1, "vec3": 3, "ivec3": 3, "bvec3": 3}
 _BASE_TYPES = {"float": "float", "vec3": "float", "int": "int", "ivec3": "int", "bool": "bool", "bvec3": "bool"}
 
@@ -136,10 +140,24 @@ class NodeKind:
     # operators that lower a field (round, onion, smooth union and subtraction) widen their
     # bound by their growth over it, and culling by a bound relies on it.
     tightness: Callable[[dict, tuple | None], float] | None = None
-    # What culling may drop of the operands where their bounds miss a region (core/culling.py):
-    # "members" (each operand of a union: union, smooth union, the copies of a repetition),
-    # "cutters" (the operands after the first of a subtraction) or "" (only the whole node).
-    cull_operands: str = ""
+    # What the operands are to the node: MEMBERS (each one a part of a union), CUTTERS (the ones
+    # after the first cut it away) or "" (neither). Culling drops a member or a cutter whose bound
+    # misses a region (core/culling.py; "": only the whole node); bounds skip a cutter whose bound
+    # lies beyond the cut (codegen, reference); a primitive under an odd number of cuts is
+    # subtracted (the pre-pass inflates it the other way round, gpu/methods.py).
+    operands: str = ""
+    # Combination kinds whose value is the plain union (min) of their operands: emitted as one
+    # running minimum, in which bounds skip operands and runs of same-kind primitives become loops
+    # (as for the operands of domain and modifier kinds), not as their template folded pairwise.
+    plain_union: bool = False
+    # Texels of derived data after the parameters (flatten's extra_texel): a warp's cylinder (1),
+    # a repetition's cell bound and reach (1) then the bound of the cells beyond (2).
+    extra_texels: int = 0
+    # Repetitions whose operands may cross their cell: (params, the operands' bound or None) ->
+    # (neighbouring cells evaluated per axis, a lower bound on the distance to every cell beyond).
+    cell_reach: Callable[[dict, tuple | None], tuple[tuple[int, int, int], float]] | None = None
+    # Local axes along which moving the solid changes nothing (the ground plane: x and y).
+    invariant_axes: tuple[int, ...] = ()
     # Domain kinds that copy their operands rigidly (repeat, mirror, polar repeat): the copies'
     # transforms in the node's frame, (params, limit) -> list of 4x4 arrays, None when endless,
     # [] when there would be more than `limit`.
@@ -160,6 +178,11 @@ class NodeKind:
             if p.name == name:
                 return p
         raise KeyError(name)
+
+    @property
+    def cuts(self) -> bool:
+        """The operands after the first cut it away (subtraction, smooth subtraction)."""
+        return self.operands == CUTTERS
 
     def defaults(self) -> dict[str, Any]:
         return {p.name: p.default for p in self.params}

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
+from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
+from .constants import FAR
 from .culling import CullPlan
 from .culling import pack_boxes, plan as cull_plan, cull_source
 from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, LOOP_MIN, FlatNode, FlatScene, Group, flatten,
@@ -137,7 +138,7 @@ class _Emitter:
 
     @property
     def empty(self) -> str:
-        return "SdfM(1e30, vec4(0.0))" if self.material else "1e30"
+        return f"SdfM({FAR:g}, vec4(0.0))" if self.material else f"{FAR:g}"
 
     def union(self, a: str, b: str) -> str:
         return f"opUnionM({a}, {b})" if self.material else f"min({a}, {b})"
@@ -271,12 +272,12 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         return v
     params = em.param_exprs(fn, str(fn.base))
     if cat == COMBINE:
-        if fn.spec.name == "union":
+        if fn.spec.plain_union:
             return _emit_union(em, live, point, indent)
         template = fn.spec.glsl_material if em.material else fn.spec.glsl
-        cutters = fn.spec.cull_operands == "cutters"
+        cutters = fn.spec.cuts
         acc = em.var("c")
-        if fn.spec.cull_operands == "members":
+        if fn.spec.operands == MEMBERS:
             em.line(f"{em.vtype} {acc} = {em.empty};", indent)    # every operand may be culled
             rest = live
         else:
@@ -309,7 +310,7 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         d = f"{em.dist(inner)}{fac}"
         if fn.spec.warp:
             swizzle = "".join("xyz"[i] for i in fn.spec.warp_axes)
-            d = f"opWarpBound({d}, {local}.{swizzle}, {em.N(fn.warp_texel)})"
+            d = f"opWarpBound({d}, {local}.{swizzle}, {em.N(fn.extra_texel)})"
         v = em.var("d")
         if em.material:
             em.line(f"SdfM {v} = SdfM({d}, {inner}.m);", indent)
@@ -472,9 +473,7 @@ def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] 
     groups of same-kind primitives always run over bounded clusters); `general_frames` as for
     flatten()."""
     flat = flatten(scene, general_frames)
-    libs = ["lib/cull.glsl", "lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"}
-                                        | ({"lib/repeat.glsl"} if any(any(fn.reach) for fn in flat.nodes)
-                                           else set()))
+    libs = ["lib/cull.glsl", "lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"})
     includes = "".join(f'#include "{lib}"\n' for lib in libs)
     cull = cull_plan(flat)
     generated = {v: generate_function(flat, v, bounds, cull) for v in MAP_VARIANTS}

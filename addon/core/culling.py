@@ -20,14 +20,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bounds import Aabb, expand, transform_aabb, union_bounds
-from .catalog import PRIMITIVE
+from .catalog import CUTTERS, MEMBERS, PRIMITIVE
+from .constants import FAR
 from .flatten import FlatNode, FlatScene
 
 MAX_SLOTS = 128
 BOXES_UNDER_COPIES = 4        # boxes kept per slot seen through copies (more copies are merged)
 MAX_COPIES = 4096             # beyond this many copies a slot keeps the copying node's own bound
-BOX_TEXELS = 2                # centre (w: 1 = empty box), half extents
-UNBOUNDED_HALF = 1e30
+BOX_TEXELS = 2                # centre (w: 1 = empty box), half extents (unbounded: FAR)
 
 
 @dataclass(frozen=True)
@@ -64,10 +64,10 @@ class CullPlan:
 
 def _operand_role(fn: FlatNode, i: int) -> str:
     """How operand i of fn can be culled: "member", "cutter" or "" (only with its parent)."""
-    role = fn.spec.cull_operands
-    if role == "members":
+    role = fn.spec.operands
+    if role == MEMBERS:
         return "member"
-    if role == "cutters":
+    if role == CUTTERS:
         return "cutter" if i > 0 else ""
     return ""
 
@@ -201,7 +201,7 @@ def pack_boxes(flat: FlatScene, cull: CullPlan) -> np.ndarray:
             b = boxes[j]
             if b is None:
                 out[t] = (0.0, 0.0, 0.0, 0.0)
-                out[t + 1] = (UNBOUNDED_HALF,) * 3 + (0.0,)
+                out[t + 1] = (FAR,) * 3 + (0.0,)
             else:
                 out[t] = (*(0.5 * (b[0] + b[1])), 0.0)
                 out[t + 1] = (*(0.5 * (b[1] - b[0])), 0.0)
@@ -218,7 +218,7 @@ def slot_world_boxes(flat: FlatScene, cull: CullPlan) -> list[list[Aabb] | None]
             c, h = data[off + BOX_TEXELS * j], data[off + BOX_TEXELS * j + 1]
             if c[3] > 0.5:
                 continue
-            if h[0] >= UNBOUNDED_HALF:
+            if h[0] >= FAR:
                 boxes = None
                 break
             boxes.append((c[:3] - h[:3], c[:3] + h[:3]))

@@ -20,6 +20,7 @@ import numpy as np
 from . import catalog
 from .catalog import DOMAIN, MODIFIER, PRIMITIVE, NodeKind
 from .bounds import Aabb, expand, transform_aabb, union_bounds
+from .constants import FAR
 from .mathutil import affine_inverse, singular_values
 from .scene import Node, Scene
 
@@ -33,13 +34,11 @@ LAYOUT = {
 FRAME_TEXELS = 4          # transform rows + factor texel
 TRANSLATION_FRAME_TEXELS = 2   # a frame that only translates: translation + factor, then the factor texel
 MATERIAL_TEXELS = 2
-BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame)
-UNBOUNDED_HALF = 1e30
+BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame; unbounded: FAR)
 _EYE3 = np.eye(3)
 DEGENERATE_SCALE = 1e-12
 LIGHT_TEXELS = 4
 DATA_WIDTH = 1024         # texels per row of the data texture
-
 
 
 @dataclass
@@ -56,7 +55,7 @@ class FlatNode:
     local_bound: Aabb | None = None       # framed nodes: in their own frame (before the composite)
     warp_values: tuple | None = None      # warps: the cylinder their step factor holds in
     reach: tuple[int, int, int] = (0, 0, 0)   # repeat: neighbouring cells evaluated per axis
-    cell_bound: float = 1e30              # repeat: a bound on every cell beyond the reach
+    cell_bound: float = FAR               # repeat: a bound on every cell beyond the reach
     tightness: float = 1.0                # a lower bound on field / distance over the subtree (<= 1)
     scale_range: tuple[float, float] = (1.0, 1.0)   # framed nodes: the composite's (min, max) singular value
     cluster: tuple[int, int] | None = None   # a member of a loop: (its group's first member, its cluster)
@@ -127,8 +126,7 @@ class FlatNode:
 
     @property
     def texel_count(self) -> int:
-        extra = 1 if self.spec.warp else (1 + BOUND_TEXELS if self.spec.name == "repeat" else 0)
-        return self.param_offset + param_texel_count(self.spec) + extra + BOUND_TEXELS
+        return self.param_offset + param_texel_count(self.spec) + self.spec.extra_texels + BOUND_TEXELS
 
     @property
     def bound_texel(self) -> int:
@@ -138,10 +136,6 @@ class FlatNode:
     def extra_texel(self) -> int:
         """Derived data of a node (a warp's cylinder, a repetition's bound beyond its reach)."""
         return self.base + self.param_offset + param_texel_count(self.spec)
-
-    @property
-    def warp_texel(self) -> int:
-        return self.extra_texel
 
 
 def param_texel_count(spec: NodeKind) -> int:
@@ -161,8 +155,6 @@ def param_slots(spec: NodeKind) -> dict[str, tuple[int, str]]:
     for i, p in enumerate(q for q in spec.params if not q.is_vector):
         slots[p.name] = (t + i // 4, "xyzw"[i % 4])
     return slots
-
-
 
 
 @dataclass
@@ -299,7 +291,7 @@ def spatial_order(members: list[FlatNode]) -> list[FlatNode]:
 
 
 def _is_union_like(fn: FlatNode | None) -> bool:
-    return fn is None or fn.category in UNION_LIKE or fn.spec.name == "union"
+    return fn is None or fn.category in UNION_LIKE or fn.spec.plain_union
 
 
 def layout(flat: FlatScene) -> None:
@@ -361,7 +353,6 @@ def _fix_param_texels(fn: FlatNode) -> None:
     fn.param_texels = {k: (fn.base + off + t, sw) for k, (t, sw) in param_slots(fn.spec).items()}
 
 
-
 def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()) -> None:
     live = fn.live_children
     if fn.absorbed_scale is not None:
@@ -390,8 +381,8 @@ def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()
         inner = union_bounds(child_bounds) if live else None
         if fn.spec.warp:
             fn.warp_values = tuple(float(v) for v in fn.spec.warp(a, inner))
-        if fn.spec.name == "repeat":
-            fn.reach, fn.cell_bound = repeat_reach(a, inner)
+        if fn.spec.cell_reach:
+            fn.reach, fn.cell_bound = fn.spec.cell_reach(a, inner)
         fn.local_bound = own
         fn.dist_factor = fn.scale_range[0] * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
@@ -407,36 +398,6 @@ def _own_tightness(fn: FlatNode) -> float:
     scaled frames). The kind's own tightness (catalog) multiplies in."""
     top = fn.scale_range[1]
     return float(min(1.0, fn.dist_factor / top)) if top > 0 else 1.0
-
-
-MAX_REPEAT_REACH = 3      # cells per axis and side; content wider than that is a modelling error
-
-
-def repeat_reach(a: dict, inner: Aabb | None) -> tuple[tuple[int, int, int], float]:
-    """How many neighbouring cells per axis an operand that crosses its cell reaches, and a
-    lower bound on the distance to the operands of every cell beyond that reach."""
-    if inner is None:
-        return (0, 0, 0), 1e30
-    s = np.asarray(a["spacing"], dtype=np.float64)
-    n = np.asarray(a["count"], dtype=np.float64)
-    extent = np.maximum(np.abs(inner[0]), np.abs(inner[1]))
-    reach, bound = [], 1e30
-    for i in range(3):
-        if s[i] <= 1e-30 or (n[i] >= 0.5 and n[i] <= 1.5):
-            reach.append(0)
-            continue
-        if extent[i] <= 0.5 * s[i]:
-            reach.append(0)                  # the operands fit their cell: exact as it is
-            continue
-        # cells out to k away; the ones beyond lie at least (k + 1/2) s - extent away, kept
-        # at a quarter cell or more so that the bound never fakes a surface
-        k = math.floor(extent[i] / s[i] + 0.5)
-        if (k + 0.5) * s[i] - extent[i] < 0.25 * s[i]:
-            k += 1
-        k = min(MAX_REPEAT_REACH, k)
-        reach.append(k)
-        bound = min(bound, max((k + 0.5) * s[i] - extent[i], 0.0))
-    return tuple(reach), float(bound)
 
 
 def _as_box(b) -> Aabb | None:
@@ -533,8 +494,8 @@ def pack_node(data: np.ndarray, fn: FlatNode, inflation: dict[int, float]) -> No
         if fn.checker:
             block[fn.material_texel - b + 1] = (*m.checker_color, m.checker_size)
     if fn.warp_values is not None:
-        block[fn.warp_texel - b] = fn.warp_values
-    if fn.spec.name == "repeat":
+        block[fn.extra_texel - b] = fn.warp_values
+    if fn.spec.cell_reach:
         block[fn.extra_texel - b] = (fn.cell_bound, *fn.reach)
         _pack_bound(block, fn.extra_texel - b + 1, fn.local_bound)     # the cells beyond lie inside it too
     _pack_bound(block, fn.bound_texel - b, fn.bound)
@@ -559,4 +520,4 @@ def _pack_bound(data: np.ndarray, texel: int, bound: Aabb | None) -> None:
         data[texel + 1] = (*(0.5 * (hi - lo)), 0.0)
     else:
         data[texel] = (0.0, 0.0, 0.0, 0.0)
-        data[texel + 1] = (UNBOUNDED_HALF,) * 3 + (0.0,)
+        data[texel + 1] = (FAR,) * 3 + (0.0,)

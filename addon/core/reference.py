@@ -12,12 +12,12 @@ import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
 from .bounds import union_bounds
+from .constants import FAR
 from .flatten import FlatNode, FlatScene, flatten
 from .kinds.operators import op_warp_bound
 from .mathutil import transform_points
 from .scene import Scene
 
-EMPTY = 1e30
 _GROUPS: contextvars.ContextVar[dict] = contextvars.ContextVar("groups", default={})   # the scene's loop groups
 
 
@@ -29,7 +29,7 @@ def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, floa
     p = np.atleast_2d(np.asarray(points, dtype=np.float64))
     live = flat.live_roots
     if not live:
-        return np.full(len(p), EMPTY)
+        return np.full(len(p), FAR)
     token = _GROUPS.set(flat.groups)
     try:
         return _union_like(live, p, inflation, bounds)
@@ -106,16 +106,16 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
             return fn.spec.reference(q / s, **a) * (fn.dist_factor * s)
         return fn.spec.reference(q, **a) * fn.dist_factor
     if cat == COMBINE:
-        if bounds and fn.spec.name in ("subtraction", "smooth_subtraction") and len(live) > 1:
+        if bounds and fn.spec.cuts and len(live) > 1:
             out = evaluate_node(live[0], p, inflation, bounds)
-            widen = float(a.get("k", 0.0)) if fn.spec.name == "smooth_subtraction" else 0.0
+            widen = float(a.get("k", 0.0))          # a smooth cut reaches k beyond the cutter (as codegen)
             from .codegen import BOUND_MIN_PRIMITIVES, primitive_count
             for c in live[1:]:
                 cut = fn.spec.reference(out, evaluate_node(c, p, inflation, bounds), **a)
                 tested = c.bound is not None and primitive_count(c) >= BOUND_MIN_PRIMITIVES
                 out = np.where(box_distance(p, c.bound) - widen < -out, cut, out) if tested else cut
             return out
-        if fn.spec.name == "union":
+        if fn.spec.plain_union:
             return _union_like(live, p, inflation, bounds)
         ds = [evaluate_node(c, p, inflation, bounds) for c in live]
         out = ds[0]

@@ -103,14 +103,18 @@ def nonuniform_scale():
 
 
 def deep_tree(depth: int = 72):
+    def box(i):
+        return make_node(f"p{i}", "box", {"size": (0.2, 0.2, 0.2)},
+                         location=(0.4 * math.cos(i), 0.4 * math.sin(i), 1 + 0.01 * i))
+
+    def ball(i):            # an intersection's partner holds the whole tree, which it keeps
+        return make_node(f"p{i}", "sphere", {"radius": 50.0})
+
+    levels = (("union", {}, box), ("smooth_union", {"k": 0.05}, box), ("intersection", {}, ball))
     node = make_node("leaf", "sphere", {"radius": 0.3}, location=(0, 0, 1))
     for i in range(depth):
-        kind = ("union", "smooth_union", "intersection")[i % 3]
-        partner = make_node(f"p{i}", "box", {"size": (0.2, 0.2, 0.2)},
-                            location=(0.4 * math.cos(i), 0.4 * math.sin(i), 1 + 0.01 * i))
-        if kind == "intersection":
-            partner = make_node(f"p{i}", "sphere", {"radius": 50.0})
-        node = make_node(f"op{i}", kind, {"k": 0.05} if kind == "smooth_union" else {}, children=[node, partner])
+        kind, params, partner = levels[i % 3]
+        node = make_node(f"op{i}", kind, params, children=[node, partner(i)])
     return _scene([node])
 
 
@@ -159,8 +163,8 @@ def zero_size():
 def parameter_extremes():
     objs = [make_node("ground", "plane")]
     for i, k in enumerate(catalog.kinds(catalog.PRIMITIVE)):
-        if k.name in ("plane", "terrain"):
-            continue
+        if k.aabb(k.defaults()) is None:
+            continue                # unbounded (ground plane, terrain): the scene's ground stands for them
         for j, end in enumerate(("min", "max")):
             params = {}
             for p in k.params:

@@ -110,7 +110,7 @@ def _primitives_with_parity(flat):
         if fn.category == PRIMITIVE:
             yield fn, subtracted
             return
-        sub = fn.spec.name in ("subtraction", "smooth_subtraction")
+        sub = fn.spec.cuts
         for i, c in enumerate(fn.children):
             yield from walk(c, subtracted ^ (sub and i > 0))
     for r in flat.roots:

@@ -1,9 +1,12 @@
-// Repetition whose operands cross their cell: the generated map() evaluates the nearest
-// cell and its neighbours out to a reach of K cells per axis (K from the operands' bound,
-// a change of structure), and takes the smaller of that and a bound on every cell beyond.
+// Repetition with spacing s per axis (0: none along that axis) and count n per axis
+// (0: endless; otherwise n cells centred on the origin). Exact while the operand stays
+// inside its cell; an operand that crosses its cell is seen through its neighbours: the
+// generated map() evaluates the nearest cell and its neighbours out to a reach of K cells
+// per axis (K from the operands' bound, a change of structure), and takes the smaller of
+// that and a bound on every cell beyond.
 
 // The point in the frame of the cell `offset` cells away from the nearest one (limited
-// repetition: clamped to the cells that exist).
+// repetition: clamped to the cells that exist); offset 0: the nearest cell's.
 vec3 opRepeatCell(vec3 p, vec3 s, vec3 n, vec3 offset) {
     vec3 on = step(1e-30, s);
     vec3 ss = mix(vec3(1.0), s, on);

@@ -258,18 +258,7 @@ SdfM opSmoothIntersectionM(SdfM a, SdfM b, float k) {
 
 // ---- domain operators: map a point into the operand's space
 
-// Repetition with spacing s per axis (0: none along that axis) and count n per axis
-// (0: endless; otherwise n cells centred on the origin). Exact while the operand stays
-// inside its cell.
-vec3 opRepeat(vec3 p, vec3 s, vec3 n) {
-    vec3 on = step(1e-30, s);
-    vec3 ss = mix(vec3(1.0), s, on);
-    vec3 h = 0.5 * (n - 1.0);
-    vec3 id_endless = round(p / ss);
-    vec3 id_limited = clamp(round(p / ss + h), vec3(0.0), max(n - 1.0, 0.0)) - h;
-    vec3 id = mix(id_endless, id_limited, step(0.5, n));
-    return p - ss * id * on;
-}
+// Repetition: opRepeatCell in lib/repeat.glsl.
 
 // Mirror across the planes x = 0, y = 0, z = 0 where axes is 1. Exact for an operand on
 // the positive side.

@@ -40,7 +40,6 @@ def test_reach_comes_from_the_bound_and_is_structure():
     fits = flatten(_scene((4.0, 4.0, 0.0))).nodes[0]
     assert fits.reach == (0, 0, 0)
     assert codegen.generate(_scene((1.0, 1.0, 0.0))).topology != codegen.generate(_scene((4.0, 4.0, 0.0))).topology
-    assert "opRepeatCell" in codegen.generate(_scene((1.0, 1.0, 0.0))).functions["map"]
 
 
 def test_crossing_content_field_is_a_bound_and_close_to_exact():

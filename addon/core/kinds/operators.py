@@ -10,7 +10,8 @@ import math
 import numpy as np
 
 from ..bounds import expand, intersect_bounds, union_bounds
-from ..catalog import COMBINE, DOMAIN, MODIFIER, NodeKind, Param, register
+from ..catalog import COMBINE, CUTTERS, DOMAIN, MEMBERS, MODIFIER, NodeKind, Param, register
+from ..constants import FAR
 
 # ---- numpy twins -------------------------------------------------------------
 
@@ -29,28 +30,21 @@ def op_smooth_intersection(a, b, k):
     return -op_smooth_union(-a, -b, k)
 
 
-def op_repeat(p, spacing, count):
+def op_repeat_cell(p, spacing, count, offset=None):
+    """Numpy twin of opRepeatCell (shaders/lib/repeat.glsl): the point in the frame of the cell
+    `offset` cells away from the nearest one (limited repetition: clamped to the cells that exist);
+    without an offset, the nearest cell's."""
     s = np.asarray(spacing, dtype=np.float64)
     n = np.asarray(count, dtype=np.float64)
     on = (s > 1e-30).astype(np.float64)
     ss = np.where(on > 0, s, 1.0)
     h = 0.5 * (n - 1.0)
     id_endless = np.round(p / ss)
-    id_limited = np.clip(np.round(p / ss + h), 0.0, np.maximum(n - 1.0, 0.0)) - h
-    ids = np.where(n >= 0.5, id_limited, id_endless)
-    return p - ss * ids * on
-
-
-def op_repeat_cell(p, spacing, count, offset):
-    """Numpy twin of opRepeatCell (shaders/lib/repeat.glsl): the frame of a neighbouring cell."""
-    s = np.asarray(spacing, dtype=np.float64)
-    n = np.asarray(count, dtype=np.float64)
-    on = (s > 1e-30).astype(np.float64)
-    ss = np.where(on > 0, s, 1.0)
-    h = 0.5 * (n - 1.0)
-    off = np.asarray(offset, dtype=np.float64)
-    id_endless = np.round(p / ss) + off
-    id_limited = np.clip(np.round(p / ss + h) + off, 0.0, np.maximum(n - 1.0, 0.0)) - h
+    id_limited = np.round(p / ss + h)
+    if offset is not None:      # nothing added without one: -0.0 + 0.0 would be +0.0
+        off = np.asarray(offset, dtype=np.float64)
+        id_endless, id_limited = id_endless + off, id_limited + off
+    id_limited = np.clip(id_limited, 0.0, np.maximum(n - 1.0, 0.0)) - h
     ids = np.where(n >= 0.5, id_limited, id_endless)
     return p - ss * ids * on
 
@@ -83,7 +77,7 @@ def op_twist(p, rate):
 def op_warp_bound(d, p, bound):
     """Numpy twin of opWarpBound: the warped field inside the cylinder, the distance to it outside."""
     r, lo, hi, margin = bound
-    if r >= UNBOUNDED:
+    if r >= FAR:
         return d
     rho = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2)
     c, hh = 0.5 * (lo + hi), 0.5 * (hi - lo)
@@ -97,9 +91,6 @@ def op_bend(p, rate):
     a = rate * p[:, 0]
     c, s = np.cos(a), np.sin(a)
     return np.stack([c * p[:, 0] + s * p[:, 2], p[:, 1], -s * p[:, 0] + c * p[:, 2]], axis=-1)
-
-
-UNBOUNDED = 1e30        # a warp whose operands are unbounded (a plane) has no region to clamp to
 
 
 def _twist_lipschitz(rate: float, rho: float) -> float:
@@ -130,8 +121,8 @@ def _bend_inverse_contraction(rate: float, rho: float) -> float:
 
 def warp_cylinder(aabb, radial_axes, axis) -> tuple[float, float, float, float]:
     """The cylinder (radius, lo, hi, margin) around `axis` holding the box, grown by a margin."""
-    if aabb is None:
-        return (UNBOUNDED, -UNBOUNDED, UNBOUNDED, 0.0)
+    if aabb is None:            # operands unbounded (a plane): no region to clamp to
+        return (FAR, -FAR, FAR, 0.0)
     lo, hi = aabb
     r = math.sqrt(sum(max(abs(float(lo[i])), abs(float(hi[i]))) ** 2 for i in radial_axes))
     margin = 0.1 * r + 1e-3
@@ -148,23 +139,53 @@ def _widened(cyl, extra):
     """The cylinder grown by `extra` radially and along its axis, and its margin with it: the
     operands still lie that far inside it (unbounded beyond 1e6 m)."""
     r, lo, hi, margin = cyl
-    if r >= UNBOUNDED or extra >= 1e6:
-        return (UNBOUNDED, -UNBOUNDED, UNBOUNDED, 0.0)
+    if r >= FAR or extra >= 1e6:
+        return (FAR, -FAR, FAR, 0.0)
     return (r + extra, lo - extra, hi + extra, margin + extra)
 
 
 def _twist_cylinder(a, aabb):
     # the twist's slope grows by rate / 2 per metre of radius (for small rates)
     rate = abs(a["rate"])
-    extra = 2.0 * WARP_SLOPE_ALLOWANCE / rate if rate > 0 else UNBOUNDED
+    extra = 2.0 * WARP_SLOPE_ALLOWANCE / rate if rate > 0 else FAR
     return _widened(warp_cylinder(aabb, (0, 1), 2), extra)
 
 
 def _bend_cylinder(a, aabb):
     # the bend's slope grows by rate per metre of radius
     rate = abs(a["rate"])
-    extra = WARP_SLOPE_ALLOWANCE / rate if rate > 0 else UNBOUNDED
+    extra = WARP_SLOPE_ALLOWANCE / rate if rate > 0 else FAR
     return _widened(warp_cylinder(aabb, (0, 2), 1), extra)
+
+
+MAX_REPEAT_REACH = 3      # cells per axis and side; content wider than that is a modelling error
+
+
+def repeat_reach(a: dict, inner) -> tuple[tuple[int, int, int], float]:
+    """How many neighbouring cells per axis an operand that crosses its cell reaches, and a
+    lower bound on the distance to the operands of every cell beyond that reach."""
+    if inner is None:
+        return (0, 0, 0), FAR
+    s = np.asarray(a["spacing"], dtype=np.float64)
+    n = np.asarray(a["count"], dtype=np.float64)
+    extent = np.maximum(np.abs(inner[0]), np.abs(inner[1]))
+    reach, bound = [], FAR
+    for i in range(3):
+        if s[i] <= 1e-30 or (n[i] >= 0.5 and n[i] <= 1.5):
+            reach.append(0)
+            continue
+        if extent[i] <= 0.5 * s[i]:
+            reach.append(0)                  # the operands fit their cell: exact as it is
+            continue
+        # cells out to k away; the ones beyond lie at least (k + 1/2) s - extent away, kept
+        # at a quarter cell or more so that the bound never fakes a surface
+        k = math.floor(extent[i] / s[i] + 0.5)
+        if (k + 0.5) * s[i] - extent[i] < 0.25 * s[i]:
+            k += 1
+        k = min(MAX_REPEAT_REACH, k)
+        reach.append(k)
+        bound = min(bound, max((k + 0.5) * s[i] - extent[i], 0.0))
+    return tuple(reach), float(bound)
 
 
 # ---- bounds of operator results (numpy (lo, hi) pairs, None = unbounded) ----------
@@ -231,11 +252,11 @@ def _bound_ball(a, boxes):
 # ---- combination operators ------------------------------------------------------
 
 def _combine(name, label, description, glsl, glsl_m, reference, bound_op, params=(), exact=True, weakness="",
-             bound_grow=None, tightness=None, cull_operands=""):
+             bound_grow=None, tightness=None, operands="", plain_union=False):
     return register(NodeKind(
         name=name, category=COMBINE, label=label, description=description, params=tuple(params),
         glsl=glsl, glsl_material=glsl_m, exact=exact, weakness=weakness, reference=reference,
-        bound_op=bound_op, bound_grow=bound_grow, tightness=tightness, cull_operands=cull_operands,
+        bound_op=bound_op, bound_grow=bound_grow, tightness=tightness, operands=operands, plain_union=plain_union,
         min_children=1, max_children=None, has_space=False, display=("PLAIN_AXES", lambda p: 0.5)))
 
 
@@ -244,10 +265,11 @@ _K = Param("k", "float", 0.25, 0.0, 1e3, "m", "how far apart the operands blend 
 
 _combine("union", "Union", "Everything in any operand.",
          "opUnion({a}, {b})", "opUnionM({a}, {b})", lambda a, b: np.minimum(a, b), _bound_union,
-         exact=False, weakness="exact outside the shapes, a bound inside where they overlap", cull_operands="members")
+         exact=False, weakness="exact outside the shapes, a bound inside where they overlap", operands=MEMBERS,
+         plain_union=True)
 _combine("subtraction", "Subtraction", "The first operand minus all the others.",
          "opSubtraction({a}, {b})", "opSubtractionM({a}, {b})", lambda a, b: np.maximum(a, -b), _bound_subtraction,
-         exact=False, weakness="a bound: underestimates near the cut", cull_operands="cutters")
+         exact=False, weakness="a bound: underestimates near the cut", operands=CUTTERS)
 def _intersection_tightness(a, _aabb=None) -> float:
     """max(a, b) is at least the larger distance to the operands' boxes, and per axis the distance to
     the overlap of two axis-aligned boxes is the larger of the two: at most sqrt(2) times that."""
@@ -261,12 +283,12 @@ _combine("smooth_union", "Smooth Union", "A union blended over a radius k.",
          "opSmoothUnion({a}, {b}, {k})", "opSmoothUnionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_union(a, b, k), _bound_union, params=(_K,),
          exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"],
-         cull_operands="members")
+         operands=MEMBERS)
 _combine("smooth_subtraction", "Smooth Subtraction", "A subtraction blended over a radius k.",
          "opSmoothSubtraction({a}, {b}, {k})", "opSmoothSubtractionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_subtraction(a, b, k), _bound_subtraction, params=(_K,),
          exact=False, weakness="a bound inside the blend region", bound_grow=lambda a: a["k"],
-         cull_operands="cutters")
+         operands=CUTTERS)
 _combine("smooth_intersection", "Smooth Intersection", "An intersection blended over a radius k.",
          "opSmoothIntersection({a}, {b}, {k})", "opSmoothIntersectionM({a}, {b}, {k})",
          lambda a, b, k: op_smooth_intersection(a, b, k), _bound_intersection, params=(_K,),
@@ -327,20 +349,24 @@ def _polar_copies(a, limit):
 
 def _domain(name, label, description, params, glsl, reference, bound_op, exact=True, weakness="",
             lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5), tightness=None,
-            copies=None):
+            copies=None, cell_reach=None, lib="lib/sdf.glsl"):
+    # the derived data after the parameters: a warp's cylinder; a repetition's cell bound and reach,
+    # then the bound of the cells beyond (codegen's _emit_repeat_reach reads them)
+    extra = 1 if warp is not None else (1 + 2 if cell_reach is not None else 0)
     return register(NodeKind(
         name=name, category=DOMAIN, label=label, description=description, params=tuple(params),
         glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
         bound_op=bound_op, warp=warp, warp_axes=warp_axes, tightness=tightness, copies=copies,
-        cull_operands="members" if copies is not None else "",
+        operands=MEMBERS if copies is not None else "", cell_reach=cell_reach, extra_texels=extra, lib=lib,
         min_children=1, max_children=None, has_space=True, display=display))
 
 
 _domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axis repeats endlessly.",
         [Param("spacing", "vec3", (2.0, 2.0, 0.0), 0.0, 1e4, "m", "cell size per axis; 0 means no repetition"),
          Param("count", "ivec3", (0, 0, 0), 0, 1_000_000, "", "cells per axis; 0 means endless")],
-        "opRepeat({p}, {spacing}, {count})",
-        lambda p, spacing, count: op_repeat(p, spacing, count), _bound_repeat, copies=_repeat_copies,
+        "opRepeatCell({p}, {spacing}, {count}, vec3(0.0))",
+        lambda p, spacing, count: op_repeat_cell(p, spacing, count), _bound_repeat, copies=_repeat_copies,
+        cell_reach=repeat_reach, lib="lib/repeat.glsl",
         exact=False, weakness="exact for operands mirror-symmetric inside their cell; operands that cross "
                                "it are seen through up to 3 neighbouring cells per axis (a change of structure) "
                                "with a bound on the cells beyond; asymmetric operands that fit can be "

@@ -11,8 +11,6 @@ import numpy as np
 
 from ..catalog import PRIMITIVE, NodeKind, Param, register
 
-BIG = 1e30
-
 
 def _len(v):
     return np.sqrt(np.sum(v * v, axis=-1))
@@ -269,12 +267,12 @@ def _rad(name, default, lo=0.0, hi=math.pi, desc=""):
 
 
 def _prim(name, label, description, params, glsl, reference, aabb, exact=True, weakness="",
-          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None, absorb_scale=None):
+          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None, absorb_scale=None, invariant_axes=()):
     return register(NodeKind(
         name=name, category=PRIMITIVE, label=label, description=description,
         params=tuple(params), glsl=glsl, exact=exact, weakness=weakness,
         reference=reference, aabb=aabb, display=display, lipschitz=lipschitz, tightness=tightness,
-        absorb_scale=absorb_scale))
+        absorb_scale=absorb_scale, invariant_axes=invariant_axes))
 
 
 def _scaled_size(a, s):
@@ -356,7 +354,7 @@ _prim("plane", "Ground Plane", "The local XY plane, solid below; unbounded.",
       [],
       "sdPlane({p})",
       lambda p: sd_plane(p),
-      lambda a: None,
+      lambda a: None, invariant_axes=(0, 1),
       display=("PLAIN_AXES", lambda a: 1.0))
 
 _prim("box_frame", "Box Frame", "The twelve edges of a box, as bars of a given thickness.",
