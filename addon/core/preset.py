@@ -70,17 +70,32 @@ def load(name_or_path: str | os.PathLike) -> Scene:
 
 def loads(text: str, source: str = "<preset>") -> Scene:
     try:
-        data = json.loads(text, parse_constant=_reject_constant(source))
+        data = json.loads(text, parse_constant=float)        # NaN and +-Infinity: found below, by where
     except json.JSONDecodeError as e:
         what = "truncated JSON" if e.pos >= len(text.rstrip()) else "malformed JSON"
         raise PresetError(f"{source}:{e.lineno}:{e.colno}: {what}: {e.msg}") from None
+    _reject_nonfinite(data, source)
     return from_dict(data, source)
 
 
-def _reject_constant(source):
-    def reject(name):
-        raise PresetError(f"{source}: non-finite number {name} is not allowed in a preset")
-    return reject
+_JSON_CONSTANT = {"nan": "NaN", "inf": "Infinity", "-inf": "-Infinity"}
+
+
+def _reject_nonfinite(data, source: str) -> None:
+    """The first NaN, Infinity or -Infinity of the parsed preset as an error that says where it is,
+    written as validation writes places (`objects[0] 'Ball'.params.radius`, `lights[1].energy`)."""
+    def walk(value, where):
+        if isinstance(value, float) and not math.isfinite(value):
+            raise PresetError(f"{source}: {where or 'the whole file'}: non-finite number {_JSON_CONSTANT[repr(value)]} is not "
+                              f"allowed in a preset; write a finite number")
+        if isinstance(value, dict):
+            for key, item in value.items():
+                walk(item, f"{where}.{key}" if where else str(key))
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                name = item.get("name") if where == "objects" and isinstance(item, dict) else None
+                walk(item, f"{where}[{i}]" + (f" {name!r}" if isinstance(name, str) and name else ""))
+    walk(data, "")
 
 
 # ---- validation helpers -----------------------------------------------------------

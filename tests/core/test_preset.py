@@ -21,6 +21,30 @@ def test_bad_preset_is_one_clear_error(name):
     assert "\n" not in msg
 
 
+NONFINITE_PRESET = """{"format": "sdf-preview-preset", "version": 1, "name": "Bad",
+ "camera": {"location": [0, -6, 1], "rotation_euler": [1.4, 0, 0]},
+ "lights": [{"type": "SUN", "energy": 3}, {"type": "POINT", "location": [0, 0, 4], "energy": ENERGY}],
+ "objects": [{"name": "Group", "kind": "union"},
+             {"name": "Ball", "kind": "sphere", "parent": "Group", "params": {"radius": RADIUS},
+              "location": [0, 0, 1], "scale": [1, SCALE, 1]}]}"""
+
+
+@pytest.mark.parametrize("constant", ["NaN", "Infinity", "-Infinity"])
+@pytest.mark.parametrize("placeholder, where", [
+    ("RADIUS", "objects[1] 'Ball'.params.radius"),        # a node parameter
+    ("SCALE", "objects[1] 'Ball'.scale[1]"),              # a transform
+    ("ENERGY", "lights[1].energy"),                       # a light
+])
+def test_a_non_finite_number_names_the_object_and_key(constant, placeholder, where):
+    text = NONFINITE_PRESET
+    for name in ("RADIUS", "SCALE", "ENERGY"):
+        text = text.replace(name, constant if name == placeholder else "1")
+    with pytest.raises(PresetError) as e:
+        preset.loads(text, "bad.json")
+    assert str(e.value) == (f"bad.json: {where}: non-finite number {constant} is not allowed in a preset; "
+                            "write a finite number")
+
+
 def test_every_fixture_is_listed():
     assert {p.name for p in BAD.glob("*.json")} - {"expected.json"} == set(EXPECTED)
 
