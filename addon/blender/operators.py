@@ -27,6 +27,32 @@ def _editable_scene(context) -> bool:
     return context.scene is not None and context.scene.library is None
 
 
+def _cancel(op, message) -> set:
+    """The operator's failure: one line in Blender's status bar and info log, and CANCELLED, so no
+    undo step is pushed. Every action below validates in full before it changes the scene (and
+    build_scene removes what it made if it fails half way), so the user's scene is as it was."""
+    op.report({"ERROR"}, str(message))
+    return {"CANCELLED"}
+
+
+def _attempt(op, action, then) -> set:
+    """`then(action())`, or, if the action raises an SDFError (a bad file, a shader error, an
+    unwritable path), the error reported on the operator and CANCELLED."""
+    try:
+        result = action()
+    except SDFError as e:
+        return _cancel(op, e)
+    return then(result)
+
+
+class _NeedsScene:
+    """Operators that read the scene (and write files, or the preview image), never its data."""
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
+
+
 class SDF_OT_add_primitive(bpy.types.Operator, AddObjectHelper):
     """Add an SDF node (a primitive or an operator) as an empty at the 3D cursor; with an operator
     selected, the new node becomes its last operand"""
@@ -82,9 +108,8 @@ class SDF_OT_move_operand(bpy.types.Operator):
     def execute(self, context):
         obj = bpy.data.objects.get(self.name) if self.name else context.active_object
         if obj is None or obj.parent is None or not is_operator_object(obj.parent):
-            self.report({"ERROR"}, "The node to move must be an operand of an SDF operator: select an empty "
-                                   "parented to an operator")
-            return {"CANCELLED"}
+            return _cancel(self, "The node to move must be an operand of an SDF operator: select an empty "
+                                 "parented to an operator")
         ordered = sorted(obj.parent.children, key=lambda c: (c.sdf.order, c.name))
         i = ordered.index(obj)
         j = i - 1 if self.direction == "UP" else i + 1
@@ -120,18 +145,20 @@ class _PresetOptions:
 def _load_preset(op, context, filepath):
     from ..core import preset
     from .build import build_scene
-    try:
+
+    def load():
         model = preset.load(filepath)       # validated in full before anything is created
         build_scene(model, context.scene, camera=op.use_camera, world=op.use_world, render=op.use_render)
-    except SDFError as e:
-        op.report({"ERROR"}, str(e))
-        return {"CANCELLED"}
-    took = [w for w, on in (("camera", op.use_camera), ("world", op.use_world),
-                            ("render settings", op.use_render)) if on]
-    op.report({"INFO"}, f"Loaded preset '{model.name}': {model.node_count} nodes, {len(model.lights)} lights"
-                        + (f"; the preset's {', '.join(took)}" if took else
-                           "; the scene's camera, world and render settings kept"))
-    return {"FINISHED"}
+        return model
+
+    def loaded(model):
+        took = [w for w, on in (("camera", op.use_camera), ("world", op.use_world),
+                                ("render settings", op.use_render)) if on]
+        op.report({"INFO"}, f"Loaded preset '{model.name}': {model.node_count} nodes, {len(model.lights)} lights"
+                            + (f"; the preset's {', '.join(took)}" if took else
+                               "; the scene's camera, world and render settings kept"))
+        return {"FINISHED"}
+    return _attempt(op, load, loaded)
 
 
 class SDF_OT_load_preset(_PresetOptions, bpy.types.Operator, ImportHelper):
@@ -148,7 +175,7 @@ class SDF_OT_load_preset(_PresetOptions, bpy.types.Operator, ImportHelper):
         return _load_preset(self, context, self.filepath)
 
 
-class SDF_OT_save_preset(bpy.types.Operator, ExportHelper):
+class SDF_OT_save_preset(_NeedsScene, bpy.types.Operator, ExportHelper):
     """Save the scene's SDF nodes, camera, lights and world as a preset (JSON)"""
     bl_idname = "sdf.save_preset"
     bl_label = "Save SDF Preset"
@@ -156,26 +183,31 @@ class SDF_OT_save_preset(bpy.types.Operator, ExportHelper):
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
     filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the preset")
 
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None
-
     def execute(self, context):
         from ..core import preset
         from .extract import extract_scene
-        try:
+
+        def save():
             model = extract_scene(context.scene)
             preset.save(model, self.filepath)
-        except SDFError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        self.report({"INFO"}, f"Saved {model.node_count} nodes to {self.filepath}")
-        return {"FINISHED"}
+            return model
+
+        def saved(model):
+            self.report({"INFO"}, f"Saved {model.node_count} nodes to {self.filepath}")
+            return {"FINISHED"}
+        return _attempt(self, save, saved)
 
 
 def _report_frame(op, stats):
     op.report({"INFO"}, f"SDF preview {stats['width']}x{stats['height']} ({stats['method']}): "
                         f"{stats['frame_ms']:.0f} ms, {stats['steps_per_pixel']:.1f} evaluations/px")
+    return {"FINISHED"}
+
+
+def _render_now(op, scene):
+    """Background mode: render at once on this thread and report the frame."""
+    from . import preview
+    return _attempt(op, lambda: preview.render_now(scene), lambda stats: _report_frame(op, stats))
 
 
 class _GLTask:
@@ -213,14 +245,10 @@ class _GLTask:
         raise NotImplementedError
 
 
-class SDF_OT_preview_toggle(bpy.types.Operator):
+class SDF_OT_preview_toggle(_NeedsScene, bpy.types.Operator):
     """Turn the live SDF preview on or off; it is shown in an Image Editor as "SDF Preview\""""
     bl_idname = "sdf.preview_toggle"
     bl_label = "Toggle SDF Preview"
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None
 
     def execute(self, context):
         from . import preview
@@ -229,14 +257,7 @@ class SDF_OT_preview_toggle(bpy.types.Operator):
             # no interface and no running timers: render now, at the scene's resolution
             on = not preview.is_live()
             preview.set_background_live(on)
-            if not on:
-                return {"FINISHED"}
-            try:
-                _report_frame(self, preview.render_now(scene))
-            except SDFError as e:
-                self.report({"ERROR"}, str(e))
-                return {"CANCELLED"}
-            return {"FINISHED"}
+            return _render_now(self, scene) if on else {"FINISHED"}
         if preview.is_live():
             preview.stop_live()
             return {"FINISHED"}
@@ -247,52 +268,36 @@ class SDF_OT_preview_toggle(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class SDF_OT_preview_refresh(_GLTask, bpy.types.Operator):
+class SDF_OT_preview_refresh(_NeedsScene, _GLTask, bpy.types.Operator):
     """Render the SDF preview again now"""
     bl_idname = "sdf.preview_refresh"
     bl_label = "Refresh SDF Preview"
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None
 
     def execute(self, context):
         from . import preview
         scene = context.scene
         if bpy.app.background:
-            try:
-                _report_frame(self, preview.render_now(scene))
-            except SDFError as e:
-                self.report({"ERROR"}, str(e))
-                return {"CANCELLED"}
-            return {"FINISHED"}
+            return _render_now(self, scene)
         if preview.is_live():
             preview.live.edit(None)
             preview.live.tick()
             return {"FINISHED"}
-        try:
-            task = preview.refresh_task(scene)
-        except SDFError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        return self.wait_modal(context, task)
+        return _attempt(self, lambda: preview.refresh_task(scene), lambda task: self.wait_modal(context, task))
 
     def finished(self, context, task):
         from . import preview
         if task.error is not None:
             preview._set_error(context.scene, str(task.error))
-            self.report({"ERROR"}, str(task.error))
-            return {"CANCELLED"}
+            return _cancel(self, task.error)
         preview._set_error(context.scene, "")
         preview.show_frame(task.result)
-        _report_frame(self, task.result.stats)
-        return {"FINISHED"}
+        return _report_frame(self, task.result.stats)
 
 
 FORMATS = {"OPEN_EXR": ".exr", "PNG": ".png"}
 
 
-class SDF_OT_export_render(_GLTask, bpy.types.Operator, ExportHelper):
+class SDF_OT_export_render(_NeedsScene, _GLTask, bpy.types.Operator, ExportHelper):
     """Render the SDF scene with the preview's settings and write EXR (R G B A Z steps) or PNG; with
     Compare, also the ground truth, a FLIP error map and a metrics JSON beside it"""
     bl_idname = "sdf.export_render"
@@ -307,10 +312,6 @@ class SDF_OT_export_render(_GLTask, bpy.types.Operator, ExportHelper):
     checked_format: StringProperty(default="OPEN_EXR", options={"HIDDEN", "SKIP_SAVE"})
     compare: BoolProperty(name="Compare with Ground Truth", default=False,
                           description="Also write the sphere-traced ground truth, a FLIP error map and metrics")
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None
 
     def check(self, context):
         """The file browser's check: a typed .png or .exr chooses the format; choosing the format
@@ -339,26 +340,19 @@ class SDF_OT_export_render(_GLTask, bpy.types.Operator, ExportHelper):
     def execute(self, context):
         from . import export
         if bpy.app.background:
-            try:
-                written = export.export_render(context.scene, self.filepath, compare=self.compare)
-            except SDFError as e:
-                self.report({"ERROR"}, str(e))
-                return {"CANCELLED"}
-            self.report({"INFO"}, "Wrote " + ", ".join(str(p) for p in written))
-            return {"FINISHED"}
-        try:
-            task = export.export_task(context.scene, self.filepath, compare=self.compare)
-        except SDFError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        self.report({"INFO"}, "Exporting (Esc cancels)")
-        return self.wait_modal(context, task, steps=4 if self.compare else 1)
+            return _attempt(self, lambda: export.export_render(context.scene, self.filepath, compare=self.compare),
+                            self._wrote)
+
+        def started(task):
+            self.report({"INFO"}, "Exporting (Esc cancels)")
+            return self.wait_modal(context, task, steps=4 if self.compare else 1)
+        return _attempt(self, lambda: export.export_task(context.scene, self.filepath, compare=self.compare), started)
 
     def finished(self, context, task):
-        if task.error is not None:
-            self.report({"ERROR"}, str(task.error))
-            return {"CANCELLED"}
-        self.report({"INFO"}, "Wrote " + ", ".join(str(p) for p in task.result))
+        return _cancel(self, task.error) if task.error is not None else self._wrote(task.result)
+
+    def _wrote(self, written):
+        self.report({"INFO"}, "Wrote " + ", ".join(str(p) for p in written))
         return {"FINISHED"}
 
 
@@ -377,12 +371,7 @@ class SDF_OT_load_bundled_preset(_PresetOptions, bpy.types.Operator):
 
     def execute(self, context):
         from ..core import preset
-        try:
-            path = preset.resolve(self.preset)
-        except SDFError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        return _load_preset(self, context, path)
+        return _attempt(self, lambda: preset.resolve(self.preset), lambda path: _load_preset(self, context, path))
 
 
 CLASSES = (SDF_OT_add_primitive, SDF_OT_move_operand, SDF_OT_load_preset, SDF_OT_save_preset,

@@ -98,13 +98,17 @@ def _region_width(context) -> float:
     return float(getattr(region, "width", 0) or 300)
 
 
+def draw_wrapped(layout, context, text: str, icon: str) -> None:
+    """The text as lines that fit the region, the first with the icon, the others indented alike."""
+    for i, line in enumerate(wrapped_lines(text, _region_width(context) - 40)):
+        layout.label(text=line, icon=icon if i == 0 else "BLANK1")
+
+
 def draw_error(layout, context, message: str) -> None:
     """A failure as wrapped lines in a red box, the first with the error icon."""
     box = layout.box()
     box.alert = True
-    col = box.column(align=True)
-    for i, line in enumerate(wrapped_lines(message, _region_width(context) - 40)):
-        col.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
+    draw_wrapped(box.column(align=True), context, message, "ERROR")
 
 
 def draw_toggle(layout) -> None:
@@ -133,15 +137,12 @@ def draw_status(layout, context) -> None:
         box.label(text="No preview rendered yet")
     device = live.device or (stats or {}).get("device", "")
     if device:
-        for i, line in enumerate(wrapped_lines(f"Device: {device}", _region_width(context) - 40)):
-            box.label(text=line, icon="DESKTOP" if i == 0 else "BLANK1")
+        draw_wrapped(box, context, f"Device: {device}", "DESKTOP")
         if is_software(device):
             warn = box.column(align=True)
             warn.alert = True
-            for i, line in enumerate(wrapped_lines("A CPU (software) driver renders the preview: it is far "
-                                                   "slower than a GPU. Choose the GPU in the add-on's preferences.",
-                                                   _region_width(context) - 40)):
-                warn.label(text=line, icon="ERROR" if i == 0 else "BLANK1")
+            draw_wrapped(warn, context, "A CPU (software) driver renders the preview: it is far slower than a "
+                                        "GPU. Choose the GPU in the add-on's preferences.", "ERROR")
     message = live.error if is_live() and live.error else context.scene.sdf_preview.last_error
     if message:
         draw_error(layout, context, message)
@@ -162,13 +163,17 @@ class VIEW3D_MT_sdf_presets(bpy.types.Menu):
         layout.operator("sdf.load_preset", text="From File...", icon="FILEBROWSER")
 
 
-class VIEW3D_PT_sdf_preview(bpy.types.Panel):
-    """The N-panel: preview toggle, method and settings, the last frame's stats, presets and export."""
-    bl_idname = "VIEW3D_PT_sdf_preview"
+class _SidebarPanel:
+    """The SDF tab of a sidebar (the 3D view's N-panel, the Image Editor's): one label and tab for both."""
     bl_label = "SDF Preview"
-    bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "SDF"
+
+
+class VIEW3D_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
+    """The N-panel: preview toggle, method and settings, the last frame's stats, presets and export."""
+    bl_idname = "VIEW3D_PT_sdf_preview"
+    bl_space_type = "VIEW_3D"
 
     def draw(self, context):
         s = context.scene.sdf_preview
@@ -197,13 +202,10 @@ class VIEW3D_PT_sdf_preview(bpy.types.Panel):
         layout.operator("sdf.export_render", icon="RENDER_STILL")
 
 
-class IMAGE_PT_sdf_preview(bpy.types.Panel):
+class IMAGE_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
     """The Image Editor's sidebar, when it shows the preview: its state, errors and the toggle."""
     bl_idname = "IMAGE_PT_sdf_preview"
-    bl_label = "SDF Preview"
     bl_space_type = "IMAGE_EDITOR"
-    bl_region_type = "UI"
-    bl_category = "SDF"
 
     @classmethod
     def poll(cls, context):

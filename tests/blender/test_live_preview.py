@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.helpers import Clock, DrivenWorker
+
 ROOT = Path(__file__).resolve().parents[2]
 FRAME_TIME = 0.1         # the stand-in worker's time per frame (driven clock), unless a test sets one
 
@@ -26,14 +28,6 @@ def _load(bpy, name="primitives", size=(32, 18)):
     return s
 
 
-class Clock:
-    def __init__(self):
-        self.t = 0.0
-
-    def __call__(self):
-        return self.t
-
-
 @dataclass
 class StandInFrame:
     rgba: np.ndarray
@@ -42,33 +36,22 @@ class StandInFrame:
     stats: dict = field(default_factory=dict)
 
 
-class StandInWorker:
+class StandInWorker(DrivenWorker):
     """One job at a time, each done FRAME_TIME after it was submitted (on the driven clock); the
     pixels hold the x of the object the test drags, as the scene was captured for the job."""
 
     def __init__(self, clock, frame_time=FRAME_TIME):
-        self.clock, self.job, self.done_at, self.frame_time = clock, None, None, frame_time
+        super().__init__(clock, frame_time)
         self.stopped = False
         self.device = "stand-in"
 
-    @property
-    def idle(self):
-        return self.job is None
-
-    def submit(self, job):
-        assert self.job is None, "never more than one frame in flight"
-        self.job, self.done_at = job, self.clock() + self.frame_time
-
-    def poll(self):
-        if self.job is None or self.clock() < self.done_at - 1e-9:
-            return []
-        job, self.job = self.job, None
+    def render(self, job):
         model, settings, (w, h) = job.payload
         x = min((n for n in model.walk() if n.name.startswith("Sphere")), key=lambda n: n.name).transform.location[0]
         rgba = np.full((h, w, 4), x, np.float32)
-        return [(job, StandInFrame(rgba, w, h, {"method": "stand-in", "width": w, "height": h, "spp": 1,
-                                                "frame_ms": self.frame_time * 1e3, "steps_per_pixel": 1.0,
-                                                "program_compiles": 0}))]
+        return StandInFrame(rgba, w, h, {"method": "stand-in", "width": w, "height": h, "spp": 1,
+                                         "frame_ms": self.frame_time * 1e3, "steps_per_pixel": 1.0,
+                                         "program_compiles": 0})
 
     def stop(self):
         self.stopped = True

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from addon.core.preview_loop import PreviewLoop, sample_center
+from tests.helpers import Clock, DrivenWorker
 
 TICK = 0.01          # the timer's period (the Blender timer runs at this rate)
 SIZE = (8, 6)
@@ -18,40 +19,19 @@ class FakeFrame:
     stats: dict = field(default_factory=dict)
 
 
-class StandInWorker:
+class StandInWorker(DrivenWorker):
     """Renders one job at a time in `frame_time` seconds of the driven clock."""
 
     def __init__(self, clock, frame_time):
-        self.clock, self.frame_time = clock, frame_time
-        self.job, self.done_at, self.submitted = None, None, []
+        super().__init__(clock, frame_time)
         self.fail = False
 
-    @property
-    def idle(self):
-        return self.job is None
-
-    def submit(self, job):
-        assert self.job is None, "never more than one frame in flight"
-        self.job, self.done_at = job, self.clock() + self.frame_time
-        self.submitted.append((self.clock(), job))
-
-    def poll(self):
-        if self.job is None or self.clock() < self.done_at - 1e-9:
-            return []
-        job, self.job = self.job, None
+    def render(self, job):
         if self.fail:
-            return [(job, RuntimeError("shaders/x.glsl:1: broken"))]
+            return RuntimeError("shaders/x.glsl:1: broken")
         # a frame whose pixels say which edit and which sample position it is
         value = job.payload["value"] + job.sample_center[0]
-        return [(job, FakeFrame(np.full((SIZE[1], SIZE[0], 4), value, np.float32), {"spp": 1}))]
-
-
-class Clock:
-    def __init__(self):
-        self.t = 0.0
-
-    def __call__(self):
-        return self.t
+        return FakeFrame(np.full((SIZE[1], SIZE[0], 4), value, np.float32), {"spp": 1})
 
 
 def make_loop(frame_time, passes=1):
