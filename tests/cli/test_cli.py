@@ -1,6 +1,8 @@
 """The command line of the contract: render, compare; every bad input is one line and exit code 2."""
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -228,3 +230,13 @@ def test_demo_renders_with_skipping_through_blender_and_prints_its_psnr(cli, tmp
     # warm frames timed, the first frames beside them, and the picture that shows the comparison
     assert "a warm frame" in line and "the first" in line and "first frames" in line
     assert read_image(tmp_path / "demo_compare.png")["rgb"].shape[0] > 0
+
+
+def test_no_gl_context_says_what_to_install():
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root), __EGL_VENDOR_LIBRARY_FILENAMES="/nonexistent/vendor.json")
+    r = subprocess.run([sys.executable, "-m", "addon", "render", "--preset", "primitives", "--no-blender",
+                        "--size", "8x8", "--out", "/tmp/never.png"], cwd=root, env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "no OpenGL 4.1 context" in r.stderr and "install" in r.stderr

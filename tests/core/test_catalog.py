@@ -9,17 +9,59 @@ from addon.core import catalog
 from addon.core.errors import PresetError
 
 SHADERS = Path(__file__).resolve().parents[2] / "shaders"
-REQUIRED_PRIMITIVES = {"sphere", "box", "round_box", "torus", "capsule", "cylinder", "cone", "plane"}
-REQUIRED_OPERATORS = {"union", "subtraction", "intersection", "smooth_union", "smooth_subtraction",
-                      "smooth_intersection", "repeat", "mirror", "polar_repeat", "elongate", "round", "onion",
-                      "twist", "bend"}
 
 
-def test_catalog_has_the_required_kinds():
-    prims = set(catalog.names(catalog.PRIMITIVE))
-    assert len(prims) >= 20
-    assert REQUIRED_PRIMITIVES <= prims
-    assert REQUIRED_OPERATORS <= set(catalog.names())
+def _distance(kind, params, point, children=()):
+    from addon.core import reference
+    from addon.core.scene import Scene, make_node
+    scene = Scene(objects=(make_node("n", kind, params, children=list(children)),))
+    return float(reference.evaluate(scene, np.array([point], dtype=np.float64))[0])
+
+
+# The contract's kinds with its parameter names and meanings (sizes are full extents, Z is up): the
+# distance at a point, worked out by hand from that meaning.
+CONTRACT_PRIMITIVES = [
+    ("sphere", {"radius": 1.0}, (0, 0, 3), 2.0),
+    ("box", {"size": (2, 4, 6)}, (0, 0, 5), 2.0),                       # half of 6 below 5
+    ("round_box", {"size": (2, 2, 2), "radius": 0.25}, (0, 0, 3), 2.0),
+    ("torus", {"major_radius": 2.0, "minor_radius": 0.5}, (2, 0, 0), -0.5),   # in the local XY plane
+    ("torus", {"major_radius": 2.0, "minor_radius": 0.5}, (0, 0, 2), 8 ** 0.5 - 0.5),
+    ("capsule", {"radius": 0.5, "height": 2.0}, (0, 0, 3), 2.0),        # height along local Z
+    ("cylinder", {"radius": 0.5, "height": 2.0}, (2, 0, 0), 1.5),
+    ("cylinder", {"radius": 0.5, "height": 2.0}, (0, 0, 3), 2.0),
+    ("cone", {"radius": 1.0, "height": 2.0}, (0, 0, -3), 2.0),
+    ("plane", {}, (0, 0, 2), 2.0),
+    ("plane", {}, (0, 0, -1), -1.0),                                     # solid below
+]
+
+
+@pytest.mark.parametrize("kind, params, point, distance", CONTRACT_PRIMITIVES)
+def test_the_contracts_primitives_mean_what_it_says(kind, params, point, distance):
+    assert _distance(kind, params, point) == pytest.approx(distance, abs=1e-6)
+
+
+def test_the_contracts_operators_combine_their_operands_in_order():
+    from addon.core.scene import make_node
+    a = make_node("a", "sphere", {"radius": 1.0})
+    b = make_node("b", "sphere", {"radius": 1.0}, location=(1.5, 0, 0))
+    between, in_a_only = (0.75, 0, 0), (-0.5, 0, 0)
+    assert _distance("union", {}, in_a_only, [a, b]) == pytest.approx(-0.5)
+    assert _distance("subtraction", {}, between, [a, b]) > 0              # the first minus the others
+    assert _distance("subtraction", {}, in_a_only, [a, b]) < 0
+    assert _distance("subtraction", {}, in_a_only, [b, a]) > 0
+    assert _distance("intersection", {}, between, [a, b]) < 0 < _distance("intersection", {}, in_a_only, [a, b])
+    gap = (0.75, 0.9, 0)                                                  # outside both, near the seam
+    for smooth, hard in (("smooth_union", "union"), ("smooth_intersection", "intersection"),
+                         ("smooth_subtraction", "subtraction")):
+        sharp = _distance(hard, {}, gap, [a, b])
+        assert _distance(smooth, {"k": 1e-6}, gap, [a, b]) == pytest.approx(sharp, abs=1e-5)
+        assert _distance(smooth, {"k": 0.5}, gap, [a, b]) != pytest.approx(sharp, abs=1e-3)   # k blends
+    ball = make_node("ball", "sphere", {"radius": 1.0})
+    two = {"spacing": (3.0, 0.0, 0.0), "count": (2, 0, 0)}                # copies at x = -1.5 and 1.5
+    assert _distance("repeat", two, (1.5, 0, 0), [ball]) == pytest.approx(-1.0)
+    assert _distance("repeat", two, (4.5, 0, 0), [ball]) == pytest.approx(2.0)
+    endless = {"spacing": (3.0, 0.0, 0.0), "count": (0, 0, 0)}           # 0 count: endless
+    assert _distance("repeat", endless, (30.0, 0, 0), [ball]) == pytest.approx(-1.0)
 
 
 @pytest.mark.parametrize("kind", catalog.kinds(), ids=lambda k: k.name)

@@ -48,10 +48,11 @@ def test_many_siblings_compile_as_one_loop():
     gen = codegen.generate(Scene(objects=tuple(spheres)))
     src = gen.functions["map"]
     assert src.count("sdSphere(") == 1
-    assert "c < 32" in src and "in clusters of 32" in src       # sqrt(1000) clusters of 32, bound-tested
     assert len(src) < 1500
-    # the loop's stride walks blocks laid out contiguously (in a spatial order), then the clusters' bounds
+    # sqrt(1000) clusters of 32, each tested against its bound; the loop's stride walks blocks laid
+    # out contiguously (in a spatial order), then the clusters' bounds
     (group,) = gen.flat.groups.values()
+    assert len(group.members) == 1000 and (group.clusters, group.cluster_size) == (32, 32)
     bases = [m.base for m in group.members]
     assert np.all(np.diff(bases) == group.stride)
     assert group.cluster_base == bases[-1] + group.stride
@@ -59,10 +60,22 @@ def test_many_siblings_compile_as_one_loop():
     # invocation at 65535 loop iterations; a plain loop over 1000 would reach it in 66 steps)
 
 
+def _called(gen):
+    return re.findall(r"\b(sd\w+|op\w+)\(", gen.functions["map"])
+
+
 def test_empty_operators_contribute_nothing():
-    gen = codegen.generate(Scene(objects=(make_node("U", "union"), make_node("S", "sphere"))))
-    assert "opUnion" not in gen.functions["map"]
-    assert "return 1e30" in codegen.generate(Scene()).functions["map"]
+    """An operator without operands adds no evaluation to map() and leaves the field as it was;
+    an empty scene's map() evaluates nothing and is the no-hit distance everywhere."""
+    from addon.core import reference
+    alone = Scene(objects=(make_node("S", "sphere"),))
+    with_empty = Scene(objects=(make_node("U", "subtraction"), make_node("S", "sphere")))
+    assert _called(codegen.generate(with_empty)) == _called(codegen.generate(alone)) == ["sdSphere"]
+    pts = np.random.default_rng(0).uniform(-3, 3, (200, 3))
+    assert np.array_equal(reference.evaluate(with_empty, pts), reference.evaluate(alone, pts))
+    empty = codegen.generate(Scene())
+    assert _called(empty) == [] and empty.kinds_used == ()
+    assert np.all(reference.evaluate(Scene(), pts) >= 1e29)
 
 
 def test_feature_defines_follow_the_scene():

@@ -14,21 +14,20 @@ def _scene(spacing, count=(0, 0, 0)):
 
 
 def brute_force(points, spacing, count, reach=6, ops=None):
-    """min over many explicit copies: the true distance to the repeated content."""
+    """min over explicit copies: the true distance to the repeated content. On an axis with a
+    count the copies are the count's cells, centred (ids -h .. h, h = (count - 1) / 2, as
+    op_repeat places them); endless axes take the cells -reach .. reach."""
     ops = ops or _scene((0.0, 0.0, 0.0)).objects[0].children
-    single = Scene(objects=ops)
-    flat = flatten(single)
-    s = np.asarray(spacing)
+    flat = flatten(Scene(objects=ops))
+    s = np.asarray(spacing, dtype=np.float64)
+    ids = [np.zeros(1) if s[a] <= 0 else
+           np.arange(count[a]) - 0.5 * (count[a] - 1) if count[a] > 0 else
+           np.arange(-reach, reach + 1, dtype=np.float64) for a in range(3)]
     best = np.full(len(points), np.inf)
-    rng = [range(-reach, reach + 1) if s[i] > 0 else range(1) for i in range(3)]
-    for i in rng[0]:
-        for j in rng[1]:
-            for k in rng[2]:
-                off = np.array([i, j, k]) * s
-                if any(count[a] >= 1 and abs(int((i, j, k)[a]) + 0.5 * (count[a] - 1) % 1 * 0) > 0.5 * (count[a] - 1) + 1e-9
-                       for a in range(3) if count[a] > 0):
-                    continue
-                best = np.minimum(best, reference.evaluate(flat, points - off))
+    for i in ids[0]:
+        for j in ids[1]:
+            for k in ids[2]:
+                best = np.minimum(best, reference.evaluate(flat, points - np.array([i, j, k]) * s))
     return best
 
 
@@ -53,6 +52,21 @@ def test_crossing_content_field_is_a_bound_and_close_to_exact():
     assert np.all(field <= truth + 1e-9), "the field must never exceed the true distance"
     near = truth < 0.2
     assert np.allclose(field[near], truth[near], atol=1e-9), "exact near the surfaces"
+
+
+def test_counted_copies_of_crossing_content_are_a_bound_and_exact_near_them():
+    """The same with a count on each axis (odd and even: the copies are centred): no copy is
+    missed at the ends of the grid, none is added beyond them."""
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(-4, 4, (4000, 3))
+    pts[:, 2] = rng.uniform(-1, 1, 4000)
+    spacing, count = (1.0, 1.0, 0.0), (3, 2, 0)
+    field = reference.evaluate(_scene(spacing, count), pts)
+    truth = brute_force(pts, spacing, count)
+    assert np.all(field <= truth + 1e-9), "the field must never exceed the true distance"
+    near = truth < 0.2
+    assert near.sum() > 100 and np.allclose(field[near], truth[near], atol=1e-9), "exact near the surfaces"
+    assert not np.allclose(truth, brute_force(pts, spacing, (0, 0, 0))), "the count limits the copies"
 
 
 def test_symmetric_content_that_fits_is_exact_with_one_cell():

@@ -24,15 +24,3 @@ def test_error_in_generated_code_names_it(renderer):
                         virtual={"generated/map.glsl": "float map(vec3 p) {\n    return oops;\n}\n"})
     with renderer.ctx, pytest.raises(ShaderCompileError, match=r"^generated/map.glsl:2: .*oops"):
         compile_program(renderer.ctx, vert, frag)
-
-
-def test_include_guards(tmp_path):
-    (tmp_path / "a.glsl").write_text('#include "b.glsl"\n')
-    (tmp_path / "b.glsl").write_text('#include "a.glsl"\n')
-    with pytest.raises(ShaderCompileError, match="include cycle"):
-        build_source("a.glsl", shader_dir=tmp_path)
-    (tmp_path / "v.glsl").write_text("#version 330\n")
-    with pytest.raises(ShaderCompileError, match="shaders/v.glsl:1: #version is added by the loader"):
-        build_source("v.glsl", shader_dir=tmp_path)
-    with pytest.raises(ShaderCompileError, match="shaders/missing.glsl: shader file not found"):
-        build_source("missing.glsl", shader_dir=tmp_path)

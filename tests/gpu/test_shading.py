@@ -1,9 +1,5 @@
 """Shading features do what they say: shadows from every light type, softness, AO, fog, supersampling."""
-import os
-import subprocess
-import sys
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -107,13 +103,3 @@ def test_camera_inside_a_solid_sees_the_inner_surface(renderer):
     f = renderer.render(s, ground_truth())
     assert f.hit.all()
     assert np.allclose(f.depth.max(), 3.0, rtol=0.3) and f.stats["nan_pixels"] == 0
-
-
-def test_no_gl_context_says_what_to_install():
-    root = Path(__file__).resolve().parents[2]
-    env = dict(os.environ, PYTHONPATH=str(root), __EGL_VENDOR_LIBRARY_FILENAMES="/nonexistent/vendor.json")
-    r = subprocess.run([sys.executable, "-m", "addon", "render", "--preset", "primitives", "--no-blender",
-                        "--size", "8x8", "--out", "/tmp/never.png"], cwd=root, env=env, capture_output=True,
-                       text=True, timeout=120)
-    assert r.returncode == 2
-    assert r.stderr.count("\n") == 1 and "no OpenGL 4.1 context" in r.stderr and "install" in r.stderr

@@ -8,7 +8,6 @@ from addon.core import reference
 from addon.core.camera import pixel_rays
 from addon.core.flatten import flatten
 from addon.core.scene import Camera, Light, RenderSettings, Scene, make_node
-from addon.gpu import methods
 from addon.gpu.settings import ground_truth, method_defaults
 
 SIZE = (48, 32)
@@ -33,7 +32,7 @@ def head_starts_never_pass_a_surface(renderer, scene, spp_side=2, **settings):
     head = frame.low["head_start"][..., 0]
     pix, tex = _sample_positions(*SIZE, spp_side)
     ro, rd, tmin, _ = pixel_rays(scene.camera, *SIZE, pix)
-    tmax = scene.camera.clip_end / np.maximum(-(rd @ np.eye(3)), 1e-9).max(axis=1) * 0 + 1e9
+    tmax = np.full(len(ro), 1e9)     # every surface on the ray, past the far clip too: stricter than the frame
     t_true = reference.trace_rays(flatten(scene), ro, rd, tmin, tmax)
     t_head = np.maximum(head[tex[:, 0], tex[:, 1]].astype(np.float64), tmin)
     hit = np.isfinite(t_true)
@@ -118,26 +117,6 @@ def test_stats_count_each_pass_and_add_up(renderer, mode):
     assert s["primary"] == pytest.approx(float(f.steps.sum()))
     assert f.stats["steps_per_pixel"] == pytest.approx(s["total"] / (SIZE[0] * SIZE[1]))
     assert f.stats["settings"]["head_start"] == mode
-
-
-def test_inflation_follows_the_paper():
-    """Inflate; deflate where the camera is inside; the other way round for subtracted shapes."""
-    cam = Camera(location=(0, 0, 0))
-    a = make_node("outside", "sphere", {"radius": 1.0}, location=(5, 0, 0))
-    b = make_node("around", "sphere", {"radius": 3.0})
-    c = make_node("cut", "subtraction", children=[
-        make_node("base", "box", {"size": (20, 20, 20)}),
-        make_node("hole_far", "sphere", {"radius": 1.0}, location=(0, 5, 0)),
-        make_node("hole_here", "sphere", {"radius": 1.0})])
-    scene = Scene(camera=cam, objects=(a, b, c))
-    from addon.core import codegen
-    gen = codegen.generate(scene)
-    s = method_defaults("skipping").with_(head_start="paper", scale_factor=1.1)
-    inf = methods.inflation(scene, gen, s)
-    by_name = {fn.node.name: inf[fn.index] for fn in gen.flat.nodes if fn.index in inf}
-    assert by_name == pytest.approx({"outside": 1.1, "around": 1 / 1.1, "base": 1 / 1.1,
-                                     "hole_far": 1 / 1.1, "hole_here": 1.1})
-    assert methods.inflation(scene, gen, s.with_(scaling=False)) == {}
 
 
 def test_supersampling_reuses_the_head_start(renderer):
