@@ -314,9 +314,12 @@ def cmd_latency(args) -> int:
 
     from .core.fileio import atomic_write_text
     from .eval import latency
-    from .eval.report import replace_section
+    from .eval.report import replace_sections
     if args.edits < 1:
         raise UsageError(f"--edits {args.edits}: give 1 or more")
+    for page in args.readme or ():
+        if not Path(page).is_file():
+            raise UsageError(f"--readme {page}: no such file (give the README or a docs page with latency sections)")
     out = Path(args.out)
     if not out.parent.is_dir():
         raise UsageError(f"--out {out}: the folder {out.parent} does not exist")
@@ -336,7 +339,9 @@ def cmd_latency(args) -> int:
     atomic_write_text(out / "results.md", "# Edit latency of the live preview\n\n" + text)
     print(text, end="")
     if args.readme:
-        replace_section(Path(args.readme), "latency", text)
+        replace_sections(args.readme, {"latency": text,
+                                       "latency-summary": lambda page: latency.summary(rows, out / "results.md", page,
+                                                                                       command)})
     return 0
 
 
@@ -346,6 +351,9 @@ def cmd_bench(args) -> int:
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"--out {out}: the folder {parent} does not exist")
+    for page in args.readme or ():          # a wrong page is one line now, not after the run
+        if not Path(page).is_file():
+            raise UsageError(f"--readme {page}: no such file (give the README or a docs page with bench sections)")
     if args.tables_from:
         rows, meta, timings = [], None, []
         for path in args.tables_from:          # several runs' rows merge (e.g. spp 4 run apart)
@@ -397,93 +405,17 @@ def cmd_bench(args) -> int:
     return 0
 
 
-def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, readme) -> None:
-    """results.md, the time-against-error plots and the README's benchmark sections, from the rows
-    (of this run, or of an earlier one's results.json: `bench --tables-from`)."""
+def _bench_report(rows: list[dict], meta: dict, out: Path, figures: list, pages) -> None:
+    """results.md, the time-against-error plots and the benchmark sections of the README and the docs
+    pages, from the rows (of this run, or of an earlier one's results.json: `bench --tables-from`)."""
     from .core.fileio import atomic_write_text
-    from .eval import bench, plots, tables
-    from .eval.report import replace_section
-    all_rows = rows
-    rows = tables.largest_size(all_rows)          # the tables of one frame size; other sizes below
-    others = [r for r in all_rows if (r["width"], r["height"]) != (rows[0]["width"], rows[0]["height"])]
-    spps = sorted({r["spp"] for r in rows})
-    shadow_modes = sorted({r["shadows"] for r in rows})
-    written = list(figures)
-    for spp in spps:
-        for sh in shadow_modes:
-            name = "time_vs_error" + ("" if (spp, sh) == (spps[0], shadow_modes[0]) else
-                                      f"_spp{spp}_{'shadows' if sh else 'noshadows'}")
-            plots.time_vs_error(rows, out / f"{name}.png", spp, sh)
-            written.append(out / f"{name}.png")
-    command = meta["command"]
-
-    def group(g):
-        return list(dict.fromkeys(r["label"] for r in rows if r["group"] == g))
-    labels, variant_labels, sweep_labels = group("method"), group("variant"), group("sweep")
-    shown = labels + variant_labels + ["sphere"] + group("fixed")
-    device = tables.device_line(rows)
-    md = [f"# Benchmark\n\n`{command}`\n\n{device} Frame time: {bench.timing_note(meta)}, compile time excluded.\n"]
-    head = [lab for lab in ["sphere"] + labels + variant_labels
-            if lab.split(":")[0] in ("sphere", "relaxed", "ipr", "skipping") and
-            (":" not in lab or lab.endswith(":cull=true"))]
-    head = list(dict.fromkeys(head))
-    big = tables.largest_size(rows)
-    headline = {spp: tables.headline(big, spp, head) for spp in spps}
-    shipped = {spp: tables.shipped(big, spp, "skipping") for spp in spps}
-    for spp in spps:
-        md.append(f"## Speed-ups over plain sphere tracing, spp {spp}\n\n{headline[spp]}\n\n"
-                  f"## The shipped method against its rivals, spp {spp}\n\n{shipped[spp]}\n")
-    accuracy = tables.accuracy(all_rows) if any(r.get("added_psnr_db") is not None for r in all_rows) else None
-    if accuracy:
-        md.append(f"## Against the converged image ({meta.get('converged', 'see eval/converged.py')})\n\n{accuracy}\n")
-    for spp in spps:
-        for sh in shadow_modes:
-            md.append(f"## spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
-                      tables.summary(rows, spp, sh, shown) + "\n")
-    md.append("## Table 1 (the paper's shape)\n\n" + tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + "\n")
-    if group("ablation"):
-        md.append("## Table 2: ablation (the paper's shape)\n\n" + tables.table2(rows) + "\n")
-    has_bounds = any(r["label"].endswith(":bounds=true") for r in rows)
-    if has_bounds:
-        md.append("## Bounding volumes\n\n" + tables.bounds_table(rows) + "\n")
-    if sweep_labels:
-        md.append(f"## Parameter sweeps (spp {spps[0]}, {'shadows' if shadow_modes[0] else 'no shadows'})\n\n" +
-                  tables.summary(rows, spps[0], shadow_modes[0], sweep_labels + ["sphere"]) + "\n")
-    for w, h in sorted({(r["width"], r["height"]) for r in others}, reverse=True):
-        sized = [r for r in others if (r["width"], r["height"]) == (w, h)]
-        for spp in sorted({r["spp"] for r in sized}):
-            for sh in sorted({r["shadows"] for r in sized}):
-                md.append(f"## {w}x{h}, spp {spp}, {'shadows' if sh else 'no shadows'}\n\n" +
-                          tables.summary(sized, spp, sh) + "\n")
-    md.append("## Figures\n\n" + "\n".join(f"![{Path(p).stem}]({Path(p).name})" for p in written) + "\n")
-    atomic_write_text(out / "results.md", "\n".join(md))
-    print("\n".join(md))
-    if not readme:
-        return
-    readme = Path(readme)
-    made = f"\n\n{device} Made by `{command}`."
-    sections = {}
-    if accuracy:
-        sections["bench-accuracy"] = accuracy + made
-    for spp in spps:
-        sections[f"bench-headline-spp{spp}"] = headline[spp] + made
-        sections[f"bench-shipped-spp{spp}"] = shipped[spp] + made
-        for sh in shadow_modes:
-            sections[f"bench-spp{spp}-{'shadows' if sh else 'noshadows'}"] = tables.summary(rows, spp, sh, shown) + made
-    if group("ablation"):
-        sections["bench-ablation"] = tables.table2(rows) + made
-    sections["bench-table1"] = tables.table1(rows, ["sphere"] + [l for l in labels if l != "sphere"]) + made
-    if sweep_labels:
-        sections["bench-sweeps"] = tables.summary(rows, spps[0], shadow_modes[0], sweep_labels + ["sphere"]) + made
-    if has_bounds:
-        sections["bench-bounds"] = tables.bounds_table(rows) + made
-    rel = os.path.relpath(out.resolve(), readme.resolve().parent).replace(os.sep, "/")
-    sections["bench-figures"] = "\n\n".join(f"![{Path(p).stem}]({rel}/{Path(p).name})" for p in written)
-    for name, text in sections.items():
-        try:
-            replace_section(readme, name, text)
-        except SDFError:
-            pass            # the README has no such section: leave it as it is
+    from .eval import bench_report
+    from .eval.report import replace_sections
+    report = bench_report.build(rows, meta, out, figures)
+    atomic_write_text(out / "results.md", report.markdown)
+    print(report.markdown)
+    if pages:
+        replace_sections(pages, report.sections)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -541,7 +473,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--sweeps", action="store_true",
                    help="add parameter sweeps: skipping's scale factor, epsilon and low-res factor, enhanced's "
                         "omega, relaxed's b (at the first spp and shadow setting)")
-    b.add_argument("--readme", help="rewrite this README's benchmark sections")
+    b.add_argument("--readme", nargs="+", metavar="PAGE",
+                   help="rewrite the benchmark sections these Markdown files hold (the README's headline table, "
+                        "the long tables of docs/benchmark.md)")
     b.add_argument("--out", required=True, help="output folder: results.json, results.md")
     b.add_argument("--converged-cache", metavar="DIR",
                    help="where the converged images are kept between runs (default: OUT/converged)")
@@ -578,7 +512,9 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--spp", type=int, choices=(1, 4, 16), default=4, help="the panel's samples (full quality)")
     la.add_argument("--edits", type=int, default=10, help="edits per scene (the median is reported)")
     la.add_argument("--out", default="docs/latency")
-    la.add_argument("--readme", help="rewrite this README's latency section")
+    la.add_argument("--readme", nargs="+", metavar="PAGE",
+                    help="rewrite the latency sections these Markdown files hold (the README's summary line, "
+                         "the table in docs/benchmark.md)")
     la.set_defaults(func=cmd_latency)
 
     from .eval import stress

@@ -47,3 +47,21 @@ def table(rows) -> str:
                      f"({r['outside_gl_ms_max']:.2f}) | {r['full_rebuild_ms_median']:.0f} ms | "
                      f"{'yes' if r['code_generated'] else 'no'} | {r['nodes_repacked_max']} |")
     return "\n".join(lines)
+
+
+def summary(rows, table_page, page, command: str) -> str:
+    """One line for the README: the ranges over the scenes, and where the table is."""
+    from .report import link
+
+    def span(key, fmt):
+        lo, hi = (f"{v:{fmt}}" for v in (min(r[key] for r in rows), max(r[key] for r in rows)))
+        return lo if lo == hi else f"{lo} to {hi}"
+    compiled = any(r["code_generated"] for r in rows)
+    where = link(table_page, page)
+    return (f"Moving one empty through the add-on's own live preview, headless on {rows[0]['device']} "
+            f"({', '.join(r['scene'] for r in rows)}; the median of {rows[0]['edits']} edits each): the first "
+            f"image {span('first_ms_median', '.0f')} ms after the edit, full quality ({rows[0]['spp']} samples) "
+            f"{span('full_ms_median', '.0f')} ms; {span('outside_gl_ms_median', '.1f')} ms of CPU per edit outside "
+            f"GL, against {span('full_rebuild_ms_median', '.0f')} ms for reading and generating everything; "
+            f"{'code was generated on some edits' if compiled else 'no edit generated or compiled code'}. "
+            f"Per scene: [{where}]({where}). Made by `{command}`.")

@@ -320,17 +320,36 @@ def add_parser(sub) -> None:
     p = sub.add_parser("stress", help="the numerical stress suite: every case with every method")
     p.add_argument("--out", default="out/stress", help="folder for report.json and report.md")
     p.add_argument("--cases", nargs="+", choices=[c.name for c in CASES], help="only these cases")
-    p.add_argument("--readme", help="rewrite this README's stress section with the summary")
+    p.add_argument("--readme", nargs="+", metavar="PAGE",
+                   help="rewrite the stress sections these Markdown files hold (the README's summary line, the "
+                        "table in docs/benchmark.md)")
     p.set_defaults(func=_cmd)
+
+
+def headline(report: dict, table_page, page, command: str) -> str:
+    """One line for the README: how many cases passed, and where the table is."""
+    from .report import link
+    w, h = report["size"]
+    failed = [c["name"] for c in report["cases"] if not c["passed"]]
+    where = link(table_page, page)
+    return (f"{len(report['cases']) - len(failed)} of {len(report['cases'])} cases passed at {w}x{h} on "
+            f"{report['device']}, with {', '.join(report['methods'])}"
+            + (f" (failed: {', '.join(failed)})" if failed else "") + f": [{where}]({where}). Made by `{command}`.")
 
 
 def _cmd(args) -> int:
     import sys
+    from .report import replace_sections
+    for page in args.readme or ():
+        if not Path(page).is_file():
+            from ..core.errors import OutputError
+            raise OutputError(f"--readme {page}: no such file (give the README or a docs page with stress sections)")
     cases = [c for c in CASES if not args.cases or c.name in args.cases]
     report = run(Path(args.out), cases, progress=lambda s: print(f"stress: {s} ...", file=sys.stderr))
     print(summary(report))
     if args.readme:
-        from .report import replace_section
-        command = "python -m addon stress --out {} --readme {}".format(args.out, args.readme)
-        replace_section(Path(args.readme), "stress", summary(report) + f"\n\nMade by `{command}`.")
+        command = "python -m addon stress --out {} --readme {}".format(args.out, " ".join(args.readme))
+        replace_sections(args.readme, {
+            "stress": summary(report) + f"\n\nMade by `{command}`.",
+            "stress-summary": lambda page: headline(report, Path(args.out) / "report.md", page, command)})
     return 0 if report["passed"] else 1

@@ -254,3 +254,30 @@ def shipped(rows: list[dict], spp: int, skipping: str, culled: str = ":cull=true
         cells += [f"{r['missed_pixels']} ({100 * r['missed_fraction']:.4f} %)", _psnr(r)]
         body.append(cells)
     return markdown_table(header, body)
+
+
+def front(rows: list[dict], spp: int = 1, skipping: str = "skipping",
+          rivals: tuple[str, ...] = ("sphere", "relaxed", "ipr")) -> str | None:
+    """The README's one table: per scene and shadow setting at the largest size, how much faster
+    the shipped method is than each rival, its evaluations per pixel against sphere tracing's, and
+    the error it adds over sphere tracing against the converged image (the measure the defaults
+    were chosen on). None without the shipped method's rows."""
+    rows = largest_size(rows)
+    body = []
+    for r in rows:
+        if r["label"] != skipping or r["spp"] != spp:
+            continue
+        g = _gt(rows, r)
+        cells = [_title(r["scene"]), "on" if r["shadows"] else "off"]
+        for rival in rivals:
+            q = _find(rows, r, rival)
+            cells.append(f"{q['frame_ms'] / r['frame_ms']:.2f}x" if q and r["frame_ms"] > 0 else "-")
+        cells.append(f"{g['steps_per_pixel']:.1f} -> {r['steps_per_pixel']:.1f}" if g else "-")
+        cells.append("-" if r.get("added_psnr_db") is None else
+                     f"{r['added_psnr_db']:+.2f} dB / {100 * r['added_flip']:+.1f} %")
+        body.append(cells)
+    if not body:
+        return None
+    header = ["scene", "shadows"] + [f"faster than {rival}" for rival in rivals] + [
+        f"evaluations / px: sphere -> {skipping}", "error added against the converged image: PSNR / FLIP"]
+    return markdown_table(header, body)

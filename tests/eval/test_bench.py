@@ -9,6 +9,9 @@ from tests.helpers import run_main
 
 README = """# x
 
+<!-- bench-front:begin -->
+<!-- bench-front:end -->
+
 <!-- bench-spp1-noshadows:begin -->
 old
 <!-- bench-spp1-noshadows:end -->
@@ -75,8 +78,34 @@ def test_tables_plots_and_readme_sections(bench_run):
     assert "old" not in text and "Made by `python -m addon bench" in text
     assert "| Primitives | skipping |" in text
     assert "](b/time_vs_error.png)" in text
-    if "llvmpipe" in text:                     # CPU times are shown as ratios only
-        assert "frame ms" not in text
+    # the headline: skipping against sphere (relaxed and ipr did not run), linking the full tables
+    front = text.split("<!-- bench-front:begin -->")[1].split("<!-- bench-front:end -->")[0]
+    (row,) = [line for line in front.splitlines() if line.startswith("| Primitives |")]
+    rows = {r["label"]: r for r in json.loads((out / "results.json").read_text())["rows"]}
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[:5] == ["Primitives", "off", f"{rows['sphere']['frame_ms'] / rows['skipping']['frame_ms']:.2f}x",
+                         "-", "-"]
+    assert cells[5] == f"{rows['sphere']['steps_per_pixel']:.1f} -> {rows['skipping']['steps_per_pixel']:.1f}"
+    assert "every table: [b/results.md](b/results.md)" in front
+
+
+def _rows(device, frame_ms=(40.0, 20.0)):
+    base = {"scene": "primitives", "spp": 1, "shadows": False, "width": 64, "height": 36, "device": device,
+            "steps_per_pixel": 10.0, "ms_per_million_evaluations": 1.0, "settings": {}, "missed_pixels": 0,
+            "missed_fraction": 0.0, "psnr": 50.0, "psnr_infinite": False}
+    return [dict(base, label="sphere", frame_ms=frame_ms[0]), dict(base, label="skipping", frame_ms=frame_ms[1])]
+
+
+@pytest.mark.parametrize("device, absolute", [("llvmpipe (LLVM 15.0.6, 256 bits)", False),
+                                              ("NVIDIA H100 PCIe/PCIe/SSE2", True)])
+def test_a_cpu_renderers_times_are_ratios_and_a_gpus_are_milliseconds(device, absolute):
+    from addon.eval import tables
+    assert tables.gpu_times(_rows(device)) is absolute
+    headline = tables.headline(_rows(device), 1, ["sphere", "skipping"])
+    row = headline.splitlines()[2]
+    assert row.startswith("| Primitives | off | " + ("40 ms" if absolute else "1.00x") + " (10.0) | 2.00x (10.0) |")
+    table1 = tables.table1(_rows(device), ["sphere", "skipping"])
+    assert ("(frame ms;" in table1) is absolute and ("| Primitives | 40 (10.0) | 20 (10.0) |" in table1) is absolute
 
 
 def test_tables_from_rebuilds_the_same_tables_without_rendering(bench_run, tmp_path):
@@ -114,12 +143,30 @@ def test_tables_from_several_runs_merges_their_rows_and_names_both_commands(benc
     second.write_text(json.dumps(data))
     readme = tmp_path / "README.md"
     readme.write_text(README.replace("bench-spp1-noshadows", "bench-spp4-noshadows"))
+    page = tmp_path / "docs" / "benchmark.md"              # a docs page holding a long table
+    page.parent.mkdir()
+    page.write_text("# y\n\n<!-- bench-table1:begin -->\n<!-- bench-table1:end -->\n")
     code, _, err = run_main("bench", "--tables-from", out / "results.json", second, "--out", tmp_path / "b",
-                            "--readme", readme)
+                            "--readme", readme, page)
     assert code == 0, err
     text = readme.read_text()
     assert "| Primitives | skipping |" in text.split("bench-spp4-noshadows:end")[0]
     assert "--spp 4`" in text and "` and `python -m addon bench --spp 4`" in text
+    assert "**SSAA x4, no shadows**" in page.read_text() and "[../b/results.md]" not in page.read_text()
+    assert "every table: [b/results.md](b/results.md)" in text
+
+
+def test_a_page_without_bench_sections_is_one_line_and_exit_2(bench_run, tmp_path):
+    out, _ = bench_run
+    page = tmp_path / "notes.md"
+    page.write_text("# nothing generated here\n")
+    code, _, err = run_main("bench", "--tables-from", out / "results.json", "--out", tmp_path / "b",
+                            "--readme", page)
+    assert code == 2 and err.count("\n") == 1 and "notes.md" in err and "bench-front" in err
+    assert page.read_text() == "# nothing generated here\n"
+    code, _, err = run_main("bench", "--tables-from", out / "results.json", "--out", tmp_path / "c",
+                            "--readme", tmp_path / "missing.md")
+    assert code == 2 and "missing.md" in err and not (tmp_path / "c").exists()     # said before anything
 
 
 def test_an_interrupted_run_keeps_its_rows_and_resumes_where_it_stopped(tmp_path):

@@ -41,3 +41,19 @@ def test_at_least_twelve_cases_cover_the_issue():
     assert {"far_content", "tiny_features", "grazing_plane", "inside_solid", "inside_hollow", "nonuniform_scale",
             "deep_tree", "many_primitives", "repetition_crossing", "smooth_extremes", "overshoot", "zero_size",
             "parameter_extremes"} <= names
+
+
+def test_the_readme_gets_one_line_and_the_docs_page_the_table(tmp_path):
+    readme, page = tmp_path / "README.md", tmp_path / "docs" / "benchmark.md"
+    page.parent.mkdir()
+    readme.write_text("# x\n<!-- stress-summary:begin -->\nold\n<!-- stress-summary:end -->\n")
+    page.write_text("# y\n<!-- stress:begin -->\nold\n<!-- stress:end -->\n")
+    out = tmp_path / "docs" / "stress"
+    code, _, err = run_main("stress", "--cases", "inside_solid", "--out", out, "--readme", readme, page)
+    assert code == 0, err
+    line = readme.read_text().split("<!-- stress-summary:begin -->\n")[1].split("\n<!-- stress-summary:end -->")[0]
+    assert line.startswith("1 of 1 cases passed at ") and "[docs/stress/report.md](docs/stress/report.md)" in line
+    assert "\n" not in line and "| inside_solid |" not in line
+    table = page.read_text()
+    assert "old" not in table and "| inside_solid | the camera inside a solid sphere | yes |" in table
+    assert f"Made by `python -m addon stress --out {out} --readme {readme} {page}`" in table
