@@ -47,7 +47,7 @@ bench: venv
 	$(PY) -m addon bench --methods $(BENCH_MAIN) --spp 1 4 --shadows off on --size 480x270 \
 	  --repeats 3 --warmup 0 --out docs/bench-480
 	$(PY) -m addon bench --tables-from docs/bench/results.json docs/bench-spp4/results.json \
-	  docs/bench-480/results.json --out docs/bench --readme README.md
+	  docs/bench-480/results.json --out docs/bench --readme README.md docs/benchmark.md
 
 stress: venv
 	$(PY) -m addon stress --out out/stress
