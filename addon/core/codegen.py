@@ -18,9 +18,8 @@ import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
 from .constants import FAR
-from .culling import CullPlan
-from .culling import pack_boxes, plan as cull_plan, cull_source
-from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, LOOP_MIN, FlatNode, FlatScene, Group, flatten,
+from .culling import CullPlan, cull_source, pack_boxes, plan as cull_plan
+from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, Group, flatten,
                       pack_nodes)
 from .lights import pack_lights
 from .scene import Scene
