@@ -1,4 +1,4 @@
-"""The command line: python -m addon {render,compare,preview,demo,bench,stress,gallery} ...
+"""The command line: python -m addon {render,compare,mesh,preview,demo,bench,stress,gallery} ...
 
 Every user error is one line on stderr and exit code 2; outputs are written to a
 temporary file and renamed, so a failure never leaves a half-written file.
@@ -151,6 +151,33 @@ def cmd_render(args) -> int:
     st = frame.stats
     print(f"{st['method']} {st['width']}x{st['height']} spp {st['spp']}: {st['frame_ms']:.1f} ms, "
           f"{st['steps_per_pixel']:.2f} steps/px -> {out}")
+    return 0
+
+
+def cmd_mesh(args) -> int:
+    """Bake the field: a coloured mesh (.ply, .obj) or an OpenVDB level set (.vdb)."""
+    from .core import meshing
+    from .gpu.sampling import bake_to_file
+    out = _check_output(args.out, (".ply", ".obj", ".vdb"), "--out")
+    try:
+        meshing.check_resolution(args.resolution)
+    except meshing.BakeError as e:
+        raise UsageError(f"--resolution: {e}") from None
+    if args.blender:
+        _require_bpy()
+        from .blender import headless
+        scene = headless.load_preset(args.preset)
+    else:
+        from .core import preset
+        scene = preset.load(args.preset)
+    meshing.grid_for(scene, args.resolution)          # an empty or unbounded tree is one line, before the GL work
+    bake = bake_to_file(scene, args.resolution, out)
+    st = bake.stats
+    what = (f"{st['vertices']} vertices, {st['faces']} faces" if bake.mesh is not None
+            else f"{st['active_voxels']} active voxels")
+    print(f"{scene.name} at {args.resolution} voxels across (voxel {st['voxel']:.4g} m): {what}, "
+          f"{st['evaluations']} field evaluations, {st['total_s']:.2f} s ({st['field_s']:.2f} s evaluating)"
+          f"{', clipped to the bounded parts' if st['clipped'] else ''} -> {out}")
     return 0
 
 
@@ -510,6 +537,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also measure REF and TEST against this converged image (render --converged) and give "
                         "the error TEST adds over REF")
     c.set_defaults(func=cmd_compare)
+
+    me = sub.add_parser("mesh", help="bake the field to a coloured mesh (.ply, .obj) or an OpenVDB level set (.vdb)")
+    me.add_argument("--preset", required=True, help="preset name (presets/NAME.json) or path to a preset file")
+    me.add_argument("--resolution", type=int, default=256, help="voxels across the scene's largest side "
+                    "(default 256); a scene with a plane or an endless repetition is baked inside the box "
+                    "around its bounded parts")
+    me.add_argument("--out", required=True, help="output file: .ply or .obj (vertex colours) or .vdb")
+    me.add_argument("--blender", action="store_true",
+                    help="load the preset through headless Blender (empties, then extraction), as render does")
+    me.set_defaults(func=cmd_mesh)
 
     pv = sub.add_parser("preview", help="the add-on's preview image, made by its operators in headless Blender")
     pv.add_argument("--preset", required=True)
