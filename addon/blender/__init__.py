@@ -5,8 +5,8 @@ _registered = False
 
 
 def _classes():
-    from . import operators, prefs, properties, ui
-    return prefs.CLASSES + properties.CLASSES + operators.CLASSES + ui.CLASSES
+    from . import bake, operators, prefs, properties, ui
+    return prefs.CLASSES + properties.CLASSES + operators.CLASSES + ui.CLASSES + bake.CLASSES
 
 
 def register():
@@ -14,11 +14,12 @@ def register():
     if _registered:
         return
     import bpy
-    from . import preview, properties, ui
+    from . import bake, preview, properties, ui
     for cls in _classes():
         bpy.utils.register_class(cls)
     properties.register_properties()
     ui.register_menus()
+    bake.register_menus()
     preview.register_handlers()
     _registered = True
 
@@ -28,8 +29,9 @@ def unregister():
     if not _registered:
         return
     import bpy
-    from . import preview, properties, ui
+    from . import bake, preview, properties, ui
     preview.unregister_handlers()
+    bake.unregister_menus()
     ui.unregister_menus()
     properties.unregister_properties()
     for cls in reversed(_classes()):

@@ -60,3 +60,11 @@ def operator_preview(name_or_path, out, size=None, method: str = "skipping") -> 
     img.pixels.foreach_get(pixels)
     write_png(out, pixels.reshape(h, w, 4))
     return json.loads(img["sdf_stats"])
+
+
+def bake_preset(name_or_path, out, resolution: int = 256) -> dict:
+    """`blender -b --python-expr` or the bpy module: preset -> empties -> extraction -> bake to .ply,
+    .obj or .vdb (the `mesh` command's work, through Blender). Returns the bake's stats."""
+    from ..gpu.sampling import bake_to_file
+    from .preview import _renderer
+    return bake_to_file(load_preset(name_or_path), resolution, out, _renderer()).stats
