@@ -222,7 +222,11 @@ def marching_cubes(band: Band, progress: Progress = lambda f: None,
                    cancelled: Callable[[], bool] = lambda: False) -> tuple[np.ndarray, np.ndarray]:
     """scikit-image's marching cubes over chunks of the band; vertices on the same grid edge in
     neighbouring chunks are one vertex. Returns world vertices (V, 3) and faces (F, 3), outward."""
-    from skimage.measure import marching_cubes as skimage_mc
+    try:
+        from skimage.measure import marching_cubes as skimage_mc
+    except ImportError:
+        raise BakeError("baking a mesh needs scikit-image (pip install scikit-image; the extension does not "
+                        "bundle it yet): bake to OpenVDB instead") from None
     grid = band.grid
     shape = np.array(grid.shape)
     eps = np.float32(1e-3 * grid.voxel)
