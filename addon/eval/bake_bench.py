@@ -60,6 +60,7 @@ def main(argv=None) -> int:
     ap.add_argument("--resolutions", nargs="+", type=int, default=[256, 512])
     ap.add_argument("--formats", nargs="+", default=[".ply"], choices=[".ply", ".obj", ".vdb"])
     ap.add_argument("--out", help="write the page here (.md)")
+    ap.add_argument("--readme", nargs="+", default=[], help="also rewrite the bake section of these pages")
     ap.add_argument("--timeout", type=float, default=900, help="seconds per bake before it is given up")
     ap.add_argument("--one", nargs=3, metavar=("SCENE", "RES", "FMT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -93,6 +94,12 @@ def main(argv=None) -> int:
     if args.out:
         from ..core.fileio import atomic_write_text
         atomic_write_text(Path(args.out), page)
+    if args.readme:
+        from .report import link, replace_sections
+        command = f"python -m addon.eval.bake_bench {' '.join(argv or sys.argv[1:])}"
+        replace_sections(args.readme, {"bake": lambda readme: (
+            f"{text}\n\nOn {device}, {os.cpu_count()} cores; made by `{command}`"
+            + (f" ([the page]({link(args.out, readme)}))." if args.out else "."))})
     print(page)
     return 0
 
