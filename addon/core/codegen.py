@@ -137,7 +137,7 @@ class _Emitter:
 
     @property
     def empty(self) -> str:
-        return "SdfM(1e30, vec4(0.0))" if self.material else "1e30"
+        return "SdfM(SDF_FAR, vec4(0.0))" if self.material else "SDF_FAR"
 
     def union(self, a: str, b: str) -> str:
         return f"opUnionM({a}, {b})" if self.material else f"min({a}, {b})"

@@ -1,6 +1,52 @@
-"""Values that Python and the shaders share, each defined once here (the shaders receive them as
-#defines from addon/gpu/shaders.py, so no number is written in two languages)."""
+"""Values that Python and the shaders share, each defined once here: the shaders receive them as
+the #defines of glsl_defines(), which addon/gpu/shaders.py puts at the top of every source, so
+no number is written in two languages."""
 from __future__ import annotations
+
+import math
+from enum import IntEnum
 
 FAR = 1e30              # farther than anything: an empty union's distance, an unbounded half extent, "no skip"
 NO_HIT_DEPTH = 1e10     # the depth (EXR Z, Frame.depth) where nothing was hit
+# A cone that holds every ray through a texel of f pixels reaches its corners: half a diagonal,
+# f * PIXEL_HALF_DIAGONAL pixel widths, times CONE_MARGIN to spare (the skipping pre-pass's cone,
+# addon/gpu/methods.py, and the inverted pyramid's, shaders/passes/ipr_level.frag)
+PIXEL_HALF_DIAGONAL = math.sqrt(0.5)
+CONE_MARGIN = 1.01
+
+
+class LightType(IntEnum):
+    """A light's type as packed for the GPU (addon/core/lights.py; shaders/lib/lights.glsl)."""
+    SUN = 0
+    POINT = 1
+    SPOT = 2
+    AREA = 3
+
+
+class TraceStatus(IntEnum):
+    """How a primary trace ended (the Trace struct of shaders/lib/common.glsl); frames report the
+    STEP_LIMIT samples per pixel (Frame.step_limit)."""
+    MISS = 0
+    HIT = 1
+    STEP_LIMIT = 2
+
+
+def glsl_literal(value) -> str:
+    """A Python number as GLSL source: ints (enums, bools) as ints, floats with a point or an exponent
+    (repr's shortest round trip, which the compiler rounds to the float32 the old literals gave)."""
+    if isinstance(value, (bool, int)):
+        return str(int(value))
+    if not math.isfinite(value):
+        raise ValueError(f"{value!r} has no GLSL literal")
+    text = repr(float(value))
+    return text if ("." in text or "e" in text) else text + ".0"
+
+
+def glsl_defines() -> dict[str, str]:
+    """The shared values as GLSL #defines (name -> literal), prefixed SDF_ so that no shader's own
+    names can clash with them."""
+    out = {"SDF_FAR": FAR, "SDF_NO_HIT_DEPTH": NO_HIT_DEPTH, "SDF_PI": math.pi,
+           "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN}
+    out.update({f"SDF_LIGHT_{t.name}": t for t in LightType})
+    out.update({f"SDF_TRACE_{s.name}": s for s in TraceStatus})
+    return {k: glsl_literal(v) for k, v in out.items()}

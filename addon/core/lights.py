@@ -12,11 +12,9 @@ import math
 
 import numpy as np
 
+from .constants import LightType
 from .flatten import LIGHT_TEXELS
 from .scene import Scene
-
-LIGHT_TYPE_IDS = {"SUN": 0, "POINT": 1, "SPOT": 2, "AREA": 3}
-
 
 def light_radius(li) -> float:
     if li.type in ("POINT", "SPOT"):
@@ -33,7 +31,7 @@ def pack_lights(scene: Scene) -> np.ndarray:
         pos = m[:3, 3]
         direction = li.direction()
         b = i * LIGHT_TEXELS
-        out[b + 0] = (*pos, LIGHT_TYPE_IDS[li.type])
+        out[b + 0] = (*pos, LightType[li.type])
         out[b + 1] = (*direction, light_radius(li))
         out[b + 2] = (*(np.asarray(li.color) * li.energy), 1.0 if li.cast_shadows else 0.0)
         out[b + 3] = (math.cos(0.5 * li.spot_size), li.spot_blend, math.tan(0.5 * li.angle), 0.0)

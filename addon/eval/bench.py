@@ -19,6 +19,7 @@ from typing import Callable
 import numpy as np
 
 from ..core import preset
+from ..core.constants import FAR
 from ..core.errors import SDFError
 from ..core.fileio import atomic_write_text
 from ..gpu.renderer import Renderer, program_compiles
@@ -95,12 +96,12 @@ class Progress:
 
 
 def oracle_inputs(scene, ref) -> dict:
-    """The oracle's input: the ground truth's t along each pixel's centre ray (1e30 where it missed)."""
+    """The oracle's input: the ground truth's t along each pixel's centre ray (FAR where it missed)."""
     from ..core.camera import pixel_rays
     h, w = ref.depth.shape
     ys, xs = np.mgrid[0:h, 0:w]
     _ro, _rd, _tmin, zscale = pixel_rays(scene.camera, w, h, np.stack([xs.ravel() + 0.5, ys.ravel() + 0.5], -1))
-    t = np.where(ref.hit, ref.depth / zscale.reshape(h, w), 1e30)
+    t = np.where(ref.hit, ref.depth / zscale.reshape(h, w), FAR)
     return {"oracle_t": np.stack([t, np.zeros_like(t)], axis=-1).astype(np.float32)}
 
 

@@ -11,9 +11,10 @@ import math
 import numpy as np
 
 from ..core.errors import SDFError
+from ..core.constants import NO_HIT_DEPTH
 from ..core.imagefile import srgb_encode
 
-NO_HIT = 5e9                 # depths at or above this are "nothing hit" (frames use 1e10)
+NO_HIT = 0.5 * NO_HIT_DEPTH   # depths at or above this are "nothing hit" (as Frame.hit)
 MISSED_DEPTH_FRACTION = 0.01
 
 

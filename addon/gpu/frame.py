@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-NO_HIT_DEPTH = 1e10
+from ..core.constants import NO_HIT_DEPTH
 
 
 @dataclass

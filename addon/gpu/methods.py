@@ -7,11 +7,10 @@
 """
 from __future__ import annotations
 
-import math
-
 from ..core import reference
 from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
+from ..core.constants import CONE_MARGIN, PIXEL_HALF_DIAGONAL
 from ..core.errors import RenderError
 from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
@@ -84,8 +83,8 @@ def _lowres_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
 
 def _prepass_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
     # the cone holds every full-resolution ray of the texel: its half angle reaches the
-    # texel's corners (half a diagonal of f pixels), with 1 % to spare
-    half_diagonal = s.lowres_factor * info.pixel_size * math.sqrt(0.5) * 1.01
+    # texel's corners (half a diagonal of f pixels), with a margin to spare
+    half_diagonal = s.lowres_factor * info.pixel_size * PIXEL_HALF_DIAGONAL * CONE_MARGIN
     return {**_lowres_uniforms(s, info), "uPreMaxSteps": s.prepass_max_steps, "uEarlyEps": s.early_eps,
             "uEarlyEpsFootprint": s.early_eps_footprint, "uConeTan": half_diagonal, "uConeRadius": half_diagonal,
             "uConeEps": s.cone_eps, "uHitEps": s.hit_eps}

@@ -2,7 +2,9 @@
 errors mapped back to the file and line they came from (moderngl-window's ShaderSource idea).
 
 Generated code is served as virtual files (e.g. "generated/map.glsl"); aliases let a pass
-include "trace/method.glsl" and get the method's own file.
+include "trace/method.glsl" and get the method's own file. Every source starts with the values
+Python and the shaders share (addon/core/constants.py: SDF_FAR, SDF_LIGHT_SUN, ...), then the
+caller's defines.
 """
 from __future__ import annotations
 
@@ -11,12 +13,14 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..core.constants import glsl_defines
 from ..core.errors import ShaderCompileError
 
 # FAST_SDF_SHADER_DIR points the loader at another copy of shaders/ (shader development)
 SHADER_DIR = Path(os.environ.get("FAST_SDF_SHADER_DIR") or Path(__file__).resolve().parents[2] / "shaders")
 VERSION_LINE = "#version 410 core"
 MAX_INCLUDE_DEPTH = 8
+SHARED_DEFINES = glsl_defines()
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 # Mesa: "0:42(7): error: ..."; NVIDIA: "0(42) : error C1008: ..."; others: "ERROR: 0:42: ..."
 _ERROR_PATTERNS = (
@@ -49,7 +53,10 @@ def build_source(entry: str, defines: dict[str, object] | None = None,
     aliases = aliases or {}
     lines: list[str] = [VERSION_LINE]
     origins: list[tuple[str, int]] = [("<version>", 1)]
-    for key, value in (defines or {}).items():
+    clash = sorted(SHARED_DEFINES.keys() & (defines or {}).keys())
+    if clash:
+        raise ValueError(f"{', '.join(clash)}: defined once, in addon/core/constants.py, not by a pass")
+    for key, value in {**SHARED_DEFINES, **(defines or {})}.items():
         lines.append(f"#define {key} {int(value) if isinstance(value, bool) else value}")
         origins.append(("<defines>", len(lines)))
 

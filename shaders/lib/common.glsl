@@ -107,7 +107,8 @@ Ray cameraRay(vec2 pixel) {
 
 float footprint(Ray r, float t) { return r.fp0 + r.fp1 * t; }
 
-// Result of a primary trace: status 0 miss, 1 hit, 2 step limit reached.
+// Result of a primary trace; status: SDF_TRACE_MISS, SDF_TRACE_HIT or SDF_TRACE_STEP_LIMIT (the step
+// limit reached; addon/core/constants.py TraceStatus).
 struct Trace {
     float t;
     float steps;

@@ -15,7 +15,7 @@ uvec4 gMask = uvec4(~0u);          // the slots map() evaluates now
 #endif
 const uvec4 ALL_SLOTS = uvec4(~0u);
 
-// A box is centre (w = 1: an unused box, which meets nothing) and half extents (1e30: unbounded).
+// A box is centre (w = 1: an unused box, which meets nothing) and half extents (SDF_FAR: unbounded).
 bool emptyBox(vec4 c) { return c.w > 0.5; }
 
 // A frustum as six planes (outward normal, offset) and a margin every box is widened by.

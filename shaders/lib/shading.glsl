@@ -72,8 +72,8 @@ vec3 shade(vec3 p, vec3 n, vec3 v, vec4 m, float eps, float lift, float slope, i
         }
 #endif
         vec3 h = safeNormalize(s.L + v);
-        float spec = 0.04 * (shininess + 8.0) / (8.0 * PI) * pow(max(dot(n, h), 0.0), shininess);
-        col += (albedo / PI + spec) * s.E * ndl * visibility;
+        float spec = 0.04 * (shininess + 8.0) / (8.0 * SDF_PI) * pow(max(dot(n, h), 0.0), shininess);
+        col += (albedo / SDF_PI + spec) * s.E * ndl * visibility;
     } while (++i < NUM_LIGHTS);
 #endif
     return col;

@@ -16,30 +16,31 @@
 // before tmin (1 when tracing from the surface) and the march stops once it falls below
 // `cutoff` (0: never). Counts its evaluations into steps.
 // Where t reaches skipFrom it jumps to skipTo (a stretch known to be clear of everything within
-// reach of the penumbra: start/headstart.glsl), and is done if that is past tmax.
+// reach of the penumbra: start/headstart.glsl), and is done if that is past tmax; skipFrom
+// SDF_FAR: nothing to skip (or skipped already).
 float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, float cutoff,
                          float skipFrom, float skipTo, inout float steps) {
     float res = 1.0;
     float ph = 1e20;
     float t = tmin;
 #if SHADOW_COUNT
-    bool skips = skipFrom < 1e29;
+    bool skips = skipFrom < SDF_FAR;
 #endif
     int i = 0;
     if (t < tmax) do {              // (tested at the end of the body: see trace/sphere.glsl)
         if (t >= skipFrom) {
             t = max(t, skipTo);
             ph = 1e20;
-            skipFrom = 1e30;
+            skipFrom = SDF_FAR;
             if (t >= tmax) break;
         }
         float h = map(ro + rd * t);
 #if SHADOW_COUNT == 0
         steps += 1.0;
 #elif SHADOW_COUNT == 1
-        steps += (skips && skipFrom < 1e29) ? 1.0 : 0.0;
+        steps += (skips && skipFrom < SDF_FAR) ? 1.0 : 0.0;
 #elif SHADOW_COUNT == 2
-        steps += (skips && skipFrom >= 1e29) ? 1.0 : 0.0;
+        steps += (skips && skipFrom >= SDF_FAR) ? 1.0 : 0.0;
 #else
         steps += skips ? 0.0 : 1.0;
 #endif
@@ -58,6 +59,6 @@ float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, floa
 }
 
 float softShadow(vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
-    return softShadowSkipping(ro, rd, tmin, tmax, k, eps, 0.0, 1e30, 1e30, steps);
+    return softShadowSkipping(ro, rd, tmin, tmax, k, eps, 0.0, SDF_FAR, SDF_FAR, steps);
 }
 #endif

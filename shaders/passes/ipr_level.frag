@@ -27,14 +27,14 @@ void main() {
     loadNodes(ALL_SLOTS);
 #endif
     Ray r = cameraRay((texel + 0.5) * float(uLevelFactor));
-    float halfDiagonal = float(uLevelFactor) * (uViewplane.z / uFrameSize.x) * 0.70710678 * 1.01;
+    float halfDiagonal = float(uLevelFactor) * (uViewplane.z / uFrameSize.x) * SDF_PIXEL_HALF_DIAGONAL * SDF_CONE_MARGIN;
     float steps = 0.0;
     float t = r.tmin;
     float side;
 #if HAS_PARENT
     ivec2 parent = ivec2((texel + 0.5) * float(uLevelFactor)) / uParentFactor;
     ivec2 size = textureSize(uParent, 0);
-    t = 1e30;
+    t = SDF_FAR;
     for (int dy = -1; dy <= 1; dy++) {
         for (int dx = -1; dx <= 1; dx++) {
             ivec2 q = clamp(parent + ivec2(dx, dy), ivec2(0), size - 1);

@@ -22,7 +22,7 @@ uniform usampler2D uCullMask;  // the slots each tile of CULL_TILE x CULL_TILE p
 uniform float uHitEpsShade;    // fraction of the footprint used for normals and shadow offsets
 
 layout(location = 0) out vec4 outColor;   // linear rgb, alpha
-layout(location = 1) out vec4 outAux;     // depth (1e10: no hit), primary steps, shadow steps, step-limit samples
+layout(location = 1) out vec4 outAux;     // depth (SDF_NO_HIT_DEPTH: no hit), primary steps, shadow steps, step-limit samples
 layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMITIVES builds), samples not traced
 
 // PROFILE_CUT (addon/eval/profile.py; 0 in every real build) leaves parts of the frame out to time
@@ -34,7 +34,7 @@ layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMIT
 
 void main() {
 #if PROFILE_CUT & 8
-    outColor = vec4(uWorldColor, 1.0); outAux = vec4(1e10, 0.0, 0.0, 0.0); outCounts = vec4(0.0);
+    outColor = vec4(uWorldColor, 1.0); outAux = vec4(SDF_NO_HIT_DEPTH, 0.0, 0.0, 0.0); outCounts = vec4(0.0);
     return;
 #endif
     vec2 pixel = floor(gl_FragCoord.xy);
@@ -46,7 +46,7 @@ void main() {
 #endif
     gPixel = pixel;
     vec3 acc = vec3(0.0);
-    float zmin = 1e10;
+    float zmin = SDF_NO_HIT_DEPTH;
     float primarySteps = 0.0;
     float shadowSteps = 0.0;
     float limited = 0.0;
@@ -59,12 +59,12 @@ void main() {
             Ray r = cameraRay(pixel + sub);
             Start st = startT(r, pixel);
             Trace tr = traceRay(r, st.t, st.side, VALIDATE_START);
-            if (tr.status == 1) tr.t = projectHit(r, tr.t, tr.side, tr.steps);
+            if (tr.status == SDF_TRACE_HIT) tr.t = projectHit(r, tr.t, tr.side, tr.steps);
             primarySteps += tr.steps;
             if (tr.steps == 0.0) untraced += 1.0;
-            if (tr.status == 2) limited += 1.0;
+            if (tr.status == SDF_TRACE_STEP_LIMIT) limited += 1.0;
             vec3 c = uWorldColor;
-            if (tr.status != 0) {
+            if (tr.status != SDF_TRACE_MISS) {
                 vec3 p = r.ro + tr.t * r.rd;
                 float fp = footprint(r, tr.t);
                 float slope;
@@ -83,7 +83,7 @@ void main() {
 #else
                 SdfM m = mapMat(p);
 #endif
-                if (tr.status == 1 || abs(m.d) < fp) {
+                if (tr.status == SDF_TRACE_HIT || abs(m.d) < fp) {
                     float eps = uHitEpsShade * fp;
                     // lift the shadow origin clear of the surface in distance, not field, units:
                     // a bound field (slope < 1) would otherwise shadow its own surface

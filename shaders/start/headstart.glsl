@@ -91,6 +91,6 @@ float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, floa
         }
     }
 #endif
-    return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, 1e30, 1e30, steps);
+    return softShadowSkipping(ro, rd, tmin, tmax, k, eps, uShadowCutoff, SDF_FAR, SDF_FAR, steps);
 }
 #endif

@@ -6,8 +6,6 @@
 // (side, validation of a head start) is trace/start.glsl's; the loop tests at the end of
 // its body, after the evaluation (see trace/sphere.glsl).
 
-uniform float uHitEps;
-uniform int uMaxSteps;
 uniform float uOmega;
 
 #include "trace/start.glsl"
@@ -36,23 +34,23 @@ int enhancedUpdate(inout Enhanced s, Ray r, float signedRadius) {
 }
 
 Trace traceRay(Ray r, float t0, float side, int validate) {
-    if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
+    if (t0 >= r.tmax) return provenEmpty(t0, side);
     float steps = 0.0;
-    Enhanced s = Enhanced(uOmega, t0, t0, 1e30, 0.0, 0.0);
+    Enhanced s = Enhanced(uOmega, t0, t0, SDF_FAR, 0.0, 0.0);
     float signedRadius = traceFirst(r, s.t, side, validate, steps);
     s.candidateT = s.t;
     int k = enhancedUpdate(s, r, signedRadius);
-    if (k == 1) return Trace(s.t, steps, 1, side);
-    if (k == 0) return Trace(s.t, steps, 0, side);
+    if (k == 1) return Trace(s.t, steps, SDF_TRACE_HIT, side);
+    if (k == 0) return Trace(s.t, steps, SDF_TRACE_MISS, side);
     int i = 1;
     if (uMaxSteps > 1) do {
         s.t += s.stepLength;
         signedRadius = side * map(r.ro + s.t * r.rd);
         steps += 1.0;
         k = enhancedUpdate(s, r, signedRadius);
-        if (k == 1) return Trace(s.t, steps, 1, side);
-        if (k == 0) return Trace(s.t, steps, 0, side);
+        if (k == 1) return Trace(s.t, steps, SDF_TRACE_HIT, side);
+        if (k == 0) return Trace(s.t, steps, SDF_TRACE_MISS, side);
     } while (++i < uMaxSteps);
     // out of steps: the best candidate, if it is within a pixel of a surface
-    return Trace(s.candidateT, steps, s.candidateError < 1.0 ? 2 : 0, side);
+    return Trace(s.candidateT, steps, s.candidateError < 1.0 ? SDF_TRACE_STEP_LIMIT : SDF_TRACE_MISS, side);
 }

@@ -8,20 +8,18 @@
 // The start (side, validation of a head start) is trace/start.glsl's; the loop tests at
 // the end of its body, after the evaluation (see trace/sphere.glsl).
 
-uniform float uHitEps;
-uniform int uMaxSteps;
 uniform float uRelaxB;
 uniform float uOmegaMax;
 
 #include "trace/start.glsl"
 
 Trace traceRay(Ray r, float t0, float side, int validate) {
-    if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
+    if (t0 >= r.tmax) return provenEmpty(t0, side);
     float t = t0;
     float steps = 0.0;
     float d = traceFirst(r, t, side, validate, steps);
-    if (d < uHitEps * footprint(r, t)) return Trace(t, steps, 1, side);
-    if (t + d > r.tmax) return Trace(t + d, steps, 0, side);
+    if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
+    if (t + d > r.tmax) return Trace(t + d, steps, SDF_TRACE_MISS, side);
     float m = -1.0;
     float z = d;
     int i = 1;
@@ -38,8 +36,8 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
         }
         float omega = clamp(2.0 / max(1.0 - m, 1e-6), 1.0, uOmegaMax);
         z = max(d * omega, 0.0);
-        if (d < uHitEps * footprint(r, t)) return Trace(t, steps, 1, side);
-        if (t + d > r.tmax) return Trace(t + d, steps, 0, side);
+        if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
+        if (t + d > r.tmax) return Trace(t + d, steps, SDF_TRACE_MISS, side);
     } while (++i < uMaxSteps);
-    return Trace(t, steps, 2, side);
+    return Trace(t, steps, SDF_TRACE_STEP_LIMIT, side);
 }

@@ -5,25 +5,22 @@
 // lane leaves at the top (README: where the time goes), so a loop that tests at the top pays
 // an evaluation per SIMD group for nothing.
 
-uniform float uHitEps;     // hit threshold, fraction of the pixel footprint
-uniform int uMaxSteps;
-
 #include "trace/start.glsl"
 
 Trace traceRay(Ray r, float t0, float side, int validate) {
-    if (t0 >= r.tmax) return Trace(t0, 0.0, 0, (side == 0.0) ? 1.0 : side);   // proven empty
+    if (t0 >= r.tmax) return provenEmpty(t0, side);
     float t = t0;
     float steps = 0.0;
     float d = traceFirst(r, t, side, validate, steps);
-    if (d < uHitEps * footprint(r, t)) return Trace(t, steps, 1, side);
+    if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
     int i = 1;
     if (uMaxSteps > 1) do {
         t += d;
-        if (t > r.tmax) return Trace(t, steps, 0, side);
+        if (t > r.tmax) return Trace(t, steps, SDF_TRACE_MISS, side);
         d = side * map(r.ro + t * r.rd);
         steps += 1.0;
-        if (d < uHitEps * footprint(r, t)) return Trace(t, steps, 1, side);
+        if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
     } while (++i < uMaxSteps);
     t += d;
-    return Trace(t, steps, (t > r.tmax) ? 0 : 2, side);
+    return Trace(t, steps, (t > r.tmax) ? SDF_TRACE_MISS : SDF_TRACE_STEP_LIMIT, side);
 }

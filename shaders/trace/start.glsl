@@ -5,6 +5,17 @@
 // evaluation decide. With a head start (validate != 0), a start on the wrong side of a
 // surface means the head start passed it: the ray restarts from the camera instead of
 // reporting the surface behind it. Returns the signed-corrected field at t (>= 0 outside).
+// With it, what every loop starts with: its uniforms, the trace of a start at or past the far
+// end, and (sphere, relaxed) the hit test.
+
+uniform float uHitEps;     // hit threshold, fraction of the pixel footprint
+uniform int uMaxSteps;
+
+// A start at or past the far end was proven empty: a miss, with no evaluation.
+Trace provenEmpty(float t0, float side) { return Trace(t0, 0.0, SDF_TRACE_MISS, (side == 0.0) ? 1.0 : side); }
+
+// The distance d at t is within a fraction uHitEps of the pixel footprint: a hit.
+bool hitAt(Ray r, float t, float d) { return d < uHitEps * footprint(r, t); }
 
 float traceFirst(Ray r, inout float t, inout float side, int validate, inout float steps) {
     if (t <= r.tmin) side = 0.0;     // a ray that starts at the camera finds its own side

@@ -62,7 +62,7 @@ def test_many_siblings_compile_as_one_loop():
 def test_empty_operators_contribute_nothing():
     gen = codegen.generate(Scene(objects=(make_node("U", "union"), make_node("S", "sphere"))))
     assert "opUnion" not in gen.functions["map"]
-    assert "return 1e30" in codegen.generate(Scene()).functions["map"]
+    assert "return SDF_FAR" in codegen.generate(Scene()).functions["map"]
 
 
 def test_feature_defines_follow_the_scene():

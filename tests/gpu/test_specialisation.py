@@ -61,7 +61,7 @@ def test_each_light_type_only_when_present(renderer, ltype, marker):
 
 
 def test_positional_light_code_only_with_point_spot_or_area_lights(renderer):
-    marker = "4.0 * PI * s.dist * s.dist"         # the inverse-square falloff of positional lights
+    marker = "4.0 * SDF_PI * s.dist * s.dist"         # the inverse-square falloff of positional lights
     assert marker not in main_source(renderer, Scene(objects=(BALL,), lights=(Light(type="SUN"),)))
     for t in ("POINT", "SPOT", "AREA"):
         assert marker in main_source(renderer, Scene(objects=(BALL,), lights=(Light(type=t),)))

@@ -1,0 +1,94 @@
+"""The values Python and the shaders share are written once, in addon/core/constants.py: no shader
+spells one of them as a number, and every source starts with their #defines (no GL needed)."""
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from addon.core import codegen, constants
+from addon.core.constants import CONE_MARGIN, FAR, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL, LightType, TraceStatus
+from addon.core.scene import Scene
+from addon.gpu.shaders import SHADER_DIR, build_source
+
+SHADER_FILES = sorted(p for p in SHADER_DIR.rglob("*") if p.suffix in (".glsl", ".frag", ".vert"))
+
+# what a shader must not spell out: the value, or a test against a bare id, of a shared constant
+FORBIDDEN = {
+    "FAR as a number": r"\b1e\+?(29|30)\b",
+    "NO_HIT_DEPTH as a number": r"\b(1e\+?10|5e\+?9)\b",
+    "the pixel's half diagonal as a number": r"\b0\.7071",
+    "an unprefixed PI": r"\bPI\b",
+    "a light type id as a number": r"\btype\s*[!=]=\s*\d|\.w\s*\+\s*0\.5\)\s*[!=]=\s*\d",
+    "a trace status as a number": r"\bstatus\s*[!=]=\s*\d|Trace\([^;]*,\s*\d+\s*,\s*side\)|\?\s*\d\s*:\s*\d\s*,\s*side\)",
+}
+
+
+def _offences(text: str) -> list[str]:
+    return [f"{what}: {line.strip()}" for line in text.splitlines()
+            for what, pattern in FORBIDDEN.items() if re.search(pattern, line)]
+
+
+def test_the_scan_finds_each_copy_it_is_for():
+    # the lines these constants replaced: each must be caught, or the scan below proves nothing
+    old = ["    t = 1e30;", "float zmin = 1e10;", "* 0.70710678 * 1.01;", "#define PI 3.14159265358979",
+           "    if (type == 2) {", "return int(D(LIGHT_BASE + i * LIGHT_TEXELS).w + 0.5) == 0; }",
+           "if (tr.status == 1) tr.t = projectHit(r, tr.t, tr.side, tr.steps);",
+           "return Trace(t, steps, 2, side);", "return Trace(t, steps, (t > r.tmax) ? 0 : 2, side);",
+           "bool skips = skipFrom < 1e29;"]
+    assert [bool(_offences(line)) for line in old] == [True] * len(old)
+    assert _offences("    t = SDF_FAR;\n    s.E = l2.rgb / (4.0 * SDF_PI * s.dist);") == []
+
+
+@pytest.mark.parametrize("path", SHADER_FILES, ids=lambda p: str(p.relative_to(SHADER_DIR)))
+def test_no_shader_spells_a_shared_constant(path: Path):
+    assert _offences(path.read_text(encoding="utf-8")) == []
+
+
+def test_generated_code_uses_the_names_too():
+    gen = codegen.generate(Scene())
+    assert all(_offences(text) == [] for text in gen.functions.values())
+
+
+def _defines(text: str) -> dict[str, str]:
+    return dict(m.groups() for m in re.finditer(r"^#define (SDF_\w+) (\S+)$", text, re.M))
+
+
+def test_every_source_starts_with_the_shared_values():
+    expected = {"SDF_FAR": FAR, "SDF_NO_HIT_DEPTH": NO_HIT_DEPTH, "SDF_PI": math.pi,
+                "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN,
+                **{f"SDF_LIGHT_{t.name}": int(t) for t in LightType},
+                **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus}}
+    for entry in ("passes/fullscreen.vert", "passes/probe.frag"):
+        got = _defines(build_source(entry, {"CHECKER": 0}, virtual={"generated/map.glsl": ""}).text)
+        assert got.keys() == expected.keys()
+        for name, value in expected.items():
+            # the literal reads back as exactly the Python value (ints as ints: they are compared with ==)
+            parsed = int(got[name]) if isinstance(value, int) else float(got[name])
+            assert type(parsed) is type(value) and parsed == value, name
+    assert {t.name: int(t) for t in LightType} == {"SUN": 0, "POINT": 1, "SPOT": 2, "AREA": 3}  # packed files
+
+
+def test_float_literals_are_glsl_floats():
+    assert constants.glsl_literal(1e30) == "1e+30" and constants.glsl_literal(2.0) == "2.0"
+    assert constants.glsl_literal(LightType.AREA) == "3" and constants.glsl_literal(True) == "1"
+    with pytest.raises(ValueError):
+        constants.glsl_literal(math.inf)
+
+
+def test_a_pass_cannot_redefine_a_shared_value():
+    with pytest.raises(ValueError, match="SDF_FAR"):
+        build_source("passes/fullscreen.vert", {"SDF_FAR": 1.0})
+
+
+def test_the_no_hit_threshold_is_the_frames():
+    from addon.eval.metrics import NO_HIT, missed_surface
+    from addon.gpu.frame import Frame
+    depth = np.array([[1.0, np.float32(NO_HIT_DEPTH), np.nextafter(np.float32(NO_HIT), np.float32(0))]], np.float32)
+    z = np.zeros_like(depth)
+    frame = Frame(np.zeros((1, 3, 4), np.float32), depth, z, z, z)
+    assert frame.hit.tolist() == [[True, False, True]] == (depth < NO_HIT).tolist()
+    assert missed_surface(depth, np.full_like(depth, np.float32(NO_HIT_DEPTH))).tolist() == [[True, False, True]]
