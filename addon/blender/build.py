@@ -4,7 +4,7 @@ from __future__ import annotations
 import bpy
 
 from ..core import catalog
-from ..core.scene import Node, Scene
+from ..core.scene import LIGHT_COMMON, LIGHT_FIELDS, Node, Scene
 from .properties import set_param_values
 
 PRESET_NAME_KEY = "sdf_preset_name"     # scene custom property: the preset a scene was built from
@@ -145,22 +145,19 @@ def _build_camera(model: Scene, scene, coll):
     return obj
 
 
+# Light fields that Blender's light data names otherwise (the others have Blender's names)
+BPY_LIGHT_PROPS = {"radius": "shadow_soft_size", "cast_shadows": "use_shadow"}
+
+
+def light_data_fields(ltype: str) -> tuple[str, ...]:
+    """The Light fields a light of this type keeps in Blender's light data (the placement is the object's)."""
+    return tuple(f for f in LIGHT_COMMON + LIGHT_FIELDS[ltype] if f not in ("location", "rotation_euler"))
+
+
 def _build_light(li, coll):
     light = bpy.data.lights.new(li.name, li.type)
-    light.color = li.color
-    light.energy = li.energy
-    light.use_shadow = li.cast_shadows
-    if li.type == "SUN":
-        light.angle = li.angle
-    elif li.type in ("POINT", "SPOT"):
-        light.shadow_soft_size = li.radius
-        if li.type == "SPOT":
-            light.spot_size = li.spot_size
-            light.spot_blend = li.spot_blend
-    else:
-        light.shape = li.shape
-        light.size = li.size
-        light.size_y = li.size_y
+    for key in light_data_fields(li.type):
+        setattr(light, BPY_LIGHT_PROPS.get(key, key), getattr(li, key))
     obj = bpy.data.objects.new(li.name, light)
     obj.rotation_mode = "XYZ"
     obj.location = li.location

@@ -12,7 +12,7 @@ import numpy as np
 from ..core import catalog
 from ..core.mathutil import affine_inverse, decompose_trs, trs_matrix
 from ..core.scene import (Camera, Light, Material, Node, RenderSettings, Scene, Transform, World, f32, f32v)
-from .build import ORDER_KEY, PRESET_NAME_KEY, world_background
+from .build import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
 from .properties import param_values
 
 
@@ -215,16 +215,10 @@ def _camera(scene, view_matrix=None) -> Camera:
 
 def _light(obj) -> Light:
     li = obj.data
-    kw = dict(type=li.type, name=obj.name, color=f32v(li.color), energy=f32(li.energy),
-              cast_shadows=bool(li.use_shadow))
-    if li.type == "SUN":
-        kw["angle"] = f32(li.angle)
-    elif li.type in ("POINT", "SPOT"):
-        kw["radius"] = f32(li.shadow_soft_size)
-        if li.type == "SPOT":
-            kw.update(spot_size=f32(li.spot_size), spot_blend=f32(li.spot_blend))
-    else:
-        kw.update(size=f32(li.size), size_y=f32(li.size_y), shape=li.shape)
+    kw = {"type": li.type, "name": obj.name}
+    for key in light_data_fields(li.type):
+        v = getattr(li, BPY_LIGHT_PROPS.get(key, key))
+        kw[key] = v if isinstance(v, (bool, str)) else f32(v) if isinstance(v, float) else f32v(v)
     if obj.parent is None and obj.rotation_mode == "XYZ":
         kw.update(location=f32v(obj.location), rotation_euler=f32v(obj.rotation_euler))
     else:

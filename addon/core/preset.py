@@ -18,8 +18,8 @@ from . import catalog
 from .errors import PresetError
 from .fileio import atomic_write_text
 from .mathutil import decompose_trs
-from .scene import (LIGHT_TYPES, Camera, Light, Material, Node, RenderSettings, Scene, Transform,
-                    World, f32)
+from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, Camera, Light, Material, Node, RenderSettings,
+                    Scene, Transform, World, f32)
 
 FORMAT = "sdf-preview-preset"
 VERSION = 1
@@ -30,13 +30,9 @@ _CAMERA_KEYS = {"location", "rotation_euler", "type", "lens", "ortho_scale", "se
                 "sensor_height", "sensor_fit", "shift_x", "shift_y", "clip_start", "clip_end"}
 _RENDER_KEYS = {"resolution", "resolution_percentage", "spp", "shadows", "ambient_occlusion", "fog_density"}
 _WORLD_KEYS = {"color", "strength"}
-_LIGHT_COMMON = {"type", "name", "color", "energy", "cast_shadows"}
-_LIGHT_KEYS = {
-    "SUN": _LIGHT_COMMON | {"rotation_euler", "angle", "location"},
-    "POINT": _LIGHT_COMMON | {"location", "radius"},
-    "SPOT": _LIGHT_COMMON | {"location", "rotation_euler", "radius", "spot_size", "spot_blend"},
-    "AREA": _LIGHT_COMMON | {"location", "rotation_euler", "size", "size_y", "shape"},
-}
+# a sun may give a location too (unsaved: a sun has only a direction)
+_LIGHT_KEYS = {t: {"type", "name", *LIGHT_COMMON, *fields, *(("location",) if t == "SUN" else ())}
+               for t, fields in LIGHT_FIELDS.items()}
 _OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent"}
 _MATERIAL_KEYS = {"color", "roughness", "checker_color", "checker_size"}
 _AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
@@ -386,20 +382,13 @@ def to_dict(scene: Scene) -> dict:
 
 
 def _light_dict(li: Light) -> dict:
-    d = {"type": li.type, "name": li.name, "color": list(li.color), "energy": li.energy,
-         "cast_shadows": li.cast_shadows}
     loc, rot = li.location, li.rotation_euler
     if li.matrix_override is not None:
         loc, rot, _ = decompose_trs(li.matrix())
-    if li.type == "SUN":
-        d.update(rotation_euler=list(rot), angle=li.angle)
-    elif li.type == "POINT":
-        d.update(location=list(loc), radius=li.radius)
-    elif li.type == "SPOT":
-        d.update(location=list(loc), rotation_euler=list(rot), radius=li.radius,
-                 spot_size=li.spot_size, spot_blend=li.spot_blend)
-    else:
-        d.update(location=list(loc), rotation_euler=list(rot), size=li.size, size_y=li.size_y, shape=li.shape)
+    values = {"location": loc, "rotation_euler": rot, "color": li.color}
+    d = {"type": li.type, "name": li.name}
+    for key in LIGHT_COMMON + LIGHT_FIELDS[li.type]:
+        d[key] = list(values[key]) if key in values else getattr(li, key)
     return d
 
 

@@ -13,6 +13,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from . import catalog
+from .constants import LightType
 from .mathutil import trs_matrix
 
 Vec3 = tuple[float, float, float]
@@ -35,6 +36,13 @@ def _f32_value(v):
     if isinstance(v, (tuple, list)):
         return tuple(_f32_value(x) for x in v)
     return v
+
+
+def _matrix(location, rotation_euler, scale, override) -> np.ndarray:
+    """An object's 4x4 matrix: the override (row-major) where set, else from location, rotation and scale."""
+    if override is not None:
+        return np.array(override, dtype=np.float64).reshape(4, 4)
+    return trs_matrix(location, rotation_euler, scale)
 
 
 class _Float32Fields:
@@ -63,9 +71,7 @@ class Transform(_Float32Fields):
     _exact_fields = ("matrix_override",)
 
     def matrix(self) -> np.ndarray:
-        if self.matrix_override is not None:
-            return np.array(self.matrix_override, dtype=np.float64).reshape(4, 4)
-        return trs_matrix(self.location, self.rotation_euler, self.scale)
+        return _matrix(self.location, self.rotation_euler, self.scale, self.matrix_override)
 
 
 @dataclass(frozen=True)
@@ -146,12 +152,20 @@ class Camera(_Float32Fields):
     _exact_fields = ("matrix_override",)
 
     def matrix(self) -> np.ndarray:
-        if self.matrix_override is not None:
-            return np.array(self.matrix_override, dtype=np.float64).reshape(4, 4)
-        return trs_matrix(self.location, self.rotation_euler, (1.0, 1.0, 1.0))
+        return _matrix(self.location, self.rotation_euler, (1.0, 1.0, 1.0), self.matrix_override)
 
 
-LIGHT_TYPES = ("SUN", "POINT", "SPOT", "AREA")
+LIGHT_TYPES = tuple(t.name for t in LightType)
+# The fields of a Light that every type uses, and those each type uses besides (the others keep
+# their defaults): what a preset stores (addon/core/preset.py) and what is read from and written to
+# Blender's light (addon/blender/extract.py, build.py), in this order.
+LIGHT_COMMON = ("color", "energy", "cast_shadows")
+LIGHT_FIELDS = {
+    "SUN": ("rotation_euler", "angle"),
+    "POINT": ("location", "radius"),
+    "SPOT": ("location", "rotation_euler", "radius", "spot_size", "spot_blend"),
+    "AREA": ("location", "rotation_euler", "size", "size_y", "shape"),
+}
 
 
 @dataclass(frozen=True)
@@ -174,9 +188,7 @@ class Light(_Float32Fields):
     _exact_fields = ("matrix_override",)
 
     def matrix(self) -> np.ndarray:
-        if self.matrix_override is not None:
-            return np.array(self.matrix_override, dtype=np.float64).reshape(4, 4)
-        return trs_matrix(self.location, self.rotation_euler, (1.0, 1.0, 1.0))
+        return _matrix(self.location, self.rotation_euler, (1.0, 1.0, 1.0), self.matrix_override)
 
     def direction(self) -> np.ndarray:
         """The light's local -Z axis in world space (where a sun, spot or area light points)."""
