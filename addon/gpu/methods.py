@@ -10,13 +10,12 @@ from __future__ import annotations
 from ..core import reference
 from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
-from ..core.constants import CONE_MARGIN, PIXEL_HALF_DIAGONAL
+from ..core.constants import CONE_MARGIN, MAX_PREPASS_SHADOW_LIGHTS, PIXEL_HALF_DIAGONAL
 from ..core.errors import RenderError
 from .passes import FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
 
-MAX_PREPASS_SHADOW_LIGHTS = 6        # an RGBA target each (with the head start and the counts, 8); later
-SHADOW_TARGETS = 6                   # lights trace in full
+SHADOW_TARGETS = MAX_PREPASS_SHADOW_LIGHTS     # the pre-pass's shadow outputs: one per light it traces
 
 
 def _trace_uniforms(s: TraceSettings) -> dict:

@@ -115,3 +115,7 @@ struct Trace {
     int status;
     float side;     // -1 when the ray started inside a solid (it then finds the inner surface)
 };
+
+// Where a primary ray starts (startT(), from the method's start/*.glsl) and on which side of the
+// surfaces (0: unknown, its first evaluation decides).
+struct Start { float t; float side; };

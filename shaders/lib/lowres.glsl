@@ -2,6 +2,19 @@
 
 uniform int uLowFactor;            // texels are uLowFactor x uLowFactor full-resolution pixels
 
+// PER_PREPASS_SHADOW_LIGHT(X) is X(0) X(1) ... X(PREPASS_SHADOW_LIGHTS - 1): the lines written once per
+// light of the pre-pass's shadows, each of which names its own sampler or output (a name cannot be
+// indexed), up to SDF_MAX_PREPASS_SHADOW_LIGHTS (6).
+#define SHADOW_LIGHTS_0(X)
+#define SHADOW_LIGHTS_1(X) X(0)
+#define SHADOW_LIGHTS_2(X) SHADOW_LIGHTS_1(X) X(1)
+#define SHADOW_LIGHTS_3(X) SHADOW_LIGHTS_2(X) X(2)
+#define SHADOW_LIGHTS_4(X) SHADOW_LIGHTS_3(X) X(3)
+#define SHADOW_LIGHTS_5(X) SHADOW_LIGHTS_4(X) X(4)
+#define SHADOW_LIGHTS_6(X) SHADOW_LIGHTS_5(X) X(5)
+#define SHADOW_LIGHTS_N(n, X) SHADOW_LIGHTS_##n(X)          // (one level more: n is expanded first)
+#define PER_PREPASS_SHADOW_LIGHT(X) SHADOW_LIGHTS_N(PREPASS_SHADOW_LIGHTS, X)
+
 float lowFootprint(Ray r, float t) { return float(uLowFactor) * footprint(r, t); }
 
 // The texel's ray, through its centre.

@@ -32,6 +32,7 @@ uniform float uHitEps;              // the full pass's threshold (used when earl
 
 layout(location = 0) out vec4 outHead;    // head start t, converged t (shadows), side, shadow-origin lift
 layout(location = 1) out vec4 outSteps;   // primary evaluations, shadow evaluations, primitive evaluations
+// (written out: a location must be a literal in GLSL 4.10, which PER_PREPASS_SHADOW_LIGHT cannot give)
 #if PREPASS_SHADOW_LIGHTS > 0
 layout(location = 2) out vec4 outShadow0;
 #endif
@@ -87,8 +88,8 @@ void main() {
     float liftOut = 0.0;
     float shadowSteps = 0.0;
 #if PREPASS_SHADOW_LIGHTS > 0
-    vec4 sh[6];
-    for (int i = 0; i < 6; i++) sh[i] = vec4(0.0, 0.0, -1.0, 0.0);   // nothing to reuse
+    vec4 sh[SDF_MAX_PREPASS_SHADOW_LIGHTS];
+    for (int i = 0; i < SDF_MAX_PREPASS_SHADOW_LIGHTS; i++) sh[i] = vec4(0.0, 0.0, -1.0, 0.0);   // nothing to reuse
     if (!escaped) {
         tsurf = convergeLow(r, head, side, steps);
         vec3 p = r.ro + tsurf * r.rd;
@@ -106,22 +107,8 @@ void main() {
             sh[i] = prepassShadow(i, o, n, lift, shadowReuseClearance(lowFp), shadowSteps);
         } while (++i < PREPASS_SHADOW_LIGHTS);
     }
-    outShadow0 = sh[0];
-#endif
-#if PREPASS_SHADOW_LIGHTS > 1
-    outShadow1 = sh[1];
-#endif
-#if PREPASS_SHADOW_LIGHTS > 2
-    outShadow2 = sh[2];
-#endif
-#if PREPASS_SHADOW_LIGHTS > 3
-    outShadow3 = sh[3];
-#endif
-#if PREPASS_SHADOW_LIGHTS > 4
-    outShadow4 = sh[4];
-#endif
-#if PREPASS_SHADOW_LIGHTS > 5
-    outShadow5 = sh[5];
+#define WRITE_SHADOW(k) outShadow##k = sh[k];
+    PER_PREPASS_SHADOW_LIGHT(WRITE_SHADOW)
 #endif
     outHead = vec4(head, tsurf, side, liftOut);
 #if COUNT_PRIMITIVES

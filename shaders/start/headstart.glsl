@@ -9,26 +9,8 @@
 #include "lib/lowres.glsl"
 
 uniform sampler2D uHeadStart;
-#if PREPASS_SHADOW_LIGHTS > 0
-uniform sampler2D uShadowStart0;
-#endif
-#if PREPASS_SHADOW_LIGHTS > 1
-uniform sampler2D uShadowStart1;
-#endif
-#if PREPASS_SHADOW_LIGHTS > 2
-uniform sampler2D uShadowStart2;
-#endif
-#if PREPASS_SHADOW_LIGHTS > 3
-uniform sampler2D uShadowStart3;
-#endif
-#if PREPASS_SHADOW_LIGHTS > 4
-uniform sampler2D uShadowStart4;
-#endif
-#if PREPASS_SHADOW_LIGHTS > 5
-uniform sampler2D uShadowStart5;
-#endif
-
-struct Start { float t; float side; };
+#define DECLARE_SHADOW_START(k) uniform sampler2D uShadowStart##k;
+PER_PREPASS_SHADOW_LIGHT(DECLARE_SHADOW_START)
 
 Start startT(Ray r, vec2 pixel) {
     vec4 h = texelFetch(uHeadStart, ivec2(pixel) / uLowFactor, 0);
@@ -54,22 +36,8 @@ void shadowsBegin() {
     gShadowTexelHit = head.y < rc.tmax;
     gShadowTexelOrigin = rc.ro + head.y * rc.rd;
     gShadowTexelLift = head.w;
-    gShadowStarts[0] = texelFetch(uShadowStart0, texel, 0);
-#if PREPASS_SHADOW_LIGHTS > 1
-    gShadowStarts[1] = texelFetch(uShadowStart1, texel, 0);
-#endif
-#if PREPASS_SHADOW_LIGHTS > 2
-    gShadowStarts[2] = texelFetch(uShadowStart2, texel, 0);
-#endif
-#if PREPASS_SHADOW_LIGHTS > 3
-    gShadowStarts[3] = texelFetch(uShadowStart3, texel, 0);
-#endif
-#if PREPASS_SHADOW_LIGHTS > 4
-    gShadowStarts[4] = texelFetch(uShadowStart4, texel, 0);
-#endif
-#if PREPASS_SHADOW_LIGHTS > 5
-    gShadowStarts[5] = texelFetch(uShadowStart5, texel, 0);
-#endif
+#define FETCH_SHADOW_START(k) gShadowStarts[k] = texelFetch(uShadowStart##k, texel, 0);
+    PER_PREPASS_SHADOW_LIGHT(FETCH_SHADOW_START)
 }
 #endif
 

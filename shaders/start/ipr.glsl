@@ -4,15 +4,9 @@
 uniform sampler2D uPyramid;
 uniform int uFinestFactor;
 
-struct Start { float t; float side; };
-
 Start startT(Ray r, vec2 pixel) {
     vec4 h = texelFetch(uPyramid, ivec2(pixel) / uFinestFactor, 0);
     return Start(max(h.x, r.tmin), h.y);
 }
 
-#if SHADOWS
-float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
-    return softShadow(ro, rd, tmin, tmax, k, eps, steps);
-}
-#endif
+#include "start/surface_shadows.glsl"

@@ -5,16 +5,10 @@
 uniform sampler2D uOracleT;      // the ground truth's t along each pixel's centre ray (SDF_FAR: miss)
 uniform float uOracleMargin;
 
-struct Start { float t; float side; };
-
 Start startT(Ray r, vec2 pixel) {
     float t = texelFetch(uOracleT, ivec2(pixel), 0).x;
     if (t >= SDF_FAR) return Start(r.tmax, 1.0);
     return Start(max(r.tmin, t - uOracleMargin * footprint(r, t)), texelFetch(uOracleT, ivec2(pixel), 0).y);
 }
 
-#if SHADOWS
-float shadowVisibility(int light, vec3 ro, vec3 rd, float tmin, float tmax, float k, float eps, inout float steps) {
-    return softShadow(ro, rd, tmin, tmax, k, eps, steps);
-}
-#endif
+#include "start/surface_shadows.glsl"

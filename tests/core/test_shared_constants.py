@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from addon.core import codegen, constants
-from addon.core.constants import CONE_MARGIN, FAR, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL, LightType, TraceStatus
+from addon.core.constants import (CONE_MARGIN, FAR, MAX_PREPASS_SHADOW_LIGHTS, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL,
+                                  LightType, TraceStatus)
 from addon.core.scene import Scene
 from addon.gpu.shaders import SHADER_DIR, build_source
 
@@ -60,6 +61,7 @@ def _defines(text: str) -> dict[str, str]:
 def test_every_source_starts_with_the_shared_values():
     expected = {"SDF_FAR": FAR, "SDF_NO_HIT_DEPTH": NO_HIT_DEPTH, "SDF_PI": math.pi,
                 "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN,
+                "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS,
                 **{f"SDF_LIGHT_{t.name}": int(t) for t in LightType},
                 **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus}}
     for entry in ("passes/fullscreen.vert", "passes/probe.frag"):
@@ -92,3 +94,12 @@ def test_the_no_hit_threshold_is_the_frames():
     frame = Frame(np.zeros((1, 3, 4), np.float32), depth, z, z, z)
     assert frame.hit.tolist() == [[True, False, True]] == (depth < NO_HIT).tolist()
     assert missed_surface(depth, np.full_like(depth, np.float32(NO_HIT_DEPTH))).tolist() == [[True, False, True]]
+
+
+def test_the_light_field_lists_name_lights_fields():
+    from dataclasses import fields
+
+    from addon.core.scene import LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, Light
+    names = {f.name for f in fields(Light)}
+    assert tuple(LIGHT_FIELDS) == LIGHT_TYPES
+    assert all(set(LIGHT_COMMON + f) <= names for f in LIGHT_FIELDS.values())

@@ -6,11 +6,13 @@ import math
 
 import numpy as np
 
-from addon.core.constants import CONE_MARGIN, FAR, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL, LightType, TraceStatus
+from addon.core.constants import (CONE_MARGIN, FAR, MAX_PREPASS_SHADOW_LIGHTS, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL,
+                                  LightType, TraceStatus)
 from addon.gpu.shaders import build_source, compile_program
 
 VALUES = {"SDF_FAR": FAR, "SDF_NO_HIT_DEPTH": NO_HIT_DEPTH, "SDF_PI": math.pi,
           "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN,
+          "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS,
           **{f"SDF_LIGHT_{t.name}": int(t) for t in LightType}, **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus}}
 
 
