@@ -51,7 +51,8 @@ def test_no_ao_fog_or_checker_code_unless_used(renderer):
     assert "checker.w" in main_source(renderer, checkered)
 
 
-@pytest.mark.parametrize("ltype, marker", [("SPOT", "type == 2"), ("AREA", "type == 3"), ("SUN", "type == 0")])
+@pytest.mark.parametrize("ltype, marker", [("SPOT", "type == SDF_LIGHT_SPOT"), ("AREA", "type == SDF_LIGHT_AREA"),
+                                           ("SUN", "type == SDF_LIGHT_SUN")])
 def test_each_light_type_only_when_present(renderer, ltype, marker):
     others = [t for t in ("SUN", "POINT", "SPOT", "AREA") if t != ltype]
     without = Scene(objects=(BALL,), lights=tuple(Light(type=t) for t in others))
