@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
-from .constants import FAR
 from .culling import CullPlan, cull_source, pack_boxes, plan as cull_plan
 from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, Group, flatten,
                       pack_nodes)
@@ -137,7 +136,7 @@ class _Emitter:
 
     @property
     def empty(self) -> str:
-        return f"SdfM({FAR:g}, vec4(0.0))" if self.material else f"{FAR:g}"
+        return "SdfM(SDF_FAR, vec4(0.0))" if self.material else "SDF_FAR"
 
     def union(self, a: str, b: str) -> str:
         return f"opUnionM({a}, {b})" if self.material else f"min({a}, {b})"

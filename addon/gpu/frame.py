@@ -6,9 +6,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..core.constants import NO_HIT_DEPTH
 from .settings import TraceSettings
-
-NO_HIT_DEPTH = 1e10
 
 
 @dataclass

@@ -7,17 +7,15 @@
 """
 from __future__ import annotations
 
-import math
-
 from ..core import reference
 from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
+from ..core.constants import CONE_MARGIN, MAX_PREPASS_SHADOW_LIGHTS, PIXEL_HALF_DIAGONAL
 from ..core.errors import RenderError
 from .passes import Counter, FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
 
-MAX_PREPASS_SHADOW_LIGHTS = 6        # an RGBA target each (with the head start and the counts, 8); later
-SHADOW_TARGETS = 6                   # lights trace in full
+SHADOW_TARGETS = MAX_PREPASS_SHADOW_LIGHTS     # the pre-pass's shadow outputs: one per light it traces
 
 
 def _trace_uniforms(s: TraceSettings) -> dict:
@@ -84,8 +82,8 @@ def _lowres_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
 
 def _prepass_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
     # the cone holds every full-resolution ray of the texel: its half angle reaches the
-    # texel's corners (half a diagonal of f pixels), with 1 % to spare
-    half_diagonal = s.lowres_factor * info.pixel_size * math.sqrt(0.5) * 1.01
+    # texel's corners (half a diagonal of f pixels), with a margin to spare
+    half_diagonal = s.lowres_factor * info.pixel_size * PIXEL_HALF_DIAGONAL * CONE_MARGIN
     return {**_lowres_uniforms(s, info), "uPreMaxSteps": s.prepass_max_steps, "uEarlyEps": s.early_eps,
             "uEarlyEpsFootprint": s.early_eps_footprint, "uConeTan": half_diagonal, "uConeRadius": half_diagonal,
             "uConeEps": s.cone_eps, "uHitEps": s.hit_eps}

@@ -3,7 +3,6 @@ and cameras, operand order, and the refresh behaviour (a value or transform chan
 compiles; a change of structure compiles once)."""
 import json
 import re
-import math
 from pathlib import Path
 
 import numpy as np

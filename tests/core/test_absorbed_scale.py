@@ -11,7 +11,7 @@ import pytest
 from addon.core import codegen, flatten, reference
 from addon.core.incremental import SceneCache
 from addon.core.mathutil import trs_matrix
-from addon.core.scene import Camera, Material, Scene, Transform, make_node
+from addon.core.scene import Camera, Material, Scene, make_node
 from addon.core.kinds.primitives import sd_box
 
 ROT = (0.3, 0.2, 0.4)

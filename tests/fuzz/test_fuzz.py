@@ -1,7 +1,6 @@
 """Property-based fuzzing of presets and node trees: every input either renders without NaN or
 fails with one clean error (PresetError), never another exception, a crash or a hang."""
 import json
-import math
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
