@@ -88,10 +88,10 @@ def test_a_pass_cannot_redefine_a_shared_value():
 
 def test_the_no_hit_threshold_is_the_frames():
     from addon.eval.metrics import NO_HIT, missed_surface
-    from addon.gpu.frame import Frame
+    from addon.gpu.frame import Frame, FrameStats
     depth = np.array([[1.0, np.float32(NO_HIT_DEPTH), np.nextafter(np.float32(NO_HIT), np.float32(0))]], np.float32)
     z = np.zeros_like(depth)
-    frame = Frame(np.zeros((1, 3, 4), np.float32), depth, z, z, z)
+    frame = Frame(np.zeros((1, 3, 4), np.float32), depth, z, z, z, FrameStats("none", 3, 1, 1))
     assert frame.hit.tolist() == [[True, False, True]] == (depth < NO_HIT).tolist()
     assert missed_surface(depth, np.full_like(depth, np.float32(NO_HIT_DEPTH))).tolist() == [[True, False, True]]
 
