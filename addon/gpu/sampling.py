@@ -77,7 +77,25 @@ def bake_mesh(scene: Scene, resolution: int, renderer=None, progress=lambda f: N
         raise BakeError(f"scene '{scene.name}': no surface at {resolution} voxels across (is everything "
                         f"smaller than a voxel?)")
     t_mc = time.perf_counter()
-    verts, dist, normals = meshing.project(verts, sampler.distance, grid.voxel)
+    mesh = onto_surface(sampler, grid, verts, faces, progress, sharp)
+    t1 = time.perf_counter()
+    st = mesh.stats
+    mesh.stats = {"resolution": st["resolution"], "voxel": st["voxel"], "grid": st["grid"],
+                  "bricks": int(len(band.bricks)), "bricks_total": int(np.prod(grid.bricks)),
+                  "evaluations": sampler.evaluations, "band_evaluations": band.evaluations,
+                  "vertices": st["vertices"], "faces": st["faces"], "sharpened": st["sharpened"],
+                  "max_distance_voxels": st["max_distance_voxels"], "field_s": sampler.seconds,
+                  "band_s": t_band - t0, "marching_cubes_s": t_mc - t_band, "total_s": t1 - t0,
+                  "clipped": st["clipped"]}
+    return Bake(grid, band, mesh, None, mesh.stats)
+
+
+def onto_surface(sampler: FieldSampler, grid: Grid, verts: np.ndarray, faces: np.ndarray,
+                 progress=lambda f: None, sharp: bool = True) -> Mesh:
+    """Any mesh of the field's surface (marching cubes' here, Blender's Volume to Mesh in the
+    add-on): vertices projected onto the surface, sharp features back, mapMat's colour there.
+    `faces` are triangles (they give sharpen its vertex rings); they come back unchanged."""
+    verts, _dist, normals = meshing.project(np.asarray(verts, np.float64), sampler.distance, grid.voxel)
     progress(0.9)
     moved = 0
     if sharp:
@@ -85,16 +103,23 @@ def bake_mesh(scene: Scene, resolution: int, renderer=None, progress=lambda f: N
     mat = sampler._run(verts, "mapMat").astype(np.float64)
     dist = np.abs(grid.clip_field(verts, mat[:, 0]))
     progress(1.0)
-    t1 = time.perf_counter()
-    stats = {"resolution": resolution, "voxel": grid.voxel, "grid": list(grid.shape),
-             "bricks": int(len(band.bricks)), "bricks_total": int(np.prod(grid.bricks)),
-             "evaluations": sampler.evaluations, "band_evaluations": band.evaluations,
+    stats = {"resolution": grid.resolution, "voxel": grid.voxel, "grid": list(grid.shape),
              "vertices": int(len(verts)), "faces": int(len(faces)), "sharpened": moved,
              "max_distance_voxels": float(dist.max() / grid.voxel) if len(dist) else 0.0,
-             "field_s": sampler.seconds, "band_s": t_band - t0, "marching_cubes_s": t_mc - t_band,
-             "total_s": t1 - t0, "clipped": grid.clip is not None}
-    mesh = Mesh(verts, faces, np.clip(mat[:, 1:4], 0.0, None), grid.voxel, stats)
-    return Bake(grid, band, mesh, None, stats)
+             "clipped": grid.clip is not None}
+    return Mesh(verts, faces, np.clip(mat[:, 1:4], 0.0, None), grid.voxel, stats)
+
+
+def surface_mesh(scene: Scene, grid: Grid, verts: np.ndarray, faces: np.ndarray, renderer=None,
+                 progress=lambda f: None, cancelled=lambda: False, sharp: bool = True) -> Mesh:
+    """onto_surface through a renderer of its own (the GL thread's, or a new one)."""
+    from .renderer import Renderer
+    sampler = FieldSampler(renderer or Renderer(), scene, grid, cancelled=cancelled)
+    t0 = time.perf_counter()
+    mesh = onto_surface(sampler, grid, verts, faces, progress, sharp)
+    mesh.stats.update({"evaluations": sampler.evaluations, "field_s": sampler.seconds,
+                       "surface_s": time.perf_counter() - t0})
+    return mesh
 
 
 def bake_volume(scene: Scene, resolution: int, renderer=None, progress=lambda f: None,
