@@ -3,10 +3,12 @@ and to an OpenVDB level set loaded as a Volume object. In the interface the GL w
 preview's GL thread with a progress bar (Esc cancels); in background mode it runs at once."""
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import bpy
-from bpy.props import BoolProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.errors import SDFError
@@ -31,11 +33,23 @@ def mesh_object(context, mesh, name: str = BAKE_NAME, replace: bool = True):
     data.polygons.add(len(f))
     data.polygons.foreach_set("loop_start", np.arange(0, 3 * len(f), 3, dtype=np.int32))
     data.update()
+    set_colours(data, mesh.colors)
+    return place_mesh(context, data, name, replace)
+
+
+def set_colours(data, colors):
+    """The bake's colour attribute: linear rgb per vertex, "Col", point domain, float, active."""
+    import numpy as np
     attr = data.color_attributes.new(COLOUR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
-    rgba = np.ones((len(v), 4), np.float32)
-    rgba[:, :3] = mesh.colors
+    rgba = np.ones((len(data.vertices), 4), np.float32)
+    rgba[:, :3] = colors
     attr.data.foreach_set("color", rgba.ravel())
     data.color_attributes.active_color = attr
+
+
+def place_mesh(context, data, name: str = BAKE_NAME, replace: bool = True):
+    """With `replace`, the last bake's object gets `data` (its old mesh removed when unused); else
+    (or with no earlier bake) a new object in the scene."""
     obj = next((o for o in bpy.data.objects if o.get("sdf_bake")), None) if replace else None
     if obj is not None and obj.type == "MESH":
         old = obj.data
@@ -47,6 +61,74 @@ def mesh_object(context, mesh, name: str = BAKE_NAME, replace: bool = True):
         obj["sdf_bake"] = True
         context.scene.collection.objects.link(obj)
     return obj
+
+
+# ---- through Blender's Volume to Mesh --------------------------------------------------------
+
+def has_scikit_image() -> bool:
+    try:
+        import skimage.measure  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def temporary_vdb() -> Path:
+    """A fresh file name in Blender's session temp folder (removed at exit by Blender too)."""
+    fd, name = tempfile.mkstemp(prefix="sdf_bake_", suffix=".vdb", dir=bpy.app.tempdir or None)
+    os.close(fd)
+    return Path(name)
+
+
+def blender_volume_to_mesh(context, path, name: str = BAKE_NAME):
+    """The level set "surface" of the .vdb at `path` as a new mesh datablock, through a temporary
+    Volume object and a temporary mesh object with a Volume to Mesh modifier (threshold 0, the
+    grid's own voxels, no adaptivity), evaluated once. Blender meshes a level-set grid with its
+    inside negative (values below the threshold are inside), so the level set is used as is.
+    The temporary objects, their datablocks and the file are gone on return, whatever happens."""
+    from ..core.vdb import SURFACE_GRID
+    from ..core.meshing import BakeError
+    tmp = name + " (temporary)"
+    vol = bpy.data.volumes.new(tmp)
+    host_data = bpy.data.meshes.new(tmp)
+    vobj = host = None
+    try:
+        vol.filepath = str(path)
+        if not vol.grids.load() or SURFACE_GRID not in [g.name for g in vol.grids]:
+            raise BakeError(f"Blender could not read the grid '{SURFACE_GRID}' of the baked level set {path}")
+        vobj = bpy.data.objects.new(tmp, vol)
+        host = bpy.data.objects.new(tmp, host_data)
+        context.scene.collection.objects.link(vobj)
+        context.scene.collection.objects.link(host)
+        mod = host.modifiers.new("Volume to Mesh", "VOLUME_TO_MESH")
+        mod.object = vobj
+        mod.grid_name = SURFACE_GRID
+        mod.threshold = 0.0
+        mod.resolution_mode = "GRID"
+        mod.adaptivity = 0.0
+        mod.use_smooth_shade = True
+        depsgraph = context.evaluated_depsgraph_get()
+        data = bpy.data.meshes.new_from_object(host.evaluated_get(depsgraph))
+        data.name = name
+        return data
+    finally:
+        for obj in (host, vobj):
+            if obj is not None:
+                bpy.data.objects.remove(obj)
+        bpy.data.meshes.remove(host_data)
+        bpy.data.volumes.remove(vol)
+        Path(path).unlink(missing_ok=True)
+
+
+def mesh_arrays(data):
+    """(vertices (V, 3), triangles (T, 3)) of a mesh datablock, float64 / int64."""
+    import numpy as np
+    co = np.empty(3 * len(data.vertices), np.float32)
+    data.vertices.foreach_get("co", co)
+    data.calc_loop_triangles()
+    tri = np.empty(3 * len(data.loop_triangles), np.int32)
+    data.loop_triangles.foreach_get("vertices", tri)
+    return co.reshape(-1, 3).astype(np.float64), tri.reshape(-1, 3).astype(np.int64)
 
 
 def volume_object(context, path, name: str = BAKE_NAME + " Volume"):
@@ -64,9 +146,19 @@ def _model(context):
     return scene_model(context.scene)
 
 
+METHODS = (
+    ("AUTO", "Automatic", "scikit-image's marching cubes where it is installed, else Blender's Volume to Mesh"),
+    ("SKIMAGE", "Marching Cubes (scikit-image)", "scikit-image's marching cubes on the sampled narrow band "
+                                                  "(needs scikit-image, which the extension does not bundle)"),
+    ("BLENDER", "Blender Volume to Mesh", "The level set baked to a temporary OpenVDB file and meshed by "
+                                          "Blender's Volume to Mesh modifier"),
+)
+
+
 class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
-    """Bake the SDF tree to a mesh object with vertex colours from the materials (marching cubes on the
-    field's narrow band, vertices projected onto the surface, sharp edges kept); replaces the last bake"""
+    """Bake the SDF tree to a mesh object with vertex colours from the materials (marching cubes, or
+    Blender's Volume to Mesh on the baked level set; vertices projected onto the surface, sharp edges
+    kept); replaces the last bake"""
     bl_idname = "sdf.bake_mesh"
     bl_label = "Bake SDF to Mesh"
     bl_options = {"REGISTER", "UNDO"}
@@ -75,49 +167,149 @@ class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
                             description="Voxels across the scene's largest side")
     replace: BoolProperty(name="Replace Last Bake", default=True,
                           description="Give the last bake's object the new mesh (off: add another object)")
+    method: EnumProperty(name="Method", items=METHODS, default="AUTO",
+                         description="What turns the sampled field into polygons")
+
+    _stage = None
+    _grid = None
+    _t0 = 0.0
 
     @classmethod
     def poll(cls, context):
         return context.scene is not None and (context.mode == "OBJECT" or bpy.app.background)
 
     def execute(self, context):
+        import time
         from ..core import meshing
-        from ..gpu.sampling import bake_mesh
         try:
             model = _model(context)
             meshing.grid_for(model, self.resolution)
+            blender = self.method == "BLENDER" or (self.method == "AUTO" and not has_scikit_image())
+            if self.method == "SKIMAGE" and not has_scikit_image():
+                raise SDFError("Marching Cubes needs scikit-image, which is not installed here: "
+                               "choose the method Blender Volume to Mesh")
         except SDFError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        self._model, self._t0 = model, time.perf_counter()
         if bpy.app.background:
-            from .preview import _renderer
-            try:
-                bake = bake_mesh(model, self.resolution, _renderer())
-            except SDFError as e:
-                self.report({"ERROR"}, str(e))
-                return {"CANCELLED"}
-            return self._done(context, bake)
+            return self._background(context, model, blender)
         from .preview import gl_worker
         res = self.resolution
-
-        def run(renderer, task):
-            return bake_mesh(model, res, renderer, progress=lambda f: setattr(task, "progress", int(f * 100)),
-                             cancelled=task.cancelled.is_set)
         self.report({"INFO"}, "Baking (Esc cancels)")
-        return self.wait_modal(context, gl_worker().run(run), steps=PROGRESS_STEPS)
+        if not blender:
+            from ..gpu.sampling import bake_mesh
+            self._stage = "mesh"
+
+            def run(renderer, task):
+                return bake_mesh(model, res, renderer, progress=_progress(task, 0.0, 1.0),
+                                 cancelled=task.cancelled.is_set)
+            return self.wait_modal(context, gl_worker().run(run), steps=PROGRESS_STEPS)
+        from ..gpu.sampling import bake_to_file
+        path = self._path = temporary_vdb()
+        self._stage = "volume"
+
+        def run_volume(renderer, task):
+            return bake_to_file(model, res, path, renderer, progress=_progress(task, 0.0, 0.8),
+                                cancelled=task.cancelled.is_set)
+        return self.wait_modal(context, gl_worker().run(run_volume), steps=PROGRESS_STEPS)
+
+    def _background(self, context, model, blender):
+        from .preview import _renderer
+        from ..gpu.sampling import bake_mesh, bake_to_file, surface_mesh
+        try:
+            if not blender:
+                return self._done(context, bake_mesh(model, self.resolution, _renderer()).mesh)
+            path = temporary_vdb()
+            try:
+                grid = bake_to_file(model, self.resolution, path, _renderer()).grid
+            except BaseException:
+                path.unlink(missing_ok=True)
+                raise
+            data = blender_volume_to_mesh(context, path)
+            try:
+                verts, tris = self._arrays(data, model)
+                mesh = surface_mesh(model, grid, verts, tris, _renderer())
+            except BaseException:
+                bpy.data.meshes.remove(data)
+                raise
+            return self._done_blender(context, data, mesh)
+        except SDFError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+
+    def _arrays(self, data, model):
+        from ..core.meshing import BakeError
+        verts, tris = mesh_arrays(data)
+        if not len(tris):
+            raise BakeError(f"scene '{model.name}': no surface at {self.resolution} voxels across (is "
+                            f"everything smaller than a voxel?)")
+        return verts, tris
 
     def finished(self, context, task):
         if task.error is not None:
+            if self._stage == "volume":
+                self._path.unlink(missing_ok=True)
+            if self._stage == "surface":
+                bpy.data.meshes.remove(self._data)
             self.report({"ERROR"}, str(task.error))
             return {"CANCELLED"}
-        return self._done(context, task.result)
+        if self._stage == "mesh":
+            return self._done(context, task.result.mesh)
+        if self._stage == "surface":
+            return self._done_blender(context, self._data, task.result)
+        # the level set is on disk: Blender meshes it here (the main thread), the GL thread projects
+        from ..gpu.sampling import surface_mesh
+        from .preview import gl_worker
+        try:
+            data = blender_volume_to_mesh(context, self._path)
+        except SDFError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        try:
+            verts, tris = self._arrays(data, self._model)
+        except SDFError as e:
+            bpy.data.meshes.remove(data)
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self._data, self._stage = data, "surface"
+        model, grid = self._model, task.result.grid
 
-    def _done(self, context, bake):
-        obj = mesh_object(context, bake.mesh, replace=self.replace)
-        st = bake.stats
-        self.report({"INFO"}, f"Baked '{obj.name}': {st['vertices']} vertices, {st['faces']} faces at "
-                              f"{st['resolution']} voxels across in {st['total_s']:.1f} s")
+        def run(renderer, task):
+            return surface_mesh(model, grid, verts, tris, renderer, progress=_progress(task, 0.8, 1.0),
+                                cancelled=task.cancelled.is_set)
+        task = gl_worker().run(run)
+        task.progress = int(0.8 * PROGRESS_STEPS)
+        return self.wait_modal_again(context, task)
+
+    def wait_modal_again(self, context, task):
+        """The next GL task of this operator, under its modal handler (already there)."""
+        wm = context.window_manager
+        self._task = task
+        self._timer = wm.event_timer_add(0.05, window=context.window)
+        wm.progress_begin(0, self._steps)
+        return {"RUNNING_MODAL"}
+
+    def _done_blender(self, context, data, mesh):
+        import time
+        data.vertices.foreach_set("co", mesh.vertices.astype("float32").ravel())
+        data.update()
+        set_colours(data, mesh.colors)
+        mesh.stats["faces"] = len(data.polygons)
+        mesh.stats["total_s"] = time.perf_counter() - self._t0
+        return self._done(context, mesh, place_mesh(context, data, replace=self.replace), "Blender Volume to Mesh")
+
+    def _done(self, context, mesh, obj=None, how="marching cubes"):
+        if obj is None:
+            obj = mesh_object(context, mesh, replace=self.replace)
+        st = mesh.stats
+        self.report({"INFO"}, f"Baked '{obj.name}' ({how}): {st['vertices']} vertices, {st['faces']} faces at "
+                              f"{st['resolution']} voxels across in {st.get('total_s', 0.0):.1f} s")
         return {"FINISHED"}
+
+
+def _progress(task, lo: float, hi: float):
+    return lambda f: setattr(task, "progress", int((lo + (hi - lo) * f) * PROGRESS_STEPS))
 
 
 class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
