@@ -3,6 +3,7 @@ Volume object, and the bake through headless Blender."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 
 RED, BLUE = (0.9, 0.1, 0.05), (0.05, 0.2, 0.95)
@@ -78,3 +79,79 @@ def test_bake_through_headless_blender(fresh, bpy_mod, tmp_path):
     assert sum(l.startswith("f ") for l in lines) == st["faces"]
     assert meshing.boundary_edge_count(np.array([[int(x) for x in l.split()[1:]] for l in lines
                                                  if l.startswith("f ")])) == 0
+
+
+# ---- through Blender's Volume to Mesh (what the installed extension has: no scikit-image) ------
+
+VOLMESH_RESOLUTION = 80                 # voxels across the sphere's extent (its diameter plus margins)
+
+
+def _check_sphere(m):
+    assert m["sides"] == [4]                                  # Blender's quads, kept
+    assert m["boundary_edges"] == 0 and not m["invalid"]
+    assert m["vertex_error_voxels"] < 0.05
+    assert m["vertex_error_voxels"] < 1e-3          # projected (Volume to Mesh alone leaves ~1e-2 here)
+    assert abs(m["volume_error"]) < 0.01
+    assert m["attribute"] == ["Col", "POINT", "FLOAT_COLOR"] and m["active_colour"] == "Col"
+    assert m["colour_error"] < 1e-3 and m["alpha"] == [1.0, 1.0]
+    assert m["leftovers"] == []
+
+
+def test_bake_mesh_without_scikit_image_goes_through_blender(tmp_path):
+    """A process where scikit-image cannot be imported, as in the installed extension: the add-on
+    registers, the Marching Cubes method is refused in one line with the scene untouched, and the
+    default method bakes through Blender's Volume to Mesh."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+               HOME=str(tmp_path))
+    run = subprocess.run([sys.executable, "-m", "tests.blender.volmesh_check", str(VOLMESH_RESOLUTION)],
+                         cwd=root, env=env, capture_output=True, text=True, timeout=300)
+    line = next((l for l in run.stdout.splitlines() if l.startswith("RESULT ")), None)
+    assert run.returncode == 0 and line is not None, run.stdout[-2000:] + run.stderr[-4000:]
+    m = json.loads(line[len("RESULT "):])
+    print({k: m[k] for k in ("vertices", "vertex_error_voxels", "volume_error", "boundary_edges")})
+    assert m["has_scikit_image"] is False and m["skimage_loaded"] is False
+    assert "needs scikit-image" in m["skimage_method"] and "\n" not in m["skimage_method"].strip()
+    assert m["objects_after_refusal"]
+    assert m["auto"] == ["FINISHED"] and m["others_untouched"] and len(m["baked_objects"]) == 1
+    _check_sphere(m)
+
+
+def test_bake_mesh_method_blender_with_scikit_image_present(fresh, bpy_mod):
+    from tests.blender import volmesh_check as vc
+    bpy = bpy_mod
+    pytest.importorskip("skimage")
+    vc.sphere_scene(bpy)
+    before = sorted(o.name for o in bpy.data.objects)
+    meshes_before = len(bpy.data.meshes)
+    assert bpy.ops.sdf.bake_mesh(resolution=VOLMESH_RESOLUTION, method="BLENDER") == {"FINISHED"}
+    m = vc.measure(bpy, VOLMESH_RESOLUTION)
+    print({k: m[k] for k in ("vertices", "vertex_error_voxels", "volume_error", "boundary_edges")})
+    _check_sphere(m)
+    assert sorted(o.name for o in bpy.data.objects if not o.get("sdf_bake")) == before
+    assert len(bpy.data.meshes) == meshes_before + 1
+    # the scikit-image route on the same scene replaces the object's mesh (triangles), and back
+    n = len(bpy.data.objects)
+    assert bpy.ops.sdf.bake_mesh(resolution=32, method="SKIMAGE") == {"FINISHED"}
+    assert len(bpy.data.objects) == n and len(bpy.data.meshes) == meshes_before + 1
+    assert vc.measure(bpy, 32)["sides"] == [3]
+    assert bpy.ops.sdf.bake_mesh(resolution=32, method="BLENDER") == {"FINISHED"}
+    assert len(bpy.data.objects) == n and len(bpy.data.meshes) == meshes_before + 1
+    assert bpy.ops.sdf.bake_mesh(resolution=32, method="BLENDER", replace=False) == {"FINISHED"}
+    assert len(bpy.data.objects) == n + 1
+    assert vc.temporary_leftovers(bpy) == []
+
+
+def test_bake_mesh_blender_method_bad_input_leaves_the_scene(fresh, bpy_mod):
+    from tests.blender import volmesh_check as vc
+    bpy = bpy_mod
+    n_obj, n_mesh = len(bpy.data.objects), len(bpy.data.meshes)
+    with pytest.raises(RuntimeError, match="empty, nothing to bake"):     # bpy.ops turns the report into this
+        bpy.ops.sdf.bake_mesh(resolution=32, method="BLENDER")
+    assert (len(bpy.data.objects), len(bpy.data.meshes)) == (n_obj, n_mesh)
+    assert vc.temporary_leftovers(bpy) == []
