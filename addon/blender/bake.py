@@ -229,7 +229,7 @@ class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
             data = blender_volume_to_mesh(context, path)
             try:
                 verts, tris = self._arrays(data, model)
-                mesh = surface_mesh(model, grid, verts, tris, _renderer())
+                mesh = surface_mesh(model, grid, verts, tris, _renderer(), snap_half_voxel=True)
             except BaseException:
                 bpy.data.meshes.remove(data)
                 raise
@@ -277,7 +277,7 @@ class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
 
         def run(renderer, task):
             return surface_mesh(model, grid, verts, tris, renderer, progress=_progress(task, 0.8, 1.0),
-                                cancelled=task.cancelled.is_set)
+                                cancelled=task.cancelled.is_set, snap_half_voxel=True)
         task = gl_worker().run(run)
         task.progress = int(0.8 * PROGRESS_STEPS)
         return self.wait_modal_again(context, task)

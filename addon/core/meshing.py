@@ -303,6 +303,24 @@ def project(verts: np.ndarray, field_fn: Field, voxel: float) -> tuple[np.ndarra
     return best, dbest, normals
 
 
+def half_voxel_shift(verts: np.ndarray, field_fn: Field, voxel: float) -> np.ndarray:
+    """The per-axis shift, 0 or -voxel/2, that best puts `verts` on the surface: the translation t
+    minimising sum (d(v) + g(v).t)^2, each axis snapped to whichever of the two it is nearer.
+    (Blender 4.2's Volume to Mesh puts its vertices half a voxel up every axis; later versions
+    do not.) An axis the normals do not constrain stays 0."""
+    shift = np.zeros(3)
+    if len(verts) < 4:
+        return shift
+    step = 0.05 * voxel
+    vals = field_fn(np.concatenate([verts, gradient_points(verts, step)]))
+    n = len(verts)
+    d = vals[:n]
+    g = (vals[n:].reshape(n, 3, 2) @ np.array([1.0, -1.0])) / (2 * step)
+    t = np.linalg.lstsq(g, -d, rcond=1e-6)[0]
+    shift[np.abs(t + 0.5 * voxel) < np.abs(t)] = -0.5 * voxel
+    return shift
+
+
 def vertex_edges(faces: np.ndarray) -> np.ndarray:
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     return np.concatenate([e, e[:, ::-1]])

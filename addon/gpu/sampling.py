@@ -111,14 +111,21 @@ def onto_surface(sampler: FieldSampler, grid: Grid, verts: np.ndarray, faces: np
 
 
 def surface_mesh(scene: Scene, grid: Grid, verts: np.ndarray, faces: np.ndarray, renderer=None,
-                 progress=lambda f: None, cancelled=lambda: False, sharp: bool = True) -> Mesh:
-    """onto_surface through a renderer of its own (the GL thread's, or a new one)."""
+                 progress=lambda f: None, cancelled=lambda: False, sharp: bool = True,
+                 snap_half_voxel: bool = False) -> Mesh:
+    """onto_surface through a renderer of its own (the GL thread's, or a new one); with
+    `snap_half_voxel`, a mesh put half a voxel off the grid's nodes (meshing.half_voxel_shift) is
+    moved back first."""
     from .renderer import Renderer
     sampler = FieldSampler(renderer or Renderer(), scene, grid, cancelled=cancelled)
     t0 = time.perf_counter()
+    shift = np.zeros(3)
+    if snap_half_voxel:
+        shift = meshing.half_voxel_shift(np.asarray(verts, np.float64), sampler.distance, grid.voxel)
+        verts = np.asarray(verts, np.float64) + shift
     mesh = onto_surface(sampler, grid, verts, faces, progress, sharp)
     mesh.stats.update({"evaluations": sampler.evaluations, "field_s": sampler.seconds,
-                       "surface_s": time.perf_counter() - t0})
+                       "surface_s": time.perf_counter() - t0, "shift_voxels": (shift / grid.voxel).tolist()})
     return mesh
 
 

@@ -253,3 +253,19 @@ def test_mesh_command_writes_a_coloured_ply(tmp_path):
     back = meshing.read_ply(tmp_path / "p.ply")
     assert len(back.faces) > 100 and meshing.boundary_edge_count(back.faces) == 0
     assert len(np.unique(back.colors, axis=0)) > 3          # the presets' materials, not one colour
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.5])
+def test_half_voxel_shift_finds_blender_42s_offset(offset):
+    """Blender 4.2's Volume to Mesh puts its vertices half a voxel up every axis (5.0 does not):
+    the shift that puts them back is found from the field alone, and is 0 where there is none."""
+    voxel = 0.03
+    rng = np.random.default_rng(4)
+    n = rng.normal(size=(3000, 3))
+    on = CENTRE + SPHERE_R * n / np.linalg.norm(n, axis=1, keepdims=True)
+    on += rng.normal(scale=0.01 * voxel, size=on.shape)                # marching cubes' own error
+    shift = meshing.half_voxel_shift(on + offset * voxel, sphere_sdf, voxel)
+    assert np.array_equal(shift, np.full(3, -offset * voxel))
+    slab = np.concatenate([on[:, :2], np.full((len(on), 1), 0.5)], axis=1) + offset * voxel
+    # normals all along z: x and y are not constrained and stay 0
+    assert np.array_equal(meshing.half_voxel_shift(slab, lambda p: p[:, 2] - 0.5, voxel)[:2], [0.0, 0.0])
