@@ -306,8 +306,8 @@ def project(verts: np.ndarray, field_fn: Field, voxel: float) -> tuple[np.ndarra
 def half_voxel_shift(verts: np.ndarray, field_fn: Field, voxel: float) -> np.ndarray:
     """The per-axis shift, 0 or -voxel/2, that best puts `verts` on the surface: the translation t
     minimising sum (d(v) + g(v).t)^2, each axis snapped to whichever of the two it is nearer.
-    (Blender 4.2's Volume to Mesh puts its vertices half a voxel up every axis; later versions
-    do not.) An axis the normals do not constrain stays 0."""
+    (Volume to Mesh in Blender 4.2 and 4.5 puts its vertices half a voxel up every axis, seen with
+    bpy 4.2.23 and 4.5.18; 5.0.1 does not.) An axis the normals do not constrain stays 0."""
     shift = np.zeros(3)
     if len(verts) < 4:
         return shift

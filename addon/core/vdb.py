@@ -31,6 +31,11 @@ def openvdb():
         return vdb
     except ImportError:
         pass
+    try:                   # Blender 4.2-4.3 ship it as pyopenvdb (OpenVDB 11; renamed in 4.4)
+        import pyopenvdb as vdb  # noqa: F401
+        return vdb
+    except ImportError:
+        pass
     spec = importlib.util.find_spec("bpy")
     roots = list(spec.submodule_search_locations or []) if spec is not None else []
     for root in roots:

@@ -24,7 +24,8 @@ def test_bake_mesh_operator_adds_then_replaces_a_coloured_mesh(fresh, bpy_mod):
     assert len(baked) == 1 and baked[0].type == "MESH"
     me = baked[0].data
     assert len(me.vertices) > 200 and len(me.polygons) > 400
-    assert all(len(p.vertices) == 3 for p in me.polygons[:50])
+    from addon.blender.bake import has_scikit_image       # without it: Blender's Volume to Mesh (quads)
+    assert all(len(p.vertices) == (3 if has_scikit_image() else 4) for p in me.polygons[:50])
     attr = me.color_attributes["Col"]
     assert attr.domain == "POINT" and attr.data_type == "FLOAT_COLOR"
     col = np.empty(len(me.vertices) * 4, np.float32)

@@ -257,7 +257,7 @@ def test_mesh_command_writes_a_coloured_ply(tmp_path):
 
 @pytest.mark.parametrize("offset", [0.0, 0.5])
 def test_half_voxel_shift_finds_blender_42s_offset(offset):
-    """Blender 4.2's Volume to Mesh puts its vertices half a voxel up every axis (5.0 does not):
+    """Volume to Mesh in Blender 4.2 and 4.5 puts its vertices half a voxel up every axis (5.0 does not):
     the shift that puts them back is found from the field alone, and is 0 where there is none."""
     voxel = 0.03
     rng = np.random.default_rng(4)
