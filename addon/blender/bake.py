@@ -13,6 +13,7 @@ from bpy_extras.io_utils import ExportHelper
 
 from ..core.errors import SDFError
 from .operators import _GLTask
+from .ui import _SidebarPanel
 
 BAKE_NAME = "SDF Bake"
 COLOUR_ATTRIBUTE = "Col"
@@ -374,13 +375,11 @@ class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
-class VIEW3D_PT_sdf_bake(bpy.types.Panel):
+class VIEW3D_PT_sdf_bake(_SidebarPanel, bpy.types.Panel):
     """Under the N-panel's SDF Preview: bake to a mesh or an OpenVDB level set."""
     bl_idname = "VIEW3D_PT_sdf_bake"
     bl_label = "Bake"
     bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "SDF"
     bl_parent_id = "VIEW3D_PT_sdf_preview"
 
     def draw(self, context):
