@@ -9,6 +9,28 @@ import pytest
 RED, BLUE = (0.9, 0.1, 0.05), (0.05, 0.2, 0.95)
 
 
+def _has(module: str) -> bool:
+    if module == "openvdb":
+        from addon.core import vdb
+        try:
+            vdb.openvdb()
+            return True
+        except Exception:
+            return False
+    import importlib.util
+    return importlib.util.find_spec(module) is not None
+
+
+# What a bake needs that some bpy builds lack: OpenVDB's Python module (for the .vdb and Blender's
+# Volume to Mesh route; the bpy 4.2 wheel ships none, Blender 4.2 itself ships pyopenvdb), or
+# scikit-image (the marching-cubes route; `make matrix` installs only what the extension bundles).
+NO_VDB = "this bpy build ships no OpenVDB Python module (the bpy 4.2 wheel)"
+needs_openvdb = pytest.mark.skipif(not _has("openvdb"), reason=NO_VDB)
+needs_skimage = pytest.mark.skipif(not _has("skimage"), reason="scikit-image is not installed here")
+needs_a_mesher = pytest.mark.skipif(not (_has("skimage") or _has("openvdb")),
+                                    reason=f"neither scikit-image nor OpenVDB: {NO_VDB}, no scikit-image")
+
+
 def _sphere_and_box(bpy):
     bpy.ops.sdf.add_primitive(kind="sphere", location=(-0.7, 0, 0))
     bpy.context.active_object.sdf.color = RED
@@ -16,6 +38,7 @@ def _sphere_and_box(bpy):
     bpy.context.active_object.sdf.color = BLUE
 
 
+@needs_a_mesher
 def test_bake_mesh_operator_adds_then_replaces_a_coloured_mesh(fresh, bpy_mod):
     bpy = bpy_mod
     _sphere_and_box(bpy)
@@ -43,6 +66,7 @@ def test_bake_mesh_operator_adds_then_replaces_a_coloured_mesh(fresh, bpy_mod):
     assert len(bpy.data.objects) == n_before + 1
 
 
+@needs_openvdb
 def test_bake_volume_operator_loads_a_volume(fresh, bpy_mod, tmp_path):
     bpy = bpy_mod
     bpy.ops.sdf.add_primitive(kind="sphere", location=(0, 0, 0))
@@ -59,6 +83,7 @@ def test_bake_volume_operator_loads_a_volume(fresh, bpy_mod, tmp_path):
     assert by_name["Cd"].data_type == "VECTOR_FLOAT"
 
 
+@needs_openvdb
 def test_a_volume_reads_the_vdb(fresh, bpy_mod, tmp_path):
     """A Volume datablock pointed at a file the mesh command wrote (no operator)."""
     from tests.helpers import run_main
@@ -71,6 +96,7 @@ def test_a_volume_reads_the_vdb(fresh, bpy_mod, tmp_path):
     assert len(vol.grids) == 2 and vol.grids[0].name in ("surface", "Cd")
 
 
+@needs_skimage
 def test_bake_through_headless_blender(fresh, bpy_mod, tmp_path):
     from addon.blender.headless import bake_preset
     from addon.core import meshing
@@ -98,6 +124,7 @@ def _check_sphere(m):
     assert m["leftovers"] == []
 
 
+@needs_openvdb
 def test_bake_mesh_without_scikit_image_goes_through_blender(tmp_path):
     """A process where scikit-image cannot be imported, as in the installed extension: the add-on
     registers, the Marching Cubes method is refused in one line with the scene untouched, and the
@@ -123,6 +150,7 @@ def test_bake_mesh_without_scikit_image_goes_through_blender(tmp_path):
     _check_sphere(m)
 
 
+@needs_openvdb
 def test_bake_mesh_method_blender_with_scikit_image_present(fresh, bpy_mod):
     from tests.blender import volmesh_check as vc
     bpy = bpy_mod
@@ -148,6 +176,7 @@ def test_bake_mesh_method_blender_with_scikit_image_present(fresh, bpy_mod):
     assert vc.temporary_leftovers(bpy) == []
 
 
+@needs_openvdb
 def test_bake_mesh_blender_method_bad_input_leaves_the_scene(fresh, bpy_mod):
     from tests.blender import volmesh_check as vc
     bpy = bpy_mod
