@@ -44,8 +44,12 @@ class FieldSampler:
         d = self._run(points, "map").astype(np.float64)
         return self.grid.clip_field(points, d) if self.grid is not None else d
 
+    def material(self, points) -> np.ndarray:
+        """(N, 4): the unclipped distance, then mapMat's colour."""
+        return self._run(points, "mapMat").astype(np.float64)
+
     def colour(self, points) -> np.ndarray:
-        return self._run(points, "mapMat")[:, 1:4].astype(np.float64)
+        return self.material(points)[:, 1:4]
 
 
 @dataclass
@@ -79,14 +83,10 @@ def bake_mesh(scene: Scene, resolution: int, renderer=None, progress=lambda f: N
     t_mc = time.perf_counter()
     mesh = onto_surface(sampler, grid, verts, faces, progress, sharp)
     t1 = time.perf_counter()
-    st = mesh.stats
-    mesh.stats = {"resolution": st["resolution"], "voxel": st["voxel"], "grid": st["grid"],
-                  "bricks": int(len(band.bricks)), "bricks_total": int(np.prod(grid.bricks)),
-                  "evaluations": sampler.evaluations, "band_evaluations": band.evaluations,
-                  "vertices": st["vertices"], "faces": st["faces"], "sharpened": st["sharpened"],
-                  "max_distance_voxels": st["max_distance_voxels"], "field_s": sampler.seconds,
-                  "band_s": t_band - t0, "marching_cubes_s": t_mc - t_band, "total_s": t1 - t0,
-                  "clipped": st["clipped"]}
+    mesh.stats.update({"bricks": int(len(band.bricks)), "bricks_total": int(np.prod(grid.bricks)),
+                       "evaluations": sampler.evaluations, "band_evaluations": band.evaluations,
+                       "field_s": sampler.seconds, "band_s": t_band - t0, "marching_cubes_s": t_mc - t_band,
+                       "total_s": t1 - t0})
     return Bake(grid, band, mesh, None, mesh.stats)
 
 
@@ -100,7 +100,7 @@ def onto_surface(sampler: FieldSampler, grid: Grid, verts: np.ndarray, faces: np
     moved = 0
     if sharp:
         verts, moved = meshing.sharpen(verts, normals, faces, sampler.distance, grid.voxel)
-    mat = sampler._run(verts, "mapMat").astype(np.float64)
+    mat = sampler.material(verts)
     dist = np.abs(grid.clip_field(verts, mat[:, 0]))
     progress(1.0)
     stats = {"resolution": grid.resolution, "voxel": grid.voxel, "grid": list(grid.shape),
