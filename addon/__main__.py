@@ -41,6 +41,15 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _yes_no(text: str) -> bool:
+    v = text.strip().lower()
+    if v in ("true", "yes", "1", "on"):
+        return True
+    if v in ("false", "no", "0", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got '{text}'")
+
+
 def _check_output(path: str | None, exts: tuple[str, ...], what: str) -> Path | None:
     if path is None:
         return None
@@ -90,9 +99,14 @@ def _cli_settings() -> tuple[str, ...]:
     return tuple(n for n in TraceSettings.field_names() if TraceSettings.spec(n).cli)
 
 
-def _settings(args):
+def _settings(args, blend=None):
+    """--method's defaults (or, for a .blend, its panel's settings with --method), then the flags."""
     from .gpu.settings import method_defaults
-    base = method_defaults(args.method)
+    if blend is not None:
+        from .blender.preview import trace_settings_for
+        base = trace_settings_for(blend, args.method)
+    else:
+        base = method_defaults(args.method)
     changes = {}
     for key in _cli_settings():
         v = getattr(args, key, None)
@@ -109,17 +123,35 @@ def _require_bpy():
 
 
 def _load_scene(args):
-    from .core import preset
+    """The scene model at its current frame (the frame a preset starts at, a .blend's current frame)."""
+    source = _scene_source(args)
+    return source.pose(source.current)
+
+
+class _Source:
+    """Where frames come from: `pose(frame)` gives the scene model at a frame; `current` is the
+    scene's current frame; `blend` the Blender scene, when there is one."""
+
+    def __init__(self, pose, current: int, blend=None):
+        self.pose, self.current, self.blend = pose, current, blend
+
+
+def _scene_source(args) -> _Source:
+    from .core import animation, preset
+    is_blend = str(args.preset).lower().endswith(".blend")
     if args.no_blender:
-        return preset.load(args.preset)
+        if is_blend:
+            raise UsageError(f"--preset {args.preset}: a .blend file needs Blender; drop --no-blender")
+        model = preset.load(args.preset)
+        return _Source(lambda f: animation.pose(model, f), model.render.frame_start)
     try:
         from .blender import headless
     except ImportError as e:
         raise UsageError(f"Blender's bpy module is not importable ({e}); run `make venv`, or pass --no-blender") from None
-    scene = headless.load_preset(args.preset)
+    scene = headless.open_scene(args.preset)
     if args.blend:
         headless.save_blend(args.blend)
-    return scene
+    return _Source(lambda f: headless.posed(scene, f), int(scene.frame_current), scene if is_blend else None)
 
 
 def _apply_overrides(scene, args):
@@ -131,20 +163,65 @@ def _apply_overrides(scene, args):
     return scene.with_render(**changes) if changes else scene
 
 
+def _frame_outputs(args) -> tuple[tuple[int, ...] | None, Path, Path | None]:
+    """--frames, --out and --stats checked together: a range needs #### in --out (and in --stats, if
+    given) and makes --out's folder if it is missing, as Blender's render output does; without
+    --frames a #### in --out names the current frame."""
+    from .core.frames import FrameRangeError, has_frame_chars, parse_frames
+    frames = None
+    if args.frames is not None:
+        try:
+            frames = parse_frames(args.frames)
+        except FrameRangeError as e:
+            raise UsageError(str(e)) from None
+        for flag, path in (("--out", args.out), ("--stats", args.stats)):
+            p = Path(path) if path is not None else None
+            if p is not None and not has_frame_chars(p):
+                raise UsageError(f"{flag} {p}: a frame range needs #### in the file name for the frame "
+                                 f"number, e.g. {p.with_name(p.stem + '_####' + p.suffix)}")
+        _make_folder(args.out)
+    elif args.overwrite:
+        raise UsageError("--overwrite: only a frame range (--frames) skips frames that exist")
+    return frames, _check_output(args.out, (".exr", ".png"), "--out"), _check_output(args.stats, (".json",), "--stats")
+
+
+def _make_folder(path: str) -> None:
+    parent = Path(path).parent
+    if Path(path).suffix.lower() in (".exr", ".png") and str(parent) and not parent.exists():
+        try:
+            parent.mkdir(parents=True)
+        except OSError as e:
+            raise UsageError(f"--out {path}: cannot make the folder {parent}: {e.strerror}") from None
+
+
 def cmd_render(args) -> int:
     from .core.fileio import atomic_write_text
+    from .core.frames import frame_path, has_frame_chars
     from .core.imagefile import write_frame
     from .gpu.renderer import Renderer
-    out = _check_output(args.out, (".exr", ".png"), "--out")
-    stats_path = _check_output(args.stats, (".json",), "--stats")
+    from .gpu.sequence import render_sequence
+    frames, out, stats_path = _frame_outputs(args)
     if args.blend:
         _check_output(args.blend, (".blend",), "--blend")
-    settings = _settings(args)
-    scene = _apply_overrides(_load_scene(args), args)
+    source = _scene_source(args)
+    settings = _settings(args, source.blend)
     if args.converged:
         from .gpu.settings import CONVERGED_SPP, converged
-        settings, scene = converged(), scene.with_render(spp=CONVERGED_SPP)
-    frame = Renderer().render(scene, settings, size=args.size)
+        settings = converged()
+
+    def pose(f):
+        scene = _apply_overrides(source.pose(f), args)
+        return scene.with_render(spp=CONVERGED_SPP) if args.converged else scene
+    renderer = Renderer()
+    if frames is not None:
+        seq = render_sequence(frames, out, pose, settings, renderer, size=args.size, overwrite=args.overwrite,
+                              stats_pattern=stats_path, log=print)
+        print(seq.summary())
+        return 0
+    if has_frame_chars(out):
+        out = frame_path(out, source.current)
+        stats_path = frame_path(stats_path, source.current) if stats_path and has_frame_chars(stats_path) else stats_path
+    frame = renderer.render(pose(source.current), settings, size=args.size)
     write_frame(out, frame)
     if stats_path:
         atomic_write_text(stats_path, frame.stats_json() + "\n")
@@ -449,11 +526,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("render", help="render a preset to EXR or PNG")
-    r.add_argument("--preset", required=True, help="preset name (presets/NAME.json) or path to a preset file")
+    r.add_argument("--preset", required=True,
+                   help="preset name (presets/NAME.json), path to a preset file, or a .blend file (its active scene)")
     r.add_argument("--blend", help="also save the Blender scene built from the preset to this .blend file")
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT (default: the preset's resolution)")
     r.add_argument("--out", required=True, help="output image, .exr (R G B A Z steps) or .png")
-    r.add_argument("--stats", help="write the frame's stats JSON here")
+    r.add_argument("--stats", help="write the frame's stats JSON here (with --frames: #### names the frame; "
+                                   "by default each frame's stats go beside its image, frame_0001.json)")
+    r.add_argument("--frames", metavar="START-END[:STEP]",
+                   help="render a frame range, one file per frame: --out names the frame with #### "
+                        "(out/frame_####.exr); frames whose image exists are skipped")
+    r.add_argument("--overwrite", nargs="?", const=True, default=False, type=_yes_no, metavar="true|false",
+                   help="with --frames: render frames whose image exists again (a farm template may pass "
+                        "--overwrite=false)")
     r.add_argument("--no-blender", action="store_true", help="build the scene model directly, without bpy")
     r.add_argument("--converged", action="store_true",
                    help="the converged image every error is measured against (sphere, 16 spp, hit threshold 0.01 "

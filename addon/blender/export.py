@@ -12,7 +12,8 @@ from ..core.errors import OutputError
 from ..core.fileio import atomic_write_text
 from ..core.imagefile import write_frame, write_image
 from ..gpu.settings import ground_truth
-from .preview import _renderer, gl_worker, preview_size, scene_model, trace_settings
+from ..gpu.sequence import needs_render
+from .preview import _renderer, gl_worker, preview_size, scene_model, trace_settings, trace_settings_for
 
 
 def check_path(filepath) -> Path:
@@ -106,3 +107,61 @@ def _as_rgba(display_rgb: np.ndarray) -> np.ndarray:
     from ..core.imagefile import srgb_decode
     rgb = srgb_decode(display_rgb)
     return np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,), np.float32)], axis=-1).astype(np.float32)
+
+
+# ---- frame ranges (sdf.render_frames) ---------------------------------------------------
+
+class FrameRange:
+    """A frame range of the scene to render: `filepath` with #### (Blender's `//` for the .blend's
+    folder works; missing folders are made, as Blender's render output does), `frames` as
+    core/frames.py reads them ("" for the scene's range and step), `method` ("" for the panel's),
+    `spp` (0 for the scene's). Renders at the scene's render resolution with the panel's settings.
+    The scene's current frame is put back when the range is done."""
+
+    def __init__(self, scene, filepath: str, frames: str = "", method: str = "", spp: int = 0,
+                 overwrite: bool = False):
+        import bpy
+
+        from ..core.frames import frame_path, parse_frames
+        from ..gpu import methods
+        self.scene = scene
+        self.pattern = check_path(_made_folder(Path(bpy.path.abspath(filepath))))
+        frame_path(self.pattern, 0)                   # the #### check, with the line that says how
+        self.frames = parse_frames(frames, "frames") if frames else \
+            tuple(range(scene.frame_start, scene.frame_end + 1, max(1, scene.frame_step)))
+        if method and method not in methods.available():
+            raise OutputError(f"method '{method}' is not one of {', '.join(methods.available())}")
+        if spp not in (0, 1, 4, 16):
+            raise OutputError(f"spp {spp} is not one of 1, 4, 16 (or 0 for the scene's)")
+        self.settings = trace_settings_for(scene, method or scene.sdf_preview.method)
+        self.spp, self.overwrite = spp, overwrite
+        self.current = scene.frame_current
+        self.todo = [f for f in self.frames if needs_render(self.pattern, f, overwrite)]
+        self.skipped = [f for f in self.frames if f not in self.todo]
+
+    def pose(self, f: int):
+        from .headless import posed
+        model = posed(self.scene, f)
+        return model.with_render(spp=self.spp) if self.spp else model
+
+    def restore(self) -> None:
+        if self.scene.frame_current != self.current:
+            self.scene.frame_set(self.current)
+
+    def run(self, renderer, log=print):
+        """Background mode: every frame on this thread."""
+        from ..gpu.sequence import render_sequence
+        try:
+            return render_sequence(self.frames, self.pattern, self.pose, self.settings, renderer,
+                                   overwrite=self.overwrite, log=log)
+        finally:
+            self.restore()
+
+
+def _made_folder(path: Path) -> Path:
+    if path.suffix.lower() in (".exr", ".png") and not path.parent.is_dir():
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OutputError(f"{path}: cannot make the folder {path.parent}: {e.strerror}") from None
+    return path

@@ -22,9 +22,40 @@ def fresh_scene():
 
 def load_preset(name_or_path) -> Scene:
     """preset -> empties in a fresh scene -> extracted scene model (the path `render` takes)."""
-    model = preset.load(name_or_path)
-    scene = fresh_scene()
-    build_scene(model, scene)
+    return extract_scene(open_scene(name_or_path))
+
+
+def is_blend(name_or_path) -> bool:
+    return str(name_or_path).lower().endswith(".blend")
+
+
+def open_scene(name_or_path):
+    """The Blender scene to render: a preset built into a fresh scene (its keys as F-curves), or a
+    .blend file opened (its active scene, with whatever animation and drivers it has)."""
+    if not is_blend(name_or_path):
+        model = preset.load(name_or_path)
+        scene = fresh_scene()
+        build_scene(model, scene)
+        return scene
+    from pathlib import Path
+
+    from ..core.errors import PresetError
+    path = Path(name_or_path)
+    if not path.is_file():
+        raise PresetError(f"{path}: no such .blend file")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()), load_ui=False)
+    except RuntimeError as e:
+        raise PresetError(f"{path}: Blender cannot open it: {str(e).strip().splitlines()[-1]}") from None
+    register()
+    return bpy.context.scene
+
+
+def posed(scene, frame: int | None = None) -> Scene:
+    """The scene model at `frame` (None: the current frame): Blender evaluates the animation,
+    drivers included, then the scene is read."""
+    if frame is not None:
+        scene.frame_set(int(frame))
     return extract_scene(scene)
 
 

@@ -36,8 +36,13 @@ IDLE_TIMER_S = 0.1      # and when there is nothing to do (an edit submits from 
 # ---- settings and sizes ----------------------------------------------------------------
 
 def trace_settings(scene) -> TraceSettings:
+    return trace_settings_for(scene, scene.sdf_preview.method)
+
+
+def trace_settings_for(scene, method: str) -> TraceSettings:
+    """The panel's tracer settings with `method` (the panel's own, or one a command names)."""
     p = scene.sdf_preview
-    return method_defaults(p.method).with_(**{setting: getattr(p, prop) for prop, setting in PANEL_SETTINGS.items()})
+    return method_defaults(method).with_(**{setting: getattr(p, prop) for prop, setting in PANEL_SETTINGS.items()})
 
 
 def preview_size(scene) -> tuple[int, int]:
@@ -493,6 +498,19 @@ def on_depsgraph_display(scene, depsgraph):
 
 
 @bpy.app.handlers.persistent
+def on_frame_change(scene, *_args):
+    """The timeline moved (playback, scrubbing, a script's frame_set): the objects that animate are
+    read again (camera, lights and world always are). A frame change that comes while a frame is
+    rendering is one more edit: the loop renders the newest frame once the GL thread is free, so
+    playback drops frames rather than falling behind."""
+    if not live.running:
+        return
+    from .extract import animated_objects
+    live.edit(animated_objects(scene))
+    live.tick()
+
+
+@bpy.app.handlers.persistent
 def on_load_post(*_args):
     """A file was opened: its scenes never carry a running preview; stop ours and its thread, and
     forget errors saved with the file (they were about a preview that is not running)."""
@@ -509,7 +527,7 @@ def on_undo_post(*_args):
 
 
 _HANDLERS = (("depsgraph_update_post", on_depsgraph_update), ("depsgraph_update_post", on_depsgraph_display),
-             ("load_post", on_load_post),
+             ("frame_change_post", on_frame_change), ("load_post", on_load_post),
              ("undo_post", on_undo_post), ("redo_post", on_undo_post))
 
 

@@ -200,6 +200,7 @@ class VIEW3D_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
         row.menu(VIEW3D_MT_sdf_presets.bl_idname, text="Load Preset", icon="IMPORT")
         row.operator("sdf.save_preset", text="Save Preset", icon="EXPORT")
         layout.operator("sdf.export_render", icon="RENDER_STILL")
+        layout.operator("sdf.render_frames", icon="RENDER_ANIMATION")
 
 
 class IMAGE_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from . import catalog
+from . import animation, catalog
 from .errors import PresetError
 from .fileio import atomic_write_text
 from .mathutil import decompose_trs
@@ -27,13 +27,15 @@ PRESET_DIR = Path(__file__).resolve().parents[2] / "presets"
 
 _TOP_KEYS = {"format", "version", "name", "description", "camera", "render", "world", "lights", "objects"}
 _CAMERA_KEYS = {"location", "rotation_euler", "type", "lens", "ortho_scale", "sensor_width",
-                "sensor_height", "sensor_fit", "shift_x", "shift_y", "clip_start", "clip_end"}
-_RENDER_KEYS = {"resolution", "resolution_percentage", "spp", "shadows", "ambient_occlusion", "fog_density"}
+                "sensor_height", "sensor_fit", "shift_x", "shift_y", "clip_start", "clip_end", "animation"}
+_RENDER_KEYS = {"resolution", "resolution_percentage", "spp", "shadows", "ambient_occlusion", "fog_density",
+                "frame_start", "frame_end"}
 _WORLD_KEYS = {"color", "strength"}
 # a sun may give a location too (unsaved: a sun has only a direction)
-_LIGHT_KEYS = {t: {"type", "name", *LIGHT_COMMON, *fields, *(("location",) if t == "SUN" else ())}
+_LIGHT_KEYS = {t: {"type", "name", "animation", *LIGHT_COMMON, *fields, *(("location",) if t == "SUN" else ())}
                for t, fields in LIGHT_FIELDS.items()}
-_OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent"}
+_OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent", "animation"}
+_CHANNEL_KEYS = {"keys", "interpolation"}
 _MATERIAL_KEYS = {"color", "roughness", "checker_color", "checker_size"}
 _AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
 SPP_CHOICES = (1, 4, 16)
@@ -168,7 +170,81 @@ def from_dict(data: Any, source: str = "<preset>") -> Scene:
         v.fail("lights", f"must be a list, got {_short(lights_raw)}")
     lights = tuple(_light(v, raw, i) for i, raw in enumerate(lights_raw))
     objects = _objects(v, data["objects"])
-    return Scene(name=name, camera=camera, lights=lights, world=world, render=render, objects=objects)
+    tracks = _scene_tracks(v, data, lights, objects)
+    return Scene(name=name, camera=camera, lights=lights, world=world, render=render, objects=objects,
+                 animation=tracks)
+
+
+# ---- animation ----------------------------------------------------------------------
+
+def _scene_tracks(v: _V, data: dict, lights, objects) -> tuple:
+    tracks: list = []
+    cam = data["camera"]
+    if "animation" in cam:
+        tracks += _tracks(v, cam["animation"], "camera.animation", "camera", "", {
+            "location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w),
+            "lens": lambda x, w: v.num(x, w, 1.0, 5000.0)})
+    for i, (raw, li) in enumerate(zip(data.get("lights", []), lights)):
+        if "animation" in raw:
+            tracks += _tracks(v, raw["animation"], f"lights[{i}].animation", "light", li.name, {
+                "location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w),
+                "color": lambda x, w: v.vec(x, w, lo=0.0, hi=1e4), "energy": lambda x, w: v.num(x, w, 0.0, 1e9)})
+    nodes = {n.name: n for root in objects for n in root.walk()}
+    for i, raw in enumerate(data["objects"]):
+        if "animation" not in raw:
+            continue
+        node = nodes[raw["name"]]
+        spec = node.spec
+        channels = {"location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w),
+                    "scale": lambda x, w: v.vec(x, w, lo=-1e6, hi=1e6),
+                    "material.color": lambda x, w: v.vec(x, w, lo=0.0, hi=1.0),
+                    "material.roughness": lambda x, w: v.num(x, w, 0.0, 1.0)}
+        for p in spec.params:
+            if p.type in ("float", "vec3"):
+                channels[f"params.{p.name}"] = (lambda name: lambda x, w: _param_value(spec, name, x, w))(p.name)
+        tracks += _tracks(v, raw["animation"], f"objects[{i}] {node.name!r}.animation", "object", node.name, channels)
+    return tuple(tracks)
+
+
+def _param_value(spec, name, value, where):
+    try:
+        out = spec.validate_params({name: value}, where)[name]
+    except PresetError as e:
+        raise PresetError(f"{e}") from None
+    return tuple(out) if isinstance(out, (list, tuple)) else out
+
+
+def _tracks(v: _V, raw, where: str, target: str, name: str, channels: dict) -> list:
+    if not isinstance(raw, dict):
+        v.fail(where, f"must be an object of channels ({', '.join(channels)}), got {_short(raw)}")
+    out = []
+    for path, chan in raw.items():
+        w = f"{where}.{path}"
+        if path not in channels:
+            v.fail(where, f"unknown channel {path!r} (animatable: {', '.join(channels)})")
+        v.obj(chan, w, _CHANNEL_KEYS, required=("keys",))
+        interpolation = v.string(chan.get("interpolation", animation.DEFAULT_INTERPOLATION), f"{w}.interpolation",
+                                 animation.INTERPOLATIONS)
+        keys = chan["keys"]
+        if not isinstance(keys, list) or not keys:
+            v.fail(f"{w}.keys", f"must be a non-empty list of [frame, value], got {_short(keys)}")
+        parsed, last = [], None
+        for k, key in enumerate(keys):
+            if not isinstance(key, list) or len(key) != 2:
+                v.fail(f"{w}.keys[{k}]", f"must be [frame, value], got {_short(key)}")
+            frame = v.num(key[0], f"{w}.keys[{k}][0]", -1048574, 1048574)
+            if last is not None and frame <= last:
+                v.fail(f"{w}.keys[{k}][0]", f"frame {frame:g} is not after the key before it ({last:g}); "
+                                            f"list keys in frame order, one per frame")
+            last = frame
+            try:
+                value = channels[path](key[1], f"{w}.keys[{k}][1]")
+            except PresetError as e:
+                msg = str(e)
+                raise PresetError(msg if msg.startswith(v.source) else f"{v.source}: {msg}") from None
+            parsed.append((frame, value))
+        out.append(animation.Track(target, name, path, tuple(parsed), interpolation, where=f"{v.source}: {w}"))
+    return out
 
 
 def _camera(v: _V, raw) -> Camera:
@@ -217,7 +293,13 @@ def _render(v: _V, raw) -> RenderSettings:
             kw[key] = v.boolean(raw[key], f"render.{key}")
     if "fog_density" in raw:
         kw["fog_density"] = v.num(raw["fog_density"], "render.fog_density", 0.0, 100.0)
-    return RenderSettings(**kw)
+    for key in ("frame_start", "frame_end"):
+        if key in raw:
+            kw[key] = v.num(raw[key], f"render.{key}", -1048574, 1048574, integer=True)
+    r = RenderSettings(**kw)
+    if r.frame_end < r.frame_start:
+        v.fail("render.frame_end", f"is {r.frame_end}, before frame_start {r.frame_start}")
+    return r
 
 
 def _world(v: _V, raw) -> World:
@@ -366,8 +448,21 @@ def to_dict(scene: Scene) -> dict:
     render = {"resolution": list(r.resolution), "resolution_percentage": r.resolution_percentage,
               "spp": r.spp, "shadows": r.shadows, "ambient_occlusion": r.ambient_occlusion,
               "fog_density": r.fog_density}
+    if (r.frame_start, r.frame_end) != (1, 250):
+        render.update(frame_start=r.frame_start, frame_end=r.frame_end)
     world = {"color": list(scene.world.color), "strength": scene.world.strength}
     lights = [_light_dict(li) for li in scene.lights]
+    tracks: dict[tuple[str, str], dict] = {}
+    for tr in scene.animation:
+        chan = {"keys": [[f, list(val) if isinstance(val, tuple) else val] for f, val in tr.keys]}
+        if tr.interpolation != animation.DEFAULT_INTERPOLATION:
+            chan["interpolation"] = tr.interpolation
+        tracks.setdefault((tr.target, tr.name), {})[tr.path] = chan
+    if ("camera", "") in tracks:
+        camera["animation"] = tracks[("camera", "")]
+    for d in lights:
+        if ("light", d["name"]) in tracks:
+            d["animation"] = tracks[("light", d["name"])]
     objects: list[dict] = []
 
     def emit(node: Node, parent: str | None):
@@ -386,6 +481,8 @@ def to_dict(scene: Scene) -> dict:
             o["material"] = {"color": list(m.color), "roughness": m.roughness}
             if m.has_checker:
                 o["material"].update(checker_color=list(m.checker_color), checker_size=m.checker_size)
+        if ("object", node.name) in tracks:
+            o["animation"] = tracks[("object", node.name)]
         objects.append(o)
         for c in node.children:
             emit(c, node.name)

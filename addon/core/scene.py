@@ -210,6 +210,8 @@ class RenderSettings(_Float32Fields):
     shadows: bool = True
     ambient_occlusion: bool = False
     fog_density: float = 0.0           # 1/m; 0 disables fog
+    frame_start: int = 1               # the scene's frame range (Blender's defaults)
+    frame_end: int = 250
 
     @property
     def size(self) -> tuple[int, int]:
@@ -226,6 +228,7 @@ class Scene:
     world: World = field(default_factory=World)
     render: RenderSettings = field(default_factory=RenderSettings)
     objects: tuple[Node, ...] = ()      # root nodes, implicitly unioned
+    animation: tuple = ()               # core/animation.py Tracks: a preset's keyframes (none once posed)
 
     def walk(self) -> Iterator[Node]:
         for n in self.objects:

@@ -70,6 +70,7 @@ class FrameStats:
     frame_ms_runs: list[float] | None = None     # the benchmark: each round's time (frame_ms is the fastest)
     compiles: int | None = None                  # the benchmark: programs its row compiled
     accumulated_samples: int | None = None       # the live preview: samples in the image shown
+    frame: int | None = None                     # a frame range: the scene frame this image shows
 
     def to_dict(self) -> dict:
         return {k: v for k, v in asdict(self).items() if v is not None}
