@@ -6,9 +6,11 @@
 //   Copy this file into the `scripts/` folder next to the `flamenco-manager`
 //   executable (create the folder if needed). Flamenco names the job type
 //   after the file: `sdf_preview_render.js` -> job type `sdf-preview-render`.
-//   The Manager reads its scripts again each time it lists job types or
-//   compiles a job, so no restart is needed; in Blender, press the refresh
-//   button next to the job type in the Flamenco panel to fetch the new type.
+//   The Manager looks for the `scripts/` folder only when it starts (so
+//   restart it after creating the folder), then reads the scripts in it again
+//   each time it lists job types or compiles a job (edits need no restart).
+//   In Blender, press the refresh button next to the job type in the Flamenco
+//   panel to fetch the new type.
 //
 // Worker setup
 //   The SDF preview is not a Blender render engine, so Blender's own
