@@ -149,11 +149,12 @@ class FrameRange:
             self.scene.frame_set(self.current)
 
     def run(self, renderer, log=print):
-        """Background mode: every frame on this thread."""
+        """Background mode: every frame on this thread. Each image written is also announced as
+        Blender's render does (`Saved: '...'`), the line render farm workers (Flamenco's) watch."""
         from ..gpu.sequence import render_sequence
         try:
             return render_sequence(self.frames, self.pattern, self.pose, self.settings, renderer,
-                                   overwrite=self.overwrite, log=log)
+                                   overwrite=self.overwrite, log=log, saved=lambda image: log(f"Saved: '{image}'"))
         finally:
             self.restore()
 

@@ -41,7 +41,8 @@ class Sequence:
 
 def render_sequence(frames, pattern, pose: Callable[[int], object], settings, renderer, size=None,
                     overwrite: bool = False, stats_pattern=None, log: Callable[[str], None] = lambda line: None,
-                    cancelled: Callable[[], bool] = lambda: False) -> Sequence:
+                    cancelled: Callable[[], bool] = lambda: False,
+                    saved: Callable[[Path], None] = lambda image: None) -> Sequence:
     """Render `frames` of the scene that `pose(frame)` gives (the scene model at that frame) to
     `pattern` (`####` is the frame number); the stats beside each image, or to `stats_pattern`."""
     seq = Sequence()
@@ -55,6 +56,7 @@ def render_sequence(frames, pattern, pose: Callable[[int], object], settings, re
             continue
         seq.written += render_frame(f, pose(f), pattern, settings, renderer, size, stats_pattern, log)
         seq.rendered.append(f)
+        saved(seq.written[-1])
     seq.seconds = time.perf_counter() - t0
     return seq
 

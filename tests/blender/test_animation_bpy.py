@@ -1,0 +1,235 @@
+"""Animation in Blender: a preset's keys become F-curves that Blender evaluates to the same bits as
+core/animation.py; every frame of an animated preset, and of a .blend with Bezier keys and a
+driver, renders the pose of that frame (against the scene posed by hand); the live preview
+follows the timeline and drops frames rather than falling behind; sdf.render_frames."""
+import copy
+import json
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from addon.core.imagefile import read_image
+from tests.blender.test_live_preview import StandInWorker
+from tests.helpers import Clock, run_main
+
+ROOT = Path(__file__).resolve().parents[2]
+ANIMATED = ROOT / "tests" / "fixtures" / "animation" / "moving_ball.json"
+
+
+def _same_image(a, b):
+    ia, ib = read_image(a), read_image(b)
+    assert set(ia) == set(ib)
+    for ch in ia:
+        assert np.array_equal(ia[ch], ib[ch]), f"{Path(a).name} and {Path(b).name} differ in {ch}"
+
+
+def _static(raw, where: Path, values: dict) -> Path:
+    """The animated preset with its keys taken out and `values` written in by hand:
+    {("objects", i, key) or ("camera", key) or ("lights", i, key): value}."""
+    raw = copy.deepcopy(raw)
+    raw["camera"].pop("animation", None)
+    for entry in raw["lights"] + raw["objects"]:
+        entry.pop("animation", None)
+    raw["render"].pop("frame_start", None)
+    raw["render"].pop("frame_end", None)
+    for path, value in values.items():
+        d = raw[path[0]] if path[0] == "camera" else raw[path[0]][path[1]]
+        *heads, last = path[1:] if path[0] == "camera" else path[2:]
+        for h in heads:
+            d = d.setdefault(h, {})
+        d[last] = value
+    where.write_text(json.dumps(raw))
+    return where
+
+
+def test_blender_evaluates_linear_and_constant_keys_to_the_same_bits(bpy_mod, fresh):
+    """Random keys at fractional frames, evaluated by Blender at whole frames and subframes, and by
+    core/animation.py (what --no-blender renders): every component equal, bit for bit."""
+    from addon.blender.build import build_scene
+    from addon.core import animation, preset
+    rng = np.random.default_rng(7)
+    objects = []
+    for i, interp in enumerate(["LINEAR", "CONSTANT", "LINEAR"]):
+        frames = np.cumsum(rng.uniform(0.3, 4.0, 6)) - 2.0
+        keys = [[round(float(f), 3), [float(v) for v in rng.normal(0, 3, 3)]] for f in frames]
+        objects.append({"name": f"O{i}", "kind": "sphere", "animation": {
+            "location": {"keys": keys, "interpolation": interp},
+            "params.radius": {"keys": [[k[0], abs(k[1][0]) + 0.1] for k in keys], "interpolation": interp}}})
+    model = preset.from_dict({"format": "sdf-preview-preset", "version": 1, "camera": {}, "objects": objects})
+    scene = bpy_mod.context.scene
+    build_scene(model, scene)
+    checked = 0
+    for t in np.arange(-3.0, 22.0, 0.25):
+        frame, sub = int(np.floor(t)), float(t - np.floor(t))
+        scene.frame_set(frame, subframe=sub)
+        want = animation.pose(model, float(t))
+        for node in want.walk():
+            obj = bpy_mod.data.objects[node.name]
+            got_loc = np.array(obj.location, np.float32)
+            assert np.array_equal(got_loc, np.array(node.transform.location, np.float32)), (node.name, t)
+            assert np.float32(obj.sdf.params_sphere.radius) == np.float32(node.param_dict["radius"]), (node.name, t)
+            checked += 4
+    assert checked == 100 * 3 * 4
+
+
+def test_every_frame_of_an_animated_preset_is_that_frames_pose(bpy_mod, fresh, tmp_path):
+    """render --frames 1-6 through Blender (and --no-blender) against six still presets posed by hand."""
+    code, out, err = run_main("render", "--preset", ANIMATED, "--frames", "1-6", "--out", tmp_path / "a" / "frame_####.exr")
+    assert code == 0, err
+    code, _, err = run_main("render", "--preset", ANIMATED, "--frames", "1-6", "--no-blender",
+                            "--out", tmp_path / "n" / "frame_####.exr")
+    assert code == 0, err
+    raw = json.loads(ANIMATED.read_text())
+    for f in range(1, 7):
+        k = f - 1
+        still = _static(raw, tmp_path / f"still_{f}.json", {
+            ("objects", 1, "location"): [-1.5 + 0.5 * k, 0, 1], ("objects", 1, "params", "radius"): 0.75 + 0.125 * k,
+            ("objects", 2, "material", "color"): [0.2, 0.4, 0.8] if f < 4 else [0.9, 0.8, 0.1],
+            ("camera", "lens"): 40 + k, ("lights", 0, "energy"): 3 + 0.25 * k})
+        code, _, err = run_main("render", "--preset", still, "--out", tmp_path / f"still_{f}.exr")
+        assert code == 0, err
+        _same_image(tmp_path / "a" / f"frame_{f:04d}.exr", tmp_path / f"still_{f}.exr")
+        _same_image(tmp_path / "n" / f"frame_{f:04d}.exr", tmp_path / f"still_{f}.exr")
+        stats = json.loads((tmp_path / "a" / f"frame_{f:04d}.json").read_text())
+        assert stats["frame"] == f and stats["width"] == 96
+    first, last = read_image(tmp_path / "a" / "frame_0001.exr"), read_image(tmp_path / "a" / "frame_0006.exr")
+    assert np.abs(first["rgb"] - last["rgb"]).mean() > 0.01, "the frames differ: the ball moved"
+
+
+def test_a_blend_with_bezier_keys_and_a_driver_renders_each_frames_pose(bpy_mod, fresh, tmp_path):
+    """A .blend made in Blender: the ball keyed with Blender's default (Bezier) keys, its radius
+    driven by the frame; `render --preset x.blend --frames` against stills posed with the values
+    Blender's F-curve and the driver give at each frame."""
+    from addon.blender.build import build_scene
+    from addon.blender.headless import save_blend
+    from addon.core import preset
+    raw = json.loads(ANIMATED.read_text())
+    base = _static(raw, tmp_path / "base.json", {})
+    build_scene(preset.load(base), bpy_mod.context.scene)
+    scene = bpy_mod.context.scene
+    scene.frame_start, scene.frame_end = 1, 4
+    ball = bpy_mod.data.objects["Ball"]
+    for f, x in ((1, -1.5), (4, 1.0)):
+        ball.location.x = x
+        ball.keyframe_insert("location", index=0, frame=f)
+    drv = ball.driver_add("sdf.params_sphere.radius").driver
+    drv.type, drv.expression = "SCRIPTED", "0.5 + frame * 0.125"       # a simple expression: no Python needed
+    save_blend(tmp_path / "anim.blend")
+    from addon.blender.build import fcurves
+    (fc,) = [c for c in fcurves(ball) if c.data_path == "location"]
+    assert fc.keyframe_points[0].interpolation == "BEZIER"
+    xs = {f: float(np.float32(fc.evaluate(f))) for f in range(1, 5)}
+    assert len(set(xs.values())) == 4 and xs[2] - xs[1] < xs[3] - xs[2], "eased: Bezier, not linear"
+
+    code, _, err = run_main("render", "--preset", tmp_path / "anim.blend", "--frames", "1-4",
+                            "--out", tmp_path / "b" / "frame_####.exr")
+    assert code == 0, err
+    for f in range(1, 5):
+        still = _static(raw, tmp_path / f"still_{f}.json", {
+            ("objects", 1, "location"): [xs[f], 0, 1], ("objects", 1, "params", "radius"): 0.5 + f * 0.125})
+        code, _, err = run_main("render", "--preset", still, "--out", tmp_path / f"still_{f}.exr")
+        assert code == 0, err
+        _same_image(tmp_path / "b" / f"frame_{f:04d}.exr", tmp_path / f"still_{f}.exr")
+
+
+def test_the_preview_follows_playback_and_drops_frames_rather_than_fall_behind(bpy_mod, fresh):
+    """Two seconds of playback at 24 fps (frame_set every 1/24 s runs frame_change_post, as the
+    timeline does) with frames that take 0.1 s: one frame in flight at a time (the stand-in worker
+    asserts it), every image shown is the pose of a frame that was current when it was captured,
+    at most two frame times and a tick behind the timeline, about one image per frame time (the
+    rest dropped), the last frame shown soon after playback stops, and each capture re-read only
+    the object that animates."""
+    from addon.blender import preview
+    from addon.blender.build import fcurves
+    bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    scene = bpy_mod.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 32, 18
+    sphere = bpy_mod.data.objects["Sphere"]
+    for f, x in ((1, 0.0), (49, 4.8)):
+        sphere.location.x = x
+        sphere.keyframe_insert("location", index=0, frame=f)
+    for fc in fcurves(sphere):
+        for kp in fc.keyframe_points:
+            kp.interpolation = "LINEAR"
+    scene.frame_set(1)
+    clock, frame_time, tick, fps = Clock(), 0.1, preview.TIMER_S, 24.0
+    live = preview.LivePreview(worker_factory=lambda: StandInWorker(clock, frame_time), clock=clock)
+    shown = []
+    real_show = preview.show_pixels
+
+    def record(rgba, width, height, stats=None):
+        real_show(rgba, width, height, stats)
+        shown.append((clock.t, float(rgba[0, 0, 0]), scene.frame_current))
+    preview.show_pixels, saved, preview.live = record, preview.live, live
+    try:
+        live.start()
+        frame, next_frame_at = 1, 0.0
+        while clock.t < 2.5:
+            if frame < 49 and clock.t >= next_frame_at - 1e-9:
+                frame += 1
+                scene.frame_set(frame)                # runs frame_change_post -> on_frame_change
+                next_frame_at += 1.0 / fps
+            live.tick()
+            clock.t = round(clock.t + tick, 6)
+        stopped_at = 48 / fps
+        assert frame == 49
+        playing = [s for s in shown if s[0] <= stopped_at]
+        assert int(stopped_at / frame_time) - 2 <= len(playing) <= int(stopped_at / frame_time) + 1, \
+            f"{len(playing)} images in {stopped_at:.2f} s of playback: one per frame time"
+        assert len(playing) < 48 / 2, "frames were dropped"
+        for t, x, current in playing:
+            f_shown = round(x / 0.1) + 1                     # x = 0.1 (f - 1)
+            assert abs(x - 0.1 * (f_shown - 1)) < 1e-5, "an image is the pose of one frame"
+            behind = current - f_shown
+            assert 0 <= behind <= (2 * frame_time + tick) * fps + 1, f"{behind} frames behind at {t:.2f} s"
+        final = next(s for s in shown if abs(s[1] - 4.8) < 1e-5)
+        assert final[0] - stopped_at <= 2 * frame_time + tick + 1e-6
+        assert live.reader.last_read == 1, "a frame change re-reads the object that animates, not the scene"
+    finally:
+        preview.show_pixels = real_show
+        preview.live = saved
+        live.stop()
+
+
+def test_render_frames_operator_writes_the_range_and_leaves_the_scene_as_it_was(bpy_mod, fresh, tmp_path):
+    from addon.blender.build import build_scene
+    from addon.core import preset
+    scene = bpy_mod.context.scene
+    build_scene(preset.load(ANIMATED), scene)
+    scene.frame_set(3)
+    ball = bpy_mod.data.objects["Ball"]
+    before = tuple(ball.location)
+    assert bpy_mod.ops.sdf.render_frames(filepath=str(tmp_path / "op" / "f_####.exr"), frames="2-6:2",
+                                         method="skipping", spp=1) == {"FINISHED"}
+    assert sorted(p.name for p in (tmp_path / "op").iterdir()) == [
+        "f_0002.exr", "f_0002.json", "f_0004.exr", "f_0004.json", "f_0006.exr", "f_0006.json"]
+    assert scene.frame_current == 3 and tuple(ball.location) == before, "the scene's frame and pose are back"
+    code, _, err = run_main("render", "--preset", ANIMATED, "--frames", "4", "--out", tmp_path / "cli_####.exr")
+    assert code == 0, err
+    _same_image(tmp_path / "op" / "f_0004.exr", tmp_path / "cli_0004.exr")
+    # the scene's own range when none is given; frames that exist are skipped
+    from addon.blender.headless import fresh_scene
+    build_scene(preset.load(ANIMATED), fresh_scene())
+    kept = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "op").iterdir()}
+    assert bpy_mod.ops.sdf.render_frames(filepath=str(tmp_path / "op" / "f_####.exr")) == {"FINISHED"}
+    assert len(list((tmp_path / "op").glob("f_*.exr"))) == 6
+    assert {n: (tmp_path / "op" / n).stat().st_mtime_ns for n in kept} == kept, "frames that existed are untouched"
+
+
+@pytest.mark.parametrize("kw, fragment", [
+    ({"filepath": "{d}/f.exr"}, "no #### for the frame number"),
+    ({"filepath": "{d}/f_####.jpg"}, "unsupported format"),
+    ({"filepath": "{d}/f_####.exr", "frames": "9-1"}, "ends before it starts"),
+    ({"filepath": "{d}/f_####.exr", "method": "marching"}, "is not one of"),
+    ({"filepath": "{d}/f_####.exr", "spp": 3}, "spp 3"),
+])
+def test_render_frames_operator_reports_bad_input_and_writes_nothing(bpy_mod, fresh, tmp_path, kw, fragment):
+    from addon.blender.build import build_scene
+    from addon.core import preset
+    build_scene(preset.load(ANIMATED), bpy_mod.context.scene)
+    kw = {k: v.format(d=tmp_path / "out") if isinstance(v, str) else v for k, v in kw.items()}
+    with pytest.raises(RuntimeError, match=fragment):
+        bpy_mod.ops.sdf.render_frames(**kw)
+    assert not any((tmp_path / "out").glob("*.*")) if (tmp_path / "out").exists() else True
