@@ -159,6 +159,63 @@ class FrameRange:
             self.restore()
 
 
+class FrameRangeTask:
+    """The interface's way through a range: `step()`, called from the operator's timer on the main
+    thread, poses the next frame there (bpy is not thread-safe) and hands it to the GL thread,
+    which renders and writes it; one frame in flight. `stop()` (Esc) ends the range after the frame
+    in hand. A failure ends it too; the frames written before it stay."""
+
+    def __init__(self, job: FrameRange, worker):
+        self.job, self.worker = job, worker
+        self.queue = list(job.todo)
+        self.done: list[int] = []
+        self.task = None
+        self.error: BaseException | None = None
+        self.stopped = False
+
+    def step(self) -> bool:
+        """One tick: collect the frame in flight, start the next. True when the range is over."""
+        from ..gpu.sequence import render_frame
+        if self.task is not None:
+            if not self.task.done.is_set():
+                return False
+            task, self.task = self.task, None
+            if task.error is not None:
+                self.error = task.error
+                return self._end()
+            self.done.append(task.result)
+        if not self.queue or self.stopped:
+            return self._end()
+        f = self.queue.pop(0)
+        job = self.job
+        try:
+            model = job.pose(f)
+        except Exception as e:            # a bad value at this frame: say so, keep what is written
+            self.error = e
+            return self._end()
+        self.task = self.worker.run(lambda renderer, task: (render_frame(f, model, job.pattern, job.settings,
+                                                                         renderer), f)[1])
+        return False
+
+    def stop(self) -> None:
+        self.stopped = True
+
+    def _end(self) -> bool:
+        self.job.restore()
+        return True
+
+    def summary(self) -> str:
+        from ..core.frames import format_frames
+        if self.error is not None:
+            return f"{self.error} (frames written before it stay)"
+        msg = f"Rendered {len(self.done)} frames" + (f" ({format_frames(self.done)})" if self.done else "")
+        if self.job.skipped:
+            msg += f", skipped {len(self.job.skipped)} that exist"
+        if self.queue:
+            msg += f", stopped with {len(self.queue)} left"
+        return msg
+
+
 def _made_folder(path: Path) -> Path:
     if path.suffix.lower() in (".exr", ".png") and not path.parent.is_dir():
         try:

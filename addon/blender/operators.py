@@ -377,12 +377,8 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
     spp: IntProperty(name="Samples", default=0, min=0, max=16, description="1, 4 or 16; 0: the scene's")
     overwrite: BoolProperty(name="Overwrite", default=False, description="Render frames whose image exists again")
 
-    _job = None
-    _task = None
+    _run = None
     _timer = None
-    _queue: list = []
-    _stop = False
-    _done: list = []
 
     def invoke(self, context, event):
         return context.window_manager.invoke_props_dialog(self)
@@ -394,66 +390,37 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
             return export.FrameRange(context.scene, self.filepath, self.frames, self.method, self.spp, self.overwrite)
         if bpy.app.background:
             return _attempt(self, lambda: job().run(preview._renderer()), self._report_done)
-        return _attempt(self, job, lambda j: self._start(context, j))
+        return _attempt(self, job, lambda j: self._start(context, export.FrameRangeTask(j, preview.gl_worker())))
 
     def _report_done(self, seq):
         self.report({"INFO"}, seq.summary()[:1].upper() + seq.summary()[1:])
         return {"FINISHED"}
 
-    def _start(self, context, job):
-        """The interface: each frame posed on the main thread, rendered and written on the GL thread."""
-        self._job, self._queue, self._done, self._stop, self._task = job, list(job.todo), [], False, None
+    def _start(self, context, run):
+        self._run = run
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.05, window=context.window)
         wm.modal_handler_add(self)
-        wm.progress_begin(0, max(1, len(self._queue)))
-        self.report({"INFO"}, f"Rendering {len(self._queue)} frames (Esc stops after the frame in hand)")
+        wm.progress_begin(0, max(1, len(run.queue)))
+        self.report({"INFO"}, f"Rendering {len(run.queue)} frames (Esc stops after the frame in hand)")
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
+        run = self._run
         if event.type == "ESC" and event.value == "PRESS":
-            self._stop = True
+            run.stop()
             return {"RUNNING_MODAL"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
-        task = self._task
-        if task is not None:
-            if not task.done.is_set():
-                return {"RUNNING_MODAL"}
-            self._task = None
-            if task.error is not None:
-                return self._end(context, task.error)
-            self._done.append(task.result)
-            context.window_manager.progress_update(len(self._done))
-        if not self._queue or self._stop:
-            return self._end(context, None)
-        from ..gpu.sequence import render_frame
-        from . import preview
-        f = self._queue.pop(0)
-        job = self._job
-        try:
-            model = job.pose(f)
-        except SDFError as e:
-            return self._end(context, e)
-        self._task = preview.gl_worker().run(lambda renderer, task: (
-            render_frame(f, model, job.pattern, job.settings, renderer), f)[1])
-        return {"RUNNING_MODAL"}
-
-    def _end(self, context, error):
+        if not run.step():
+            context.window_manager.progress_update(len(run.done))
+            return {"RUNNING_MODAL"}
         wm = context.window_manager
         wm.event_timer_remove(self._timer)
         wm.progress_end()
-        self._job.restore()
-        if error is not None:
-            return _cancel(self, f"{error} (frames written before it stay)")
-        from ..core.frames import format_frames
-        left = len(self._queue)
-        msg = f"Rendered {len(self._done)} frames" + (f" ({format_frames(self._done)})" if self._done else "")
-        if self._job.skipped:
-            msg += f", skipped {len(self._job.skipped)} that exist"
-        if left:
-            msg += f", stopped with {left} left"
-        self.report({"INFO"}, msg)
+        if run.error is not None:
+            return _cancel(self, run.summary())
+        self.report({"INFO"}, run.summary())
         return {"FINISHED"}
 
 

@@ -233,3 +233,46 @@ def test_render_frames_operator_reports_bad_input_and_writes_nothing(bpy_mod, fr
     with pytest.raises(RuntimeError, match=fragment):
         bpy_mod.ops.sdf.render_frames(**kw)
     assert not any((tmp_path / "out").glob("*.*")) if (tmp_path / "out").exists() else True
+
+
+def test_the_interfaces_range_renders_frame_by_frame_on_the_gl_thread_and_stops_on_esc(bpy_mod, fresh, tmp_path):
+    """What the operator's timer does in the interface (export.FrameRangeTask): each frame posed on
+    the main thread, rendered and written on the GL thread, the same files as the background path;
+    Esc (stop) ends the range after the frame in hand; the scene's frame is put back."""
+    import time
+
+    from addon.blender import export, preview
+    from addon.blender.build import build_scene
+    from addon.core import preset
+    scene = bpy_mod.context.scene
+    build_scene(preset.load(ANIMATED), scene)
+    scene.frame_set(2)
+    assert bpy_mod.ops.sdf.render_frames(filepath=str(tmp_path / "bg" / "f_####.exr"), frames="1-6") == {"FINISHED"}
+
+    def drive(run, stop_after=None):
+        threads = set()
+        deadline = time.monotonic() + 120
+        while True:
+            if run.task is not None and run.task.done.is_set():
+                threads.add(run.task.thread)
+            if stop_after is not None and len(run.done) >= stop_after:
+                run.stop()
+            if run.step():
+                return threads
+            assert time.monotonic() < deadline
+            time.sleep(0.002)
+
+    run = export.FrameRangeTask(export.FrameRange(scene, str(tmp_path / "ui" / "f_####.exr"), "1-6"), preview.gl_worker())
+    assert drive(run) == {preview.Worker.THREAD_NAME}
+    assert run.done == [1, 2, 3, 4, 5, 6] and run.error is None and run.summary() == "Rendered 6 frames (1-6)"
+    for f in range(1, 7):
+        _same_image(tmp_path / "ui" / f"f_{f:04d}.exr", tmp_path / "bg" / f"f_{f:04d}.exr")
+    assert scene.frame_current == 2
+
+    stopped = export.FrameRangeTask(export.FrameRange(scene, str(tmp_path / "esc" / "f_####.exr"), "1-6"),
+                                    preview.gl_worker())
+    drive(stopped, stop_after=1)
+    written = sorted(p.name for p in (tmp_path / "esc").glob("*.exr"))
+    assert written == [f"f_{f:04d}.exr" for f in stopped.done] and 1 <= len(written) <= 2
+    assert stopped.summary().endswith(f"stopped with {6 - len(written)} left")
+    assert scene.frame_current == 2

@@ -1,0 +1,108 @@
+"""Frame-range benchmark: what a farm task pays besides its frames, and so how large its chunks
+should be. The animated fixture's frames are rendered as a farm renders them: one process per
+chunk running the headless command (`python -m addon render --frames CHUNK`, what the Open
+Job Description template runs), for several chunk sizes; each task's wall time is split into
+the frames' own time (upload to read-back, from each frame's stats) and the rest: starting
+Python, importing bpy, building the preset in Blender, the GL context, compiling the programs
+(in the task's first frame) and writing the files.
+
+    python -m addon.eval.frames_bench --out docs/frames.md --readme README.md [--size 960x540]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENE = ROOT / "tests" / "fixtures" / "animation" / "moving_ball.json"
+
+
+def run_task(chunk: str, size: str, method: str, out: Path, blender: bool) -> dict:
+    """One farm task in its own process: wall time, and the frames' stats."""
+    cmd = [sys.executable, "-m", "addon", "render", "--preset", str(SCENE), "--frames", chunk, "--size", size,
+           "--method", method, "--out", str(out / "frame_####.exr")] + ([] if blender else ["--no-blender"])
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    t = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+    wall = time.perf_counter() - t
+    if p.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed: {p.stderr.strip().splitlines()[-1]}")
+    from ..core.frames import parse_frames
+    stats = [json.loads((out / f"frame_{f:04d}.json").read_text()) for f in parse_frames(chunk)]
+    return {"wall_s": wall, "frames": len(stats), "frame_s": sum(s["frame_ms"] for s in stats) / 1e3,
+            "compile_s": sum(s.get("compile_ms", 0.0) for s in stats) / 1e3, "device": stats[0]["device"]}
+
+
+def measure(frames: int, chunks: list[int], size: str, method: str, blender_rows=(True,)) -> list[dict]:
+    rows = []
+    for blender in blender_rows:
+        for chunk in chunks:
+            with tempfile.TemporaryDirectory() as d:
+                tasks = []
+                for start in range(1, frames + 1, chunk):
+                    end = min(frames, start + chunk - 1)
+                    tasks.append(run_task(f"{start}-{end}", size, method, Path(d), blender))
+            wall = sum(t["wall_s"] for t in tasks)
+            frame_s = sum(t["frame_s"] for t in tasks)
+            fixed = [t["wall_s"] - t["frame_s"] for t in tasks]
+            rows.append({"path": "Blender" if blender else "--no-blender", "chunk": chunk, "tasks": len(tasks),
+                         "frames": frames, "wall_s": wall, "per_frame_s": wall / frames, "frame_s": frame_s,
+                         "fixed_s": statistics.median(fixed), "compile_s": statistics.median(t["compile_s"] for t in tasks),
+                         "device": tasks[0]["device"]})
+            print(table([rows[-1]]).splitlines()[-1], flush=True)
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    out = ["| scene built | frames per task | tasks | total s | s per frame | frames' own s (share) "
+           "| fixed s per task (median) | of it compiling |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['path']} | {r['chunk']} | {r['tasks']} | {r['wall_s']:.1f} | {r['per_frame_s']:.2f} | "
+                   f"{r['frame_s']:.1f} ({100 * r['frame_s'] / r['wall_s']:.0f} %) | {r['fixed_s']:.2f} | "
+                   f"{r['compile_s']:.2f} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m addon.eval.frames_bench")
+    ap.add_argument("--frames", type=int, default=12)
+    ap.add_argument("--chunks", nargs="+", type=int, default=[1, 2, 4, 12])
+    ap.add_argument("--size", default="960x540")
+    ap.add_argument("--method", default="skipping")
+    ap.add_argument("--out", help="write the page here (.md)")
+    ap.add_argument("--readme", nargs="+", default=[], help="also rewrite the frames section of these pages")
+    args = ap.parse_args(argv)
+    rows = measure(args.frames, args.chunks, args.size, args.method, blender_rows=(True, False))
+    text = table(rows)
+    device = rows[0]["device"]
+    command = f"python -m addon.eval.frames_bench {' '.join(argv if argv is not None else sys.argv[1:])}"
+    page = (f"# Frame ranges on a farm: chunk size\n\n`{command}` [{device}, {os.cpu_count()} cores]\n\n"
+            f"The {args.frames} frames of tests/fixtures/animation/moving_ball.json at {args.size} with "
+            f"`{args.method}`, rendered as a farm renders them: one process per task, each running `python -m "
+            "addon render --frames CHUNK` (the Open Job Description template's command). *frames' own* is the "
+            "frames' frame_ms (upload to read-back) summed; *fixed* is the rest of a task's wall time: "
+            "starting Python, importing bpy, building the preset in Blender (or reading it, `--no-blender`), "
+            "the GL context, compiling the programs (*of it compiling*: the stats' compile_ms) and writing "
+            "the files.\n\n"
+            f"{text}\n")
+    if args.out:
+        from ..core.fileio import atomic_write_text
+        atomic_write_text(Path(args.out), page)
+    if args.readme:
+        from .report import link, replace_sections
+        replace_sections(args.readme, {"frames": lambda readme: (
+            f"{text}\n\nOn {device}, {os.cpu_count()} cores; made by `{command}`"
+            + (f" ([the page]({link(args.out, readme)}))." if args.out else "."))})
+    print(page)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
