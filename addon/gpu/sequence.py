@@ -36,7 +36,7 @@ class Sequence:
             done += f" ({format_frames(self.rendered)})"
         if self.skipped:
             done += f", skipped {len(self.skipped)} that exist ({format_frames(self.skipped)}; --overwrite renders them again)"
-        return done + f" in {self.seconds:.1f} s"
+        return done + f" in {self.seconds:.2f} s"
 
 
 def render_sequence(frames, pattern, pose: Callable[[int], object], settings, renderer, size=None,

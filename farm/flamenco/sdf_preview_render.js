@@ -71,7 +71,7 @@ const JOB_TYPE = {
             description: "Scene frame range",
           },
           description: "Frame range to render. Examples: '47', '1-30', '3, 5-10, 47-327'" },
-        { key: "chunk_size", type: "int32", default: 2, propargs: {min: 1},
+        { key: "chunk_size", type: "int32", default: 10, propargs: {min: 1},
           description: "Number of frames to render in one Blender task" },
         { key: "method", type: "string", required: true, choices: METHODS, default: "skipping",
           description: "Sphere tracing method" },

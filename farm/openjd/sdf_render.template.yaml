@@ -32,8 +32,8 @@ parameterDefinitions:
     minLength: 1
   - name: ChunkSize
     type: INT
-    description: Frames per task.
-    default: 2
+    description: Frames per task (each task first pays the start of Python, bpy and the scene; docs/frames.md).
+    default: 10
     minValue: 1
   - name: Method
     type: STRING

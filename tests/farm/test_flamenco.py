@@ -211,7 +211,7 @@ def test_job_type_settings():
         "frames": "string", "chunk_size": "int32", "method": "string", "spp": "string",
         "output_dir": "string", "overwrite": "bool", "blendfile": "string"}
     assert {k: s.get("default") for k, s in settings.items()} == {
-        "frames": None, "chunk_size": 2, "method": "skipping", "spp": "1",
+        "frames": None, "chunk_size": 10, "method": "skipping", "spp": "1",
         "output_dir": None, "overwrite": False, "blendfile": None}
     assert settings["frames"]["eval"] == "f'{C.scene.frame_start}-{C.scene.frame_end}'"
     assert settings["method"]["choices"] == ["sphere", "enhanced", "relaxed", "ipr", "skipping"]
