@@ -5,7 +5,7 @@ import bpy
 
 from ..core import catalog
 from ..core.scene import LIGHT_COMMON, LIGHT_FIELDS, Node, Scene
-from .properties import param_group_name, set_param_values
+from .properties import set_param_values
 
 PRESET_NAME_KEY = "sdf_preset_name"     # scene custom property: the preset a scene was built from
 ORDER_KEY = "sdf_order"                 # light custom property: its position in the preset
@@ -111,7 +111,8 @@ def build_scene(model: Scene, scene=None, collection_name: str | None = None, ca
         if render:
             _apply_render(model, scene)
         if model.animation:
-            _apply_animation(model, scene, made)
+            from .animation import apply_animation
+            apply_animation(model, scene, made)
         scene[PRESET_NAME_KEY] = model.name
     except Exception:
         for obj in made:
@@ -127,57 +128,6 @@ def build_scene(model: Scene, scene=None, collection_name: str | None = None, ca
             bpy.data.collections.remove(coll)
         raise
     return made
-
-
-# ---- animation: the preset's keys as F-curves -------------------------------------------
-
-def data_path(target: str, kind: str, path: str) -> tuple[bool, str]:
-    """Where a channel of core/animation.py lives in Blender: (on the object's data?, RNA path)."""
-    from ..core.animation import CHANNELS
-    head, _, tail = path.partition(".")
-    if target == "object" and head == "params":
-        return False, f"sdf.{param_group_name(kind)}.{tail}"
-    _kind, rna = CHANNELS[target][path]
-    on_data = rna.startswith("data.")
-    return on_data, rna[5:] if on_data else rna
-
-
-def fcurves(idb) -> list:
-    """The F-curves of an ID's action: the action's own list up to 4.3; the slot's channel bag of a
-    layered action (4.4 and later; 5.0 has no `Action.fcurves`)."""
-    ad = idb.animation_data
-    if ad is None or ad.action is None:
-        return []
-    act = ad.action
-    if getattr(act, "layers", None):
-        from bpy_extras.anim_utils import action_get_channelbag_for_slot
-        bag = action_get_channelbag_for_slot(act, ad.action_slot)
-        return list(bag.fcurves) if bag is not None else []
-    return list(act.fcurves)
-
-
-def _apply_animation(model: Scene, scene, made: list) -> None:
-    """Key every track's values at its frames (one F-curve per component) with its interpolation,
-    then evaluate the scene at its current frame, so the objects show that frame's pose."""
-    by_name = {o.name: o for o in made}
-    kinds = {n.name: n.kind for n in model.walk()}
-    for tr in model.animation:
-        if tr.target == "camera":
-            obj = scene.camera
-        else:
-            obj = by_name[tr.name]
-        on_data, rna = data_path(tr.target, kinds.get(tr.name, ""), tr.path)
-        idb = obj.data if on_data else obj
-        owner_path, _, attr = rna.rpartition(".")
-        owner = idb.path_resolve(owner_path) if owner_path else idb
-        for frame, value in tr.keys:
-            setattr(owner, attr, value)
-            idb.keyframe_insert(rna, frame=frame)
-        for fc in fcurves(idb):
-            if fc.data_path == rna:
-                for kp in fc.keyframe_points:
-                    kp.interpolation = tr.interpolation
-    scene.frame_set(scene.frame_current)
 
 
 def _build_camera(model: Scene, scene, coll):

@@ -172,6 +172,7 @@ class FrameRangeTask:
         self.task = None
         self.error: BaseException | None = None
         self.stopped = False
+        self._held = False
 
     def step(self) -> bool:
         """One tick: collect the frame in flight, start the next. True when the range is over."""
@@ -186,6 +187,10 @@ class FrameRangeTask:
             self.done.append(task.result)
         if not self.queue or self.stopped:
             return self._end()
+        if not self._held:
+            from . import preview
+            preview.hold_for_range(True)
+            self._held = True
         f = self.queue.pop(0)
         job = self.job
         try:
@@ -201,6 +206,10 @@ class FrameRangeTask:
         self.stopped = True
 
     def _end(self) -> bool:
+        if self._held:
+            from . import preview
+            preview.hold_for_range(False)
+            self._held = False
         self.job.restore()
         return True
 

@@ -71,24 +71,6 @@ def sdf_objects(scene) -> list:
     return [o for o in scene.objects if is_sdf(o) and not o.hide_render]
 
 
-def _animates(idb) -> bool:
-    ad = getattr(idb, "animation_data", None)
-    return ad is not None and (ad.action is not None or len(ad.drivers) > 0)
-
-
-def animated_objects(scene) -> set[str]:
-    """The SDF objects a frame change may move or reshape: their own keys or drivers, or a parent's."""
-    out = set()
-    for obj in sdf_objects(scene):
-        p = obj
-        while p is not None:
-            if _animates(p):
-                out.add(obj.name)
-                break
-            p = p.parent
-    return out
-
-
 def _effective_parent(obj, members: set[str]):
     """The SDF operator whose operand obj is, or None (a root: also under a primitive, which takes
     no operands, or under a parent that is not in the scene's SDF tree)."""

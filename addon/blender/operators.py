@@ -184,16 +184,25 @@ class SDF_OT_save_preset(_NeedsScene, bpy.types.Operator, ExportHelper):
     filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the preset")
 
     def execute(self, context):
+        import dataclasses
+
         from ..core import preset
+        from .animation import read_animation
         from .extract import extract_scene
 
         def save():
             model = extract_scene(context.scene)
+            tracks, notes = read_animation(context.scene, model)
+            model = dataclasses.replace(model, animation=tracks)
             preset.save(model, self.filepath)
-            return model
+            return model, notes
 
-        def saved(model):
-            self.report({"INFO"}, f"Saved {model.node_count} nodes to {self.filepath}")
+        def saved(result):
+            model, notes = result
+            keyed = f", {len(model.animation)} animated channels" if model.animation else ""
+            self.report({"INFO"}, f"Saved {model.node_count} nodes{keyed} to {self.filepath}")
+            if notes:
+                self.report({"WARNING"}, "Not all of the animation fits a preset: " + "; ".join(notes))
             return {"FINISHED"}
         return _attempt(self, save, saved)
 

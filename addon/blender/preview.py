@@ -497,15 +497,25 @@ def on_depsgraph_display(scene, depsgraph):
                 sync_display(obj)
 
 
+_ranges_rendering = 0      # sdf.render_frames in the interface moves the frame itself: the preview waits
+
+
+def hold_for_range(on: bool) -> None:
+    """While a range renders frame by frame on the GL thread, its frame changes are not the
+    preview's to render (they would double the GL work); the frame put back at the end is."""
+    global _ranges_rendering
+    _ranges_rendering = max(0, _ranges_rendering + (1 if on else -1))
+
+
 @bpy.app.handlers.persistent
 def on_frame_change(scene, *_args):
     """The timeline moved (playback, scrubbing, a script's frame_set): the objects that animate are
     read again (camera, lights and world always are). A frame change that comes while a frame is
     rendering is one more edit: the loop renders the newest frame once the GL thread is free, so
     playback drops frames rather than falling behind."""
-    if not live.running:
+    if not live.running or _ranges_rendering:
         return
-    from .extract import animated_objects
+    from .animation import animated_objects
     live.edit(animated_objects(scene))
     live.tick()
 

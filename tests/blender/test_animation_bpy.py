@@ -117,7 +117,7 @@ def test_a_blend_with_bezier_keys_and_a_driver_renders_each_frames_pose(bpy_mod,
     drv = ball.driver_add("sdf.params_sphere.radius").driver
     drv.type, drv.expression = "SCRIPTED", "0.5 + frame * 0.125"       # a simple expression: no Python needed
     save_blend(tmp_path / "anim.blend")
-    from addon.blender.build import fcurves
+    from addon.blender.animation import fcurves
     (fc,) = [c for c in fcurves(ball) if c.data_path == "location"]
     assert fc.keyframe_points[0].interpolation == "BEZIER"
     xs = {f: float(np.float32(fc.evaluate(f))) for f in range(1, 5)}
@@ -142,7 +142,7 @@ def test_the_preview_follows_playback_and_drops_frames_rather_than_fall_behind(b
     rest dropped), the last frame shown soon after playback stops, and each capture re-read only
     the object that animates."""
     from addon.blender import preview
-    from addon.blender.build import fcurves
+    from addon.blender.animation import fcurves
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
     scene = bpy_mod.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 32, 18
@@ -276,3 +276,81 @@ def test_the_interfaces_range_renders_frame_by_frame_on_the_gl_thread_and_stops_
     assert written == [f"f_{f:04d}.exr" for f in stopped.done] and 1 <= len(written) <= 2
     assert stopped.summary().endswith(f"stopped with {6 - len(written)} left")
     assert scene.frame_current == 2
+
+
+def test_saving_an_animated_scene_keeps_its_keys_and_says_what_a_preset_cannot_hold(bpy_mod, fresh, tmp_path):
+    """sdf.save_preset writes the F-curves back as a preset's keys: the animated fixture comes back
+    equal, keys and all; a scene keyed in Blender (Bezier, one axis) comes back as the same curve;
+    a driver is reported as not saved."""
+    from addon.blender.animation import fcurves
+    from addon.blender.build import build_scene
+    from addon.blender.headless import fresh_scene
+    from addon.core import preset
+    original = preset.load(ANIMATED)
+    build_scene(original, bpy_mod.context.scene)
+    assert bpy_mod.ops.sdf.save_preset(filepath=str(tmp_path / "saved.json")) == {"FINISHED"}
+    assert preset.load(tmp_path / "saved.json") == original
+
+    scene = fresh_scene()
+    build_scene(preset.load("primitives"), scene)
+    sphere = bpy_mod.data.objects["Sphere"]
+    for f, x in ((1, 0.0), (10, 2.0), (20, -1.0)):
+        sphere.location.x = x
+        sphere.keyframe_insert("location", index=0, frame=f)
+    sphere.driver_add("sdf.params_sphere.radius").driver.expression = "1 + frame * 0.01"
+    bpy_mod.ops.sdf.save_preset(filepath=str(tmp_path / "keyed.json"))
+    saved = json.loads((tmp_path / "keyed.json").read_text())
+    entry = next(o for o in saved["objects"] if o["name"] == "Sphere")
+    assert [k[0] for k in entry["animation"]["location"]["keys"]] == [1, 10, 20]
+    assert "interpolation" not in entry["animation"]["location"], "Bezier: the preset's default"
+    assert "params.radius" not in entry["animation"]
+    (orig_fc,) = [fc for fc in fcurves(sphere) if fc.data_path == "location"]
+    want = [orig_fc.evaluate(t) for t in np.arange(0, 22, 0.5)]
+    # the same curve when the preset is built again
+    again = fresh_scene()
+    build_scene(preset.load(tmp_path / "keyed.json"), again)
+    fx = next(fc for fc in fcurves(bpy_mod.data.objects["Sphere"]) if fc.data_path == "location" and fc.array_index == 0)
+    assert [fx.evaluate(t) for t in np.arange(0, 22, 0.5)] == pytest.approx(want, abs=1e-6)
+    # what was not saved is said
+    from addon.blender.animation import read_animation
+    from addon.blender.extract import extract_scene
+    scene = fresh_scene()
+    build_scene(preset.load("primitives"), scene)
+    s = bpy_mod.data.objects["Sphere"]
+    s.driver_add("sdf.params_sphere.radius").driver.expression = "1 + frame * 0.01"
+    _, notes = read_animation(scene, extract_scene(scene))
+    assert notes == ["Sphere: the driver on sdf.params_sphere.radius is not saved (a preset holds keys, not drivers)"]
+
+
+def test_a_range_rendering_in_the_interface_does_not_feed_its_frames_to_the_live_preview(bpy_mod, fresh, tmp_path):
+    """With the live preview on, the range's own frame changes are not preview edits (they would
+    double the GL work); the frame put back at the end is one."""
+    import time
+
+    from addon.blender import export, preview
+    from addon.blender.build import build_scene
+    from addon.core import preset
+    scene = bpy_mod.context.scene
+    build_scene(preset.load(ANIMATED), scene)
+    clock = Clock()
+    live = preview.LivePreview(worker_factory=lambda: StandInWorker(clock), clock=clock)
+    saved, preview.live = preview.live, live
+    gl = preview.Worker()
+    try:
+        live.start()
+        scene.frame_set(2)
+        before = live.loop.serial
+        run = export.FrameRangeTask(export.FrameRange(scene, str(tmp_path / "f_####.exr"), "3-6"), gl)
+        deadline = time.monotonic() + 120
+        while not run.step():
+            assert live.loop.serial == before, "a frame of the range reached the preview"
+            assert time.monotonic() < deadline
+            time.sleep(0.002)
+        assert run.done == [3, 4, 5, 6]
+        assert live.loop.serial == before + 1 and scene.frame_current == 2, "the frame put back is shown"
+        scene.frame_set(4)
+        assert live.loop.serial == before + 2, "and playback is followed again"
+    finally:
+        preview.live = saved
+        live.stop()
+        gl.stop()

@@ -1,0 +1,144 @@
+"""Animation in Blender: a preset's keys as F-curves (build), the F-curves read back as a preset's
+keys (save), and which SDF objects a frame change may move (the live preview).
+
+The channels and their meaning are core/animation.py's; here is only where each lives in
+Blender's data: `location` on the object, `params.radius` at `sdf.params_sphere.radius`, a light's
+`energy` on its light data.
+"""
+from __future__ import annotations
+
+
+from ..core.animation import CHANNELS, INTERPOLATIONS, Track
+from ..core.scene import Scene, f32
+from .properties import param_group_name
+
+
+def data_path(target: str, kind: str, path: str) -> tuple[bool, str]:
+    """Where a channel lives: (on the object's data?, its RNA path there)."""
+    head, _, tail = path.partition(".")
+    if target == "object" and head == "params":
+        return False, f"sdf.{param_group_name(kind)}.{tail}"
+    _kind, rna = CHANNELS[target][path]
+    on_data = rna.startswith("data.")
+    return on_data, rna[5:] if on_data else rna
+
+
+def fcurves(idb) -> list:
+    """The F-curves of an ID's action: the action's own list up to 4.3; the slot's channel bag of a
+    layered action (4.4 and later; 5.0 has no `Action.fcurves`)."""
+    ad = getattr(idb, "animation_data", None)
+    if ad is None or ad.action is None:
+        return []
+    act = ad.action
+    if getattr(act, "layers", None):
+        from bpy_extras.anim_utils import action_get_channelbag_for_slot
+        bag = action_get_channelbag_for_slot(act, ad.action_slot)
+        return list(bag.fcurves) if bag is not None else []
+    return list(act.fcurves)
+
+
+def apply_animation(model: Scene, scene, made: list) -> None:
+    """Key every track's values at its frames (one F-curve per component) with its interpolation,
+    then evaluate the scene at its current frame, so the objects show that frame's pose."""
+    by_name = {o.name: o for o in made}
+    kinds = {n.name: n.kind for n in model.walk()}
+    for tr in model.animation:
+        obj = scene.camera if tr.target == "camera" else by_name[tr.name]
+        on_data, rna = data_path(tr.target, kinds.get(tr.name, ""), tr.path)
+        idb = obj.data if on_data else obj
+        owner_path, _, attr = rna.rpartition(".")
+        owner = idb.path_resolve(owner_path) if owner_path else idb
+        for frame, value in tr.keys:
+            setattr(owner, attr, value)
+            idb.keyframe_insert(rna, frame=frame)
+        for fc in fcurves(idb):
+            if fc.data_path == rna:
+                for kp in fc.keyframe_points:
+                    kp.interpolation = tr.interpolation
+    scene.frame_set(scene.frame_current)
+
+
+def read_animation(scene, model: Scene) -> tuple[tuple[Track, ...], list[str]]:
+    """The keys of the scene's SDF objects, camera and lights as a preset holds them, and a line for
+    each thing a preset cannot hold (a driver, custom Bezier handles, mixed interpolations, F-curve
+    modifiers, axes keyed on different frames), saying what was saved instead."""
+    tracks: list[Track] = []
+    notes: list[str] = []
+    targets = [("object", n.name, scene.objects.get(n.name), n.kind) for n in model.walk()]
+    if scene.camera is not None and scene.camera.type == "CAMERA":
+        targets.append(("camera", "", scene.camera, ""))
+    targets += [("light", li.name, scene.objects.get(li.name), "") for li in model.lights]
+    for target, name, obj, kind in targets:
+        if obj is None:
+            continue
+        who = obj.name
+        channels = dict(CHANNELS[target])
+        if target == "object":
+            from ..core import catalog
+            for p in catalog.get(kind).params:
+                if p.type in ("float", "vec3"):
+                    channels[f"params.{p.name}"] = (p.type, "")
+        for idb in (obj, obj.data):
+            ad = getattr(idb, "animation_data", None) if idb is not None else None
+            if ad is not None:
+                notes += [f"{who}: the driver on {d.data_path} is not saved (a preset holds keys, not drivers)"
+                          for d in ad.drivers]
+        for path, (vkind, _rna) in channels.items():
+            on_data, rna = data_path(target, kind, path)
+            idb = obj.data if on_data else obj
+            curves = sorted((fc for fc in fcurves(idb) if fc.data_path == rna), key=lambda fc: fc.array_index)
+            if curves:
+                track = _track(target, name, path, vkind, idb, rna, curves, f"{who}: {path}", notes)
+                if track is not None:
+                    tracks.append(track)
+    return tuple(tracks), notes
+
+
+def _track(target, name, path, vkind, idb, rna, curves, who, notes) -> Track | None:
+    owner_path, _, attr = rna.rpartition(".")
+    owner = idb.path_resolve(owner_path) if owner_path else idb
+    static = getattr(owner, attr)
+    frames = sorted({float(kp.co[0]) for fc in curves for kp in fc.keyframe_points})
+    if not frames:
+        return None
+    points = [kp for fc in curves for kp in fc.keyframe_points]
+    interps = sorted({kp.interpolation for kp in points})
+    interp = interps[0] if len(interps) == 1 and interps[0] in INTERPOLATIONS else \
+        ("BEZIER" if "BEZIER" in interps else "LINEAR")
+    if interps != [interp]:
+        notes.append(f"{who}: keys with {', '.join(interps)} interpolation saved as {interp}")
+    if interp == "BEZIER" and any(kp.handle_left_type != "AUTO_CLAMPED" or kp.handle_right_type != "AUTO_CLAMPED"
+                                  for kp in points):
+        notes.append(f"{who}: custom Bezier handles saved as automatic ones")
+    if any(len(fc.modifiers) for fc in curves):
+        notes.append(f"{who}: F-curve modifiers are not saved")
+    size = 3 if vkind == "vec3" else 1
+    keyed = {fc.array_index for fc in curves}
+    if size > 1 and any({float(kp.co[0]) for kp in fc.keyframe_points} != set(frames) for fc in curves):
+        notes.append(f"{who}: axes keyed on different frames saved as keys on every keyed frame")
+    by_index = {fc.array_index: fc for fc in curves}
+    keys = []
+    for f in frames:
+        vals = [f32(by_index[i].evaluate(f)) if i in keyed else f32(static[i] if size > 1 else static)
+                for i in range(size)]
+        keys.append((f32(f), tuple(vals) if size > 1 else vals[0]))
+    return Track(target, name, path, tuple(keys), interp, where=who)
+
+
+def _animates(idb) -> bool:
+    ad = getattr(idb, "animation_data", None)
+    return ad is not None and (ad.action is not None or len(ad.drivers) > 0)
+
+
+def animated_objects(scene) -> set[str]:
+    """The SDF objects a frame change may move or reshape: their own keys or drivers, or a parent's."""
+    from .extract import sdf_objects
+    out = set()
+    for obj in sdf_objects(scene):
+        p = obj
+        while p is not None:
+            if _animates(p):
+                out.add(obj.name)
+                break
+            p = p.parent
+    return out
