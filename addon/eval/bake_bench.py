@@ -83,7 +83,8 @@ def main(argv=None) -> int:
                 print(table([row]).splitlines()[-1], flush=True)
     text = table(rows)
     device = next((r["device"] for r in rows if "device" in r), "")
-    page = (f"# Baking the paper scenes\n\n`python -m addon.eval.bake_bench {' '.join(argv or sys.argv[1:])}` "
+    command = f"python -m addon.eval.bake_bench {' '.join(argv or sys.argv[1:])}"
+    page = (f"# Baking the paper scenes\n\n`{command}` "
             f"[{device}, {os.cpu_count()} cores]\n\n"
             "Each bake runs in its own process; the program is compiled before the clock starts. *total* is "
             "sampling the narrow band coarse to fine, marching cubes, projection, sharpening, colours and "
@@ -91,15 +92,8 @@ def main(argv=None) -> int:
             "llvmpipe, on the CPU). Peak memory is the process's peak resident set. Scenes with a ground plane "
             "are baked inside the box around their bounded parts plus 2.5 % (the plane becomes a slab).\n\n"
             f"{text}\n")
-    if args.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(Path(args.out), page)
-    if args.readme:
-        from .report import link, replace_sections
-        command = f"python -m addon.eval.bake_bench {' '.join(argv or sys.argv[1:])}"
-        replace_sections(args.readme, {"bake": lambda readme: (
-            f"{text}\n\nOn {device}, {os.cpu_count()} cores; made by `{command}`"
-            + (f" ([the page]({link(args.out, readme)}))." if args.out else "."))})
+    from .page import publish
+    publish(page, text, "bake", args.out, args.readme, device, command)
     print(page)
     return 0
 

@@ -104,14 +104,8 @@ def main(argv=None) -> int:
             "over the tasks' wall time. The templates' default chunk is 10 frames: the start-up is then a "
             "third of a task here, less where frames take longer.\n\n"
             f"{text}\n")
-    if args.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(Path(args.out), page)
-    if args.readme:
-        from .report import link, replace_sections
-        replace_sections(args.readme, {"frames": lambda readme: (
-            f"{text}\n\nOn {device}, {os.cpu_count()} cores; made by `{command}`"
-            + (f" ([the page]({link(args.out, readme)}))." if args.out else "."))})
+    from .page import publish
+    publish(page, text, "frames", args.out, args.readme, device, command)
     print(page)
     return 0
 

@@ -28,3 +28,17 @@ def main(prog: str, doc: str, title: str, body: Callable[[argparse.Namespace, tu
         intro = doc.split("\n\n", 1)[1] + "\n" if with_doc else ""
         atomic_write_text(Path(args.out), f"# {title}\n\n{intro}{text}")
     return 0
+
+
+def publish(page: str, table: str, section: str, out, readmes, device: str, command: str) -> None:
+    """Write a measurement's page to `out` and its table, with the machine and the command that made
+    it, into the `section` markers of each of `readmes`."""
+    import os
+    if out:
+        from ..core.fileio import atomic_write_text
+        atomic_write_text(Path(out), page)
+    if readmes:
+        from .report import link, replace_sections
+        replace_sections(readmes, {section: lambda readme: (
+            f"{table}\n\nOn {device}, {os.cpu_count()} cores; made by `{command}`"
+            + (f" ([the page]({link(out, readme)}))." if out else "."))})

@@ -4,7 +4,6 @@ driver, renders the pose of that frame (against the scene posed by hand); the li
 follows the timeline and drops frames rather than falling behind; sdf.render_frames."""
 import copy
 import json
-import types
 from pathlib import Path
 
 import numpy as np
