@@ -50,13 +50,18 @@ def _yes_no(text: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected true or false, got '{text}'")
 
 
-def _check_output(path: str | None, exts: tuple[str, ...], what: str) -> Path | None:
+def _check_output(path: str | None, exts: tuple[str, ...], what: str, folder_made: bool = False) -> Path | None:
+    """A path to write: its extension, and a writable folder (with `folder_made`, a missing folder
+    is fine where it can be made: its nearest existing ancestor is checked)."""
     if path is None:
         return None
     p = Path(path)
     if p.suffix.lower() not in exts:
         raise UsageError(f"{what} {p}: unsupported extension '{p.suffix}'; use {' or '.join(exts)}")
     parent = p.parent if str(p.parent) else Path(".")
+    if folder_made:
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
     if not parent.is_dir():
         raise UsageError(f"{what} {p}: the folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
@@ -179,19 +184,20 @@ def _frame_outputs(args) -> tuple[tuple[int, ...] | None, Path, Path | None]:
             if p is not None and not has_frame_chars(p):
                 raise UsageError(f"{flag} {p}: a frame range needs #### in the file name for the frame "
                                  f"number, e.g. {p.with_name(p.stem + '_####' + p.suffix)}")
-        _make_folder(args.out)
     elif args.overwrite:
         raise UsageError("--overwrite: only a frame range (--frames) skips frames that exist")
-    return frames, _check_output(args.out, (".exr", ".png"), "--out"), _check_output(args.stats, (".json",), "--stats")
+    made = frames is not None
+    return (frames, _check_output(args.out, (".exr", ".png"), "--out", folder_made=made),
+            _check_output(args.stats, (".json",), "--stats", folder_made=made))
 
 
-def _make_folder(path: str) -> None:
-    parent = Path(path).parent
-    if Path(path).suffix.lower() in (".exr", ".png") and str(parent) and not parent.exists():
-        try:
-            parent.mkdir(parents=True)
-        except OSError as e:
-            raise UsageError(f"--out {path}: cannot make the folder {parent}: {e.strerror}") from None
+def _make_folders(*paths) -> None:
+    for path in paths:
+        if path is not None and not path.parent.exists():
+            try:
+                path.parent.mkdir(parents=True)
+            except OSError as e:
+                raise UsageError(f"{path}: cannot make the folder {path.parent}: {e.strerror}") from None
 
 
 def cmd_render(args) -> int:
@@ -214,6 +220,7 @@ def cmd_render(args) -> int:
         return scene.with_render(spp=CONVERGED_SPP) if args.converged else scene
     renderer = Renderer()
     if frames is not None:
+        _make_folders(out, stats_path)      # as Blender's render output makes them, once all else is checked
         seq = render_sequence(frames, out, pose, settings, renderer, size=args.size, overwrite=args.overwrite,
                               stats_pattern=stats_path, log=print)
         print(seq.summary())

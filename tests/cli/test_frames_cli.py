@@ -66,6 +66,7 @@ def test_frames_that_exist_are_skipped_unless_overwrite(tmp_path):
     pattern = tmp_path / "f_####.exr"
     assert _render("--frames", "1-3", "--out", pattern)[0] == 0
     kept = {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in tmp_path.iterdir()}
+    first = read_image(tmp_path / "f_0002.exr")
     code, out, err = _render("--frames", "1-4", "--out", pattern)
     assert code == 0, err
     assert "rendered 1 frame (4), skipped 3 that exist (1-3" in out
@@ -73,7 +74,8 @@ def test_frames_that_exist_are_skipped_unless_overwrite(tmp_path):
     code, out, err = _render("--frames", "1-4", "--out", pattern, "--overwrite")
     assert code == 0 and "rendered 4 frames (1-4)" in out, out
     assert all((tmp_path / n).stat().st_mtime_ns != kept[n][0] for n in kept if n.endswith(".exr"))
-    assert (tmp_path / "f_0002.exr").read_bytes() == kept["f_0002.exr"][1], "the same frame, rendered again"
+    again = read_image(tmp_path / "f_0002.exr")      # (the bytes differ: OpenImageIO writes the time, capDate)
+    assert all(np.array_equal(first[c], again[c]) for c in first), "the same frame, rendered again"
     code, out, _ = _render("--frames", "1-4", "--out", pattern, "--overwrite=false")
     assert code == 0 and "rendered 0 frames, skipped 4" in out
 
