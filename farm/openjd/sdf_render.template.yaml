@@ -8,23 +8,27 @@
 # frame_0001.json (the frame's stats) beside it. A frame whose image exists is skipped unless
 # Overwrite is true, so a task that is retried renders only the frames it did not finish.
 #
-# Workers need a Python with the add-on's requirements (`make venv` makes one) and the add-on's
-# folder (the one that holds `addon/`): give them as Python and AddonPath.
+# The task starts through a small launcher (embedded below, run by the worker's `python3`) that
+# finds the add-on and its Python: AddonPath is the folder that holds `addon/` (by default this
+# template's own checkout: the template folder and the two above it are searched), Python the
+# interpreter with the add-on's requirements (by default AddonPath/.venv, as `make venv` makes
+# it, else the launcher's own). A Scene that is not a file but names a bundled preset
+# (`primitives`) is that preset.
 #
 #   openjd check farm/openjd/sdf_render.template.yaml
 #   openjd run farm/openjd/sdf_render.template.yaml -p Scene=presets/primitives.json \
-#       -p Frames=1-6 -p ChunkSize=2 -p OutputDir=$PWD/out/frames \
-#       -p Python=$PWD/.venv/bin/python -p AddonPath=$PWD
+#       -p Frames=1-6 -p ChunkSize=2 -p Method=skipping -p OutputDir=out/frames
 specificationVersion: jobtemplate-2023-09
 extensions:
   - TASK_CHUNKING
-name: "SDF render: {{Param.Scene}} frames {{Param.Frames}}"
+name: "SDF render: {{RawParam.Scene}} frames {{Param.Frames}}"
 description: Fast SDF Preview renders a frame range of a preset or .blend, one EXR per frame.
 parameterDefinitions:
   - name: Scene
-    type: STRING
-    description: A preset name (presets/NAME.json), a preset file or a .blend file.
-    minLength: 1
+    type: PATH
+    objectType: FILE
+    dataFlow: IN
+    description: A preset file or a .blend file (or the name of a bundled preset, e.g. primitives).
   - name: Frames
     type: STRING
     description: The frames, START-END[:STEP], or several separated by commas.
@@ -57,14 +61,14 @@ parameterDefinitions:
     description: Where frame_####.exr and frame_####.json go (made if missing).
   - name: Python
     type: STRING
-    description: The Python that has the add-on's requirements (bpy, moderngl, OpenImageIO).
-    default: python3
-    minLength: 1
+    description: The Python that has the add-on's requirements (bpy, moderngl, OpenImageIO); empty for AddonPath/.venv.
+    default: ""
   - name: AddonPath
     type: PATH
     objectType: DIRECTORY
-    dataFlow: IN
-    description: The folder that holds the add-on's `addon` package (this repository).
+    dataFlow: NONE
+    description: The folder that holds the add-on's `addon` package (default this template's checkout).
+    default: "."
 steps:
   - name: Render
     parameterSpace:
@@ -75,19 +79,35 @@ steps:
           chunks:
             defaultTaskCount: "{{Param.ChunkSize}}"
             rangeConstraint: NONCONTIGUOUS
-    stepEnvironments:
-      - name: AddonOnPythonPath
-        variables:
-          PYTHONPATH: "{{Param.AddonPath}}"
     script:
+      embeddedFiles:
+        - name: Launch
+          type: TEXT
+          filename: sdf_launch.py
+          data: |
+            # Finds the add-on and its Python, then runs `python -m addon render ARGS`.
+            import os, subprocess, sys
+            from pathlib import Path
+            where, python, scene, args = Path(sys.argv[1]).resolve(), sys.argv[2], sys.argv[3], sys.argv[4:]
+            root = next((d for d in (where, *where.parents[:2]) if (d / "addon" / "__main__.py").is_file()), None)
+            if root is None:
+                sys.exit(f"AddonPath {where}: no addon/ package in it or two folders up; give the folder that holds addon/")
+            if not python:
+                venv = [root / ".venv" / "bin" / "python", root / ".venv" / "Scripts" / "python.exe"]
+                python = next((str(p) for p in venv if p.is_file()), sys.executable)
+            if not Path(scene).exists() and (root / "presets" / (Path(scene).name + ".json")).is_file():
+                scene = Path(scene).name
+            path = os.pathsep.join([str(root)] + [p for p in [os.environ.get("PYTHONPATH", "")] if p])
+            sys.stdout.flush()
+            sys.exit(subprocess.call([python, "-m", "addon", "render", "--preset", scene, *args],
+                                     env=dict(os.environ, PYTHONPATH=path)))
       actions:
         onRun:
-          command: "{{Param.Python}}"
+          command: python3
           args:
-            - "-m"
-            - "addon"
-            - "render"
-            - "--preset"
+            - "{{Task.File.Launch}}"
+            - "{{Param.AddonPath}}"
+            - "{{Param.Python}}"
             - "{{Param.Scene}}"
             - "--frames"
             - "{{Task.Param.Frame}}"

@@ -41,12 +41,20 @@ def test_openjd_accepts_the_template():
     assert r.returncode == 0 and "passes validation" in r.stdout, r.stdout + r.stderr
 
 
+def _openjd_run(*params, cwd=ROOT):
+    args = [OPENJD, "run", str(TEMPLATE)]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.run(args, capture_output=True, text=True, timeout=600, cwd=cwd)
+
+
 @needs_openjd
 def test_openjd_run_renders_six_frames_in_chunks_of_two_as_direct_renders_do(bpy_mod, tmp_path):
+    """Only the contract's parameters, as an outside check gives them (relative paths are the
+    caller's: openjd makes them absolute); the launcher finds the add-on and its .venv."""
     out = tmp_path / "farm"
-    r = subprocess.run([OPENJD, "run", str(TEMPLATE), "-p", f"Scene={ANIMATED}", "-p", "Frames=1-6",
-                        "-p", "ChunkSize=2", "-p", f"OutputDir={out}", "-p", f"Python={sys.executable}",
-                        "-p", f"AddonPath={ROOT}"], capture_output=True, text=True, timeout=600)
+    scene = ANIMATED.relative_to(ROOT)
+    r = _openjd_run(f"Scene={scene}", "Frames=1-6", "ChunkSize=2", "Method=skipping", f"OutputDir={out}")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert re.search(r"Chunks run: 3\b", r.stdout), r.stdout[-2000:]
     for lo, hi in ((1, 2), (3, 4), (5, 6)):        # each task rendered its own chunk
@@ -55,11 +63,33 @@ def test_openjd_run_renders_six_frames_in_chunks_of_two_as_direct_renders_do(bpy
     for f in range(1, 7):
         assert json.loads((out / f"frame_{f:04d}.json").read_text())["frame"] == f
         _same(out / f"frame_{f:04d}.exr", _direct(ANIMATED, f, tmp_path))
-    # a retried job renders nothing again; Overwrite=true renders everything again
-    again = subprocess.run([OPENJD, "run", str(TEMPLATE), "-p", f"Scene={ANIMATED}", "-p", "Frames=1-6",
-                            "-p", "ChunkSize=3", "-p", f"OutputDir={out}", "-p", f"Python={sys.executable}",
-                            "-p", f"AddonPath={ROOT}"], capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0 and len(re.findall(r"rendered 0 frames, skipped 3", again.stdout)) == 2, again.stdout[-2000:]
+    # a retried job renders nothing again
+    again = _openjd_run(f"Scene={ANIMATED}", "Frames=1-6", "ChunkSize=3", f"OutputDir={out}")
+    assert again.returncode == 0 and len(re.findall(r"rendered 0 frames, skipped 3", again.stdout)) == 2, \
+        again.stdout[-2000:]
+
+
+@needs_openjd
+def test_openjd_run_with_the_python_and_add_on_given_and_a_bundled_preset_by_name(bpy_mod, tmp_path):
+    out = tmp_path / "named"
+    (out).mkdir()
+    (out / "frame_0002.exr").write_bytes(b"stale")             # Overwrite=true renders it again
+    r = _openjd_run("Scene=primitives", "Frames=2-3", "ChunkSize=2", "Method=sphere", "Samples=4",
+                    "Overwrite=true", f"OutputDir={out}", f"Python={sys.executable}", f"AddonPath={ROOT}",
+                    cwd=tmp_path)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    stats = json.loads((out / "frame_0002.json").read_text())
+    assert stats["method"] == "sphere" and stats["spp"] == 4
+    _same(out / "frame_0003.exr", _direct_with(tmp_path, "primitives", 3, "--method", "sphere", "--spp", "4"))
+    bad = _openjd_run("Scene=no_such_scene.json", "Frames=1", f"OutputDir={out}")
+    assert bad.returncode != 0 and "no_such_scene.json' not found" in bad.stdout
+
+
+def _direct_with(folder: Path, scene, frame: int, *args) -> Path:
+    code, _, err = run_main("render", "--preset", scene, "--frames", str(frame), *args,
+                            "--out", folder / "with_####.exr")
+    assert code == 0, err
+    return folder / f"with_{frame:04d}.exr"
 
 
 @pytest.mark.skipif(shutil.which("node") is None, reason="node (Node.js) runs the Flamenco job script")
