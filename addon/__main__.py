@@ -153,7 +153,7 @@ def _scene_source(args) -> _Source:
         from .blender import headless
     except ImportError as e:
         raise UsageError(f"Blender's bpy module is not importable ({e}); run `make venv`, or pass --no-blender") from None
-    scene = headless.open_scene(args.preset)
+    scene = headless.open_scene(args.preset, trust_python=args.enable_autoexec)
     if args.blend:
         headless.save_blend(args.blend)
     return _Source(lambda f: headless.posed(scene, f), int(scene.frame_current), scene if is_blend else None)
@@ -186,6 +186,8 @@ def _frame_outputs(args) -> tuple[tuple[int, ...] | None, Path, Path | None]:
                                  f"number, e.g. {p.with_name(p.stem + '_####' + p.suffix)}")
     elif args.overwrite:
         raise UsageError("--overwrite: only a frame range (--frames) skips frames that exist")
+    if args.enable_autoexec and args.no_blender:
+        raise UsageError("--enable-autoexec: a .blend's Python runs in Blender; drop --no-blender")
     made = frames is not None
     return (frames, _check_output(args.out, (".exr", ".png"), "--out", folder_made=made),
             _check_output(args.stats, (".json",), "--stats", folder_made=made))
@@ -547,6 +549,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --frames: render frames whose image exists again (a farm template may pass "
                         "--overwrite=false)")
     r.add_argument("--no-blender", action="store_true", help="build the scene model directly, without bpy")
+    r.add_argument("--enable-autoexec", nargs="?", const=True, default=False, type=_yes_no, metavar="true|false",
+                   help="trust a .blend's Python (drivers' expressions run unrestricted), as Blender's -y does; "
+                        "without it a driver that needs it is an error")
     r.add_argument("--converged", action="store_true",
                    help="the converged image every error is measured against (sphere, 16 spp, hit threshold 0.01 "
                         "of the footprint, 4096 steps), whatever --method and --spp say")

@@ -39,10 +39,14 @@ def fcurves(idb) -> list:
 
 def apply_animation(model: Scene, scene, made: list) -> None:
     """Key every track's values at its frames (one F-curve per component) with its interpolation,
-    then evaluate the scene at its current frame, so the objects show that frame's pose."""
+    then evaluate the scene at its current frame, so the objects show that frame's pose. Only
+    what the build made is keyed: the camera's tracks only where the preset's camera was built,
+    never a camera of the user's."""
     by_name = {o.name: o for o in made}
     kinds = {n.name: n.kind for n in model.walk()}
     for tr in model.animation:
+        if tr.target == "camera" and scene.camera not in made:
+            continue
         obj = scene.camera if tr.target == "camera" else by_name[tr.name]
         on_data, rna = data_path(tr.target, kinds.get(tr.name, ""), tr.path)
         idb = obj.data if on_data else obj
@@ -83,15 +87,55 @@ def read_animation(scene, model: Scene) -> tuple[tuple[Track, ...], list[str]]:
             if ad is not None:
                 notes += [f"{who}: the driver on {d.data_path} is not saved (a preset holds keys, not drivers)"
                           for d in ad.drivers]
+        handled = {id(obj): set(), id(obj.data): set()}
+        direct = _reads_directly(target, obj)
         for path, (vkind, _rna) in channels.items():
+            if not direct and path in ("location", "rotation_euler", "scale"):
+                continue        # its transform is resolved from world matrices: its own keys do not say it
             on_data, rna = data_path(target, kind, path)
             idb = obj.data if on_data else obj
+            handled[id(idb)].add(rna)
             curves = sorted((fc for fc in fcurves(idb) if fc.data_path == rna), key=lambda fc: fc.array_index)
             if curves:
                 track = _track(target, name, path, vkind, idb, rna, curves, f"{who}: {path}", notes)
                 if track is not None:
                     tracks.append(track)
+        for idb in (obj, obj.data):
+            other = sorted({fc.data_path for fc in fcurves(idb)} - handled.get(id(idb), set())) if idb else []
+            if other:
+                notes.append(f"{who}: the keys on {', '.join(other)} are not saved (a preset animates "
+                             f"{', '.join(sorted(channels))})")
+        notes += _moved_by_others(target, obj)
     return tuple(tracks), notes
+
+
+def _reads_directly(target: str, obj) -> bool:
+    """Whether the scene reader takes this object's transform from its own channels (as the
+    preset's keys would set them) rather than from its world matrix."""
+    from .extract import reads_directly, sdf_parent
+    if target == "object":
+        return reads_directly(obj, sdf_parent(obj))
+    return obj.parent is None and obj.rotation_mode == "XYZ"
+
+
+def _moved_by_others(target: str, obj) -> list[str]:
+    """What else moves an object, which a preset's keys of its own channels do not carry: an
+    animated parent it is not read relative to, NLA strips, constraints."""
+    notes = []
+    direct = _reads_directly(target, obj)
+    p = obj.parent
+    while p is not None and not direct:
+        if _animates(p):
+            notes.append(f"{obj.name}: moves with the animated parent '{p.name}', which a preset cannot hold; "
+                         f"saved as this frame's pose")
+            break
+        p = p.parent
+    ad = obj.animation_data
+    if ad is not None and len(ad.nla_tracks):
+        notes.append(f"{obj.name}: NLA strips are not saved (only the active action's keys)")
+    if len(obj.constraints):
+        notes.append(f"{obj.name}: constraints are not saved (saved as this frame's pose)")
+    return notes
 
 
 def _track(target, name, path, vkind, idb, rna, curves, who, notes) -> Track | None:
@@ -127,17 +171,18 @@ def _track(target, name, path, vkind, idb, rna, curves, who, notes) -> Track | N
 
 def _animates(idb) -> bool:
     ad = getattr(idb, "animation_data", None)
-    return ad is not None and (ad.action is not None or len(ad.drivers) > 0)
+    return ad is not None and (ad.action is not None or len(ad.drivers) > 0 or len(ad.nla_tracks) > 0)
 
 
 def animated_objects(scene) -> set[str]:
-    """The SDF objects a frame change may move or reshape: their own keys or drivers, or a parent's."""
+    """The SDF objects a frame change may move or reshape: their own keys, NLA strips or drivers,
+    a parent's, or a constraint (whose target may move)."""
     from .extract import sdf_objects
     out = set()
     for obj in sdf_objects(scene):
         p = obj
         while p is not None:
-            if _animates(p):
+            if _animates(p) or len(p.constraints) > 0:
                 out.add(obj.name)
                 break
             p = p.parent

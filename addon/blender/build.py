@@ -220,11 +220,13 @@ def _apply_render(model: Scene, scene):
     r = model.render
     scene.render.resolution_x, scene.render.resolution_y = r.resolution
     scene.render.resolution_percentage = r.resolution_percentage
-    # start, end, start: Blender moves the other end when one passes it
-    scene.frame_start = r.frame_start
-    scene.frame_end = r.frame_end
-    scene.frame_start = r.frame_start
-    scene.frame_current = r.frame_start
+    if model.animation or (r.frame_start, r.frame_end) != (1, 250):
+        # a preset that animates, or names its range (a still keeps the scene's own range and frame);
+        # start, end, start: Blender moves the other end when one passes it
+        scene.frame_start = r.frame_start
+        scene.frame_end = r.frame_end
+        scene.frame_start = r.frame_start
+        scene.frame_current = r.frame_start
     s = scene.sdf_preview
     s.spp = str(r.spp)
     s.shadows = r.shadows

@@ -125,14 +125,17 @@ class FrameRange:
         from ..core.frames import frame_path, parse_frames
         from ..gpu import methods
         self.scene = scene
-        self.pattern = check_path(_made_folder(Path(bpy.path.abspath(filepath))))
-        frame_path(self.pattern, 0)                   # the #### check, with the line that says how
+        pattern = Path(bpy.path.abspath(filepath))
+        if pattern.suffix.lower() not in (".exr", ".png"):
+            raise OutputError(f"{pattern}: unsupported format '{pattern.suffix}'; use .exr or .png")
+        frame_path(pattern, 0)                        # the #### check, with the line that says how
         self.frames = parse_frames(frames, "frames") if frames else \
             tuple(range(scene.frame_start, scene.frame_end + 1, max(1, scene.frame_step)))
         if method and method not in methods.available():
             raise OutputError(f"method '{method}' is not one of {', '.join(methods.available())}")
         if spp not in (0, 1, 4, 16):
             raise OutputError(f"spp {spp} is not one of 1, 4, 16 (or 0 for the scene's)")
+        self.pattern = check_path(_made_folder(pattern))    # made once everything else is checked
         self.settings = trace_settings_for(scene, method or scene.sdf_preview.method)
         self.spp, self.overwrite = spp, overwrite
         self.current = scene.frame_current
@@ -183,10 +186,10 @@ class FrameRangeTask:
             task, self.task = self.task, None
             if task.error is not None:
                 self.error = task.error
-                return self._end()
+                return self.end()
             self.done.append(task.result)
         if not self.queue or self.stopped:
-            return self._end()
+            return self.end()
         if not self._held:
             from . import preview
             preview.hold_for_range(True)
@@ -197,7 +200,7 @@ class FrameRangeTask:
             model = job.pose(f)
         except Exception as e:            # a bad value at this frame: say so, keep what is written
             self.error = e
-            return self._end()
+            return self.end()
         self.task = self.worker.run(lambda renderer, task: (render_frame(f, model, job.pattern, job.settings,
                                                                          renderer), f)[1])
         return False
@@ -205,19 +208,25 @@ class FrameRangeTask:
     def stop(self) -> None:
         self.stopped = True
 
-    def _end(self) -> bool:
+    def end(self) -> bool:
+        """The range is over (done, failed, stopped, or Blender ended the operator): the preview
+        follows the timeline again and the scene's frame is put back."""
         if self._held:
             from . import preview
             preview.hold_for_range(False)
             self._held = False
-        self.job.restore()
+        try:
+            self.job.restore()
+        except ReferenceError:            # the scene went with a file that was loaded meanwhile
+            pass
         return True
 
     def summary(self) -> str:
         from ..core.frames import format_frames
         if self.error is not None:
             return f"{self.error} (frames written before it stay)"
-        msg = f"Rendered {len(self.done)} frames" + (f" ({format_frames(self.done)})" if self.done else "")
+        n = len(self.done)
+        msg = f"Rendered {n} frame{'s' * (n != 1)}" + (f" ({format_frames(self.done)})" if self.done else "")
         if self.job.skipped:
             msg += f", skipped {len(self.job.skipped)} that exist"
         if self.queue:

@@ -28,16 +28,21 @@ def is_sdf(obj) -> bool:
     return obj.type == "EMPTY" and getattr(obj, "sdf", None) is not None and obj.sdf.kind != "NONE"
 
 
-def _sdf_parent(obj):
+def sdf_parent(obj):
     p = obj.parent
     while p is not None and not is_sdf(p):
         p = p.parent
     return p
 
 
+def reads_directly(obj, parent) -> bool:
+    """Whether an object's node transform is its own location, rotation and scale (else it is
+    resolved from the world matrices)."""
+    return obj.parent is parent and _is_identity(obj.matrix_parent_inverse) and obj.rotation_mode == "XYZ"
+
+
 def _transform(obj, parent) -> Transform:
-    direct = obj.parent is parent and _is_identity(obj.matrix_parent_inverse) and obj.rotation_mode == "XYZ"
-    if direct:
+    if reads_directly(obj, parent):
         return Transform(f32v(obj.location), f32v(obj.rotation_euler), f32v(obj.scale))
     world = _matrix(obj.matrix_world)
     local = world if parent is None else affine_inverse(_matrix(parent.matrix_world)) @ world
@@ -74,7 +79,7 @@ def sdf_objects(scene) -> list:
 def _effective_parent(obj, members: set[str]):
     """The SDF operator whose operand obj is, or None (a root: also under a primitive, which takes
     no operands, or under a parent that is not in the scene's SDF tree)."""
-    parent = _sdf_parent(obj)
+    parent = sdf_parent(obj)
     if parent is not None and (parent.name not in members or
                                catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
         return None
@@ -164,7 +169,7 @@ class SceneReader:
                 continue
             if not known:
                 return False                         # became an SDF node, or shown again
-            parent = _sdf_parent(obj)
+            parent = sdf_parent(obj)
             if parent is not None and (parent.name not in self._structure or
                                        catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
                 parent = None

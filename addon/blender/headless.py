@@ -29,9 +29,11 @@ def is_blend(name_or_path) -> bool:
     return str(name_or_path).lower().endswith(".blend")
 
 
-def open_scene(name_or_path):
+def open_scene(name_or_path, trust_python: bool = False):
     """The Blender scene to render: a preset built into a fresh scene (its keys as F-curves), or a
-    .blend file opened (its active scene, with whatever animation and drivers it has)."""
+    .blend file opened (its active scene, with whatever animation and drivers it has). Drivers'
+    Python expressions run restricted (the names Blender allows without auto-execution) unless
+    `trust_python`, Blender's -y."""
     if not is_blend(name_or_path):
         model = preset.load(name_or_path)
         scene = fresh_scene()
@@ -43,20 +45,46 @@ def open_scene(name_or_path):
     path = Path(name_or_path)
     if not path.is_file():
         raise PresetError(f"{path}: no such .blend file")
+    register()        # before the file loads: its drivers on sdf.* properties are evaluated as it loads
     try:
-        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()), load_ui=False)
+        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()), load_ui=False, use_scripts=trust_python)
     except RuntimeError as e:
-        raise PresetError(f"{path}: Blender cannot open it: {str(e).strip().splitlines()[-1]}") from None
+        reason = str(e).strip().splitlines()[-1].removeprefix("Error: ").strip()
+        raise PresetError(f"{path}: Blender cannot open it: {reason}") from None
     register()
     return bpy.context.scene
 
 
 def posed(scene, frame: int | None = None) -> Scene:
     """The scene model at `frame` (None: the current frame): Blender evaluates the animation,
-    drivers included, then the scene is read."""
+    drivers included, then the scene is read. A driver Blender could not evaluate is an error
+    (rendering on would show a pose the file does not have)."""
     if frame is not None:
         scene.frame_set(int(frame))
-    return extract_scene(scene)
+    model = extract_scene(scene)
+    _check_drivers(scene)
+    return model
+
+
+def _check_drivers(scene) -> None:
+    from ..core.errors import PresetError
+    from .extract import sdf_objects
+    seen, todo = set(), [*sdf_objects(scene), scene.camera, scene.world,
+                         *(o for o in scene.objects if o.type == "LIGHT")]
+    while todo:
+        idb = todo.pop()
+        if idb is None or idb.as_pointer() in seen:
+            continue
+        seen.add(idb.as_pointer())
+        todo += [getattr(idb, "parent", None), getattr(idb, "data", None)]
+        ad = getattr(idb, "animation_data", None)
+        for fc in (ad.drivers if ad is not None else ()):
+            if not fc.driver.is_valid:
+                where = f"{bpy.data.filepath or scene.name}"
+                raise PresetError(
+                    f"{where}: the driver on '{idb.name}' {fc.data_path}[{fc.array_index}] cannot be evaluated: an "
+                    f"error in its expression, or Python that Blender runs only for a trusted file; pass "
+                    f"--enable-autoexec (Blender's -y) if you trust the file, or fix the driver")
 
 
 def save_blend(path) -> None:

@@ -432,6 +432,17 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
         self.report({"INFO"}, run.summary())
         return {"FINISHED"}
 
+    def cancel(self, context):
+        """Blender ended the operator (a file loaded, the window closed): the frame in hand finishes on
+        the GL thread, nothing more starts; the preview and the scene's frame are put back."""
+        if self._run is not None:
+            self._run.stop()
+            self._run.end()
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+        wm.progress_end()
+
 
 class SDF_OT_load_bundled_preset(_PresetOptions, bpy.types.Operator):
     """Load one of the presets that come with the add-on (the paper's scenes)"""

@@ -513,8 +513,8 @@ def on_frame_change(scene, *_args):
     read again (camera, lights and world always are). A frame change that comes while a frame is
     rendering is one more edit: the loop renders the newest frame once the GL thread is free, so
     playback drops frames rather than falling behind."""
-    if not live.running or _ranges_rendering:
-        return
+    if not live.running or _ranges_rendering or threading.current_thread() is not threading.main_thread():
+        return        # (a render calls frame_change_post from its own thread: bpy is not for that thread)
     from .animation import animated_objects
     live.edit(animated_objects(scene))
     live.tick()
@@ -524,8 +524,10 @@ def on_frame_change(scene, *_args):
 def on_load_post(*_args):
     """A file was opened: its scenes never carry a running preview; stop ours and its thread, and
     forget errors saved with the file (they were about a preview that is not running)."""
+    global _ranges_rendering
     stop_live()
     set_background_live(False)
+    _ranges_rendering = 0            # a range that was rendering in the interface ended with the file
     for scene in bpy.data.scenes:
         _set_error(scene, "")
 

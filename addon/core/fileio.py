@@ -35,6 +35,23 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     return path
 
 
+def remove_stale_temporaries(path: Path) -> list[Path]:
+    """Remove what an atomic write of `path` left when its process was killed (a SIGKILL runs no
+    `finally`): the hidden `.STEM.*.tmpSUFFIX` files beside it. For a writer that is about to write
+    `path` itself, so no other writer of the same file is running. Returns what it removed."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    import glob
+    gone = []
+    for tmp in parent.glob(f".{glob.escape(path.stem)}.*.tmp{glob.escape(path.suffix)}"):
+        try:
+            tmp.unlink()
+            gone.append(tmp)
+        except OSError:
+            pass
+    return gone
+
+
 def _default_mode() -> int:
     umask = os.umask(0)
     os.umask(umask)

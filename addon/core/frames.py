@@ -5,8 +5,8 @@ A range is written as Open Job Description and Blender's command line write them
 Frames are rendered in the order written; a frame named twice is rendered once.
 
 A file pattern names the frame with a run of `#` in its file name (`frame_####.exr`): the last run
-is replaced by the frame number, zero-padded to the run's length (`frame_0007.exr`, `frame_-007.exr`
-for frame -7), as Blender's `BLI_path_frame` does.
+is replaced by the frame number, its digits zero-padded to the run's length (`frame_0007.exr`,
+`frame_-0007.exr` for frame -7), as Blender's `BLI_path_frame` does (`%.*d`: the sign is not counted).
 """
 from __future__ import annotations
 
@@ -92,4 +92,5 @@ def frame_path(pattern, frame: int) -> Path:
                               f"{p.with_name(p.stem + '_####' + p.suffix)}")
     m = runs[-1]
     n = m.end() - m.start()
-    return p.with_name(p.name[:m.start()] + f"{frame:0{n}d}" + p.name[m.end():])
+    number = ("-" if frame < 0 else "") + f"{abs(frame):0{n}d}"
+    return p.with_name(p.name[:m.start()] + number + p.name[m.end():])

@@ -207,10 +207,7 @@ def _scene_tracks(v: _V, data: dict, lights, objects) -> tuple:
 
 
 def _param_value(spec, name, value, where):
-    try:
-        out = spec.validate_params({name: value}, where)[name]
-    except PresetError as e:
-        raise PresetError(f"{e}") from None
+    out = spec.validate_params({name: value}, where)[name]
     return tuple(out) if isinstance(out, (list, tuple)) else out
 
 

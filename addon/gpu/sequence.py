@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..core.fileio import atomic_write_text
+from ..core.fileio import atomic_write_text, remove_stale_temporaries
 from ..core.frames import format_frames, frame_path
 from ..core.imagefile import write_frame
 
@@ -68,6 +68,8 @@ def render_frame(f: int, model, pattern, settings, renderer, size=None, stats_pa
     frame = renderer.render(model, settings, size=size)
     frame.stats.frame = f
     stats = frame_path(stats_pattern, f) if stats_pattern is not None else stats_path_for(image)
+    for path in (image, stats):
+        remove_stale_temporaries(path)       # a killed run's half-written files of this frame
     written = [atomic_write_text(stats, frame.stats_json() + "\n"), write_frame(image, frame)]
     st = frame.stats
     log(f"frame {f}: {st.method} {st.width}x{st.height} spp {st.spp}, {st.frame_ms:.1f} ms, "

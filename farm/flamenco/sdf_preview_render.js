@@ -112,14 +112,13 @@ function compileJob(job) {
 
     const chunks = frameChunker(settings.frames, settings.chunk_size);
     for (const chunk of chunks) {
-        const calls = contiguousRanges(chunk).map((frames) =>
-            "bpy.ops.sdf.render_frames(" +
-                "filepath=sys.argv[-1], " +
-                "frames=" + pyLiteral(frames) + ", " +
-                "method=" + pyLiteral(method) + ", " +
-                "spp=" + spp + ", " +
-                "overwrite=" + (overwrite ? "True" : "False") + ")");
-        const expr = ["import bpy, sys"].concat(calls).join("; ");
+        const call = "bpy.ops.sdf.render_frames(" +
+            "filepath=sys.argv[-1], " +
+            "frames=" + pyLiteral(contiguousRanges(chunk).join(",")) + ", " +
+            "method=" + pyLiteral(method) + ", " +
+            "spp=" + spp + ", " +
+            "overwrite=" + (overwrite ? "True" : "False") + ")";
+        const expr = "import bpy, sys; " + call;
 
         const task = author.Task(`render-${chunk}`, "blender");
         const command = author.Command("blender-render", {
@@ -141,9 +140,10 @@ function compileJob(job) {
 // frameChunker() gives chunks in Flamenco's "regular" notation: comma-separated
 // parts, each a frame "N" or a range "A-B", sorted and without duplicates.
 // Two consecutive frames come out as "1,2", not "1-2" (frameRangeMerge in
-// js_globals.go), and a chunk can span gaps: "9,10,20,21". The operator takes
-// one "START-END" range or one frame "N" per call, so split the chunk into
-// runs of consecutive frames: "9,10,20,21" -> ["9-10", "20-21"].
+// js_globals.go), and a chunk can span gaps: "9,10,20,21". The operator reads
+// START-END[:STEP] ranges and frames separated by commas, so the chunk goes to
+// it as its runs of consecutive frames: "9,10,20,21" -> "9-10,20-21" (one call,
+// one summary, the scene's frame put back once).
 function contiguousRanges(chunk) {
     const frames = [];
     for (const part of `${chunk}`.split(",")) {

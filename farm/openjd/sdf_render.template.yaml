@@ -8,7 +8,7 @@
 # frame_0001.json (the frame's stats) beside it. A frame whose image exists is skipped unless
 # Overwrite is true, so a task that is retried renders only the frames it did not finish.
 #
-# The task starts through a small launcher (embedded below, run by the worker's `python3`) that
+# The task starts through a small launcher (embedded below, run by Launcher, the worker's `python3`) that
 # finds the add-on and its Python: AddonPath is the folder that holds `addon/` (by default this
 # template's own checkout: the template folder and the two above it are searched), Python the
 # interpreter with the add-on's requirements (by default AddonPath/.venv, as `make venv` makes
@@ -54,6 +54,11 @@ parameterDefinitions:
     description: Render frames whose image exists again (false skips them).
     default: "false"
     allowedValues: ["false", "true"]
+  - name: EnableAutoexec
+    type: STRING
+    description: Trust a .blend's Python (drivers' expressions run unrestricted), as Blender's -y does.
+    default: "false"
+    allowedValues: ["false", "true"]
   - name: OutputDir
     type: PATH
     objectType: DIRECTORY
@@ -63,6 +68,11 @@ parameterDefinitions:
     type: STRING
     description: The Python that has the add-on's requirements (bpy, moderngl, OpenImageIO); empty for AddonPath/.venv.
     default: ""
+  - name: Launcher
+    type: STRING
+    description: The interpreter that runs the small launcher below (any Python 3; `python` or `py` on Windows).
+    default: python3
+    minLength: 1
   - name: AddonPath
     type: PATH
     objectType: DIRECTORY
@@ -89,7 +99,7 @@ steps:
             import os, subprocess, sys
             from pathlib import Path
             where, python, scene, args = Path(sys.argv[1]).resolve(), sys.argv[2], sys.argv[3], sys.argv[4:]
-            root = next((d for d in (where, *where.parents[:2]) if (d / "addon" / "__main__.py").is_file()), None)
+            root = next((d for d in [where, *list(where.parents)[:2]] if (d / "addon" / "__main__.py").is_file()), None)
             if root is None:
                 sys.exit(f"AddonPath {where}: no addon/ package in it or two folders up; give the folder that holds addon/")
             if not python:
@@ -103,14 +113,13 @@ steps:
                                      env=dict(os.environ, PYTHONPATH=path)))
       actions:
         onRun:
-          command: python3
+          command: "{{Param.Launcher}}"
           args:
             - "{{Task.File.Launch}}"
             - "{{Param.AddonPath}}"
             - "{{Param.Python}}"
             - "{{Param.Scene}}"
-            - "--frames"
-            - "{{Task.Param.Frame}}"
+            - "--frames={{Task.Param.Frame}}"
             - "--method"
             - "{{Param.Method}}"
             - "--spp"
@@ -118,3 +127,4 @@ steps:
             - "--out"
             - "{{Param.OutputDir}}/frame_####.exr"
             - "--overwrite={{Param.Overwrite}}"
+            - "--enable-autoexec={{Param.EnableAutoexec}}"

@@ -231,7 +231,7 @@ def test_render_frames_operator_reports_bad_input_and_writes_nothing(bpy_mod, fr
     kw = {k: v.format(d=tmp_path / "out") if isinstance(v, str) else v for k, v in kw.items()}
     with pytest.raises(RuntimeError, match=fragment):
         bpy_mod.ops.sdf.render_frames(**kw)
-    assert not any((tmp_path / "out").glob("*.*")) if (tmp_path / "out").exists() else True
+    assert not (tmp_path / "out").exists(), "nothing written, not even the folder"
 
 
 def test_the_interfaces_range_renders_frame_by_frame_on_the_gl_thread_and_stops_on_esc(bpy_mod, fresh, tmp_path):
@@ -353,3 +353,88 @@ def test_a_range_rendering_in_the_interface_does_not_feed_its_frames_to_the_live
         preview.live = saved
         live.stop()
         gl.stop()
+
+
+@pytest.mark.parametrize("pattern", ["frame_####", "f_##", "f_#", "a##_b###"])
+def test_frame_names_are_blenders_own(bpy_mod, fresh, pattern):
+    from addon.core.frames import frame_path
+    r = bpy_mod.context.scene.render
+    r.image_settings.file_format = "PNG"
+    r.filepath = "//" + pattern
+    for f in (-123, -7, 0, 5, 12345):
+        assert frame_path(pattern + ".png", f).name == bpy_mod.path.basename(r.frame_path(frame=f)), f
+
+
+def test_a_blend_with_a_python_driver_renders_its_pose_and_a_broken_driver_is_one_line(bpy_mod, fresh, tmp_path, cli):
+    """A driver with a Python expression (not one of Blender's simple expressions) on an SDF
+    parameter, rendered by a fresh process (as a farm does): the add-on is registered before the
+    .blend loads, so the driver evaluates as the file loads and at every frame; a driver that
+    cannot be evaluated stops the render."""
+    from addon.blender.build import build_scene
+    from addon.blender.headless import fresh_scene, save_blend
+    from addon.core import preset
+    raw = json.loads(ANIMATED.read_text())
+    base = _static(raw, tmp_path / "base.json", {})
+    build_scene(preset.load(base), bpy_mod.context.scene)
+    drv = bpy_mod.data.objects["Ball"].driver_add("sdf.params_sphere.radius").driver
+    drv.expression = "max([0.5, 0.25]) + frame * 0.125"
+    assert not drv.is_simple_expression
+    save_blend(tmp_path / "py.blend")
+    r = cli("render", "--preset", tmp_path / "py.blend", "--frames", "2-3", "--out", tmp_path / "p_####.exr")
+    assert r.returncode == 0, r.stderr
+    for f in (2, 3):
+        still = _static(raw, tmp_path / f"still_{f}.json", {("objects", 1, "params", "radius"): 0.5 + f * 0.125})
+        assert run_main("render", "--preset", still, "--out", tmp_path / f"still_{f}.exr")[0] == 0
+        _same_image(tmp_path / f"p_{f:04d}.exr", tmp_path / f"still_{f}.exr")
+
+    build_scene(preset.load(base), fresh_scene())
+    drv = bpy_mod.data.objects["Ball"].driver_add("sdf.params_sphere.radius").driver
+    drv.expression = "no_such_name * 2"
+    save_blend(tmp_path / "broken.blend")
+    r = cli("render", "--preset", tmp_path / "broken.blend", "--frames", "1-2", "--out", tmp_path / "b_####.exr")
+    ours = r.stderr.strip().splitlines()[-1]           # (above it, Blender's own report of the driver)
+    assert r.returncode == 2 and ours.startswith(f"error: {tmp_path / 'broken.blend'}: the driver on 'Ball' "
+                                                 "sdf.params_sphere.radius[0] cannot be evaluated"), r.stderr
+    assert not list(tmp_path.glob("b_*")), "nothing written"
+
+    # Python that Blender runs only for a trusted file: an error, unless --enable-autoexec (-y)
+    build_scene(preset.load(base), fresh_scene())
+    drv = bpy_mod.data.objects["Ball"].driver_add("sdf.params_sphere.radius").driver
+    drv.expression = "__import__('math').sqrt(frame) * 0.5"
+    save_blend(tmp_path / "trusted.blend")
+    r = cli("render", "--preset", tmp_path / "trusted.blend", "--frames", "4", "--out", tmp_path / "t_####.exr")
+    assert r.returncode == 2 and "--enable-autoexec" in r.stderr.strip().splitlines()[-1], r.stderr
+    r = cli("render", "--preset", tmp_path / "trusted.blend", "--frames", "4", "--enable-autoexec",
+            "--out", tmp_path / "t_####.exr")
+    assert r.returncode == 0, r.stderr
+    still = _static(raw, tmp_path / "still_t.json", {("objects", 1, "params", "radius"): 1.0})
+    assert run_main("render", "--preset", still, "--out", tmp_path / "still_t.exr")[0] == 0
+    _same_image(tmp_path / "t_0004.exr", tmp_path / "still_t.exr")
+
+
+def test_saving_says_what_moves_an_object_besides_its_own_channels(bpy_mod, fresh):
+    """Keys a preset cannot hold are named, not dropped silently: a quaternion rotation, an animated
+    parent the object is not read relative to (a plain empty with a parent inverse), a constraint."""
+    from addon.blender.animation import read_animation
+    from addon.blender.build import build_scene
+    from addon.blender.extract import extract_scene
+    from addon.core import preset
+    scene = bpy_mod.context.scene
+    build_scene(preset.load("primitives"), scene)
+    box = next(o for o in scene.objects if o.name.startswith("Box"))
+    box.rotation_mode = "QUATERNION"
+    box.keyframe_insert("rotation_quaternion", frame=1)
+    rig = bpy_mod.data.objects.new("Rig", None)
+    scene.collection.objects.link(rig)
+    rig.keyframe_insert("location", frame=1)
+    sphere = bpy_mod.data.objects["Sphere"]
+    sphere.parent = rig
+    sphere.matrix_parent_inverse = rig.matrix_world.inverted() @ __import__("mathutils").Matrix.Translation((0, 0, 1))
+    torus = next(o for o in scene.objects if o.name.startswith("Torus"))
+    torus.constraints.new("COPY_LOCATION").target = rig
+    tracks, notes = read_animation(scene, extract_scene(scene))
+    assert tracks == ()
+    text = " | ".join(notes)
+    assert f"{box.name}: the keys on rotation_quaternion are not saved" in text
+    assert "Sphere: moves with the animated parent 'Rig'" in text
+    assert f"{torus.name}: constraints are not saved" in text

@@ -97,6 +97,7 @@ def test_a_range_killed_half_way_renders_only_the_missing_frames_when_started_ag
         time.sleep(0.005)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    (part / ".frame_0006.k1ll3d.tmp.exr").write_bytes(b"half")      # as a kill during a write leaves it
     done = sorted(p.name for p in part.glob("frame_*.exr"))
     assert 2 <= len(done) < 6, f"killed half way: {done}"
     print(f"killed with {len(done)} frames written")
@@ -108,6 +109,7 @@ def test_a_range_killed_half_way_renders_only_the_missing_frames_when_started_ag
                 if line.startswith("frame ") and "->" in line]
     assert rendered == [f for f in range(1, 7) if f"frame_{f:04d}.exr" not in done]
     assert {n: (part / n).stat().st_mtime_ns for n in done} == kept, "the frames written before are untouched"
+    assert not list(part.glob(".*")), "no half-written temporaries left"
     whole = tmp_path / "whole"
     assert subprocess.run(args + ["--out", str(whole / "frame_####.exr")], cwd=ROOT, env=env, capture_output=True,
                           timeout=300).returncode == 0

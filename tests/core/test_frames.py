@@ -50,7 +50,8 @@ def test_format_frames_is_short():
 @pytest.mark.parametrize("pattern, frame, name", [
     ("out/frame_####.exr", 7, "frame_0007.exr"),
     ("out/frame_####.exr", 12345, "frame_12345.exr"),     # wider than the run, as Blender writes it
-    ("out/frame_####.exr", -7, "frame_-007.exr"),
+    ("out/frame_####.exr", -7, "frame_-0007.exr"),       # Blender 5.0.1's render.frame_path(frame=-7)
+    ("out/f_##.png", -123, "f_-123.png"),
     ("out/f_#.png", 3, "f_3.png"),
     ("out/a##_b###.exr", 5, "a##_b005.exr"),              # the last run is the frame
 ])

@@ -288,10 +288,10 @@ def test_contiguous_ranges(chunk, runs):
     ("10-12", 50, [("render-10-12", ["10-12"], 3)]),
     ("7", 2, [("render-7", ["7"], 1)]),
     ("1..4", 4, [("render-1-4", ["1-4"], 4)]),
-    # Chunks with gaps: one operator call per run of consecutive frames.
-    ("1,3,5", 3, [("render-1,3,5", ["1", "3", "5"], 3)]),
+    # Chunks with gaps: one operator call with the runs of consecutive frames.
+    ("1,3,5", 3, [("render-1,3,5", ["1,3,5"], 3)]),
     ("1-10,20-25,40", 4, [("render-1-4", ["1-4"], 4), ("render-5-8", ["5-8"], 4),
-                          ("render-9,10,20,21", ["9-10", "20-21"], 4), ("render-22-25", ["22-25"], 4),
+                          ("render-9,10,20,21", ["9-10,20-21"], 4), ("render-22-25", ["22-25"], 4),
                           ("render-40", ["40"], 1)]),
 ])
 def test_chunks(frames, size, expected):
@@ -353,3 +353,18 @@ def test_output_path_is_last_argument(output_dir, expected):
 ])
 def test_bad_settings_are_refused(settings, message):
     assert message in compile_error(**settings)
+
+
+def test_the_job_files_offer_the_add_ons_methods():
+    """The Flamenco job type's and the Open Job Description template's method lists are the ones the
+    add-on offers its users (the panel's; the benchmark's `oracle` is not among them)."""
+    import yaml
+
+    from addon.gpu.settings import METHODS
+    offered = list(METHODS)
+    text = JOB_SCRIPT.read_text()
+    js = re.search(r"const METHODS = \[([^\]]*)\]", text).group(1)
+    assert sorted(m.strip().strip('"') for m in js.split(",")) == sorted(offered)
+    template = yaml.safe_load((ROOT / "farm" / "openjd" / "sdf_render.template.yaml").read_text())
+    (method,) = [p for p in template["parameterDefinitions"] if p["name"] == "Method"]
+    assert sorted(method["allowedValues"]) == sorted(offered)
