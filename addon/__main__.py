@@ -153,7 +153,7 @@ def _scene_source(args) -> _Source:
         from .blender import headless
     except ImportError as e:
         raise UsageError(f"Blender's bpy module is not importable ({e}); run `make venv`, or pass --no-blender") from None
-    scene = headless.open_scene(args.preset, trust_python=args.enable_autoexec)
+    scene = headless.open_scene(args.preset, trust_python=getattr(args, "enable_autoexec", False))
     if args.blend:
         headless.save_blend(args.blend)
     return _Source(lambda f: headless.posed(scene, f), int(scene.frame_current), scene if is_blend else None)

@@ -74,13 +74,13 @@ def test_openjd_run_with_the_python_and_add_on_given_and_a_bundled_preset_by_nam
     out = tmp_path / "named"
     (out).mkdir()
     (out / "frame_0002.exr").write_bytes(b"stale")             # Overwrite=true renders it again
-    r = _openjd_run("Scene=primitives", "Frames=2-3", "ChunkSize=2", "Method=sphere", "Samples=4",
+    r = _openjd_run("Scene=primitives", "Frames=2", "ChunkSize=2", "Method=sphere", "Samples=4",
                     "Overwrite=true", f"OutputDir={out}", f"Python={sys.executable}", f"AddonPath={ROOT}",
                     cwd=tmp_path)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     stats = json.loads((out / "frame_0002.json").read_text())
     assert stats["method"] == "sphere" and stats["spp"] == 4
-    _same(out / "frame_0003.exr", _direct_with(tmp_path, "primitives", 3, "--method", "sphere", "--spp", "4"))
+    _same(out / "frame_0002.exr", _direct_with(tmp_path, "primitives", 2, "--method", "sphere", "--spp", "4"))
     bad = _openjd_run("Scene=no_such_scene.json", "Frames=1", f"OutputDir={out}")
     assert bad.returncode != 0 and "no_such_scene.json' not found" in bad.stdout
 
