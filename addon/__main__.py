@@ -678,5 +678,18 @@ def main(argv=None) -> int:
         return 130
 
 
+def _unregister_blender() -> None:
+    """A clean end of the process: the bpy module of Blender 4.2 crashes as Python exits while the
+    add-on's classes are still registered (exit code -11 after every file was written)."""
+    blender = sys.modules.get(f"{__package__}.blender")
+    if blender is not None and getattr(blender, "_registered", False):
+        from . import blender as b
+        b.unregister()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        code = main()
+    finally:
+        _unregister_blender()
+    sys.exit(code)
