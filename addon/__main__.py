@@ -680,11 +680,15 @@ def main(argv=None) -> int:
 
 def _unregister_blender() -> None:
     """A clean end of the process: the bpy module of Blender 4.2 crashes as Python exits while the
-    add-on's classes are still registered (exit code -11 after every file was written)."""
+    add-on's classes are still registered, or a driver's Python is still loaded (exit code -11
+    after every file was written)."""
     blender = sys.modules.get(f"{__package__}.blender")
     if blender is not None and getattr(blender, "_registered", False):
-        from . import blender as b
-        b.unregister()
+        import bpy
+        # the file's data goes while Python is alive: a driver's compiled Python expression freed
+        # after it crashes 4.2 too
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        blender.unregister()
 
 
 if __name__ == "__main__":
