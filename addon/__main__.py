@@ -679,16 +679,10 @@ def main(argv=None) -> int:
 
 
 def _unregister_blender() -> None:
-    """A clean end of the process: the bpy module of Blender 4.2 crashes as Python exits while the
-    add-on's classes are still registered, or a driver's Python is still loaded (exit code -11
-    after every file was written)."""
+    """A clean end of the process where a command went through Blender (blender.shutdown)."""
     blender = sys.modules.get(f"{__package__}.blender")
-    if blender is not None and getattr(blender, "_registered", False):
-        import bpy
-        # the file's data goes while Python is alive: a driver's compiled Python expression freed
-        # after it crashes 4.2 too
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-        blender.unregister()
+    if blender is not None:
+        blender.shutdown()
 
 
 if __name__ == "__main__":

@@ -37,3 +37,15 @@ def unregister():
     for cls in reversed(_classes()):
         bpy.utils.unregister_class(cls)
     _registered = False
+
+
+def shutdown():
+    """A clean end before the process exits: the bpy module of Blender 4.2 crashes as Python exits
+    while the add-on's classes are still registered, or a driver's compiled Python expression is
+    still loaded (exit code -11 after every file was written). The file's data goes first, while
+    Python is alive, then the add-on."""
+    if not _registered:
+        return
+    import bpy
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    unregister()
