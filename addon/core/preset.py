@@ -38,6 +38,16 @@ _OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale",
 _CHANNEL_KEYS = {"keys", "interpolation"}
 _MATERIAL_KEYS = {"color", "roughness", "checker_color", "checker_size"}
 _AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+# value ranges, shared by a property and its animation channel
+_CAMERA_RANGES = {"lens": (1.0, 5000.0), "ortho_scale": (1e-6, 1e6), "sensor_width": (1.0, 100.0),
+                  "sensor_height": (1.0, 100.0), "shift_x": (-10.0, 10.0), "shift_y": (-10.0, 10.0),
+                  "clip_start": (1e-6, 1e6), "clip_end": (1e-6, 1e8)}
+_LIGHT_RANGES = {"energy": (0.0, 1e9), "angle": (0.0, math.pi), "radius": (0.0, 1e4),
+                 "spot_size": (math.radians(1.0), math.pi), "spot_blend": (0.0, 1.0),
+                 "size": (0.0, 1e4), "size_y": (0.0, 1e4)}
+_LIGHT_COLOR = {"lo": 0.0, "hi": 1e4}
+_UNIT = {"lo": 0.0, "hi": 1.0}                 # material colours and roughness
+_SCALE = {"lo": -1e6, "hi": 1e6}
 SPP_CHOICES = (1, 4, 16)
 MAX_RESOLUTION = 16384
 
@@ -180,25 +190,24 @@ def from_dict(data: Any, source: str = "<preset>") -> Scene:
 def _scene_tracks(v: _V, data: dict, lights, objects) -> tuple:
     tracks: list = []
     cam = data["camera"]
+    placement = {"location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w)}
     if "animation" in cam:
         tracks += _tracks(v, cam["animation"], "camera.animation", "camera", "", {
-            "location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w),
-            "lens": lambda x, w: v.num(x, w, 1.0, 5000.0)})
+            **placement, "lens": lambda x, w: v.num(x, w, *_CAMERA_RANGES["lens"])})
     for i, (raw, li) in enumerate(zip(data.get("lights", []), lights)):
         if "animation" in raw:
             tracks += _tracks(v, raw["animation"], f"lights[{i}].animation", "light", li.name, {
-                "location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w),
-                "color": lambda x, w: v.vec(x, w, lo=0.0, hi=1e4), "energy": lambda x, w: v.num(x, w, 0.0, 1e9)})
+                **placement, "color": lambda x, w: v.vec(x, w, **_LIGHT_COLOR),
+                "energy": lambda x, w: v.num(x, w, *_LIGHT_RANGES["energy"])})
     nodes = {n.name: n for root in objects for n in root.walk()}
     for i, raw in enumerate(data["objects"]):
         if "animation" not in raw:
             continue
         node = nodes[raw["name"]]
         spec = node.spec
-        channels = {"location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w),
-                    "scale": lambda x, w: v.vec(x, w, lo=-1e6, hi=1e6),
-                    "material.color": lambda x, w: v.vec(x, w, lo=0.0, hi=1.0),
-                    "material.roughness": lambda x, w: v.num(x, w, 0.0, 1.0)}
+        channels = {**placement, "scale": lambda x, w: v.vec(x, w, **_SCALE),
+                    "material.color": lambda x, w: v.vec(x, w, **_UNIT),
+                    "material.roughness": lambda x, w: v.num(x, w, **_UNIT)}
         for p in spec.params:
             if p.type in ("float", "vec3"):
                 channels[f"params.{p.name}"] = (lambda name: lambda x, w: _param_value(spec, name, x, w))(p.name)
@@ -256,10 +265,7 @@ def _camera(v: _V, raw) -> Camera:
         kw["type"] = v.string(raw["type"], "camera.type", ("PERSP", "ORTHO"))
     if "sensor_fit" in raw:
         kw["sensor_fit"] = v.string(raw["sensor_fit"], "camera.sensor_fit", ("AUTO", "HORIZONTAL", "VERTICAL"))
-    ranges = {"lens": (1.0, 5000.0), "ortho_scale": (1e-6, 1e6), "sensor_width": (1.0, 100.0),
-              "sensor_height": (1.0, 100.0), "shift_x": (-10.0, 10.0), "shift_y": (-10.0, 10.0),
-              "clip_start": (1e-6, 1e6), "clip_end": (1e-6, 1e8)}
-    for key, (lo, hi) in ranges.items():
+    for key, (lo, hi) in _CAMERA_RANGES.items():
         if key in raw:
             kw[key] = v.num(raw[key], f"camera.{key}", lo, hi)
     cam = Camera(**{**c.__dict__, **kw})
@@ -324,11 +330,8 @@ def _light(v: _V, raw, i: int) -> Light:
         if key in raw:
             kw[key] = v.vec(raw[key], f"{where}.{key}")
     if "color" in raw:
-        kw["color"] = v.vec(raw["color"], f"{where}.color", lo=0.0, hi=1e4)
-    ranges = {"energy": (0.0, 1e9), "angle": (0.0, math.pi), "radius": (0.0, 1e4),
-              "spot_size": (math.radians(1.0), math.pi), "spot_blend": (0.0, 1.0),
-              "size": (0.0, 1e4), "size_y": (0.0, 1e4)}
-    for key, (lo, hi) in ranges.items():
+        kw["color"] = v.vec(raw["color"], f"{where}.color", **_LIGHT_COLOR)
+    for key, (lo, hi) in _LIGHT_RANGES.items():
         if key in raw:
             kw[key] = v.num(raw[key], f"{where}.{key}", lo, hi)
     if "shape" in raw:
@@ -342,11 +345,11 @@ def _material(v: _V, raw, where) -> Material:
     v.obj(raw, where, _MATERIAL_KEYS)
     kw = {}
     if "color" in raw:
-        kw["color"] = v.vec(raw["color"], f"{where}.color", lo=0.0, hi=1.0)
+        kw["color"] = v.vec(raw["color"], f"{where}.color", **_UNIT)
     if "checker_color" in raw:
-        kw["checker_color"] = v.vec(raw["checker_color"], f"{where}.checker_color", lo=0.0, hi=1.0)
+        kw["checker_color"] = v.vec(raw["checker_color"], f"{where}.checker_color", **_UNIT)
     if "roughness" in raw:
-        kw["roughness"] = v.num(raw["roughness"], f"{where}.roughness", 0.0, 1.0)
+        kw["roughness"] = v.num(raw["roughness"], f"{where}.roughness", **_UNIT)
     if "checker_size" in raw:
         kw["checker_size"] = v.num(raw["checker_size"], f"{where}.checker_size", 0.0, 1e4)
     return Material(**kw)
@@ -376,7 +379,7 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
         transform = Transform(
             location=v.vec(o.get("location", [0, 0, 0]), f"{where}.location"),
             rotation_euler=v.vec(o.get("rotation_euler", [0, 0, 0]), f"{where}.rotation_euler"),
-            scale=v.vec(o.get("scale", [1, 1, 1]), f"{where}.scale", lo=-1e6, hi=1e6))
+            scale=v.vec(o.get("scale", [1, 1, 1]), f"{where}.scale", **_SCALE))
         material = _material(v, o.get("material", {}), f"{where}.material")
         parent = o.get("parent")
         if parent is not None:

@@ -86,3 +86,20 @@ def test_saving_keeps_the_keys_and_the_frame_range():
     assert d["render"]["frame_start"] == 1 and d["render"]["frame_end"] == 6
     assert d["objects"][1]["animation"]["params.radius"] == {"keys": [[1, 0.75], [6, 1.375]], "interpolation": "LINEAR"}
     assert "frame_start" not in preset.to_dict(preset.load("primitives"))["render"], "old presets save as before"
+
+
+def test_every_channel_core_animation_knows_is_one_a_preset_takes():
+    """The preset's channel validators and core/animation.CHANNELS (which Blender's data paths
+    follow) name the same channels."""
+    sample = {"vec3": [0.5, 0.25, 0.125], "float": 0.5}
+    raw = _raw()
+    raw["camera"]["animation"] = {c: {"keys": [[1, sample[k]], [2, sample[k]]]}
+                                  for c, (k, _) in animation.CHANNELS["camera"].items() if c != "lens"}
+    raw["camera"]["animation"]["lens"] = {"keys": [[1, 35]]}
+    raw["lights"][0]["animation"] = {c: {"keys": [[1, sample[k]]]} for c, (k, _) in animation.CHANNELS["light"].items()}
+    raw["objects"][1]["animation"] = {c: {"keys": [[1, sample[k]]]} for c, (k, _) in animation.CHANNELS["object"].items()}
+    raw["objects"][1]["animation"]["params.radius"] = {"keys": [[1, 0.5]]}
+    scene = preset.from_dict(raw, "all.json")
+    got = {(t.target, t.path) for t in scene.animation}
+    want = {(target, c) for target in ("camera", "light", "object") for c in animation.CHANNELS[target]}
+    assert got == want | {("object", "params.radius")}
