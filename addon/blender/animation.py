@@ -9,6 +9,7 @@ from __future__ import annotations
 
 
 from ..core.animation import CHANNELS, INTERPOLATIONS, Track
+from ..core.animation import channels as animation_channels
 from ..core.scene import Scene, f32
 from .properties import param_group_name
 
@@ -76,12 +77,7 @@ def read_animation(scene, model: Scene) -> tuple[tuple[Track, ...], list[str]]:
         if obj is None:
             continue
         who = obj.name
-        channels = dict(CHANNELS[target])
-        if target == "object":
-            from ..core import catalog
-            for p in catalog.get(kind).params:
-                if p.type in ("float", "vec3"):
-                    channels[f"params.{p.name}"] = (p.type, "")
+        channels = animation_channels(target, kind)
         for idb in (obj, obj.data):
             ad = getattr(idb, "animation_data", None) if idb is not None else None
             if ad is not None:
@@ -89,7 +85,7 @@ def read_animation(scene, model: Scene) -> tuple[tuple[Track, ...], list[str]]:
                           for d in ad.drivers]
         handled = {id(obj): set(), id(obj.data): set()}
         direct = _reads_directly(target, obj)
-        for path, (vkind, _rna) in channels.items():
+        for path, vkind in channels.items():
             if not direct and path in ("location", "rotation_euler", "scale"):
                 continue        # its transform is resolved from world matrices: its own keys do not say it
             on_data, rna = data_path(target, kind, path)

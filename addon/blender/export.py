@@ -222,11 +222,10 @@ class FrameRangeTask:
         return True
 
     def summary(self) -> str:
-        from ..core.frames import format_frames
+        from ..gpu.sequence import rendered_text
         if self.error is not None:
             return f"{self.error} (frames written before it stay)"
-        n = len(self.done)
-        msg = f"Rendered {n} frame{'s' * (n != 1)}" + (f" ({format_frames(self.done)})" if self.done else "")
+        msg = rendered_text(self.done).capitalize()
         if self.job.skipped:
             msg += f", skipped {len(self.job.skipped)} that exist"
         if self.queue:

@@ -39,6 +39,16 @@ CHANNELS: dict[str, dict[str, tuple[str, str]]] = {
 }
 
 
+def channels(target: str, kind: str = "") -> dict[str, str]:
+    """What animates on a target: channel -> value kind ("vec3" or "float"); an object's also
+    its node kind's float and vec3 parameters as `params.NAME`."""
+    out = {path: vkind for path, (vkind, _rna) in CHANNELS[target].items()}
+    if target == "object" and kind:
+        from . import catalog
+        out.update({f"params.{p.name}": p.type for p in catalog.get(kind).params if p.type in ("float", "vec3")})
+    return out
+
+
 @dataclass(frozen=True)
 class Track:
     """One animated channel: `target` ("object", "camera" or "light") and its `name` (the

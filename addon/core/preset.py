@@ -208,9 +208,9 @@ def _scene_tracks(v: _V, data: dict, lights, objects) -> tuple:
         channels = {**placement, "scale": lambda x, w: v.vec(x, w, **_SCALE),
                     "material.color": lambda x, w: v.vec(x, w, **_UNIT),
                     "material.roughness": lambda x, w: v.num(x, w, **_UNIT)}
-        for p in spec.params:
-            if p.type in ("float", "vec3"):
-                channels[f"params.{p.name}"] = (lambda name: lambda x, w: _param_value(spec, name, x, w))(p.name)
+        for path in animation.channels("object", spec.name):
+            if path.startswith("params."):
+                channels[path] = (lambda name: lambda x, w: _param_value(spec, name, x, w))(path[7:])
         tracks += _tracks(v, raw["animation"], f"objects[{i}] {node.name!r}.animation", "object", node.name, channels)
     return tuple(tracks)
 

@@ -31,12 +31,16 @@ class Sequence:
     seconds: float = 0.0
 
     def summary(self) -> str:
-        done = f"rendered {len(self.rendered)} frame{'s' * (len(self.rendered) != 1)}"
-        if self.rendered:
-            done += f" ({format_frames(self.rendered)})"
+        done = rendered_text(self.rendered)
         if self.skipped:
             done += f", skipped {len(self.skipped)} that exist ({format_frames(self.skipped)}; --overwrite renders them again)"
         return done + f" in {self.seconds:.2f} s"
+
+
+def rendered_text(frames) -> str:
+    """`rendered 3 frames (1-5:2)`: how many, and which."""
+    n = len(frames)
+    return f"rendered {n} frame{'s' * (n != 1)}" + (f" ({format_frames(frames)})" if n else "")
 
 
 def render_sequence(frames, pattern, pose: Callable[[int], object], settings, renderer, size=None,
