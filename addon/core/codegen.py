@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import shapes
 from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
 from .culling import CullPlan, cull_source, pack_boxes, plan as cull_plan
 from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, Group, flatten,
@@ -275,12 +276,15 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         template = fn.spec.glsl_material if em.material else fn.spec.glsl
         cutters = fn.spec.cuts
         acc = em.var("c")
+        # the canonical order (core/shapes.py): the instanced program folds in it too
+        first, ordered = shapes.fold_operands(fn)
         if fn.spec.operands == MEMBERS:
             em.line(f"{em.vtype} {acc} = {em.empty};", indent)    # every operand may be culled
-            rest = live
+            rest = ordered
         else:
-            em.line(f"{em.vtype} {acc} = {_emit_node(em, live[0], point, indent)};", indent)
-            rest = live[1:]
+            first = first if first is not None else ordered[0]
+            em.line(f"{em.vtype} {acc} = {_emit_node(em, first, point, indent)};", indent)
+            rest = [k for k in ordered if k is not first]
         # with bounds, a cutter whose bound lies farther than the cut is already deep changes nothing
         widen = f" - {params['k']}" if "k" in params else ""
         for k in rest:

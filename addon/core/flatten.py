@@ -68,6 +68,7 @@ class FlatNode:
     checker: bool = False                 # a primitive whose material has a checker (a second texel)
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
+    shape_signature: str = ""             # core/shapes.py signature(), once computed
 
     @property
     def param_values(self) -> dict:

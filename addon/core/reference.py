@@ -10,7 +10,8 @@ import contextvars
 
 import numpy as np
 
-from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE
+from . import shapes
+from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
 from .bounds import union_bounds
 from .constants import FAR
 from .flatten import FlatNode, FlatScene, flatten
@@ -106,21 +107,27 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
             return fn.spec.reference(q / s, **a) * (fn.dist_factor * s)
         return fn.spec.reference(q, **a) * fn.dist_factor
     if cat == COMBINE:
+        if fn.spec.plain_union:
+            return _union_like(live, p, inflation, bounds)
+        # the canonical order (core/shapes.py), as codegen and the instanced program fold
+        first, ordered = shapes.fold_operands(fn)
+        if first is None and fn.spec.operands != MEMBERS:
+            first, ordered = ordered[0], ordered[1:]
         if bounds and fn.spec.cuts and len(live) > 1:
-            out = evaluate_node(live[0], p, inflation, bounds)
+            out = evaluate_node(first, p, inflation, bounds)
             widen = float(a.get("k", 0.0))          # a smooth cut reaches k beyond the cutter (as codegen)
             from .codegen import BOUND_MIN_PRIMITIVES, primitive_count
-            for c in live[1:]:
+            for c in ordered:
                 cut = fn.spec.reference(out, evaluate_node(c, p, inflation, bounds), **a)
                 tested = c.bound is not None and primitive_count(c) >= BOUND_MIN_PRIMITIVES
                 out = np.where(box_distance(p, c.bound) - widen < -out, cut, out) if tested else cut
             return out
-        if fn.spec.plain_union:
-            return _union_like(live, p, inflation, bounds)
-        ds = [evaluate_node(c, p, inflation, bounds) for c in live]
-        out = ds[0]
-        for d in ds[1:]:
-            out = fn.spec.reference(out, d, **a)
+        if fn.spec.operands == MEMBERS:
+            out = np.full(len(p), FAR)             # as the generated fold starts (exact: FAR is far)
+        else:
+            out = evaluate_node(first, p, inflation, bounds)
+        for c in ordered:
+            out = fn.spec.reference(out, evaluate_node(c, p, inflation, bounds), **a)
         return out
     if cat == DOMAIN:
         local = transform_points(fn.inv_composite, p)
