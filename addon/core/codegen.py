@@ -430,9 +430,14 @@ class GeneratedScene:
     cull: CullPlan | None = None
     cull_base: int = 0                   # first texel of the slots' boxes (after the lights)
 
-    def source(self, variants=("map", "mapMat")) -> str:
+    instanced = False
+
+    def source(self, variants=("map", "mapMat"), ray_mode: str = "G", sec_mode: str = "G") -> str:
+        """The map functions a pass reads; a written program's primary rays read map() too (an
+        instanced one's mapRay() may read the tile's lists: core/instanced.py)."""
         nodes = node_source(_merge_owners(self.preload.get(v, {}) for v in variants))
-        return self.includes + nodes + "\n".join(self.functions[v] for v in variants) + self.functions["cull"]
+        return (self.includes + nodes + "\n".join(self.functions[v] for v in variants) + self.functions["cull"]
+                + "#define mapRay map\n")
 
     def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:
         """(rows, DATA_WIDTH, 4) float32 texture data: nodes, then lights, then the slots' boxes."""

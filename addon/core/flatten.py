@@ -187,16 +187,19 @@ class FlatScene:
     data_texels: int                      # texels used by nodes (lights follow)
     bound: Aabb | None                    # world bound of everything
     groups: dict[int, Group] = field(default_factory=dict)   # first member's index -> group
+    instanced: bool = False               # laid out for an instanced program (flatten's `instanced`)
 
     @property
     def live_roots(self) -> list[FlatNode]:
         return [r for r in self.roots if not r.is_empty]
 
 
-def flatten(scene: Scene, general_frames: frozenset[str] = frozenset()) -> FlatScene:
+def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instanced: bool = False) -> FlatScene:
     """`general_frames`: names of nodes whose frame is read as a full transform even where it only
     translates (a renderer keeps the nodes it has seen rotated or scaled, so that an edit that
-    rotates an empty compiles once, not on every return to no rotation)."""
+    rotates an empty compiles once, not on every return to no rotation). `instanced`: every node
+    in the one layout per kind that an instanced program reads (a full frame, a checker texel;
+    core/instanced.py lays the blocks out), instead of the written program's layout."""
     nodes: list[FlatNode] = []
     counter = itertools.count()
 
@@ -208,14 +211,16 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset()) -> FlatS
         nodes.append(fn)
         child_frame_inv = _frame(fn, frame_inv)
         fn.children = [visit(c, world, child_frame_inv) for c in node.children]
-        _bound_and_factor(fn, general_frames)
+        _bound_and_factor(fn, general_frames, instanced)
         return fn
 
     identity = np.eye(4)
     roots = [visit(n, identity, identity) for n in scene.objects]
     live = [r for r in roots if not r.is_empty]
-    flat = FlatScene(roots=roots, nodes=nodes, data_texels=0, bound=union_bounds([r.bound for r in live]))
-    layout(flat)
+    flat = FlatScene(roots=roots, nodes=nodes, data_texels=0, bound=union_bounds([r.bound for r in live]),
+                     instanced=instanced)
+    if not instanced:
+        layout(flat)
     return flat
 
 
@@ -354,7 +359,13 @@ def _fix_param_texels(fn: FlatNode) -> None:
     fn.param_texels = {k: (fn.base + off + t, sw) for k, (t, sw) in param_slots(fn.spec).items()}
 
 
-def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()) -> None:
+def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset(), instanced: bool = False) -> None:
+    _own_bound_and_factor(fn, general_frames)
+    if instanced:
+        _grouped_layout(fn)       # the one layout per kind an instanced program reads
+
+
+def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
     live = fn.live_children
     if fn.absorbed_scale is not None:
         fn.params = fn.spec.absorb_scale(fn.node.param_dict, fn.absorbed_scale)
@@ -409,8 +420,12 @@ def _as_box(b) -> Aabb | None:
 
 # ---- refreshing: new values, the same structure ------------------------------------
 
-def shape(fn: FlatNode) -> tuple:
-    """What of a node's values the generated code depends on: a change of it compiles again."""
+def shape(fn: FlatNode, instanced: bool = False) -> tuple:
+    """What of a node's values the generated code depends on: a change of it compiles again. An
+    instanced program reads frames, reaches and bounds as data; only a node that empties (or comes
+    back) changes which contexts it is a member of."""
+    if instanced:
+        return (fn.is_empty,)
     return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None)
 
 
@@ -428,7 +443,7 @@ def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozense
     changed: list[FlatNode] = []
     identity = np.eye(4)
     for fn, node in zip(flat.roots, objects):
-        if not _refresh(fn, node, identity, identity, False, general_frames, changed):
+        if not _refresh(fn, node, identity, identity, False, general_frames, changed, flat.instanced):
             return None
     if changed:
         flat.bound = union_bounds([r.bound for r in flat.live_roots])
@@ -436,13 +451,13 @@ def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozense
 
 
 def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.ndarray, moved: bool,
-             general_frames: frozenset[str], changed: list[FlatNode]) -> bool:
+             general_frames: frozenset[str], changed: list[FlatNode], instanced: bool = False) -> bool:
     if node is fn.node and not moved:
         return True
     old = fn.node
     if node.name != old.name or node.kind != old.kind or len(node.children) != len(fn.children):
         return False
-    before = shape(fn)
+    before = shape(fn, instanced)
     if old.material.has_checker != node.material.has_checker:
         return False                        # the scene's CHECKER switch may change with it
     moved = moved or node.transform != old.transform
@@ -453,12 +468,12 @@ def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.n
     else:
         child_frame_inv = affine_inverse(fn.world) if fn.spec.has_space else frame_inv
     for c, cn in zip(fn.children, node.children):
-        if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed):
+        if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed, instanced):
             return False
-    _bound_and_factor(fn, general_frames)
+    _bound_and_factor(fn, general_frames, instanced)
     if fn.cluster is not None:
         _grouped_layout(fn)
-    if shape(fn) != before:
+    if shape(fn, instanced) != before:
         return False
     changed.append(fn)
     return True

@@ -57,6 +57,7 @@ def main_pass(trace="trace/sphere.glsl", start: str = "start/camera.glsl", input
         aliases=lambda s: {"trace/method.glsl": trace_of(s), "start/method.glsl": start},
         uniforms=lambda s, info: {**_trace_uniforms(s), **uniforms(s, info)},
         input_filter=lambda s, name: (s.cull if name == "cull_mask" else input_filter(s, name)),
+        tiles=True,
     )
 
 
@@ -121,7 +122,7 @@ def _skipping() -> Method:
         outputs=(Output("head_start", 4, _low), Output("prepass_steps", 4, _low),
                  *(Output(f"shadow_start_{i}", 4, _low) for i in range(SHADOW_TARGETS))),
         defines=_prepass_defines, uniforms=_prepass_uniforms,
-        map_variants=("map", "mapPre"))
+        map_variants=("map", "mapPre"), tiles=True)
     main = main_pass(trace=lambda s: TRACE_FILES[s.full_trace], start="start/headstart.glsl",
                      inputs=("head_start", *(f"shadow_start_{i}" for i in range(SHADOW_TARGETS))),
                      defines=lambda s, d: {"VALIDATE_START": int(s.validate_start),

@@ -51,6 +51,9 @@ class Pass:
     enabled: Callable[[TraceSettings], bool] = lambda s: True
     # which inputs the pass binds for the settings (the finest level of the pyramid)
     input_filter: Callable[[TraceSettings, str], bool] = lambda s, name: True
+    # each invocation's rays stay in one screen tile of an instanced program's lists (core/lists.py):
+    # the full-resolution pass and the skipping pre-pass, whose texels divide a tile
+    tiles: bool = False
 
     def input_bindings(self, settings: TraceSettings) -> list[tuple[str, str]]:
         """(texture, sampler uniform) pairs: an input is a name, or a (name, uniform) pair."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -16,13 +16,13 @@ from ..core import codegen
 from ..core.camera import camera_frame, view_plane
 from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
-from ..core.incremental import SceneCache
+from ..core.incremental import InstancedCache, NodeCounter, SceneCache
 from ..core.scene import Scene
 from . import methods
 from .context import create_context, gl_finish, is_software, renderer_string
 from .frame import Frame, FrameStats, PrepassSteps, PrimitiveEvaluations, Steps
 from .passes import FrameInfo, Method, Output, Pass
-from .settings import TraceSettings
+from .settings import INSTANCED_FROM, TraceSettings
 from .shaders import build_source, compile_program
 
 _PROGRAM_COMPILES = 0          # programs compiled so far in this process (the contract's counter)
@@ -41,6 +41,9 @@ def _set(prog, name: str, value) -> None:
     if isinstance(value, np.ndarray):
         value = tuple(value.astype(np.float32).ravel(order="F")) if value.ndim == 2 else tuple(value.tolist())
     u.value = value
+
+
+LISTS_UNIT = 12          # texture units of an instanced program's lists (after every pass's own inputs)
 
 
 @dataclass
@@ -72,6 +75,10 @@ class Renderer:
         self._general_frames: set[str] = set()
         self._last_key = None
         self._scene_cache = SceneCache()        # the last scene's code and data, updated per edit
+        self._instanced_cache = InstancedCache()     # the same for instanced programs (core/instanced.py)
+        self._node_counter = NodeCounter()
+        self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis)
+        self._lists_tex = None
         self.last_prepared = None
 
     # ---- resources -----------------------------------------------------------------
@@ -79,7 +86,28 @@ class Renderer:
     def forget_scene(self) -> None:
         """Generate the next frame's code and data from scratch (compiled programs stay cached)."""
         self._scene_cache = SceneCache()
+        self._instanced_cache.forget()
         self._last_key = None
+
+    def uses_instanced(self, scene: Scene, settings: TraceSettings) -> bool:
+        """Whether this scene is rendered by an instanced program: the setting, or with "auto" from
+        INSTANCED_FROM nodes on (and back to written below half of it, so that an edit at the edge
+        does not compile twice)."""
+        if settings.layout != "auto":
+            return settings.layout == "instanced"
+        n = self._node_counter.count(scene.objects)
+        self._instanced_last = n >= (INSTANCED_FROM // 2 if self._instanced_last else INSTANCED_FROM)
+        return self._instanced_last
+
+    def _ray_modes(self, p: Pass, settings: TraceSettings, gen) -> tuple[str, str]:
+        """Where an instanced program's ranges come from in this pass: primary rays from the tile's
+        lists where the pass's invocations each lie in one tile, else (and for shadows, occlusion) the
+        cells' lists, or every member."""
+        if not getattr(gen, "instanced", False):
+            return "G", "G"
+        cells = settings.lists in ("both", "cells")
+        tiles = settings.lists in ("both", "tiles") and p.tiles
+        return ("T" if tiles else ("C" if cells else "G")), ("C" if cells else "G")
 
     def release(self) -> None:
         with self.ctx:
@@ -98,6 +126,9 @@ class Renderer:
         if self._data_ubo is not None:
             self._data_ubo.release()
             self._data_ubo = None
+        if self._lists_tex is not None:
+            self._lists_tex.release()
+            self._lists_tex = None
 
     def _release_targets(self):
         for fbo, texs in self._targets.values():
@@ -108,7 +139,8 @@ class Renderer:
 
     def gl_object_count(self) -> int:
         """Programs, textures and framebuffers this renderer holds (for leak checks)."""
-        n = 2 * len(self._programs) + (self._data_tex is not None) + (self._data_ubo is not None)
+        n = 2 * len(self._programs) + (self._data_tex is not None) + (self._data_ubo is not None) + \
+            (self._lists_tex is not None)
         for _fbo, texs in self._targets.values():
             n += 1 + len(texs)
         return n
@@ -118,17 +150,24 @@ class Renderer:
         (what the program contains: features the scene does not use are not in it)."""
         from .shaders import active_source
         defines = {**self._defines(p, settings, gen), "DATA_WIDTH_LOG2": DATA_WIDTH.bit_length() - 1}
-        src = build_source(p.fragment, defines, virtual={"generated/map.glsl": gen.source(p.map_variants)},
+        src = build_source(p.fragment, defines,
+                           virtual={"generated/map.glsl": gen.source(p.map_variants, *self._ray_modes(p, settings, gen))},
                            aliases=p.aliases(settings))
         return active_source(src, defines)
 
     def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> dict:
+        ray, sec = self._ray_modes(p, settings, gen)
+        lists = {"LISTS_TILES": int(ray == "T"), "LISTS_CELLS": int("C" in (ray, sec))} \
+            if getattr(gen, "instanced", False) else {}
         return {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
                 "PRELOAD_NODES": int(self.preload_nodes), "CULL": int(settings.cull), "CULL_TILE": methods.CULL_TILE,
-                **p.defines(settings, gen.defines)}
+                **lists, **p.defines(settings, gen.defines)}
 
     def ubo_texels(self, gen: codegen.GeneratedScene) -> int:
-        """Size of the uniform block for this scene's data, or 0 when it must go to a texture."""
+        """Size of the uniform block for this scene's data, or 0 when it must go to a texture (always for an
+        instanced program, whose data grows with the scene while its code does not)."""
+        if getattr(gen, "instanced", False):
+            return 0
         n = max(64, -(-gen.texels // 64) * 64)
         return n if n <= self.max_ubo_texels else 0
 
@@ -142,7 +181,7 @@ class Renderer:
         if prog is not None:
             return prog
         defines.setdefault("DATA_WIDTH_LOG2", DATA_WIDTH.bit_length() - 1)
-        virtual = {"generated/map.glsl": gen.source(p.map_variants)}
+        virtual = {"generated/map.glsl": gen.source(p.map_variants, *self._ray_modes(p, settings, gen))}
         vert = build_source("passes/fullscreen.vert", defines)
         frag = build_source(p.fragment, defines, virtual=virtual, aliases=aliases)
         t0 = time.perf_counter()
@@ -172,6 +211,18 @@ class Renderer:
             self._data_tex = self.ctx.texture((DATA_WIDTH, rows), 4, dtype="f4")
             self._data_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
         self._data_tex.write(np.ascontiguousarray(data, dtype=np.float32).tobytes())
+
+    def _upload_lists(self, lists: np.ndarray, changed: bool = True) -> None:
+        """An instanced program's member and region lists: an int32 texture, DATA_WIDTH per row."""
+        rows = lists.shape[0]
+        if self._lists_tex is None or self._lists_tex.size != (DATA_WIDTH, rows):
+            if self._lists_tex is not None:
+                self._lists_tex.release()
+            self._lists_tex = self.ctx.texture((DATA_WIDTH, rows), 1, dtype="i4")
+            self._lists_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+            changed = True
+        if changed:
+            self._lists_tex.write(np.ascontiguousarray(lists, dtype=np.int32).tobytes())
 
     def _target(self, p: Pass, size: tuple[int, int]):
         key = (p.name, tuple(o.name for o in p.outputs), size)
@@ -218,11 +269,17 @@ class Renderer:
         if width < 1 or height < 1:
             raise RenderError(f"frame size {width}x{height} is empty")
         prep = method.prepare
-        prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
-                                             (lambda sc, g: prep(sc, g, settings)) if prep else None,
-                                             cull=settings.cull)
+        if self.uses_instanced(scene, settings):
+            # lists take the place of culling and bounds in an instanced program
+            settings = replace(settings, cull=False, bounds=False)
+            passes = [p for p in method.passes if p.enabled(settings)]
+            prepared = self._instanced_cache.prepare(scene, (lambda sc, g: prep(sc, g, settings)) if prep else None)
+        else:
+            prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
+                                                 (lambda sc, g: prep(sc, g, settings)) if prep else None,
+                                                 cull=settings.cull)
         gen, data = prepared.gen, prepared.data
-        if prepared.rebuilt:
+        if prepared.rebuilt and not getattr(gen, "instanced", False):
             # a node seen rotated or scaled keeps a full frame from now on: editing it compiles once
             self._general_frames |= {fn.node.name for fn in gen.flat.nodes
                                      if fn.spec.has_space and not fn.translation_only}
@@ -249,6 +306,8 @@ class Renderer:
         t0 = time.perf_counter()
         ubo_texels = self.ubo_texels(gen)
         self._upload(data, ubo_texels)
+        if prepared.lists is not None:
+            self._upload_lists(prepared.lists, prepared.lists_changed)
         externals = {}
         try:
             for name, arr in (inputs or {}).items():
@@ -314,6 +373,9 @@ class Renderer:
         else:
             self._data_tex.use(location=0)
             _set(program, "uData", 0)
+        if "uLists" in program:
+            self._lists_tex.use(location=LISTS_UNIT)
+            _set(program, "uLists", LISTS_UNIT)
         for unit, (name, uniform) in enumerate(p.input_bindings(s), start=1):
             textures[name].use(location=unit)
             _set(program, uniform, unit)
@@ -329,28 +391,37 @@ class Renderer:
         textures.update(outs)
 
     def evaluate(self, scene: Scene, points: np.ndarray, variant: str = "map",
-                 inflation: dict[int, float] | None = None) -> np.ndarray:
-        """The generated GLSL field at (N, 3) points: (N,) distances, or (N, 4) d+rgb for mapMat."""
+                 inflation: dict[int, float] | None = None, settings: TraceSettings | None = None) -> np.ndarray:
+        """The generated GLSL field at (N, 3) points: (N,) distances, or (N, 4) d+rgb for mapMat. With
+        `settings`, in the program layout they choose (written by default) and its lists."""
         with self.ctx:
-            return self._evaluate(scene, points, variant, inflation)
+            return self._evaluate(scene, points, variant, inflation, settings or TraceSettings(layout="written"))
 
-    def _evaluate(self, scene, points, variant, inflation) -> np.ndarray:
+    def _evaluate(self, scene, points, variant, inflation, settings) -> np.ndarray:
         pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
         n = len(pts)
         width = min(n, 1024)
         rows = -(-n // width)
         buf = np.zeros((rows * width, 4), dtype=np.float32)
         buf[:n, :3] = pts
-        gen = codegen.generate(scene)
         probe = Pass(name="probe", fragment="passes/probe.frag", inputs=("points",),
                      outputs=(Output("value", 4),), map_variants=codegen.MAP_VARIANTS)
-        prog = self._program(probe, TraceSettings(), gen)   # (the probe evaluates the bounded map())
-        self._upload(gen.pack(scene, inflation), self.ubo_texels(gen))
+        settings = settings.validated()
+        if self.uses_instanced(scene, settings):
+            settings = replace(settings, cull=False, bounds=False)
+            prepared = self._instanced_cache.prepare(scene, (lambda sc, g: inflation) if inflation else None)
+            gen = prepared.gen
+            self._upload(prepared.data, 0)
+            self._upload_lists(prepared.lists, True)
+        else:
+            gen = codegen.generate(scene)
+            self._upload(gen.pack(scene, inflation), self.ubo_texels(gen))
+        prog = self._program(probe, settings, gen)   # (the probe evaluates the bounded map())
         points_tex = self.ctx.texture((width, rows), 4, buf.tobytes(), dtype="f4")
         try:
             textures = {"points": points_tex}
             common = {"uVariant": {"map": 0, "mapMat": 1, "mapPre": 2}[variant], "uZero": 0}
-            self._execute(probe, prog, TraceSettings(), common, textures, width, rows)
+            self._execute(probe, prog, settings, common, textures, width, rows)
             out = self._read(textures["value"]).reshape(-1, 4)[:n]
         finally:
             points_tex.release()

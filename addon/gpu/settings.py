@@ -9,6 +9,11 @@ METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping")
 BENCH_ONLY_METHODS = ("oracle",)
 HEAD_START_MODES = ("conservative", "paper")
 FULL_TRACES = ("relaxed", "sphere")
+LAYOUTS = ("auto", "written", "instanced")
+# auto layout: a scene of this many nodes or more is instanced (docs/scaling.md measures where the written
+# program stops paying); back to written only below half of it, so an edit at the edge compiles once
+INSTANCED_FROM = 64
+LISTS = ("both", "tiles", "cells", "none")
 
 
 @dataclass(frozen=True)
@@ -46,10 +51,18 @@ class TraceSettings:
                                  unit="m")
     tile_size: int = setting(1024, "largest square drawn by one call (GPU watchdogs)", lo=16, hi=1 << 15)
     project_hits: int = setting(0, "extra t += f(p) steps after a hit (consistent normals)", lo=0, hi=8)
-    cull: bool = setting(False, "evaluate, per 4x4 tile of rays and per shadow ray, only what can reach it (fewer "
-                                "evaluations; slower on a CPU driver: docs/performance.md)", cli="main")
+    cull: bool = setting(False, "written programs: evaluate, per 4x4 tile of rays and per shadow ray, only what can "
+                                "reach it (fewer evaluations; slower on a CPU driver: docs/performance.md)", cli="main")
     bounds: bool = setting(False, "map() skips a subtree while its bounding box is farther than the best distance "
-                                  "so far", cli="main")
+                                  "so far (written programs)", cli="main")
+    layout: str = setting("auto", "how the program holds the scene: written (every node in the code: fastest for "
+                                  "small scenes, compiles on every change of structure), instanced (code per shape, "
+                                  "objects as data: adding, deleting or reordering objects compiles nothing), or "
+                                  f"auto (instanced from {INSTANCED_FROM} nodes on)",
+                          choices=LAYOUTS, noun="program layout", cli="main")
+    lists: str = setting("both", "instanced programs: members evaluated from per-tile lists (primary rays), "
+                                 "per-cell lists (shadows, occlusion, normals' neighbours), both, or none "
+                                 "(every member everywhere)", choices=LISTS, noun="region lists", cli="main")
     profile_cut: int = setting(0, "profiling only (eval/profile.py): parts of the full pass left out", lo=0, hi=15)
     count_primitives: bool = setting(False, "instrumented build: count primitive evaluations per pixel")
     shadow_count: int = setting(0, "diagnostics only (eval/shadow_budget.py): which shadow steps count", lo=0, hi=3)

@@ -3,6 +3,13 @@
 // are injected as defines by addon/core/codegen.py, the one place that defines them.
 
 uniform int uZero;         // always 0: keeps loops around map() from being unrolled
+
+// Loop iterations this invocation has run, counted where they add up (the steps, the ranges of
+// an instanced program, a repetition's cells). llvmpipe ends an invocation after 65,535 loop
+// iterations in all (addon/eval/micro.py shows it), so the tracing loops stop short of
+// SDF_ITER_BUDGET and say so, rather than let the driver cut them off and leave garbage.
+int gIters = 0;
+#define ITERS(n) (gIters += (n))
 vec2 gPixel = vec2(0.0);   // the full-resolution pixel being shaded (passes that have one)
 
 // Scene data: a uniform block when it fits the driver's limit (DATA_UBO texels), else a

@@ -16,7 +16,7 @@ float coneMarch(Ray r, float t, inout float side, float coneTan, float coneRadiu
     float grow = (uOrtho != 0) ? 0.0 : coneTan;
     int i = 0;
     do {                        // (tested at the end of the body: see trace/sphere.glsl)
-        float d = map(r.ro + t * r.rd);
+        float d = mapRay(r.ro + t * r.rd);
         steps += 1.0;
         if (side == 0.0) side = (d < 0.0) ? -1.0 : 1.0;
         d *= side;

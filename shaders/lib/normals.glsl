@@ -13,7 +13,7 @@ vec3 calcNormal(vec3 p, float h, out float slope) {
     int i = uZero;             // (uZero: a loop, not four copies of map(); tested at the end of the body)
     do {
         vec3 e = 0.5773502692 * (2.0 * vec3(float(((i + 3) >> 1) & 1), float((i >> 1) & 1), float(i & 1)) - 1.0);
-        n += e * map(p + e * h);
+        n += e * mapRay(p + e * h);
     } while (++i < 4);
     slope = length(n) * 0.75 / h;
     return safeNormalize(n);

@@ -15,7 +15,7 @@
 float convergeLow(Ray r, float t, float side, inout float steps) {
     int i = 0;
     do {                        // (tested at the end of the body: see trace/sphere.glsl)
-        float d = side * map(r.ro + t * r.rd);
+        float d = side * mapRay(r.ro + t * r.rd);
         steps += 1.0;
         if (d < 0.25 * float(uLowFactor) * footprint(r, t) || t >= r.tmax) break;
         t += d;

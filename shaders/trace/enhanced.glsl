@@ -45,7 +45,7 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
     int i = 1;
     if (uMaxSteps > 1) do {
         s.t += s.stepLength;
-        signedRadius = side * map(r.ro + s.t * r.rd);
+        signedRadius = side * mapRay(r.ro + s.t * r.rd);
         steps += 1.0;
         k = enhancedUpdate(s, r, signedRadius);
         if (k == 1) return Trace(s.t, steps, SDF_TRACE_HIT, side);

@@ -25,7 +25,7 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
     int i = 1;
     if (uMaxSteps > 1) do {
         float T = t + z;
-        float D = side * map(r.ro + T * r.rd);
+        float D = side * mapRay(r.ro + T * r.rd);
         steps += 1.0;
         if (z > abs(D) + d) {
             m = -1.0;                                 // the spheres do not overlap: back off

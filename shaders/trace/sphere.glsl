@@ -17,7 +17,7 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
     if (uMaxSteps > 1) do {
         t += d;
         if (t > r.tmax) return Trace(t, steps, SDF_TRACE_MISS, side);
-        d = side * map(r.ro + t * r.rd);
+        d = side * mapRay(r.ro + t * r.rd);
         steps += 1.0;
         if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
     } while (++i < uMaxSteps);

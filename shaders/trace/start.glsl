@@ -19,11 +19,11 @@ bool hitAt(Ray r, float t, float d) { return d < uHitEps * footprint(r, t); }
 
 float traceFirst(Ray r, inout float t, inout float side, int validate, inout float steps) {
     if (t <= r.tmin) side = 0.0;     // a ray that starts at the camera finds its own side
-    float d = map(r.ro + t * r.rd);
+    float d = mapRay(r.ro + t * r.rd);
     steps += 1.0;
     if (side != 0.0 && validate != 0 && d * side < 0.0) {
         t = r.tmin;                   // started inside: trace from the camera
-        d = map(r.ro + t * r.rd);
+        d = mapRay(r.ro + t * r.rd);
         steps += 1.0;
         side = 0.0;
     }
@@ -37,7 +37,7 @@ float projectHit(Ray r, float t, float side, inout float steps) {
 #if PROJECT_HITS > 0
     int j = 0;
     do {
-        t += side * map(r.ro + t * r.rd);
+        t += side * mapRay(r.ro + t * r.rd);
         steps += 1.0;
     } while (++j < PROJECT_HITS);
 #endif
