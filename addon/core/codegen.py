@@ -181,6 +181,7 @@ def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None
     if clustered:
         em.line(f"int c = 0;  // {n} x {kind} in clusters of {g.cluster_size}", indent)
         em.line("do {", indent)
+        em.line("ITERS(1);", indent + 1)
         if first_bit is not None:
             em.line(f"if (!SLOT_ON({first_bit} + c)) continue;", indent + 1)
         em.line(f"if (boundDistance({point}, {g.cluster_base} + {BOUND_TEXELS} * c) >= {em.dist(acc)}) continue;",
@@ -188,10 +189,12 @@ def _emit_group(em: _Emitter, g: Group, point: str, indent: int, acc: str | None
         em.line(f"int i = c * {g.cluster_size};", indent + 1)
         em.line("do {", indent + 1)
         inner = indent + 2
+        em.line("ITERS(1);", inner)
     else:
         em.line(f"int i = 0;  // {n} x {kind}", indent)
         em.line("do {", indent)
         inner = indent + 1
+        em.line("ITERS(1);", inner)
         if first_bit is not None:
             em.line(f"if (!SLOT_ON({first_bit} + i)) continue;", inner)
     em.line(f"int b = {g.base} + i * {g.stride};", inner)
@@ -361,6 +364,7 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     off = f"vec3(float({cell} % {nx} - {kx}), float(({cell} / {nx}) % {ny} - {ky}), float({cell} / {nx * ny} - {kz}))"
     q = em.var("p")
     em.line(f"vec3 {q} = opRepeatCell({local}, {params['spacing']}, {params['count']}, {off});", indent + 1)
+    em.line("ITERS(1);", indent + 1)
     inner = _emit_union(em, fn.live_children, q, indent + 1)
     em.line(f"{acc} = {em.union(acc, inner)};", indent + 1)
     em.line(f"}} while (++{cell} < {nx * ny * nz});", indent)

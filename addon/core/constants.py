@@ -13,6 +13,12 @@ NO_HIT_DEPTH = 1e10     # the depth (EXR Z, Frame.depth) where nothing was hit
 # addon/gpu/methods.py, and the inverted pyramid's, shaders/passes/ipr_level.frag)
 PIXEL_HALF_DIAGONAL = math.sqrt(0.5)
 CONE_MARGIN = 1.01
+# llvmpipe ends a shader invocation after this many loop iterations in all, counted over every loop it
+# runs (python -m addon micro shows it); the tracing loops stop at ITER_BUDGET, counted by ITERS() in
+# the shaders, and the frame says how many samples they cut short, instead of letting the driver stop
+# them mid-way and leave garbage
+DRIVER_LOOP_CAP = 65535
+ITER_BUDGET = 60000
 MAX_PREPASS_SHADOW_LIGHTS = 6   # lights whose shadows the skipping pre-pass traces: an RGBA target each (with the
                                 # head start and the counts, 8); later lights trace in full
 
@@ -49,7 +55,7 @@ def glsl_defines() -> dict[str, str]:
     names can clash with them."""
     out = {"SDF_FAR": FAR, "SDF_NO_HIT_DEPTH": NO_HIT_DEPTH, "SDF_PI": math.pi,
            "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN,
-           "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS}
+           "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS, "SDF_ITER_BUDGET": ITER_BUDGET}
     out.update({f"SDF_LIGHT_{t.name}": t for t in LightType})
     out.update({f"SDF_TRACE_{s.name}": s for s in TraceStatus})
     return {k: glsl_literal(v) for k, v in out.items()}

@@ -10,12 +10,14 @@ keeps them) costs time in proportion to what changed, not to the scene.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from . import codegen, culling, flatten, instanced
+from . import lists as lists_mod
+from .flatten import DATA_WIDTH
 from .lights import pack_lights
 from .scene import Scene
 
@@ -31,6 +33,10 @@ class Prepared:
     lists: np.ndarray | None = None     # instanced: (rows, DATA_WIDTH) int32, the member list and region lists
     lists_changed: bool = True          # instanced: the lists differ from the last frame's (upload them)
     grew: bool = False                  # instanced: the shape set grew (a new program)
+    tables: dict = field(default_factory=dict)          # instanced: uTileTable / uCellTable texture data
+    region_uniforms: dict = field(default_factory=dict)
+    tiles: object = None                # instanced: core/lists.RegionLists of the tiles, of the cells
+    cells: object = None
 
 
 class SceneCache:
@@ -93,27 +99,62 @@ class SceneCache:
                         (time.thread_time() - c0) * 1e3)
 
 
+@dataclass(frozen=True)
+class Regions:
+    """What an instanced frame's region lists depend on besides the scene: which lists, the frame's
+    tiles (None: no pass reads them) and how far from surfaces the cells' field must be exact."""
+    lists: str = "both"                       # TraceSettings.lists
+    tiles: lists_mod.TileSpec | None = None
+    reach: float = 0.0
+
+    @property
+    def cells(self) -> bool:
+        return self.lists in ("both", "cells")
+
+    @property
+    def use_tiles(self) -> bool:
+        return self.lists in ("both", "tiles") and self.tiles is not None
+
+
 class InstancedCache:
     """One renderer's last instanced scene. A change of values re-packs what changed, as SceneCache
     does; a change of structure (an object added, deleted, reordered, hidden, of another kind) lays
     the scene out again, in the shapes already compiled wherever they cover it, so that only a
-    shape the program has no code for compiles (core/instanced.py)."""
+    shape the program has no code for compiles (core/instanced.py). The region lists (core/lists.py)
+    are built again when what they depend on moved: the tiles' when the camera, the frame or a listed
+    member's bound changed, the cells' when a listed member's bound or the shading's reach did."""
 
     def __init__(self):
         self.compiled: instanced.ShapeSet | None = None
         self._scene: Scene | None = None
         self._gen: instanced.InstancedScene | None = None
         self._data: np.ndarray | None = None
-        self._lists: np.ndarray | None = None
         self._inflation: dict | None = None
         self._defines: dict | None = None
+        self._regions: Regions | None = None
+        self._listed_tiles: list = []
+        self._listed_cells: list = []
+        self.tiles: lists_mod.RegionLists | None = None
+        self.cells: lists_mod.RegionLists | None = None
+        self._lists: np.ndarray | None = None
+        self._tables: dict[str, np.ndarray] = {}
 
     def forget(self) -> None:
         """Lay out the next scene from scratch, with its own shapes only."""
         self.__init__()
 
-    def prepare(self, scene: Scene, inflation: Callable[[Scene, instanced.InstancedScene], dict | None] | None = None
-                ) -> Prepared:
+    def _assign_slots(self, gen: instanced.InstancedScene, regions: Regions) -> None:
+        for c in gen.layout.contexts:
+            for sl in c.slots:
+                sl.tile_slot = sl.cell_slot = -1
+        self._listed_tiles = lists_mod.assign_slots(gen.layout.contexts, "tiles") \
+            if regions.lists in ("both", "tiles") else []
+        self._listed_cells = lists_mod.assign_slots(gen.layout.contexts, "cells") if regions.cells else []
+
+    def prepare(self, scene: Scene, inflation: Callable[[Scene, instanced.InstancedScene], dict | None] | None = None,
+                regions: Callable[[instanced.InstancedScene], Regions] | Regions | None = None) -> Prepared:
+        """`regions`: the lists this frame reads, or a function of the laid-out scene that gives them
+        (the shading's reach depends on its bound)."""
         t0, c0 = time.perf_counter(), time.thread_time()
         gen, data = self._gen, self._data
         changed = None
@@ -124,33 +165,82 @@ class InstancedCache:
                 changed = []
             else:
                 changed = flatten.refresh(gen.flat, scene.objects)
-        if changed is None:                       # first frame or a new structure: lay it out again
+        rebuilt = changed is None
+        if rebuilt:                               # first frame or a new structure: lay it out again
             gen = instanced.generate(scene, self.compiled)
+        regions = (regions(gen) if callable(regions) else regions) or Regions(lists="none")
+        slots_changed = rebuilt or self._regions is None or self._regions.lists != regions.lists
+        if rebuilt:
             self.compiled = gen.shape_set
+            self._assign_slots(gen, regions)
             infl = (inflation(scene, gen) if inflation else None) or {}
             data = gen.pack(scene, infl)
-            self._lists = gen.member_lists()
             self._gen, self._data, self._inflation = gen, data, infl
             self._defines = codegen.structure_defines(scene)
-            self._scene = scene
-            return Prepared(gen, data, True, len(gen.layout.nodes), (time.perf_counter() - t0) * 1e3,
-                            (time.thread_time() - c0) * 1e3, lists=self._lists, lists_changed=True,
-                            grew=gen.assignment.grew)
-        infl = (inflation(scene, gen) if inflation else None) or {}
-        flat_data = data.reshape(-1, 4)
-        if infl != self._inflation:
-            changed = gen.layout.nodes            # every factor texel holds the inflation
-        repacked = 0
-        for fn in changed:
-            if fn.base >= 0:                      # (a plain union inside a MIN context has no block)
-                flatten.pack_node(flat_data, fn, infl)
-                repacked += 1
-        if scene.lights != self._scene.lights:
-            lights = pack_lights(scene)
-            flat_data[:len(lights)] = lights
-        self._scene, self._inflation = scene, infl
-        return Prepared(gen, data, False, repacked, (time.perf_counter() - t0) * 1e3,
-                        (time.thread_time() - c0) * 1e3, lists=self._lists, lists_changed=False)
+            repacked = len(gen.layout.nodes)
+        else:
+            infl = (inflation(scene, gen) if inflation else None) or {}
+            flat_data = data.reshape(-1, 4)
+            if infl != self._inflation:
+                changed = gen.layout.nodes            # every factor texel holds the inflation
+            repacked = 0
+            for fn in changed:
+                if fn.base >= 0:                      # (a plain union inside a MIN context has no block)
+                    flatten.pack_node(flat_data, fn, infl)
+                    repacked += 1
+            if scene.lights != self._scene.lights:
+                lights = pack_lights(scene)
+                flat_data[:len(lights)] = lights
+            if slots_changed:
+                self._assign_slots(gen, regions)
+                for c in gen.layout.contexts:
+                    instanced.pack_context(flat_data, c)
+            self._inflation = infl
+        moved = rebuilt or bool(changed)
+        last = self._regions
+        new_tiles = regions.use_tiles and (slots_changed or moved or self.tiles is None or last.tiles != regions.tiles)
+        new_cells = regions.cells and (slots_changed or moved or self.cells is None or last.reach != regions.reach)
+        if new_tiles:
+            self.tiles = lists_mod.build_tiles(self._listed_tiles, regions.tiles)
+        elif not regions.use_tiles:
+            self.tiles = None
+        if new_cells:
+            self.cells = lists_mod.build_cells(self._listed_cells, regions.reach)
+        elif not regions.cells:
+            self.cells = None
+        lists_changed = rebuilt or new_tiles or new_cells or slots_changed or self._lists is None
+        if lists_changed:
+            self._compose_lists(gen)
+        self._scene, self._regions = scene, regions
+        return Prepared(gen, data, rebuilt, repacked, (time.perf_counter() - t0) * 1e3,
+                        (time.thread_time() - c0) * 1e3, lists=self._lists, lists_changed=lists_changed,
+                        grew=rebuilt and gen.assignment.grew, tables=dict(self._tables),
+                        region_uniforms=self.region_uniforms(), tiles=self.tiles, cells=self.cells)
+
+    def _compose_lists(self, gen: instanced.InstancedScene) -> None:
+        """The lists texture: the member list, the tiles' lists, the cells' lists (each table's
+        first entries counted from where its lists begin)."""
+        parts = [gen.layout.member_list]
+        offset = len(gen.layout.member_list)
+        self._tables = {}
+        for name, reg in (("uTileTable", self.tiles), ("uCellTable", self.cells)):
+            if reg is None:
+                continue
+            table = reg.table.copy()
+            table[:, 0] += offset
+            tex = np.zeros((max(1, -(-len(table) // DATA_WIDTH)) * DATA_WIDTH, 4), dtype=np.float32)
+            tex[:len(table)] = table
+            self._tables[name] = tex.reshape(-1, DATA_WIDTH, 4)
+            parts.append(reg.entries)
+            offset += len(reg.entries)
+        self._lists = instanced.pack_lists(np.concatenate(parts) if len(parts) > 1 else parts[0])
+
+    def region_uniforms(self) -> dict:
+        out = {}
+        for reg in (self.tiles, self.cells):
+            if reg is not None:
+                out.update(reg.uniforms)
+        return out
 
 
 class NodeCounter:

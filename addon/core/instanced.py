@@ -136,14 +136,18 @@ def assign(flat: FlatScene, compiled: ShapeSet | None) -> Assignment:
         assigned[fn.index] = cover if cover is not None else register(base)
     root = tuple(sorted({assigned[m.index] for m in shapes.root_context(flat).members}))
     if compiled is not None and not new and set(root) <= set(compiled.root):
+        used = _closure(have, set(assigned.values()) | set(root))
+        if len(have) - len(used) > max(len(used), 4):
+            # mostly shapes this scene has none of (another scene was loaded): every evaluation would
+            # pass through their empty loops, so compile this scene's own shapes instead
+            return assign(flat, None)
         return Assignment(compiled, assigned, False)
     defs = dict(have)
     defs.update(new)
     root_all = set(root) | (set(compiled.root) if compiled is not None else set())
-    used = _closure(defs, set(assigned.values()) | root_all)
-    unused = len(defs) - len(used)
-    if unused > len(used):               # mostly shapes nothing uses any more: start afresh
-        defs = {s: defs[s] for s in _closure(defs, set(assigned.values()) | set(root))}
+    used = _closure(defs, set(assigned.values()) | set(root))
+    if len(defs) - len(used) > max(len(used), 4):    # mostly shapes nothing uses any more: start afresh
+        defs = {s: defs[s] for s in used}
         root_all = set(root)
     ordered = tuple(defs[s] for s in sorted(defs))
     return Assignment(ShapeSet(ordered, tuple(sorted(root_all))), assigned, True)
@@ -380,23 +384,32 @@ class _Generator:
                point: str, indent: int = 1):
         """One loop per member shape: fold(acc, value) over the range's members."""
         pad = "    " * indent
+        dist = f"{acc}.d" if value == "M" else acc
         for j, s in enumerate(sigs):
             call = self.need(s, value, mode)
             texel = f"{first_texel} + {j}"
-            if listable == "T":
-                rng = f"rangeT(D({texel}))"
-            elif listable == "C":
-                rng = f"rangeC(D({texel}), lex)"
-            else:
-                rng = f"ivec2(D({texel}).xy)"
             lines.append(f"{pad}{{   // the members of shape {s}")
-            lines.append(f"{pad}    ivec2 r = {rng};")
-            lines.append(f"{pad}    ITERS(r.y + 1);")
-            lines.append(f"{pad}    int k = r.x;")
-            lines.append(f"{pad}    int e = r.x + r.y;")
-            lines.append(f"{pad}    if (k < e) do {{")
-            lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
-            lines.append(f"{pad}    }} while (++k < e);")
+            if listable == "C":
+                # a cell's entries come sorted by the lower bound of their field: none after the first
+                # whose bound is not below the minimum so far can lower it (an exact min context)
+                lines.append(f"{pad}    int stride;")
+                lines.append(f"{pad}    ivec2 r = rangeC(D({texel}), lex, stride);")
+                lines.append(f"{pad}    ITERS(r.y + 1);")
+                lines.append(f"{pad}    int k = r.x;")
+                lines.append(f"{pad}    int e = r.x + r.y * stride;")
+                lines.append(f"{pad}    if (k < e) do {{")
+                lines.append(f"{pad}        if (stride == 2 && intBitsToFloat(LIST(k + 1)) >= {dist}) break;")
+                lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
+                lines.append(f"{pad}    }} while ((k += stride) < e);")
+            else:
+                rng = f"rangeT(D({texel}))" if listable == "T" else f"ivec2(D({texel}).xy)"
+                lines.append(f"{pad}    ivec2 r = {rng};")
+                lines.append(f"{pad}    ITERS(r.y + 1);")
+                lines.append(f"{pad}    int k = r.x;")
+                lines.append(f"{pad}    int e = r.x + r.y;")
+                lines.append(f"{pad}    if (k < e) do {{")
+                lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
+                lines.append(f"{pad}    }} while (++k < e);")
             lines.append(f"{pad}}}")
 
     @staticmethod

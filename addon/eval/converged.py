@@ -22,8 +22,31 @@ from ..gpu.settings import CONVERGED_SPP, converged
 
 
 def key(scene, size) -> str:
-    text = repr((scene.with_render(spp=CONVERGED_SPP), tuple(size), sorted(converged().to_dict().items())))
+    text = repr((scene.with_render(spp=CONVERGED_SPP), tuple(size), sorted(converged().to_dict().items()),
+                 "one sample a pass"))
     return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def render_converged(renderer, scene, size, settings=None) -> tuple[np.ndarray, Frame]:
+    """The converged image, one sample a pass at the positions of the CONVERGED_SPP grid (as the live
+    preview refines), averaged: every pass's invocations then run a sixteenth of the loops one pass of
+    16 samples would, far from llvmpipe's loop cap in large scenes. Also the last pass's frame."""
+    side = int(round(CONVERGED_SPP ** 0.5))
+    settings = settings or converged()
+    one = scene.with_render(spp=1)
+    acc = None
+    frame = None
+    capped = 0
+    for sy in range(side):
+        for sx in range(side):
+            frame = renderer.render(one, settings, size=size, sample_center=((sx + 0.5) / side, (sy + 0.5) / side),
+                                    filter_side=side)
+            acc = frame.rgba.astype(np.float64) if acc is None else acc + frame.rgba
+            capped += frame.stats.capped_pixels + frame.stats.capped_texels
+    if capped:
+        raise RenderError(f"the converged image stopped {capped} pixels' loops at the iteration budget (llvmpipe's "
+                          f"loop cap): it cannot be a reference")
+    return (acc / (side * side)).astype(np.float32), frame
 
 
 class ConvergedCache:
@@ -46,8 +69,7 @@ class ConvergedCache:
             if not np.isfinite(rgba).all():
                 rgba = None                  # a damaged cache file: render it again
         if rgba is None:
-            frame: Frame = renderer.render(scene.with_render(spp=CONVERGED_SPP), converged(), size=size)
-            rgba = frame.rgba
+            rgba, frame = render_converged(renderer, scene, size)
             bad = int(np.count_nonzero(~np.isfinite(rgba).all(axis=-1)))
             if bad:
                 raise RenderError(f"the converged image of {label} at {size[0]}x{size[1]} has {bad} pixels that "
@@ -55,7 +77,7 @@ class ConvergedCache:
             self.rendered += 1
             if path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                write_exr(path, frame.rgba, frame.depth, frame.steps)
+                write_exr(path, rgba, frame.depth, frame.steps)
         self._frames[k] = rgba
         return rgba
 

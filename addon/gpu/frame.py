@@ -65,6 +65,13 @@ class FrameStats:
     code_generated: bool = True
     nodes_repacked: int = 0
     primitive_evaluations: PrimitiveEvaluations | None = None   # the instrumented build only
+    # pixels (full pass) and texels (passes before it) whose loops stopped at the iteration budget
+    # (constants.ITER_BUDGET, short of llvmpipe's loop cap): their image is not the method's
+    capped_pixels: int = 0
+    capped_texels: int = 0
+    layout: str = "written"          # the program: written (every node in the code) or instanced
+    shapes: int | None = None        # instanced: shapes the program holds code for
+    lists: dict | None = None        # instanced: the region lists (build ms, entries, slots of tiles and cells)
     # set by whoever times or shows the frame after the render
     call_ms: float | None = None                 # the live preview: the call, with read-back and stats
     frame_ms_runs: list[float] | None = None     # the benchmark: each round's time (frame_ms is the fastest)
@@ -85,6 +92,8 @@ class Frame:
     step_limit: np.ndarray           # (H, W) samples that ended at the step limit
     stats: FrameStats
     low: dict[str, np.ndarray] = field(default_factory=dict)   # pre-pass outputs, e.g. head_start, steps
+    primitive_counts: np.ndarray | None = None   # (H, W) primitive evaluations per pixel (instrumented builds)
+    capped: np.ndarray | None = None             # (H, W) bool: a loop stopped at the iteration budget
 
     @property
     def width(self) -> int:

@@ -16,7 +16,8 @@ from ..core import codegen
 from ..core.camera import camera_frame, view_plane
 from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
-from ..core.incremental import InstancedCache, NodeCounter, SceneCache
+from ..core.constants import CONE_MARGIN, PIXEL_HALF_DIAGONAL
+from ..core.incremental import InstancedCache, NodeCounter, Regions, SceneCache
 from ..core.scene import Scene
 from . import methods
 from .context import create_context, gl_finish, is_software, renderer_string
@@ -44,6 +45,7 @@ def _set(prog, name: str, value) -> None:
 
 
 LISTS_UNIT = 12          # texture units of an instanced program's lists (after every pass's own inputs)
+TILE_PIXELS = 8          # an instanced frame's tiles: about 8 x 8 pixels (two GPU warps of 8 x 4, eight llvmpipe groups)
 
 
 @dataclass
@@ -79,6 +81,7 @@ class Renderer:
         self._node_counter = NodeCounter()
         self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis)
         self._lists_tex = None
+        self._table_tex: dict[str, object] = {}
         self.last_prepared = None
 
     # ---- resources -----------------------------------------------------------------
@@ -98,6 +101,39 @@ class Renderer:
         n = self._node_counter.count(scene.objects)
         self._instanced_last = n >= (INSTANCED_FROM // 2 if self._instanced_last else INSTANCED_FROM)
         return self._instanced_last
+
+    @staticmethod
+    def tile_geometry(settings: TraceSettings, passes) -> tuple[int, float]:
+        """An instanced frame's tile size (pixels; a multiple of the pre-pass's texel, so that each
+        texel lies in one tile) and the margin its frustum is widened by: a pixel for the normals'
+        samples, and what the pre-pass's cone around a texel reaches beyond the texel."""
+        low = [p.divisor(settings) for p in passes if p.tiles and p.divisor(settings) > 1]
+        f = low[0] if low else 1
+        size = f * -(-TILE_PIXELS // f)
+        overhang = max(0.0, f * (PIXEL_HALF_DIAGONAL * CONE_MARGIN - 0.5)) if low else 0.0
+        return size, 1.5 + overhang
+
+    def _regions_for(self, scene: Scene, settings: TraceSettings, passes, width: int, height: int):
+        """The region lists an instanced frame reads (a function of its laid-out scene)."""
+        from ..core import lists
+        use_tiles = settings.lists in ("both", "tiles") and any(p.tiles for p in passes)
+        size, margin = self.tile_geometry(settings, passes)
+        tiles = lists.TileSpec(scene.camera, width, height, size, margin) if use_tiles else None
+
+        def regions(gen):
+            tmax = self._shadow_tmax(scene, gen)
+            reach = lists.shadow_reach(scene, tmax, settings.shadow_hardness_max, settings.ao_distance)
+            return Regions(settings.lists, tiles, reach)
+        return regions
+
+    @staticmethod
+    def _shadow_tmax(scene: Scene, gen) -> float:
+        """How far a shadow ray toward a sun travels: across the scene's bound (its clip end where a
+        part is unbounded)."""
+        bound = gen.flat.bound
+        if bound is not None:
+            return float(np.linalg.norm(bound[1] - bound[0])) * 1.01 + 1e-3
+        return float(scene.camera.clip_end)
 
     def _ray_modes(self, p: Pass, settings: TraceSettings, gen) -> tuple[str, str]:
         """Where an instanced program's ranges come from in this pass: primary rays from the tile's
@@ -129,6 +165,9 @@ class Renderer:
         if self._lists_tex is not None:
             self._lists_tex.release()
             self._lists_tex = None
+        for tex in self._table_tex.values():
+            tex.release()
+        self._table_tex = {}
 
     def _release_targets(self):
         for fbo, texs in self._targets.values():
@@ -140,7 +179,7 @@ class Renderer:
     def gl_object_count(self) -> int:
         """Programs, textures and framebuffers this renderer holds (for leak checks)."""
         n = 2 * len(self._programs) + (self._data_tex is not None) + (self._data_ubo is not None) + \
-            (self._lists_tex is not None)
+            (self._lists_tex is not None) + len(self._table_tex)
         for _fbo, texs in self._targets.values():
             n += 1 + len(texs)
         return n
@@ -224,6 +263,20 @@ class Renderer:
         if changed:
             self._lists_tex.write(np.ascontiguousarray(lists, dtype=np.int32).tobytes())
 
+    def _upload_tables(self, tables: dict[str, np.ndarray], changed: bool = True) -> None:
+        """The region lists' tables (first, count, lex, tightness per region and slot): float textures."""
+        for name, arr in tables.items():
+            rows = arr.shape[0]
+            tex = self._table_tex.get(name)
+            if tex is None or tex.size != (DATA_WIDTH, rows):
+                if tex is not None:
+                    tex.release()
+                tex = self._table_tex[name] = self.ctx.texture((DATA_WIDTH, rows), 4, dtype="f4")
+                tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+                changed = True
+            if changed:
+                tex.write(np.ascontiguousarray(arr, dtype=np.float32).tobytes())
+
     def _target(self, p: Pass, size: tuple[int, int]):
         key = (p.name, tuple(o.name for o in p.outputs), size)
         if key not in self._targets:
@@ -273,7 +326,8 @@ class Renderer:
             # lists take the place of culling and bounds in an instanced program
             settings = replace(settings, cull=False, bounds=False)
             passes = [p for p in method.passes if p.enabled(settings)]
-            prepared = self._instanced_cache.prepare(scene, (lambda sc, g: prep(sc, g, settings)) if prep else None)
+            prepared = self._instanced_cache.prepare(scene, (lambda sc, g: prep(sc, g, settings)) if prep else None,
+                                                     self._regions_for(scene, settings, passes, width, height))
         else:
             prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
                                                  (lambda sc, g: prep(sc, g, settings)) if prep else None,
@@ -308,6 +362,8 @@ class Renderer:
         self._upload(data, ubo_texels)
         if prepared.lists is not None:
             self._upload_lists(prepared.lists, prepared.lists_changed)
+            self._upload_tables(prepared.tables, prepared.lists_changed)
+            common.update(prepared.region_uniforms)
         externals = {}
         try:
             for name, arr in (inputs or {}).items():
@@ -337,11 +393,7 @@ class Renderer:
         cam = scene.camera
         vp = view_plane(cam, width, height)
         w = scene.world
-        bound = gen.flat.bound
-        if bound is not None:
-            shadow_tmax = float(np.linalg.norm(bound[1] - bound[0])) * 1.01 + 1e-3
-        else:
-            shadow_tmax = float(cam.clip_end)
+        shadow_tmax = self._shadow_tmax(scene, gen)
         return {
             "uCamToWorld": camera_frame(cam).astype(np.float32),
             "uViewplane": vp.as_uniform(),
@@ -376,6 +428,10 @@ class Renderer:
         if "uLists" in program:
             self._lists_tex.use(location=LISTS_UNIT)
             _set(program, "uLists", LISTS_UNIT)
+        for unit, name in ((LISTS_UNIT + 1, "uTileTable"), (LISTS_UNIT + 2, "uCellTable")):
+            if name in program:
+                self._table_tex[name].use(location=unit)
+                _set(program, name, unit)
         for unit, (name, uniform) in enumerate(p.input_bindings(s), start=1):
             textures[name].use(location=unit)
             _set(program, uniform, unit)
@@ -409,18 +465,22 @@ class Renderer:
         settings = settings.validated()
         if self.uses_instanced(scene, settings):
             settings = replace(settings, cull=False, bounds=False)
-            prepared = self._instanced_cache.prepare(scene, (lambda sc, g: inflation) if inflation else None)
+            prepared = self._instanced_cache.prepare(scene, (lambda sc, g: inflation) if inflation else None,
+                                                     self._regions_for(scene, settings, [probe], 1, 1))
             gen = prepared.gen
             self._upload(prepared.data, 0)
             self._upload_lists(prepared.lists, True)
+            self._upload_tables(prepared.tables, True)
+            region_uniforms = prepared.region_uniforms
         else:
             gen = codegen.generate(scene)
             self._upload(gen.pack(scene, inflation), self.ubo_texels(gen))
+            region_uniforms = {}
         prog = self._program(probe, settings, gen)   # (the probe evaluates the bounded map())
         points_tex = self.ctx.texture((width, rows), 4, buf.tobytes(), dtype="f4")
         try:
             textures = {"points": points_tex}
-            common = {"uVariant": {"map": 0, "mapMat": 1, "mapPre": 2}[variant], "uZero": 0}
+            common = {"uVariant": {"map": 0, "mapMat": 1, "mapPre": 2}[variant], "uZero": 0, **region_uniforms}
             self._execute(probe, prog, settings, common, textures, width, rows)
             out = self._read(textures["value"]).reshape(-1, 4)[:n]
         finally:
@@ -477,5 +537,16 @@ class Renderer:
             full = float(counts[..., 0].astype(np.float64).sum())
             stats.primitive_evaluations = PrimitiveEvaluations(prepass_prims, full, prepass_prims + full,
                                                                (prepass_prims + full) / pixels)
+        capped = counts[..., 2] > 0.5
+        stats.capped_pixels = int(np.count_nonzero(capped))
+        stats.capped_texels = int(sum(np.count_nonzero(low[c.texture][..., 3] > 0.5) for c in method.counters
+                                      if c.counts == "primary" and c.texture in low and c.texture == "prepass_steps"))
+        if getattr(gen, "instanced", False):
+            stats.layout = "instanced"
+            stats.shapes = len(gen.shape_set.defs)
+            stats.lists = {name: {"build_ms": round(reg.build_ms, 3), "entries": int(len(reg.entries)),
+                                  "slots": int(reg.slots), "pairs": int(reg.pairs)}
+                           for name, reg in (("tiles", prep.tiles), ("cells", prep.cells)) if reg is not None}
         return Frame(rgba=rgba, depth=aux[..., 0].copy(), steps=aux[..., 1].copy(),
-                     shadow_steps=aux[..., 2].copy(), step_limit=aux[..., 3].copy(), stats=stats, low=low)
+                     shadow_steps=aux[..., 2].copy(), step_limit=aux[..., 3].copy(), stats=stats, low=low,
+                     primitive_counts=counts[..., 0].copy() if s.count_primitives else None, capped=capped)

@@ -5,11 +5,14 @@
 uniform int uZero;         // always 0: keeps loops around map() from being unrolled
 
 // Loop iterations this invocation has run, counted where they add up (the steps, the ranges of
-// an instanced program, a repetition's cells). llvmpipe ends an invocation after 65,535 loop
-// iterations in all (addon/eval/micro.py shows it), so the tracing loops stop short of
-// SDF_ITER_BUDGET and say so, rather than let the driver cut them off and leave garbage.
+// an instanced program, a written program's loops over members, a repetition's cells, a terrain's
+// octaves). llvmpipe ends an invocation after 65,535 loop iterations in all (addon/eval/micro.py
+// shows it), so the tracing loops stop at SDF_ITER_BUDGET and flag it (gCapped), rather than let
+// the driver cut them off and leave garbage.
 int gIters = 0;
+bool gCapped = false;
 #define ITERS(n) (gIters += (n))
+#define ITERS_LEFT() (gIters < SDF_ITER_BUDGET)
 vec2 gPixel = vec2(0.0);   // the full-resolution pixel being shaded (passes that have one)
 
 // Scene data: a uniform block when it fits the driver's limit (DATA_UBO texels), else a

@@ -25,6 +25,8 @@ float coneMarch(Ray r, float t, inout float side, float coneTan, float coneRadiu
         t += gap / (1.0 + grow);
         float far = r.tmax * (1.0 + 2.0 * grow);      // the texel's rays end no later than this
         if (t >= far) { t = far; break; }
-    } while (++i < maxSteps);
+        ITERS(1);
+    } while (++i < maxSteps && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
     return t;
 }

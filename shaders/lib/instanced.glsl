@@ -29,19 +29,19 @@ ivec2 rangeT(vec4 r) {
 #endif
 
 #if LISTS_CELLS
-// A grid of cells over the listed members' bounds (grown by uCellMargin): per cell and listed
-// range of a MIN context, the members that can be nearest somewhere in the cell (or within
-// uCellMargin of it), and a lower bound on the field of every other member there, so the field
-// is exact wherever it is below that bound. Outside the grid, every member not listed in the
-// nearest cell is at least the distance to the grid plus its margin away.
-uniform sampler2D uCellTable;       // per cell and listed range: first, count, the others' bound
+// A grid of cells over the listed members' bounds, grown by uCellMargin: per cell and listed range
+// of a MIN context, the members that can be nearest somewhere in the cell, and a lower bound on the
+// field of every other member there (lex), so the field is exact wherever it is below that bound.
+// Outside the grid, every member is at least its tightness times (the distance to the grid plus the
+// margin) away.
+uniform sampler2D uCellTable;       // per cell and listed range: first, count, lex, the context's tightness
 uniform int uCellSlots;
 uniform vec3 uCellOrigin;           // the grid's lower corner
 uniform vec3 uCellSize;             // one cell's size per axis
 uniform ivec3 uCellDims;
 uniform float uCellMargin;
 int gCell = 0;                      // the cell of the point map() evaluates, clamped to the grid
-float gCellOutside = -1.0;          // > 0: the point lies outside the grid, this far plus the margin
+float gCellOutside = -1.0;          // >= 0: the point lies outside the grid, this far plus the margin
 
 void cellsAt(vec3 p) {
     vec3 g = clamp(floor((p - uCellOrigin) / uCellSize), vec3(0.0), vec3(uCellDims - 1));
@@ -53,10 +53,14 @@ void cellsAt(vec3 p) {
     gCellOutside = (outside > 0.0) ? outside + uCellMargin : -1.0;
 }
 
-ivec2 rangeC(vec4 r, inout float lex) {
+// A listed range's entries are pairs (block, bits of L: the member's field is at least L in the cell),
+// sorted by L, so a loop can stop at the first L that is not below its running minimum (stride 2);
+// an unlisted range is the member list itself (stride 1).
+ivec2 rangeC(vec4 r, inout float lex, out int stride) {
     int slot = int(r.w);
     vec4 c = tableFetch(uCellTable, max(gCell * uCellSlots + slot, 0));
-    if (slot >= 0) lex = min(lex, (gCellOutside > 0.0) ? gCellOutside : c.z);
+    if (slot >= 0) lex = min(lex, (gCellOutside >= 0.0) ? c.w * gCellOutside : c.z);
+    stride = (slot >= 0) ? 2 : 1;
     return (slot >= 0) ? ivec2(c.xy) : ivec2(r.xy);
 }
 #endif

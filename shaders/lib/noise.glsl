@@ -48,5 +48,6 @@ float sdTerrain(vec3 p, float amplitude, float frequency, float octaves, float s
         x = vec2(0.8 * x.x - 0.6 * x.y, 0.6 * x.x + 0.8 * x.y) * 2.0;
         amp *= 0.5;
     } while (++i < n);
+    ITERS(n);
     return p.z - h;
 }

@@ -19,7 +19,8 @@ float convergeLow(Ray r, float t, float side, inout float steps) {
         steps += 1.0;
         if (d < 0.25 * float(uLowFactor) * footprint(r, t) || t >= r.tmax) break;
         t += d;
-    } while (++i < 64);
+        ITERS(1);
+    } while (++i < 64 && ITERS_LEFT());
     return min(t, r.tmax);
 }
 
@@ -74,7 +75,9 @@ vec4 prepassShadowTrace(LightSample s, vec3 o, float lift, float target, inout f
         }
         t = next;
         h = hn;
-    } while (t < s.dist && ++i < uShadowMaxSteps);
+        ITERS(1);
+    } while (t < s.dist && ++i < uShadowMaxSteps && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
     // Past the occluder's surface: how deep the ray goes into it within a few steps. A full ray
     // whose points are each less than that from this ray's passes inside it too, so it is in
     // the occluder's shadow whatever its own estimate would have been before (it returns 0).

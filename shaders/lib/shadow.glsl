@@ -45,7 +45,11 @@ float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, floa
         steps += skips ? 0.0 : 1.0;
 #endif
         if (h < eps) return 0.0;
-        float y = h * h / (2.0 * ph);
+        // the closest approach the two spheres imply; a field that bounds the distance from below
+        // without being 1-Lipschitz along the ray (an instanced program's cell lists cap it where it
+        // is large) can grow by more than the step, h >= 2 ph, where the spheres imply nothing: there
+        // the plain estimate (a true 1-Lipschitz field never gets there)
+        float y = (h < 2.0 * ph) ? h * h / (2.0 * ph) : 0.0;
         float d = sqrt(max(0.0, h * h - y * y));
         // where the closest approach the two spheres imply lies behind the ray's origin (a
         // ray leaving a surface), this sample says nothing about what lies ahead: skip it
@@ -53,7 +57,9 @@ float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, floa
         if (res <= cutoff) return 0.0;
         ph = h;
         t += h;
-    } while (++i < uShadowMaxSteps && t < tmax);
+        ITERS(1);
+    } while (++i < uShadowMaxSteps && t < tmax && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
     res = clamp(res, 0.0, 1.0);
     return res * res * (3.0 - 2.0 * res);
 }

@@ -23,7 +23,8 @@ uniform float uHitEpsShade;    // fraction of the footprint used for normals and
 
 layout(location = 0) out vec4 outColor;   // linear rgb, alpha
 layout(location = 1) out vec4 outAux;     // depth (SDF_NO_HIT_DEPTH: no hit), primary steps, shadow steps, step-limit samples
-layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMITIVES builds), samples not traced
+layout(location = 2) out vec4 outCounts;  // primitive evaluations (COUNT_PRIMITIVES builds), samples not traced,
+                                          // 1 where a loop stopped at the iteration budget (SDF_ITER_BUDGET)
 
 // PROFILE_CUT (addon/eval/profile.py; 0 in every real build) leaves parts of the frame out to time
 // them: 1 shading (lights, shadows, sky, fog), 2 normals, 4 materials (map() for mapMat()),
@@ -45,6 +46,9 @@ void main() {
     loadNodes(ALL_SLOTS);
 #endif
     gPixel = pixel;
+#if LISTS_TILES
+    tileAt(pixel);              // an instanced program's primary rays read this tile's lists
+#endif
     vec3 acc = vec3(0.0);
     float zmin = SDF_NO_HIT_DEPTH;
     float primarySteps = 0.0;
@@ -102,8 +106,8 @@ void main() {
     outColor = vec4(acc / float(uSppSide * uSppSide), 1.0);
     outAux = vec4(zmin, primarySteps, shadowSteps, limited);
 #if COUNT_PRIMITIVES
-    outCounts = vec4(gPrimEvals, untraced, 0.0, 0.0);
+    outCounts = vec4(gPrimEvals, untraced, gCapped ? 1.0 : 0.0, 0.0);
 #else
-    outCounts = vec4(0.0, untraced, 0.0, 0.0);
+    outCounts = vec4(0.0, untraced, gCapped ? 1.0 : 0.0, 0.0);
 #endif
 }

@@ -60,6 +60,9 @@ void main() {
 #else
     loadNodes(ALL_SLOTS);
 #endif
+#if LISTS_TILES
+    tileAt(texel * float(uLowFactor));     // the texel's pixels all lie in this tile (a multiple of the texel)
+#endif
     Ray r = cameraRay((texel + 0.5) * float(uLowFactor));
     float t = r.tmin;
     float side = 1.0;
@@ -78,7 +81,9 @@ void main() {
         if (d < eps) { escaped = false; break; }
         t += d;
         if (t >= r.tmax) { t = 0.9 * r.tmax; break; }     // not a proof: let the full pass look
-    } while (++i < uPreMaxSteps);
+        ITERS(1);
+    } while (++i < uPreMaxSteps && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
 #else
     side = 0.0;
     t = coneMarch(r, t, side, uConeTan, uConeRadius, uConeEps, uPreMaxSteps, steps, escaped);
@@ -112,8 +117,8 @@ void main() {
 #endif
     outHead = vec4(head, tsurf, side, liftOut);
 #if COUNT_PRIMITIVES
-    outSteps = vec4(steps, shadowSteps, gPrimEvals, 0.0);
+    outSteps = vec4(steps, shadowSteps, gPrimEvals, gCapped ? 1.0 : 0.0);
 #else
-    outSteps = vec4(steps, shadowSteps, 0.0, 0.0);
+    outSteps = vec4(steps, shadowSteps, 0.0, gCapped ? 1.0 : 0.0);
 #endif
 }

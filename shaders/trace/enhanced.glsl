@@ -47,10 +47,12 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
         s.t += s.stepLength;
         signedRadius = side * mapRay(r.ro + s.t * r.rd);
         steps += 1.0;
+        ITERS(1);
         k = enhancedUpdate(s, r, signedRadius);
         if (k == 1) return Trace(s.t, steps, SDF_TRACE_HIT, side);
         if (k == 0) return Trace(s.t, steps, SDF_TRACE_MISS, side);
-    } while (++i < uMaxSteps);
+    } while (++i < uMaxSteps && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
     // out of steps: the best candidate, if it is within a pixel of a surface
     return Trace(s.candidateT, steps, s.candidateError < 1.0 ? SDF_TRACE_STEP_LIMIT : SDF_TRACE_MISS, side);
 }

@@ -36,8 +36,10 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
         }
         float omega = clamp(2.0 / max(1.0 - m, 1e-6), 1.0, uOmegaMax);
         z = max(d * omega, 0.0);
+        ITERS(1);
         if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
         if (t + d > r.tmax) return Trace(t + d, steps, SDF_TRACE_MISS, side);
-    } while (++i < uMaxSteps);
+    } while (++i < uMaxSteps && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
     return Trace(t, steps, SDF_TRACE_STEP_LIMIT, side);
 }

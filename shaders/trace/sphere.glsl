@@ -19,8 +19,10 @@ Trace traceRay(Ray r, float t0, float side, int validate) {
         if (t > r.tmax) return Trace(t, steps, SDF_TRACE_MISS, side);
         d = side * mapRay(r.ro + t * r.rd);
         steps += 1.0;
+        ITERS(1);
         if (hitAt(r, t, d)) return Trace(t, steps, SDF_TRACE_HIT, side);
-    } while (++i < uMaxSteps);
+    } while (++i < uMaxSteps && ITERS_LEFT());
+    gCapped = gCapped || !ITERS_LEFT();
     t += d;
     return Trace(t, steps, (t > r.tmax) ? SDF_TRACE_MISS : SDF_TRACE_STEP_LIMIT, side);
 }

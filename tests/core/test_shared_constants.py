@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from addon.core import codegen, constants
-from addon.core.constants import (CONE_MARGIN, FAR, MAX_PREPASS_SHADOW_LIGHTS, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL,
+from addon.core.constants import (CONE_MARGIN, FAR, ITER_BUDGET, MAX_PREPASS_SHADOW_LIGHTS, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL,
                                   LightType, TraceStatus)
 from addon.core.scene import Scene
 from addon.gpu.shaders import SHADER_DIR, build_source
@@ -61,7 +61,7 @@ def _defines(text: str) -> dict[str, str]:
 def test_every_source_starts_with_the_shared_values():
     expected = {"SDF_FAR": FAR, "SDF_NO_HIT_DEPTH": NO_HIT_DEPTH, "SDF_PI": math.pi,
                 "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN,
-                "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS,
+                "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS, "SDF_ITER_BUDGET": ITER_BUDGET,
                 **{f"SDF_LIGHT_{t.name}": int(t) for t in LightType},
                 **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus}}
     for entry in ("passes/fullscreen.vert", "passes/probe.frag"):
