@@ -168,6 +168,11 @@ class NodeKind:
     # (core/flatten.py), so the field stays the distance instead of the distance times the smallest
     # factor: a cube scaled to a 9 mm plate is traced as a plate, without a halo of false hits.
     absorb_scale: Callable[[dict, Any], dict | None] | None = None
+    # Whether the node's field is continuous (it then stays 1-Lipschitz with its step factor). A
+    # terrain returns a cheap bound above its highest peak, a warp the distance to its cylinder outside
+    # it: both jump. The soft shadows' estimate guards against a field that grows faster than its
+    # step only where some node's field is not continuous (shaders/lib/shadow.glsl).
+    continuous: bool = True
 
     @property
     def param_names(self) -> tuple[str, ...]:

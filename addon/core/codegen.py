@@ -433,6 +433,7 @@ class GeneratedScene:
     preload: dict[str, dict[int, int]] = field(default_factory=dict)   # variant -> node texels it reads
     cull: CullPlan | None = None
     cull_base: int = 0                   # first texel of the slots' boxes (after the lights)
+    loop_iterations: int = 0             # at most this many loop iterations per map() evaluation
 
     instanced = False
 
@@ -494,8 +495,11 @@ def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] 
     cull_base = light_base + LIGHT_TEXELS * len(scene.lights)
     texels = cull_base + cull.box_texels
     functions["cull"] = cull_source(cull, cull_base)
+    # a field that jumps (a kind that is not continuous, a repetition's bound beyond its reach, the
+    # bounds' stand-ins) needs the guarded form of the soft shadows' estimate
+    continuous = not bounds and all(fn.spec.continuous and not any(fn.reach) for fn in flat.nodes)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,
-               "CULL_SLOTS": len(cull.slots), **structure_defines(scene)}
+               "CULL_SLOTS": len(cull.slots), "FIELD_CONTINUOUS": int(continuous), **structure_defines(scene)}
     h = hashlib.sha1(includes.encode())
     for v in (*MAP_VARIANTS, "cull"):
         h.update(functions[v].encode())
@@ -503,4 +507,30 @@ def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] 
     kinds_used = tuple(sorted({fn.spec.name for fn in flat.nodes}))
     return GeneratedScene(flat=flat, functions=functions, defines=defines, topology=h.hexdigest()[:16],
                           includes=includes, light_base=light_base, texels=texels, kinds_used=kinds_used,
-                          preload=preload, cull=cull, cull_base=cull_base)
+                          preload=preload, cull=cull, cull_base=cull_base,
+                          loop_iterations=loop_iterations(flat))
+
+
+def loop_iterations(flat: FlatScene) -> int:
+    """At most how many loop iterations one evaluation of the written map() runs (its loops over
+    same-kind members and their clusters, a repetition's cells, a terrain's octaves): with the steps
+    of a pass it says whether an invocation can reach llvmpipe's loop cap (renderer: ITER_GUARD)."""
+    grouped = {m.index: g for g in flat.groups.values() for m in g.members}
+    seen: set[int] = set()
+
+    def node(fn: FlatNode) -> int:
+        g = grouped.get(fn.index)
+        if g is not None:
+            if g.members[0].index in seen:
+                return 0
+            seen.add(g.members[0].index)
+            return len(g.members) + g.clusters + sum(node_own(m) for m in g.members)
+        return node_own(fn) + sum(node(c) for c in fn.live_children) * _cells(fn)
+
+    def node_own(fn: FlatNode) -> int:
+        return int(max(fn.param_values.get("octaves", 0), 0)) if fn.category == PRIMITIVE else 0
+
+    def _cells(fn: FlatNode) -> int:
+        kx, ky, kz = fn.reach
+        return (2 * kx + 1) * (2 * ky + 1) * (2 * kz + 1)
+    return sum(node(r) for r in flat.live_roots)

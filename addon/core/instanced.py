@@ -610,8 +610,9 @@ def generate(scene: Scene, compiled: ShapeSet | None = None, flat: FlatScene | N
     lay = layout(flat, asg, len(scene.lights))
     libs = ["lib/cull.glsl", "lib/bounds.glsl", "lib/instanced.glsl"] + libs_of(asg.shapes)
     includes = "".join(f'#include "{lib}"\n' for lib in libs)
+    # (the cells' field jumps where their lists' bound caps it: the guarded soft-shadow estimate)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": 0, "LIGHT_TEXELS": LIGHT_TEXELS, "CULL_SLOTS": 0,
-               "INSTANCED": 1, "ROOT_BASE": lay.root_base, **structure_defines(scene)}
+               "INSTANCED": 1, "ROOT_BASE": lay.root_base, "FIELD_CONTINUOUS": 0, **structure_defines(scene)}
     kinds = tuple(sorted({d.kind for d in asg.shapes.defs}))
     return InstancedScene(flat=flat, assignment=asg, layout=lay, defines=defines,
                           topology=topology(asg.shapes, defines), includes=includes,

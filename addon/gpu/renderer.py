@@ -16,7 +16,7 @@ from ..core import codegen
 from ..core.camera import camera_frame, view_plane
 from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
-from ..core.constants import CONE_MARGIN, PIXEL_HALF_DIAGONAL
+from ..core.constants import CONE_MARGIN, DRIVER_LOOP_CAP, PIXEL_HALF_DIAGONAL
 from ..core.incremental import InstancedCache, NodeCounter, Regions, SceneCache
 from ..core.scene import Scene
 from . import methods
@@ -194,13 +194,26 @@ class Renderer:
                            aliases=p.aliases(settings))
         return active_source(src, defines)
 
-    def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> dict:
+    def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene, spp: int = 1) -> dict:
         ray, sec = self._ray_modes(p, settings, gen)
         lists = {"LISTS_TILES": int(ray == "T"), "LISTS_CELLS": int("C" in (ray, sec))} \
             if getattr(gen, "instanced", False) else {}
         return {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
                 "PRELOAD_NODES": int(self.preload_nodes), "CULL": int(settings.cull), "CULL_TILE": methods.CULL_TILE,
+                "ITER_GUARD": int(self.needs_iteration_guard(settings, gen, spp)),
                 **lists, **p.defines(settings, gen.defines)}
+
+    @staticmethod
+    def needs_iteration_guard(settings: TraceSettings, gen, spp: int) -> bool:
+        """Whether an invocation's loops can add up to llvmpipe's cap: always for an instanced program
+        (its loops' trip counts are data); for a written one, by the steps of every loop a pass runs
+        times the loop iterations of an evaluation, with room to spare."""
+        if getattr(gen, "instanced", False):
+            return True
+        lights = int(gen.defines.get("NUM_LIGHTS", 0))
+        steps = max(settings.max_steps, settings.prepass_max_steps) + 64 + 8 * settings.project_hits + 16
+        per_sample = steps + lights * (settings.shadow_max_steps + 8) + 16
+        return spp * per_sample * (gen.loop_iterations + 1) + 1000 > DRIVER_LOOP_CAP // 2
 
     def ubo_texels(self, gen: codegen.GeneratedScene) -> int:
         """Size of the uniform block for this scene's data, or 0 when it must go to a texture (always for an
@@ -210,9 +223,9 @@ class Renderer:
         n = max(64, -(-gen.texels // 64) * 64)
         return n if n <= self.max_ubo_texels else 0
 
-    def _program(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene) -> _Program:
+    def _program(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene, spp: int = 1) -> _Program:
         global _PROGRAM_COMPILES
-        defines = self._defines(p, settings, gen)
+        defines = self._defines(p, settings, gen, spp)
         aliases = p.aliases(settings)
         key = (p.fragment, tuple(sorted(defines.items())), tuple(sorted(aliases.items())), p.map_variants,
                gen.topology)
@@ -342,7 +355,7 @@ class Renderer:
         self.last_compile_ms = 0.0
         compiles_before = _PROGRAM_COMPILES
         try:
-            programs = [self._program(p, settings, gen) for p in passes]
+            programs = [self._program(p, settings, gen, scene.render.spp) for p in passes]
         except Exception:
             self.forget_scene()       # the next frame generates its code afresh, not from this one
             raise

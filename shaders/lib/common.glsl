@@ -9,10 +9,17 @@ uniform int uZero;         // always 0: keeps loops around map() from being unro
 // octaves). llvmpipe ends an invocation after 65,535 loop iterations in all (addon/eval/micro.py
 // shows it), so the tracing loops stop at SDF_ITER_BUDGET and flag it (gCapped), rather than let
 // the driver cut them off and leave garbage.
-int gIters = 0;
+// A written program whose loops cannot add up to the cap (the renderer bounds them: ITER_GUARD 0)
+// counts nothing.
 bool gCapped = false;
+#if ITER_GUARD
+int gIters = 0;
 #define ITERS(n) (gIters += (n))
 #define ITERS_LEFT() (gIters < SDF_ITER_BUDGET)
+#else
+#define ITERS(n) 0
+#define ITERS_LEFT() true
+#endif
 vec2 gPixel = vec2(0.0);   // the full-resolution pixel being shaded (passes that have one)
 
 // Scene data: a uniform block when it fits the driver's limit (DATA_UBO texels), else a

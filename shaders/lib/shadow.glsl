@@ -45,11 +45,15 @@ float softShadowSkipping(vec3 ro, vec3 rd, float tmin, float tmax, float k, floa
         steps += skips ? 0.0 : 1.0;
 #endif
         if (h < eps) return 0.0;
-        // the closest approach the two spheres imply; a field that bounds the distance from below
-        // without being 1-Lipschitz along the ray (an instanced program's cell lists cap it where it
-        // is large) can grow by more than the step, h >= 2 ph, where the spheres imply nothing: there
-        // the plain estimate (a true 1-Lipschitz field never gets there)
+        // the closest approach the two spheres imply; a field that bounds the distance from below but
+        // jumps (FIELD_CONTINUOUS 0: a terrain's or a warp's cheap bound, an instanced program's cell
+        // lists) can grow by more than the step, h >= 2 ph, where the spheres imply nothing and would
+        // say "in full shadow": there the plain estimate (a continuous field never gets there)
+#if FIELD_CONTINUOUS
+        float y = h * h / (2.0 * ph);
+#else
         float y = (h < 2.0 * ph) ? h * h / (2.0 * ph) : 0.0;
+#endif
         float d = sqrt(max(0.0, h * h - y * y));
         // where the closest approach the two spheres imply lies behind the ray's origin (a
         // ray leaving a surface), this sample says nothing about what lies ahead: skip it

@@ -358,7 +358,7 @@ def _domain(name, label, description, params, glsl, reference, bound_op, exact=T
         glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
         bound_op=bound_op, warp=warp, warp_axes=warp_axes, tightness=tightness, copies=copies,
         operands=MEMBERS if copies is not None else "", cell_reach=cell_reach, extra_texels=extra, lib=lib,
-        min_children=1, max_children=None, has_space=True, display=display))
+        min_children=1, max_children=None, has_space=True, display=display, continuous=warp is None))
 
 
 _domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axis repeats endlessly.",

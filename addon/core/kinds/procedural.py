@@ -107,7 +107,7 @@ def flutes_lipschitz(a, _aabb) -> float:
 
 
 register(NodeKind(
-    name="terrain", category=PRIMITIVE, label="Noise Terrain",
+    name="terrain", category=PRIMITIVE, label="Noise Terrain", continuous=False,
     description="A heightfield of value-noise octaves over the local XY plane, solid below; unbounded.",
     params=(Param("amplitude", "float", 4.0, 0.0, 1e4, "m", "height of the first octave"),
             Param("frequency", "float", 0.05, 1e-6, 1e3, "1/m", "lattice cells per metre of the first octave"),
