@@ -140,21 +140,23 @@ class FlatNode:
 
 
 def param_texel_count(spec: NodeKind) -> int:
-    vec = sum(1 for p in spec.params if p.is_vector)
-    scalars = sum(1 for p in spec.params if not p.is_vector)
-    return vec + (scalars + 3) // 4
+    slots = param_slots(spec)
+    return 1 + max(t for t, _ in slots.values()) if slots else 0
 
 
 def param_slots(spec: NodeKind) -> dict[str, tuple[int, str]]:
-    """Each parameter's texel (relative to the first parameter texel) and swizzle."""
+    """Each parameter's texel (relative to the first parameter texel) and swizzle: vectors in the xyz
+    of a texel each, scalars first in those texels' w, then four to a texel (a round box's size and
+    radius are one read)."""
     slots: dict[str, tuple[int, str]] = {}
-    t = 0
-    for p in spec.params:
-        if p.is_vector:
-            slots[p.name] = (t, "xyz")
-            t += 1
-    for i, p in enumerate(q for q in spec.params if not q.is_vector):
-        slots[p.name] = (t + i // 4, "xyzw"[i % 4])
+    vectors = [p for p in spec.params if p.is_vector]
+    scalars = [p for p in spec.params if not p.is_vector]
+    for t, p in enumerate(vectors):
+        slots[p.name] = (t, "xyz")
+    for t, p in zip(range(len(vectors)), scalars):
+        slots[p.name] = (t, "w")
+    for i, p in enumerate(scalars[len(vectors):]):
+        slots[p.name] = (len(vectors) + i // 4, "xyzw"[i % 4])
     return slots
 
 

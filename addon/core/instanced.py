@@ -114,42 +114,83 @@ def instance_tree(flat: FlatScene):
 
 
 def assign(flat: FlatScene, compiled: ShapeSet | None) -> Assignment:
-    """The shape of every node the program evaluates, from `compiled` where it covers them."""
+    """The shape of every node the program evaluates. Operators on an order-free way from the root
+    (every context above them a MIN one) share one shape per kind and minuend, holding the member
+    shapes of all of them (a hundred blobs of different mixes of kinds are one shape, not a hundred:
+    on llvmpipe every shape of a context costs a pass of its loop at every evaluation); each of them
+    loops over empty ranges for what it lacks. Then `compiled`'s shapes stand in where they cover
+    those, so that an edit compiles nothing unless it brings a shape they cannot evaluate."""
     have = compiled.by_sig() if compiled is not None else {}
-    new: dict[str, ShapeDef] = {}
+    tree = instance_tree(flat)
     assigned: dict[int, str] = {}
-
-    def register(d: ShapeDef) -> str:
-        if d.sig not in have and d.sig not in new:
-            new[d.sig] = d
-        return d.sig
-
-    for fn, coverable in instance_tree(flat):
-        ctx = shapes.context(fn)
+    defs: dict[str, ShapeDef] = {}
+    ctxs = {fn.index: shapes.context(fn) for fn, _ in tree}
+    # order-sensitive subtrees in their exact shapes, and every primitive its kind (once)
+    for fn, coverable in tree:
+        ctx = ctxs[fn.index]
         if ctx is None:
-            assigned[fn.index] = register(ShapeDef(fn.spec.name, fn.spec.name, None, ()))
+            d = ShapeDef(fn.spec.name, fn.spec.name, None, ())
+        elif coverable:
             continue
-        first = assigned[ctx.first.index] if ctx.first is not None else None
-        members = tuple(sorted({assigned[m.index] for m in ctx.members}))
-        base = ShapeDef(make_sig(fn.spec.name, first, members), fn.spec.name, first, members)
-        cover = compiled.covering(base) if (coverable and compiled is not None) else None
-        assigned[fn.index] = cover if cover is not None else register(base)
+        else:
+            first = assigned[ctx.first.index] if ctx.first is not None else None
+            members = tuple(sorted({assigned[m.index] for m in ctx.members}))
+            d = ShapeDef(make_sig(fn.spec.name, first, members), fn.spec.name, first, members)
+        defs.setdefault(d.sig, d)
+        assigned[fn.index] = d.sig
+    # operators on order-free ways: merged per (kind, minuend, height), until their member shapes
+    # settle; the height (the longest way down to a primitive) keeps a shape from holding itself (a
+    # repetition inside a mirror inside a repetition stays two shapes)
+    height: dict[int, int] = {}
+    for fn, _ in tree:
+        ctx = ctxs[fn.index]
+        kids = [] if ctx is None else ctx.members + ([ctx.first] if ctx.first is not None else [])
+        height[fn.index] = 1 + max((height[k.index] for k in kids), default=-1)
+    open_ = [(fn, ctxs[fn.index]) for fn, coverable in tree if coverable and ctxs[fn.index] is not None]
+    open_.sort(key=lambda item: height[item[0].index])
+    merged: dict[tuple, ShapeDef] = {}
+    for _ in range(len(open_) + 1):
+        groups: dict[tuple, set] = {}
+        for fn, ctx in open_:
+            first = assigned[ctx.first.index] if ctx.first is not None else None
+            key = (fn.spec.name, first, height[fn.index])
+            groups.setdefault(key, set()).update(assigned.get(m.index, "?") for m in ctx.members)
+        merged = {key: ShapeDef(make_sig(key[0], key[1], tuple(sorted(ms))), key[0], key[1], tuple(sorted(ms)))
+                  for key, ms in groups.items()}
+        if compiled is not None:            # a compiled shape that covers the merged one stands in for it
+            for key, d in merged.items():
+                c = compiled.covering(d)
+                if c is not None:
+                    merged[key] = have[c]
+        changed = False
+        for fn, ctx in open_:
+            first = assigned[ctx.first.index] if ctx.first is not None else None
+            sig = merged[(fn.spec.name, first, height[fn.index])].sig
+            if assigned.get(fn.index) != sig:
+                assigned[fn.index] = sig
+                changed = True
+        if not changed:
+            break
+    for d in merged.values():
+        defs.setdefault(d.sig, d)
     root = tuple(sorted({assigned[m.index] for m in shapes.root_context(flat).members}))
+    used = set(assigned.values()) | set(root)
+    new = {sig: defs[sig] for sig in _closure({**have, **defs}, used) if sig not in have}
     if compiled is not None and not new and set(root) <= set(compiled.root):
-        used = _closure(have, set(assigned.values()) | set(root))
-        if len(have) - len(used) > max(len(used), 4):
+        used_all = _closure(have, used)
+        if len(have) - len(used_all) > max(len(used_all), 4):
             # mostly shapes this scene has none of (another scene was loaded): every evaluation would
             # pass through their empty loops, so compile this scene's own shapes instead
             return assign(flat, None)
         return Assignment(compiled, assigned, False)
-    defs = dict(have)
-    defs.update(new)
+    everything = dict(have)
+    everything.update(new)
     root_all = set(root) | (set(compiled.root) if compiled is not None else set())
-    used = _closure(defs, set(assigned.values()) | set(root))
-    if len(defs) - len(used) > max(len(used), 4):    # mostly shapes nothing uses any more: start afresh
-        defs = {s: defs[s] for s in used}
+    live = _closure(everything, used)
+    if len(everything) - len(live) > max(len(live), 4):    # mostly shapes nothing uses any more: start afresh
+        everything = {s: everything[s] for s in live}
         root_all = set(root)
-    ordered = tuple(defs[s] for s in sorted(defs))
+    ordered = tuple(everything[s] for s in sorted(everything))
     return Assignment(ShapeSet(ordered, tuple(sorted(root_all))), assigned, True)
 
 
@@ -381,7 +422,7 @@ class _Generator:
         return {name: f"P{t}.{sw}" for name, (t, sw) in slots.items()}
 
     def _loops(self, lines, acc: str, fold, sigs, first_texel: str, value: str, mode: str, listable: str,
-               point: str, indent: int = 1):
+               point: str, indent: int = 1, root: bool = False):
         """One loop per member shape: fold(acc, value) over the range's members."""
         pad = "    " * indent
         dist = f"{acc}.d" if value == "M" else acc
@@ -402,7 +443,10 @@ class _Generator:
                 lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
                 lines.append(f"{pad}    }} while ((k += stride) < e);")
             else:
-                rng = f"rangeT(D({texel}))" if listable == "T" else f"ivec2(D({texel}).xy)"
+                if root:
+                    rng = f"gRoot{'T' if listable == 'T' else 'G'}[{j}]"
+                else:
+                    rng = f"rangeT(D({texel}))" if listable == "T" else f"ivec2(D({texel}).xy)"
                 lines.append(f"{pad}    ivec2 r = {rng};")
                 lines.append(f"{pad}    ITERS(r.y + 1);")
                 lines.append(f"{pad}    int k = r.x;")
@@ -416,7 +460,8 @@ class _Generator:
     def _min(value: str):
         return (lambda a, v: f"opUnionM({a}, {v})") if value == "M" else (lambda a, v: f"min({a}, {v})")
 
-    def _min_context(self, lines, value, mode, sigs, first_texel, point, frameless: bool, acc="acc", indent=1):
+    def _min_context(self, lines, value, mode, sigs, first_texel, point, frameless: bool, acc="acc", indent=1,
+                     root: bool = False):
         """A MIN context into `acc` (declared here), with the cell list's bound on what it left out."""
         vtype, empty, _ = _VALUE[value]
         pad = "    " * indent
@@ -425,7 +470,7 @@ class _Generator:
         if listable == "C":
             lines.append(f"{pad}float lex = SDF_FAR;")
         self._loops(lines, acc, self._min(value), sigs, first_texel, value, mode if frameless else "G",
-                    listable, point, indent)
+                    listable, point, indent, root)
         if listable == "C":
             lines.append(f"{pad}{acc}{'.d' if value == 'M' else ''} = min({acc}{'.d' if value == 'M' else ''}, lex);")
 
@@ -528,7 +573,7 @@ class _Generator:
         lines.append("    int once = uZero;")
         lines.append("    do {")
         inner: list[str] = []
-        self._min_context(inner, value, mode, self.set.root, "ROOT_BASE", "p", True, indent=2)
+        self._min_context(inner, value, mode, self.set.root, "ROOT_BASE", "p", True, indent=2, root=True)
         lines += inner
         lines.append("        result = acc;")
         lines.append("    } while (++once < 1);")
@@ -539,6 +584,20 @@ class _Generator:
 
 # the root functions and what they evaluate: (value, which mode: the ray's or the secondary rays')
 ROOT_FUNCTIONS = {"mapRay": ("F", "ray"), "map": ("F", "sec"), "mapMat": ("M", "ray"), "mapPre": ("P", "ray")}
+
+
+def _root_ranges(n: int, tiles: bool) -> str:
+    """The root's ranges are the same for every evaluation of an invocation (and of its tile): read
+    once, by loadNodes() at the start of every pass, not at each evaluation."""
+    if n == 0:
+        return "void loadNodes(uvec4 m) {}\n"
+    lines = [f"ivec2 gRootG[{n}];"] + ([f"ivec2 gRootT[{n}];"] if tiles else []) + ["void loadNodes(uvec4 m) {"]
+    for j in range(n):
+        lines.append(f"    gRootG[{j}] = ivec2(D(ROOT_BASE + {j}).xy);")
+        if tiles:
+            lines.append(f"    gRootT[{j}] = rangeT(D(ROOT_BASE + {j}));")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
 
 
 def generate_source(shape_set: ShapeSet, variants, ray_mode: str = "G", sec_mode: str = "G") -> str:
@@ -552,7 +611,7 @@ def generate_source(shape_set: ShapeSet, variants, ray_mode: str = "G", sec_mode
         value, which = ROOT_FUNCTIONS[fname]
         mode = ray_mode if which == "ray" else sec_mode
         roots.append(gen.root(fname, value, mode))
-    return "".join(gen.out) + "".join(roots)
+    return _root_ranges(len(shape_set.root), "T" in (ray_mode, sec_mode)) + "".join(gen.out) + "".join(roots)
 
 
 def libs_of(shape_set: ShapeSet) -> list[str]:
@@ -590,8 +649,7 @@ class InstancedScene:
         return self.layout.texels
 
     def source(self, variants=("map", "mapMat"), ray_mode: str = "G", sec_mode: str = "G") -> str:
-        return (self.includes + "void loadNodes(uvec4 m) {}\n"
-                + generate_source(self.shape_set, variants, ray_mode, sec_mode))
+        return self.includes + generate_source(self.shape_set, variants, ray_mode, sec_mode)
 
     def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:
         return pack(self.flat, self.layout, scene, inflation)

@@ -80,6 +80,7 @@ class Renderer:
         self._instanced_cache = InstancedCache()     # the same for instanced programs (core/instanced.py)
         self._node_counter = NodeCounter()
         self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis)
+        self._instanced_ubo = True              # an instanced program's data in the uniform block
         self._lists_tex = None
         self._table_tex: dict[str, object] = {}
         self.last_prepared = None
@@ -94,12 +95,12 @@ class Renderer:
 
     def uses_instanced(self, scene: Scene, settings: TraceSettings) -> bool:
         """Whether this scene is rendered by an instanced program: the setting, or with "auto" from
-        INSTANCED_FROM nodes on (and back to written below half of it, so that an edit at the edge
-        does not compile twice)."""
+        INSTANCED_FROM nodes on (and back to written below three quarters of it, so that an edit at
+        the edge does not compile twice)."""
         if settings.layout != "auto":
             return settings.layout == "instanced"
         n = self._node_counter.count(scene.objects)
-        self._instanced_last = n >= (INSTANCED_FROM // 2 if self._instanced_last else INSTANCED_FROM)
+        self._instanced_last = n >= ((3 * INSTANCED_FROM) // 4 if self._instanced_last else INSTANCED_FROM)
         return self._instanced_last
 
     @staticmethod
@@ -219,7 +220,12 @@ class Renderer:
         """Size of the uniform block for this scene's data, or 0 when it must go to a texture (always for an
         instanced program, whose data grows with the scene while its code does not)."""
         if getattr(gen, "instanced", False):
-            return 0
+            # the largest block the driver has, while the data fit it (a fixed size: growing the scene
+            # compiles nothing), and a texture from when they do not until they shrink to 3/4 of it
+            # (so a scene at the edge does not compile twice); llvmpipe reads the block a quarter faster
+            limit = self.max_ubo_texels if self._instanced_ubo else (3 * self.max_ubo_texels) // 4
+            self._instanced_ubo = gen.texels <= limit
+            return self.max_ubo_texels if self._instanced_ubo else 0
         n = max(64, -(-gen.texels // 64) * 64)
         return n if n <= self.max_ubo_texels else 0
 
@@ -481,7 +487,7 @@ class Renderer:
             prepared = self._instanced_cache.prepare(scene, (lambda sc, g: inflation) if inflation else None,
                                                      self._regions_for(scene, settings, [probe], 1, 1))
             gen = prepared.gen
-            self._upload(prepared.data, 0)
+            self._upload(prepared.data, self.ubo_texels(gen))
             self._upload_lists(prepared.lists, True)
             self._upload_tables(prepared.tables, True)
             region_uniforms = prepared.region_uniforms

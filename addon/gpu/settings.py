@@ -11,7 +11,7 @@ HEAD_START_MODES = ("conservative", "paper")
 FULL_TRACES = ("relaxed", "sphere")
 LAYOUTS = ("auto", "written", "instanced")
 # auto layout: a scene of this many nodes or more is instanced (docs/scaling.md measures where the written
-# program stops paying); back to written only below half of it, so an edit at the edge compiles once
+# program stops paying); back to written only below three quarters of it, so an edit at the edge compiles once
 INSTANCED_FROM = 64
 LISTS = ("both", "tiles", "cells", "none")
 

@@ -39,6 +39,9 @@ void main() {
     return;
 #endif
     vec2 pixel = floor(gl_FragCoord.xy);
+#if LISTS_TILES
+    tileAt(pixel);              // an instanced program's primary rays read this tile's lists
+#endif
 #if CULL
     gMask = texelFetch(uCullMask, ivec2(pixel) / CULL_TILE, 0);
     loadNodes(gMask);
@@ -46,9 +49,6 @@ void main() {
     loadNodes(ALL_SLOTS);
 #endif
     gPixel = pixel;
-#if LISTS_TILES
-    tileAt(pixel);              // an instanced program's primary rays read this tile's lists
-#endif
     vec3 acc = vec3(0.0);
     float zmin = SDF_NO_HIT_DEPTH;
     float primarySteps = 0.0;

@@ -54,14 +54,14 @@ layout(location = 7) out vec4 outShadow5;
 
 void main() {
     vec2 texel = floor(gl_FragCoord.xy);
+#if LISTS_TILES
+    tileAt(texel * float(uLowFactor));     // the texel's pixels all lie in this tile (a multiple of the texel)
+#endif
 #if CULL
     gMask = cullMask(pixelFrustum(texel * float(uLowFactor) - 1.0, (texel + 1.0) * float(uLowFactor) + 1.0, 0.0));
     loadNodes(gMask);
 #else
     loadNodes(ALL_SLOTS);
-#endif
-#if LISTS_TILES
-    tileAt(texel * float(uLowFactor));     // the texel's pixels all lie in this tile (a multiple of the texel)
 #endif
     Ray r = cameraRay((texel + 0.5) * float(uLowFactor));
     float t = r.tmin;

@@ -192,3 +192,20 @@ def test_every_shape_of_a_large_scene_has_its_function_once():
              if line.startswith(("float s", "SdfM s"))]
     assert len(names) == len(set(names))
     assert len(instanced.generate(scene).shape_set.defs) == 5     # plane, box, sphere, torus, the blend
+
+
+def test_operators_of_one_kind_on_order_free_ways_share_one_shape():
+    """Thirty blobs of different mixes of kinds: one shape with every kind, not thirty."""
+    rng = np.random.default_rng(2)
+    kinds = ("sphere", "box", "torus", "capsule", "cone")
+    blobs = []
+    for b in range(30):
+        mix = [kinds[i] for i in rng.choice(5, size=rng.integers(1, 4), replace=False)]
+        blobs.append(make_node(f"b{b}", "smooth_union", {"k": 0.1}, location=(b * 2.0, 0, 0),
+                               children=[make_node(f"b{b}_{i}", k, location=(0.2 * i, 0, 0)) for i, k in enumerate(mix)]))
+    flat = flatten(_scene(make_node("floor", "plane"), make_node("g", "union", children=blobs)), instanced=True)
+    asg = instanced.assign(flat, None)
+    sigs = {asg.assigned[fn.index] for fn in flat.nodes if fn.spec.name == "smooth_union"}
+    used = {fn.spec.name for fn in flat.nodes if fn.category == "primitive"} - {"plane"}
+    assert sigs == {f"smooth_union({','.join(sorted(used))})"}
+    assert set(asg.shapes.root) == {"plane", next(iter(sigs))}
