@@ -458,6 +458,9 @@ def cmd_latency(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    if args.scaling:
+        return cmd_bench_scaling(args)
+    args.size = args.size or (960, 540)
     from .eval import bench
     out = Path(args.out)
     parent = out.parent if str(out.parent) else Path(".")
@@ -514,6 +517,49 @@ def cmd_bench(args) -> int:
     written = figures.write(out)
     bench.save_json(rows, out / "results.json", meta)
     _bench_report(rows, meta, out, written, args.readme)
+    return 0
+
+
+def cmd_bench_scaling(args) -> int:
+    """The scaling benchmark (eval/scaling.py): results.json, results.md, the plots, the README section."""
+    # compile times are what a first frame costs: with Mesa's shader disk cache on, a program compiled
+    # by an earlier run would load in no time (set before any GL context exists)
+    os.environ.setdefault("MESA_SHADER_CACHE_DISABLE", "true")
+    from .core.fileio import atomic_write_text
+    from .eval import scaling
+    out = Path(args.out)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"--out {out}: the folder {parent} does not exist")
+    for page in args.readme or ():
+        if not Path(page).is_file():
+            raise UsageError(f"--readme {page}: no such file (give the README or a docs page with a scaling section)")
+    layouts = args.layouts or list(scaling.LAYOUTS)
+    for lay in layouts:
+        if lay not in scaling.scaling_scenes.SCENES:
+            raise UsageError(f"--layouts: unknown layout '{lay}' (choose from {', '.join(scaling.scaling_scenes.SCENES)})")
+    counts = args.counts or list(scaling.COUNTS)
+    if any(n < 1 or n > 100_000 for n in counts):
+        raise UsageError("--counts: object counts must be 1 to 100000")
+    size = args.size or scaling.scaling_scenes.SIZE
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "results.json"
+    command = "python -m addon " + shlex.join(args.argv)
+    done = []
+    if args.resume and results.exists():
+        done = [r for r in json.loads(results.read_text())["rows"] if [r.get("width"), r.get("height")] in
+                (list(size), [None, None])]
+
+    def save(rows):
+        atomic_write_text(results, json.dumps({"command": command, "size": list(size), "rows": rows}, indent=1) + "\n")
+    rows = scaling.run(layouts, counts, size=size, rounds=args.repeats, done=done, on_rows=save,
+                       log=lambda line: print(line, file=sys.stderr, flush=True))
+    if args.threshold:
+        study = scaling.threshold_study(size=size, log=lambda line: print(line, file=sys.stderr, flush=True))
+        rows = rows + [dict(r, study="threshold") for r in study]
+    save(rows)
+    figures = scaling.plots([r for r in rows if "study" not in r], out)
+    scaling.write_report(rows, out, figures, command, args.readme or ())
     return 0
 
 
@@ -594,7 +640,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenes", nargs="+", default=["primitives", "columns", "temple", "sponza"])
     b.add_argument("--methods", nargs="+", default=["sphere", "skipping"],
                    help="methods, each optionally with setting overrides: skipping:head_start=paper,lowres_factor=8")
-    b.add_argument("--size", type=_size, default=(960, 540))
+    b.add_argument("--size", type=_size, default=None, help="frame size (default 960x540; --scaling: 480x270)")
     b.add_argument("--spp", type=int, nargs="+", choices=(1, 4, 16), default=[1])
     b.add_argument("--shadows", nargs="+", choices=("off", "on"), default=["off", "on"])
     b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (the median is reported)")
@@ -620,6 +666,14 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--tables-from", metavar="RESULTS_JSON", nargs="+",
                    help="render nothing: rebuild results.md, the plots and the README sections from earlier "
                         "runs' results.json (several merge)")
+    b.add_argument("--scaling", action="store_true",
+                   help="the scaling benchmark instead: frame time, a GPU's cost, compile time and the first image "
+                        "after a move and after adding an object against the object count, with and without region "
+                        "lists (default size 480x270; docs/scaling.md)")
+    b.add_argument("--layouts", nargs="+", metavar="LAYOUT", help="--scaling: grid, random, smooth (default grid random)")
+    b.add_argument("--counts", nargs="+", type=int, metavar="N", help="--scaling: object counts (default 25 100 400 1600 6400)")
+    b.add_argument("--threshold", action="store_true",
+                   help="--scaling: also the small scenes that decide where an instanced program starts to pay")
     b.set_defaults(func=cmd_bench, command_line=None)
 
     pr = sub.add_parser("profile", help="where a frame's time goes: the full pass with parts left out, side by side")

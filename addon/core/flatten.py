@@ -69,6 +69,7 @@ class FlatNode:
     base: int = -1                        # first texel of the node's block
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
     shape_signature: str = ""             # core/shapes.py signature(), once computed
+    operands: "OperandTree | None" = None   # many operands: their bounds, tightness and liveness in a tree
 
     @property
     def param_values(self) -> dict:
@@ -84,6 +85,8 @@ class FlatNode:
         """Operators without operands, and nodes scaled to nothing, contribute nothing to the field."""
         if self.degenerate:
             return True
+        if self.operands is not None:
+            return self.operands.live == 0
         return self.category != PRIMITIVE and all(c.is_empty for c in self.children)
 
     @property
@@ -137,6 +140,79 @@ class FlatNode:
     def extra_texel(self) -> int:
         """Derived data of a node (a warp's cylinder, a repetition's bound beyond its reach)."""
         return self.base + self.param_offset + param_texel_count(self.spec)
+
+
+OPERAND_TREE_MIN = 64      # operators with this many operands keep them in an OperandTree
+
+
+class OperandTree:
+    """The union of many operands' bounds, their smallest tightness and how many are live, in a
+    segment tree: a moved operand updates O(log n) nodes, so moving one of 10,000 members of a union
+    does not go through the other 9,999 (the union's bound, the scene's)."""
+
+    def __init__(self, children: list):
+        n = len(children)
+        size = 1
+        while size < n:
+            size *= 2
+        self.size = size
+        self.lo = np.full((2 * size, 3), np.inf)
+        self.hi = np.full((2 * size, 3), -np.inf)
+        self.tight = np.ones(2 * size)
+        self.unbounded = np.zeros(2 * size, dtype=np.int64)
+        self.count = np.zeros(2 * size, dtype=np.int64)
+        for i, c in enumerate(children):
+            self._leaf(i, c)
+        for k in range(size - 1, 0, -1):
+            self._pull(k)
+
+    def _leaf(self, i: int, c) -> None:
+        k = self.size + i
+        if c.is_empty:
+            self.lo[k], self.hi[k], self.tight[k], self.unbounded[k], self.count[k] = np.inf, -np.inf, 1.0, 0, 0
+            return
+        self.count[k] = 1
+        self.tight[k] = c.tightness
+        if c.bound is None:
+            self.lo[k], self.hi[k], self.unbounded[k] = np.inf, -np.inf, 1
+        else:
+            self.lo[k], self.hi[k], self.unbounded[k] = c.bound[0], c.bound[1], 0
+
+    def _pull(self, k: int) -> None:
+        a, b = 2 * k, 2 * k + 1
+        self.lo[k] = np.minimum(self.lo[a], self.lo[b])
+        self.hi[k] = np.maximum(self.hi[a], self.hi[b])
+        self.tight[k] = min(self.tight[a], self.tight[b])
+        self.unbounded[k] = self.unbounded[a] + self.unbounded[b]
+        self.count[k] = self.count[a] + self.count[b]
+
+    def update(self, i: int, c) -> None:
+        self._leaf(i, c)
+        k = (self.size + i) // 2
+        while k >= 1:
+            self._pull(k)
+            k //= 2
+
+    @property
+    def live(self) -> int:
+        return int(self.count[1])
+
+    @property
+    def tightness(self) -> float:
+        return float(self.tight[1])
+
+    def union(self):
+        """The live operands' union bound (None: one of them is unbounded, or none is live)."""
+        if self.unbounded[1] > 0 or self.count[1] == 0:
+            return None
+        return self.lo[1].copy(), self.hi[1].copy()
+
+
+def _bounded_by_union(spec: NodeKind) -> bool:
+    """Kinds whose bound and derived data depend on their operands' bounds only through their union:
+    all but the subtractions (their first operand's) and the intersections (the common part)."""
+    from .catalog import COMBINE, MEMBERS
+    return spec.category != COMBINE or spec.operands == MEMBERS
 
 
 def param_texel_count(spec: NodeKind) -> int:
@@ -213,6 +289,8 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
         nodes.append(fn)
         child_frame_inv = _frame(fn, frame_inv)
         fn.children = [visit(c, world, child_frame_inv) for c in node.children]
+        if len(fn.children) >= OPERAND_TREE_MIN:
+            fn.operands = OperandTree(fn.children)
         _bound_and_factor(fn, general_frames, instanced)
         return fn
 
@@ -368,7 +446,6 @@ def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()
 
 
 def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
-    live = fn.live_children
     if fn.absorbed_scale is not None:
         fn.params = fn.spec.absorb_scale(fn.node.param_dict, fn.absorbed_scale)
     else:
@@ -384,9 +461,17 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.bound = transform_aabb(fn.composite, fn.local_bound)
         fn.tightness = _own_tightness(fn) * fn.spec.own_tightness(a, None)
         return
-    child_bounds = [c.bound for c in live]
+    if fn.operands is not None and _bounded_by_union(fn.spec):
+        # (the union of the operands' bounds is the union of the bounds: bound_op and the derived
+        # data see one box, as union_bounds of them all gives it)
+        child_bounds = [fn.operands.union()] if fn.operands.live else []
+        inner_tight = fn.operands.tightness if fn.operands.live else 1.0
+        live = child_bounds
+    else:
+        live = fn.live_children
+        child_bounds = [c.bound for c in live]
+        inner_tight = min((c.tightness for c in live), default=1.0)
     own = fn.spec.bound_op(a, child_bounds) if live else None
-    inner_tight = min((c.tightness for c in live), default=1.0)
     if own is not None and fn.spec.bound_grow is not None and inner_tight < 1.0:
         # the field drops by `grow` below an operand's field, which may lie below the distance by
         # the factor `inner_tight`: in distance the solid grows by up to grow / inner_tight
@@ -469,9 +554,12 @@ def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.n
         child_frame_inv = _frame(fn, frame_inv)
     else:
         child_frame_inv = affine_inverse(fn.world) if fn.spec.has_space else frame_inv
-    for c, cn in zip(fn.children, node.children):
+    for i, (c, cn) in enumerate(zip(fn.children, node.children)):
+        before_child = len(changed)
         if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed, instanced):
             return False
+        if fn.operands is not None and len(changed) > before_child:
+            fn.operands.update(i, c)
     _bound_and_factor(fn, general_frames, instanced)
     if fn.cluster is not None:
         _grouped_layout(fn)

@@ -34,6 +34,8 @@ class Prepared:
     lists_changed: bool = True          # instanced: the lists differ from the last frame's (upload them)
     grew: bool = False                  # instanced: the shape set grew (a new program)
     tables: dict = field(default_factory=dict)          # instanced: uTileTable / uCellTable texture data
+    lists_dirty: list = field(default_factory=list)     # instanced: rows of `lists` an update wrote (when not all)
+    tables_dirty: dict = field(default_factory=dict)    # instanced: table name -> rows an update wrote
     region_uniforms: dict = field(default_factory=dict)
     tiles: object = None                # instanced: core/lists.RegionLists of the tiles, of the cells
     cells: object = None
@@ -121,8 +123,10 @@ class InstancedCache:
     does; a change of structure (an object added, deleted, reordered, hidden, of another kind) lays
     the scene out again, in the shapes already compiled wherever they cover it, so that only a
     shape the program has no code for compiles (core/instanced.py). The region lists (core/lists.py)
-    are built again when what they depend on moved: the tiles' when the camera, the frame or a listed
-    member's bound changed, the cells' when a listed member's bound or the shading's reach did."""
+    follow what they depend on: a moved member rewrites the lists of the tiles and cells it touches,
+    a camera or frame change projects the tiles' members again, a change of the shading's reach
+    builds the cells again. The lists texture holds the member list, then the tiles' and the cells'
+    lists, each in room of its own with space to grow, so an update uploads only what it wrote."""
 
     def __init__(self):
         self.compiled: instanced.ShapeSet | None = None
@@ -134,10 +138,19 @@ class InstancedCache:
         self._regions: Regions | None = None
         self._listed_tiles: list = []
         self._listed_cells: list = []
-        self.tiles: lists_mod.RegionLists | None = None
-        self.cells: lists_mod.RegionLists | None = None
+        self._tile_lists: lists_mod.TileLists | None = None
+        self._cell_lists: lists_mod.CellLists | None = None
         self._lists: np.ndarray | None = None
+        self._room: dict[str, tuple[int, int]] = {}          # region -> (first int, capacity) in the lists texture
         self._tables: dict[str, np.ndarray] = {}
+
+    @property
+    def tiles(self) -> lists_mod.RegionLists | None:
+        return self._tile_lists.lists if self._tile_lists is not None else None
+
+    @property
+    def cells(self) -> lists_mod.RegionLists | None:
+        return self._cell_lists.lists if self._cell_lists is not None else None
 
     def forget(self) -> None:
         """Lay out the next scene from scratch, with its own shapes only."""
@@ -196,44 +209,87 @@ class InstancedCache:
                 for c in gen.layout.contexts:
                     instanced.pack_context(flat_data, c)
             self._inflation = infl
-        moved = rebuilt or bool(changed)
         last = self._regions
-        new_tiles = regions.use_tiles and (slots_changed or moved or self.tiles is None or last.tiles != regions.tiles)
-        new_cells = regions.cells and (slots_changed or moved or self.cells is None or last.reach != regions.reach)
-        if new_tiles:
-            self.tiles = lists_mod.build_tiles(self._listed_tiles, regions.tiles)
-        elif not regions.use_tiles:
-            self.tiles = None
-        if new_cells:
-            self.cells = lists_mod.build_cells(self._listed_cells, regions.reach)
-        elif not regions.cells:
-            self.cells = None
-        lists_changed = rebuilt or new_tiles or new_cells or slots_changed or self._lists is None
-        if lists_changed:
-            self._compose_lists(gen)
+        fresh = slots_changed
+        # the tiles' lists: new with the slots, else updated for moved members and this frame's tiles
+        if not regions.use_tiles:
+            self._tile_lists = None
+        elif fresh or self._tile_lists is None:
+            self._tile_lists = lists_mod.TileLists(self._listed_tiles, regions.tiles)
+            fresh = True
+        else:
+            self._tile_lists.update(changed or [], regions.tiles)
+        if not regions.cells:
+            self._cell_lists = None
+        elif fresh or self._cell_lists is None or last.reach != regions.reach:
+            self._cell_lists = lists_mod.CellLists(self._listed_cells, regions.reach)
+            fresh = True
+        elif changed:
+            self._cell_lists.update(changed)
+        dirty = self._compose_lists(gen, fresh)
         self._scene, self._regions = scene, regions
         return Prepared(gen, data, rebuilt, repacked, (time.perf_counter() - t0) * 1e3,
-                        (time.thread_time() - c0) * 1e3, lists=self._lists, lists_changed=lists_changed,
+                        (time.thread_time() - c0) * 1e3, lists=self._lists, lists_changed=dirty is None,
+                        lists_dirty=dirty["lists"] if dirty else [],
+                        tables_dirty=dirty["tables"] if dirty else {},
                         grew=rebuilt and gen.assignment.grew, tables=dict(self._tables),
                         region_uniforms=self.region_uniforms(), tiles=self.tiles, cells=self.cells)
 
-    def _compose_lists(self, gen: instanced.InstancedScene) -> None:
-        """The lists texture: the member list, the tiles' lists, the cells' lists (each table's
-        first entries counted from where its lists begin)."""
-        parts = [gen.layout.member_list]
-        offset = len(gen.layout.member_list)
-        self._tables = {}
-        for name, reg in (("uTileTable", self.tiles), ("uCellTable", self.cells)):
+    def _compose_lists(self, gen: instanced.InstancedScene, fresh: bool):
+        """The lists texture (the member list, then room for the tiles' and the cells' lists) and
+        the tables (their first entries counted from the texture's start). Returns None when it was
+        laid out anew (upload it all), else the rows each update wrote: {"lists": [(r0, r1)],
+        "tables": {name: (r0, r1)}}."""
+        regions = (("tiles", "uTileTable", self.tiles), ("cells", "uCellTable", self.cells))
+        if not fresh and self._lists is not None:
+            fits = all(reg is None or (name in self._room and reg.used <= self._room[name][1] and not reg.fresh)
+                       for name, _, reg in regions)
+            if fits:
+                flat = self._lists.reshape(-1)
+                out = {"lists": [], "tables": {}}
+                for name, tname, reg in regions:
+                    if reg is None:
+                        continue
+                    first, _ = self._room[name]
+                    if reg.dirty_entries is not None:
+                        e0, e1 = reg.dirty_entries
+                        flat[first + e0:first + e1] = reg.entries[e0:e1]
+                        out["lists"].append(((first + e0) // DATA_WIDTH, -(-(first + e1) // DATA_WIDTH)))
+                        reg.dirty_entries = None
+                    if reg.dirty_rows is not None:
+                        r0, r1 = reg.dirty_rows
+                        tflat = self._tables[tname].reshape(-1, 4)
+                        tflat[r0:r1] = reg.table[r0:r1]
+                        tflat[r0:r1, 0] += first
+                        out["tables"][tname] = (r0 // DATA_WIDTH, -(-r1 // DATA_WIDTH))
+                        reg.dirty_rows = None
+                return out
+        members = gen.layout.member_list
+        total = len(members)
+        self._room = {}
+        for name, _, reg in regions:
             if reg is None:
                 continue
+            cap = max(2 * reg.used, reg.used + 65536)
+            self._room[name] = (total, cap)
+            total += cap
+        flat = np.zeros(max(1, -(-total // DATA_WIDTH)) * DATA_WIDTH, dtype=np.int32)
+        flat[:len(members)] = members
+        self._tables = {}
+        for name, tname, reg in regions:
+            if reg is None:
+                continue
+            first, _ = self._room[name]
+            flat[first:first + reg.used] = reg.entries[:reg.used]
             table = reg.table.copy()
-            table[:, 0] += offset
+            table[:, 0] += first
             tex = np.zeros((max(1, -(-len(table) // DATA_WIDTH)) * DATA_WIDTH, 4), dtype=np.float32)
             tex[:len(table)] = table
-            self._tables[name] = tex.reshape(-1, DATA_WIDTH, 4)
-            parts.append(reg.entries)
-            offset += len(reg.entries)
-        self._lists = instanced.pack_lists(np.concatenate(parts) if len(parts) > 1 else parts[0])
+            self._tables[tname] = tex.reshape(-1, DATA_WIDTH, 4)
+            reg.dirty_entries = reg.dirty_rows = None
+            reg.fresh = False
+        self._lists = flat.reshape(-1, DATA_WIDTH)
+        return None
 
     def region_uniforms(self) -> dict:
         out = {}

@@ -64,14 +64,63 @@ class TileSpec:
 
 @dataclass
 class RegionLists:
-    """One kind of region's lists: the table (per region and slot: first, count, lex) and the entries."""
-    table: np.ndarray              # (n, 4) float32
-    entries: np.ndarray            # int32 node blocks, to follow the member list in the lists texture
+    """One kind of region's lists: per region and slot a table row (first entry, count, lex, the
+    context's tightness) and the entries (node blocks; a cell's entries are pairs: block, bits of L).
+    Kept up to date by appending: a region whose list changes gets its new list at the end of the
+    entries and its row points there; what it pointed to before is garbage until a compaction."""
+    table: np.ndarray              # (regions * slots, 4) float32, first entries counted from the entries' start
+    entries: np.ndarray            # int32, `used` of them in use
     slots: int
     build_ms: float = 0.0
-    pairs: int = 0                 # (region, member) pairs tested
+    pairs: int = 0                 # (region, member) pairs tested by the last full build
     uniforms: dict = field(default_factory=dict)
     grid: object = None            # cells: the CellGrid
+    used: int = 0
+    garbage: int = 0
+    updates: int = 0               # incremental updates since the last full build
+    update_ms: float = 0.0         # the last incremental update's
+    dirty_rows: tuple | None = None     # (first, last + 1) table rows changed since the last upload
+    dirty_entries: tuple | None = None  # (first, last + 1) entries changed since the last upload
+    fresh: bool = True                  # built in full since the last upload (upload it all)
+
+    def __post_init__(self):
+        if self.used == 0:
+            self.used = len(self.entries)
+
+    def live_entries(self) -> np.ndarray:
+        return self.entries[:self.used]
+
+    def _mark(self, rows: np.ndarray, e0: int, e1: int) -> None:
+        if len(rows):
+            r = (int(rows.min()), int(rows.max()) + 1)
+            self.dirty_rows = r if self.dirty_rows is None else (min(r[0], self.dirty_rows[0]), max(r[1], self.dirty_rows[1]))
+        if e1 > e0:
+            self.dirty_entries = (e0, e1) if self.dirty_entries is None else \
+                (min(e0, self.dirty_entries[0]), max(e1, self.dirty_entries[1]))
+
+    def rewrite(self, rows: np.ndarray, counts: np.ndarray, values: np.ndarray, per_entry: int = 1,
+                lex: np.ndarray | None = None) -> None:
+        """New lists for table rows `rows` (sorted, unique): their `counts` entries, `values` flat
+        (per_entry ints each), appended; the old ones become garbage."""
+        old = self.table[rows, 1].astype(np.int64) * per_entry
+        self.garbage += int(old.sum())
+        need = self.used + len(values)
+        if need > len(self.entries):
+            grown = np.zeros(max(need, 2 * len(self.entries)), dtype=np.int32)
+            grown[:self.used] = self.entries[:self.used]
+            self.entries = grown
+        self.entries[self.used:need] = values
+        starts = self.used + np.concatenate([[0], np.cumsum(counts)[:-1]]) * per_entry
+        self.table[rows, 0] = starts
+        self.table[rows, 1] = counts
+        if lex is not None:
+            self.table[rows, 2] = lex
+        self._mark(rows, self.used, need)
+        self.used = need
+
+    def worn(self) -> bool:
+        """Mostly garbage: time for a full build."""
+        return self.garbage > max(self.used // 2, 4096)
 
     def table_texture(self) -> np.ndarray:
         rows = max(1, -(-len(self.table) // DATA_WIDTH))
@@ -99,23 +148,47 @@ def assign_slots(contexts, kind: str) -> list:
     return listed
 
 
-def _member_boxes(listed, widen: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """For every member of the listed ranges: its slot, position in its range, node block, world box
-    (lo, hi; inf where unbounded), widened by its context's blend over its tightness when `widen`."""
-    slot, pos, base, lo, hi = [], [], [], [], []
-    for k, (ctx, s) in enumerate(listed):
-        for i, m in enumerate(s.members):
-            b = m.bound
-            if b is not None and widen and ctx.blend > 0.0:
-                b = expand(b, ctx.blend / max(m.tightness, 1e-12))
-            slot.append(k)
-            pos.append(i)
-            base.append(m.base)
-            lo.append(b[0] if b is not None else (-np.inf,) * 3)
-            hi.append(b[1] if b is not None else (np.inf,) * 3)
-    n = len(slot)
-    return (np.asarray(slot, np.int64), np.asarray(pos, np.int64), np.asarray(base, np.int64),
-            np.asarray(lo, np.float64).reshape(n, 3), np.asarray(hi, np.float64).reshape(n, 3))
+class Members:
+    """The listed ranges' members in one order: their slot, place in their range, node block, world
+    box (widened by a smooth fold's blend over their tightness, for tiles), tightness and whether their
+    solid is sure to be somewhere in their box; `where` finds a FlatNode among them."""
+
+    def __init__(self, listed, widen: bool):
+        self.fns = [m for _, s in listed for m in s.members]
+        self.blend = np.array([c.blend if widen else 0.0 for c, s in listed for _ in s.members], dtype=np.float64)
+        self.slot = np.array([k for k, (_, s) in enumerate(listed) for _ in s.members], dtype=np.int64)
+        self.pos = np.array([i for _, s in listed for i in range(len(s.members))], dtype=np.int64)
+        self.base = np.array([m.base for m in self.fns], dtype=np.int64)
+        self.tight = np.clip(np.array([m.tightness for m in self.fns], dtype=np.float64), 1e-6, 1.0)
+        self.solid = np.array([surely_solid(m) for m in self.fns], dtype=bool)
+        self.where = {fn.index: i for i, fn in enumerate(self.fns)}
+        n = len(self.fns)
+        self.lo = np.empty((n, 3))
+        self.hi = np.empty((n, 3))
+        self.refresh(np.arange(n))
+
+    def refresh(self, idx: np.ndarray) -> None:
+        for i in idx:
+            fn = self.fns[i]
+            b = fn.bound
+            if b is None:
+                self.lo[i], self.hi[i] = -np.inf, np.inf
+                continue
+            grow = self.blend[i] / max(fn.tightness, 1e-12) if self.blend[i] > 0 else 0.0
+            self.lo[i], self.hi[i] = b[0] - grow, b[1] + grow
+            self.tight[i] = min(max(fn.tightness, 1e-6), 1.0)
+
+    def positions(self, fns) -> np.ndarray:
+        return np.array(sorted({self.where[f.index] for f in fns if f.index in self.where}), dtype=np.int64)
+
+    @property
+    def bounded(self) -> np.ndarray:
+        return np.isfinite(self.lo).all(axis=1) & np.isfinite(self.hi).all(axis=1)
+
+
+def _member_boxes(listed, widen: bool):
+    m = Members(listed, widen)
+    return m.slot, m.pos, m.base, m.lo, m.hi
 
 
 def _table(keys: np.ndarray, order_key: np.ndarray, values: np.ndarray, regions: int, slots: int,
@@ -133,6 +206,20 @@ def _table(keys: np.ndarray, order_key: np.ndarray, values: np.ndarray, regions:
     if tightness is not None:
         table[:, 3] = tightness
     return table, entries.astype(np.int32)
+
+
+def _rect_pairs(rects: np.ndarray, members: np.ndarray, tiles_x: int):
+    """(tile, member) pairs of tile rectangles (x0, y0, x1, y1 inclusive) of the given members."""
+    r = rects[members]
+    w = np.maximum(r[:, 2] - r[:, 0] + 1, 0)
+    h = np.maximum(r[:, 3] - r[:, 1] + 1, 0)
+    n = w * h
+    member = np.repeat(members, n)
+    i = np.arange(int(n.sum()), dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)
+    ww = np.repeat(np.maximum(w, 1), n)
+    tx = np.repeat(r[:, 0], n) + i % ww
+    ty = np.repeat(r[:, 1], n) + i // ww
+    return ty * tiles_x + tx, member
 
 
 # ---- tiles ---------------------------------------------------------------------------------------
@@ -180,28 +267,80 @@ def tile_rects(spec: TileSpec, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return out
 
 
+class TileLists:
+    """The tiles' lists of the listed ranges, kept up to date: a move projects the members that
+    changed and writes the lists of the tiles their rectangles left or entered; a camera or frame
+    change projects them all."""
+
+    def __init__(self, listed, spec: TileSpec):
+        import time
+        t0 = time.perf_counter()
+        self.listed, self.spec = listed, spec
+        self.members = Members(listed, widen=True)
+        self.rects = tile_rects(spec, self.members.lo, self.members.hi)
+        self.lists = self._full()
+        self.lists.build_ms = (time.perf_counter() - t0) * 1e3
+
+    def _full(self) -> RegionLists:
+        m, spec = self.members, self.spec
+        slots = len(self.listed)
+        keys_t, member = _rect_pairs(self.rects, np.arange(len(m.fns)), spec.tiles_x)
+        keys = keys_t * slots + m.slot[member]
+        table, entries = _table(keys, m.pos[member], m.base[member], spec.tiles_x * spec.tiles_y, slots)
+        return RegionLists(table, entries, slots, 0.0, len(keys),
+                           {"uTileSlots": slots, "uTileSize": spec.size, "uTilesX": spec.tiles_x})
+
+    def update(self, changed_fns, spec: TileSpec) -> bool:
+        """Bring the lists up to date with moved members and this frame's tiles; True if a list changed."""
+        import time
+        t0 = time.perf_counter()
+        if spec != self.spec:
+            self.spec = spec
+            self.members.refresh(np.arange(len(self.members.fns)))
+            self.rects = tile_rects(spec, self.members.lo, self.members.hi)
+            old = self.lists
+            self.lists = self._full()
+            self.lists.build_ms = (time.perf_counter() - t0) * 1e3
+            return True
+        idx = self.members.positions(changed_fns)
+        if not len(idx):
+            return False
+        self.members.refresh(idx)
+        new = tile_rects(spec, self.members.lo[idx], self.members.hi[idx])
+        moved = np.nonzero((new != self.rects[idx]).any(axis=1))[0]
+        if not len(moved):
+            return False
+        idx, new = idx[moved], new[moved]
+        old_keys, _ = _rect_pairs(self.rects, idx, spec.tiles_x)
+        self.rects[idx] = new
+        new_keys, _ = _rect_pairs(self.rects, idx, spec.tiles_x)
+        tiles = np.unique(np.concatenate([old_keys, new_keys]))
+        if len(tiles) > 0.25 * spec.tiles_x * spec.tiles_y or self.lists.worn():
+            self.lists = self._full()
+            self.lists.build_ms = (time.perf_counter() - t0) * 1e3
+            return True
+        # the affected tiles' lists from every member's rectangle
+        m = self.members
+        tx, ty = tiles % spec.tiles_x, tiles // spec.tiles_x
+        r = self.rects
+        inside = ((r[None, :, 0] <= tx[:, None]) & (tx[:, None] <= r[None, :, 2]) &
+                  (r[None, :, 1] <= ty[:, None]) & (ty[:, None] <= r[None, :, 3]))
+        ti, mi = np.nonzero(inside)
+        slots = self.lists.slots
+        keys = tiles[ti] * slots + m.slot[mi]
+        rows = (tiles[:, None] * slots + np.arange(slots)[None, :]).reshape(-1)
+        order = np.lexsort((m.pos[mi], keys))
+        keys, mi = keys[order], mi[order]
+        counts = np.array([np.count_nonzero(keys == k) for k in rows]) if len(rows) < 64 else \
+            np.bincount(np.searchsorted(rows, keys), minlength=len(rows))
+        self.lists.rewrite(rows, counts, m.base[mi].astype(np.int32))
+        self.lists.updates += 1
+        self.lists.update_ms = (time.perf_counter() - t0) * 1e3
+        return True
+
+
 def build_tiles(listed, spec: TileSpec) -> RegionLists:
-    import time
-    t0 = time.perf_counter()
-    slots = len(listed)
-    regions = spec.tiles_x * spec.tiles_y
-    slot, pos, base, lo, hi = _member_boxes(listed, widen=True)
-    rects = tile_rects(spec, lo, hi) if len(slot) else np.zeros((0, 4), np.int64)
-    w = np.maximum(rects[:, 2] - rects[:, 0] + 1, 0)
-    h = np.maximum(rects[:, 3] - rects[:, 1] + 1, 0)
-    n = w * h
-    total = int(n.sum())
-    member = np.repeat(np.arange(len(slot)), n)
-    first = np.repeat(np.cumsum(n) - n, n)
-    i = np.arange(total) - first
-    ww = w[member]
-    tx = rects[member, 0] + i % np.maximum(ww, 1)
-    ty = rects[member, 1] + i // np.maximum(ww, 1)
-    keys = (ty * spec.tiles_x + tx) * slots + slot[member]
-    table, entries = _table(keys, pos[member], base[member], regions, slots)
-    ms = (time.perf_counter() - t0) * 1e3
-    return RegionLists(table, entries, slots, ms, total,
-                       {"uTileSlots": slots, "uTileSize": spec.size, "uTilesX": spec.tiles_x})
+    return TileLists(listed, spec).lists
 
 
 # ---- cells ---------------------------------------------------------------------------------------
@@ -237,8 +376,14 @@ class CellGrid:
     def count(self) -> int:
         return self.dims[0] * self.dims[1] * self.dims[2]
 
+    def inner(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where a listed member's box must stay for the grid to serve it."""
+        d = np.array(self.dims) * self.size
+        return self.origin + self.margin, self.origin + d - self.margin
+
 
 REACH_CELLS = 2            # every member is tested against the cells within this many cells of its bound
+FAR_CELLS = 8.0            # the bound on the members far from a cell counts at most this many cells
 
 
 def make_grid(lo: np.ndarray, hi: np.ndarray, members: int) -> CellGrid | None:
@@ -274,122 +419,258 @@ def _segments(keys: np.ndarray):
     return first, keys[first]
 
 
-def build_cells(listed, reach: float | None = None) -> RegionLists:
-    """Exact-value cell lists of the listed ranges (of MIN contexts).
+class CellLists:
+    """Exact-value cell lists of the listed ranges (of MIN contexts), kept up to date.
 
     Per cell and context, with L a member's field's lower bound over the cell (its tightness times
     the distance from the cell to its box) and U an upper bound (the distance to the farthest point
     of its box, for a member sure to have a solid there): a floor, at most the L of every member not
     tested against the cell (those more than REACH_CELLS cells away: their tightness times that
-    distance; far from every member, the distance transform of the grid's occupied cells gives
-    more); tau = min(floor, the smallest U); the members with L <= tau are listed, sorted by L, and
-    lex = min(floor, the L of every tested member left out) bounds the rest. The program takes
-    min(listed, lex) and stops a list at the first L that is not below what it has so far, so the
-    field is the field of every member wherever it is below lex (at least REACH_CELLS cells' size
-    times the tightness near members, more farther away), and a lower bound everywhere.
-    `reach` is how far the shading needs it exact (recorded; the grid's is REACH_CELLS cells)."""
-    import time
-    from scipy.ndimage import distance_transform_edt
-    t0 = time.perf_counter()
-    slots = len(listed)
-    slot, pos, base, lo, hi = _member_boxes(listed, widen=False)
-    tight = np.clip(np.array([m.tightness for _, s in listed for m in s.members], dtype=np.float64), 1e-6, 1.0)
-    solid = np.array([surely_solid(m) for _, s in listed for m in s.members], dtype=bool)
-    ctx_ids: dict[int, int] = {}
-    ctx_of_slot = np.array([ctx_ids.setdefault(id(c), len(ctx_ids)) for c, _ in listed], dtype=np.int64)
-    n_ctx = len(ctx_ids)
-    ctx = ctx_of_slot[slot] if len(slot) else np.zeros(0, np.int64)
-    grid = make_grid(lo, hi, len(slot)) if len(slot) else None
-    if grid is None:
-        # nothing bounded: one cell, every member listed, nothing left out
-        keys = slot
-        order = np.lexsort((pos, keys))
-        counts = np.bincount(keys, minlength=slots)
-        table = np.zeros((slots, 4), dtype=np.float32)
-        table[:, 0] = 2 * np.concatenate([[0], np.cumsum(counts)[:-1]])
-        table[:, 1] = counts
-        table[:, 2] = 1e30
-        table[:, 3] = 1.0
-        entries = np.stack([base[order], np.zeros(len(order), np.int64)], axis=1).astype(np.int32).reshape(-1)
-        uni = {"uCellSlots": slots, "uCellOrigin": (0.0, 0.0, 0.0), "uCellSize": (1e30, 1e30, 1e30),
-               "uCellDims": (1, 1, 1), "uCellMargin": 1e30}
-        return RegionLists(table, entries, slots, (time.perf_counter() - t0) * 1e3, len(slot), uni)
-    h = float(grid.size[0])
-    dims = np.array(grid.dims)
-    count = grid.count
-    bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
-    bidx = np.nonzero(bounded)[0]
-    t_ctx = np.ones(n_ctx)
-    np.minimum.at(t_ctx, ctx, tight)
-    # per context: the floor of lex and tau in every cell (members farther than REACH_CELLS cells)
-    floor = np.empty((count, n_ctx))
-    for c in range(n_ctx):
-        occ = np.zeros(grid.dims[::-1], dtype=bool)           # (z, y, x), as cells are numbered
-        mine = bidx[ctx[bidx] == c]
-        a0 = np.clip(np.floor((lo[mine] - grid.origin) / h), 0, dims - 1).astype(np.int64)
-        a1 = np.clip(np.floor((hi[mine] - grid.origin) / h), 0, dims - 1).astype(np.int64)
-        for (x0, y0, z0), (x1, y1, z1) in zip(a0, a1):
-            occ[z0:z1 + 1, y0:y1 + 1, x0:x1 + 1] = True
-        near = t_ctx[c] * REACH_CELLS * h
-        if occ.any():
-            # from a cell's points to an occupied cell's: at least the centres' distance less both half diagonals
-            far = np.maximum(distance_transform_edt(~occ) - math.sqrt(3.0), 0.0) * h * t_ctx[c]
-            floor[:, c] = np.maximum(near, far.reshape(-1))
+    distance; farther from every member, the distance transform of the grid's occupied cells, up to
+    FAR_CELLS cells); tau = min(floor, the smallest U); the members with L <= tau are listed, sorted
+    by L, and lex = min(floor, the L of every tested member left out) bounds the rest. The program
+    takes min(listed, lex) and stops a list at the first L that is not below what it has so far, so
+    the field is the field of every member wherever it is below lex (at least REACH_CELLS cells'
+    size times the tightness near members, more farther away), and a lower bound everywhere.
+
+    A move writes the lists of the cells within REACH_CELLS of the member's old and new box, from
+    the members whose boxes occupy the cells around them, and lowers the floor where the member came
+    nearer; everything else stays. A member leaving the grid's inner box, many at once, or lists
+    mostly garbage build everything again."""
+
+    def __init__(self, listed, reach: float | None = None):
+        self.listed = listed
+        self.reach_asked = reach
+        self.members = Members(listed, widen=False)
+        ctx_ids: dict[int, int] = {}
+        self.ctx_of_slot = np.array([ctx_ids.setdefault(id(c), len(ctx_ids)) for c, _ in listed], dtype=np.int64)
+        self.n_ctx = len(ctx_ids)
+        self.slots = len(listed)
+        self.full()
+
+    # -- the full build
+    def full(self) -> None:
+        import time
+        from scipy.ndimage import distance_transform_edt
+        t0 = time.perf_counter()
+        m = self.members
+        slots, n_ctx = self.slots, self.n_ctx
+        ctx = self.ctx_of_slot[m.slot] if len(m.slot) else np.zeros(0, np.int64)
+        self.ctx = ctx
+        grid = make_grid(m.lo, m.hi, len(m.fns)) if len(m.fns) else None
+        self.grid = grid
+        if grid is None:
+            keys = m.slot
+            order = np.lexsort((m.pos, keys))
+            counts = np.bincount(keys, minlength=slots)
+            table = np.zeros((slots, 4), dtype=np.float32)
+            table[:, 0] = 2 * np.concatenate([[0], np.cumsum(counts)[:-1]])
+            table[:, 1] = counts
+            table[:, 2] = 1e30
+            table[:, 3] = 1.0
+            entries = np.stack([m.base[order], np.zeros(len(order), np.int64)], axis=1).astype(np.int32).reshape(-1)
+            uni = {"uCellSlots": slots, "uCellOrigin": (0.0, 0.0, 0.0), "uCellSize": (1e30, 1e30, 1e30),
+                   "uCellDims": (1, 1, 1), "uCellMargin": 1e30}
+            self.lists = RegionLists(table, entries, slots, (time.perf_counter() - t0) * 1e3, len(m.fns), uni)
+            return
+        h = float(grid.size[0])
+        self.h = h
+        dims = np.array(grid.dims)
+        self.dims = dims
+        count = grid.count
+        bounded = m.bounded
+        bidx = np.nonzero(bounded)[0]
+        self.unbounded = np.nonzero(~bounded)[0]
+        t_ctx = np.ones(n_ctx)
+        np.minimum.at(t_ctx, ctx, m.tight)
+        self.t_ctx = t_ctx
+        # which cells each bounded member's box occupies (the index the updates find members with)
+        a0, a1 = self._cell_box(m.lo[bidx], m.hi[bidx], 0)
+        occ_cells, occ_members = self._enumerate(a0, a1, bidx)
+        self.occupancy: dict[int, set] = {}
+        for c, j in zip(occ_cells.tolist(), occ_members.tolist()):
+            self.occupancy.setdefault(c, set()).add(j)
+        # per context: the floor (members farther than REACH_CELLS cells; the distance transform far off)
+        floor = np.empty((count, n_ctx))
+        for c in range(n_ctx):
+            occ = np.zeros(count, dtype=bool)
+            mine = np.isin(occ_members, np.nonzero(ctx == c)[0])
+            occ[occ_cells[mine]] = True
+            near = t_ctx[c] * REACH_CELLS * h
+            if occ.any():
+                # a cell's points are at least the centres' distance less both half diagonals from an occupied cell's
+                far = np.maximum(distance_transform_edt(~occ.reshape(grid.dims[::-1])) - math.sqrt(3.0), 0.0)
+                far = np.minimum(far, FAR_CELLS) * h * t_ctx[c]
+                floor[:, c] = np.maximum(near, far.reshape(-1))
+            else:
+                floor[:, c] = max(near, FAR_CELLS * h * t_ctx[c])
+        self.floor = floor.reshape(-1)
+        # every (cell, member) pair within REACH_CELLS cells of the member's box
+        c0, c1 = self._cell_box(m.lo[bidx], m.hi[bidx], REACH_CELLS)
+        cell, member = self._enumerate(c0, c1, bidx)
+        table = np.zeros((count * slots, 4), dtype=np.float32)
+        table[:, 3] = np.tile(t_ctx[self.ctx_of_slot], count)       # outside the grid: tightness x distance
+        rows, counts, values, lex = self._lists(cell, member, np.arange(count))
+        table[rows, 1] = counts
+        table[rows, 0] = 2 * np.concatenate([[0], np.cumsum(counts)[:-1]])
+        table[rows, 2] = lex
+        uni = {"uCellSlots": slots, "uCellOrigin": tuple(float(v) for v in grid.origin),
+               "uCellSize": tuple(float(v) for v in grid.size), "uCellDims": grid.dims,
+               "uCellMargin": float(grid.margin)}
+        self.lists = RegionLists(table, values, slots, (time.perf_counter() - t0) * 1e3, len(cell), uni, grid)
+
+    def _cell_box(self, lo, hi, pad: int):
+        c0 = np.clip(np.floor((lo - self.grid.origin) / self.h) - pad, 0, self.dims - 1).astype(np.int64)
+        c1 = np.clip(np.floor((hi - self.grid.origin) / self.h) + pad, 0, self.dims - 1).astype(np.int64)
+        return c0, c1
+
+    def _enumerate(self, c0, c1, members):
+        """Every (cell, member) of the members' cell boxes."""
+        span = c1 - c0 + 1
+        n = span.prod(axis=1)
+        member = np.repeat(members, n)
+        i = np.arange(int(n.sum()), dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)
+        sx, sy = np.repeat(span[:, 0], n), np.repeat(span[:, 1], n)
+        cx = np.repeat(c0[:, 0], n) + i % sx
+        cy = np.repeat(c0[:, 1], n) + (i // sx) % sy
+        cz = np.repeat(c0[:, 2], n) + i // (sx * sy)
+        return (cz * self.dims[1] + cy) * self.dims[0] + cx, member
+
+    def _lists(self, cell, member, cells):
+        """The lists of `cells` (sorted, unique) from their (cell, member) pairs: table rows, counts per
+        row, entries (pairs of ints), lex per row."""
+        m, n_ctx, slots = self.members, self.n_ctx, self.slots
+        grid, h = self.grid, self.h
+        cz, rem = np.divmod(cell, self.dims[0] * self.dims[1])
+        cy, cx = np.divmod(rem, self.dims[0])
+        clo = grid.origin + np.stack([cx, cy, cz], axis=1) * h
+        mlo, mhi = m.lo[member], m.hi[member]
+        gap = np.maximum(np.maximum(mlo - clo - h, clo - mhi), 0.0)
+        lower = np.sqrt((gap * gap).sum(axis=1)) * m.tight[member]          # the member's field is at least this
+        far = np.maximum(np.abs(clo + h - mlo), np.abs(mhi - clo))
+        upper = np.where(m.solid[member], np.sqrt((far * far).sum(axis=1)), np.inf)  # some of its solid at most this away
+        ctx = self.ctx[member]
+        key = cell * n_ctx + ctx
+        order = np.argsort(key, kind="stable")
+        key, lower, upper, member, cell = key[order], lower[order], upper[order], member[order], cell[order]
+        first, seg_key = _segments(key)
+        tau = self.floor.copy() if len(cells) == self.grid.count else None
+        floor_of = self.floor
+        tau_seg = floor_of[seg_key].copy() if len(first) else np.zeros(0)
+        if len(first):
+            tau_seg = np.minimum(tau_seg, np.minimum.reduceat(upper, first))
+        seg_of = np.repeat(np.arange(len(first)), np.diff(np.concatenate([first, [len(key)]]))) if len(first) else \
+            np.zeros(0, np.int64)
+        keep = lower <= tau_seg[seg_of] if len(first) else np.zeros(0, bool)
+        out_l = np.where(keep, np.inf, lower)
+        lex_ck = floor_of[(cells[:, None] * n_ctx + np.arange(n_ctx)[None, :]).reshape(-1)].copy()
+        if len(first):
+            seg_min = np.minimum.reduceat(out_l, first)
+            # seg_key (cell * n_ctx + ctx) to its place among the cells' keys
+            place = np.searchsorted(cells, seg_key // n_ctx) * n_ctx + seg_key % n_ctx
+            lex_ck[place] = np.minimum(lex_ck[place], seg_min)
+        # entries: kept pairs and every unbounded member, per (cell, slot), sorted by L
+        uidx = self.unbounded
+        all_cell = np.concatenate([cell[keep], np.repeat(cells, len(uidx))])
+        all_member = np.concatenate([member[keep], np.tile(uidx, len(cells))])
+        all_lower = np.concatenate([lower[keep], np.zeros(len(cells) * len(uidx))])
+        keys = all_cell * slots + m.slot[all_member]
+        o = np.lexsort((all_lower, keys))
+        keys, all_member, all_lower = keys[o], all_member[o], all_lower[o]
+        rows = (cells[:, None] * slots + np.arange(slots)[None, :]).reshape(-1)
+        counts = np.bincount(np.searchsorted(rows, keys), minlength=len(rows)) if len(keys) else np.zeros(len(rows), np.int64)
+        values = np.stack([m.base[all_member].astype(np.int32), all_lower.astype(np.float32).view(np.int32)],
+                          axis=1).reshape(-1)
+        lex_rows = lex_ck.reshape(len(cells), n_ctx)[:, self.ctx_of_slot].reshape(-1)
+        return rows, counts, values, lex_rows
+
+    # -- updates
+    def update(self, changed_fns) -> bool:
+        """Bring the lists up to date with moved members; True if a list changed."""
+        import time
+        t0 = time.perf_counter()
+        m = self.members
+        idx = m.positions(changed_fns)
+        if not len(idx):
+            return False
+        old_lo, old_hi = m.lo[idx].copy(), m.hi[idx].copy()
+        was_bounded = np.isfinite(old_lo).all(axis=1)
+        m.refresh(idx)
+        same = (m.lo[idx] == old_lo).all(axis=1) & (m.hi[idx] == old_hi).all(axis=1)
+        if same.all():
+            return False
+        if self.grid is None:
+            self.full()
+            return True
+        lo_in, hi_in = self.grid.inner()
+        now_bounded = np.isfinite(m.lo[idx]).all(axis=1)
+        inside = (m.lo[idx] >= lo_in).all(axis=1) & (m.hi[idx] <= hi_in).all(axis=1)
+        if (was_bounded != now_bounded).any() or not inside[now_bounded].all() or len(idx) > 64 \
+                or self.lists.worn():
+            self.full()
+            return True
+        keep = ~same
+        idx, old_lo, old_hi = idx[keep], old_lo[keep], old_hi[keep]
+        # the occupancy index: the members' old cells out, new cells in
+        a0, a1 = self._cell_box(old_lo, old_hi, 0)
+        for c, j in zip(*map(np.ndarray.tolist, self._enumerate(a0, a1, idx))):
+            self.occupancy.get(c, set()).discard(j)
+        a0, a1 = self._cell_box(m.lo[idx], m.hi[idx], 0)
+        for c, j in zip(*map(np.ndarray.tolist, self._enumerate(a0, a1, idx))):
+            self.occupancy.setdefault(c, set()).add(j)
+        # the cells whose lists may change: within REACH_CELLS of an old or a new box
+        b0, b1 = self._cell_box(old_lo, old_hi, REACH_CELLS)
+        n0, n1 = self._cell_box(m.lo[idx], m.hi[idx], REACH_CELLS)
+        cells = np.unique(np.concatenate([self._enumerate(b0, b1, idx)[0], self._enumerate(n0, n1, idx)[0]]))
+        # the floor where a member came nearer than it: lowered to its L (cells up to FAR_CELLS away)
+        f0, f1 = self._cell_box(m.lo[idx], m.hi[idx], int(math.ceil(FAR_CELLS / max(self.t_ctx.min(), 1e-3))))
+        fc, fm = self._enumerate(f0, f1, idx)
+        if len(fc):
+            cz, rem = np.divmod(fc, self.dims[0] * self.dims[1])
+            cy, cx = np.divmod(rem, self.dims[0])
+            clo = self.grid.origin + np.stack([cx, cy, cz], axis=1) * self.h
+            gap = np.maximum(np.maximum(m.lo[fm] - clo - self.h, clo - m.hi[fm]), 0.0)
+            lower = np.sqrt((gap * gap).sum(axis=1)) * m.tight[fm]
+            near = self.t_ctx[self.ctx[fm]] * REACH_CELLS * self.h
+            key = fc * self.n_ctx + self.ctx[fm]
+            lowered = np.maximum(lower, near)
+            drop = lowered < self.floor[key]
+            if drop.any():
+                np.minimum.at(self.floor, key[drop], lowered[drop])
+                touched = np.unique(fc[drop])
+                # lex of those cells can only come down with the floor
+                rows = (touched[:, None] * self.slots + np.arange(self.slots)[None, :]).reshape(-1)
+                fl = self.floor[(touched[:, None] * self.n_ctx + self.ctx_of_slot[None, :]).reshape(-1)]
+                t = self.lists.table
+                t[rows, 2] = np.minimum(t[rows, 2], fl)
+                self.lists._mark(rows, 0, 0)
+        # the affected cells' lists, from the members occupying the cells around them
+        g0 = np.stack(np.unravel_index(cells, self.grid.dims[::-1]), axis=1)[:, ::-1]    # (x, y, z)
+        lo_c = np.maximum(g0 - REACH_CELLS, 0)
+        hi_c = np.minimum(g0 + REACH_CELLS, self.dims - 1)
+        nb, _ = self._enumerate(lo_c, hi_c, np.zeros(len(cells), np.int64))
+        span = (hi_c - lo_c + 1).prod(axis=1)
+        owner = np.repeat(cells, span)
+        pc, pm = [], []
+        for c, o in zip(nb.tolist(), owner.tolist()):
+            occ = self.occupancy.get(c)
+            if occ:
+                pc.extend([o] * len(occ))
+                pm.extend(occ)
+        if pc:
+            pairs = np.unique(np.stack([np.asarray(pc, np.int64), np.asarray(pm, np.int64)], axis=1), axis=0)
+            cell, member = pairs[:, 0], pairs[:, 1]
         else:
-            floor[:, c] = 1e30
-    floor = floor.reshape(-1)
-    # every (cell, member) pair within REACH_CELLS cells of the member's box
-    c0 = np.clip(np.floor((lo[bidx] - grid.margin - grid.origin) / h), 0, dims - 1).astype(np.int64)
-    c1 = np.clip(np.floor((hi[bidx] + grid.margin - grid.origin) / h), 0, dims - 1).astype(np.int64)
-    span = c1 - c0 + 1
-    n = span.prod(axis=1)
-    total = int(n.sum())
-    member = np.repeat(bidx, n)
-    i = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)
-    sx, sy = np.repeat(span[:, 0], n), np.repeat(span[:, 1], n)
-    cx = np.repeat(c0[:, 0], n) + i % sx
-    cy = np.repeat(c0[:, 1], n) + (i // sx) % sy
-    cz = np.repeat(c0[:, 2], n) + i // (sx * sy)
-    cell = (cz * dims[1] + cy) * dims[0] + cx
-    clo = grid.origin + np.stack([cx, cy, cz], axis=1) * h
-    mlo, mhi = lo[member], hi[member]
-    gap = np.maximum(np.maximum(mlo - clo - h, clo - mhi), 0.0)
-    lower = np.sqrt((gap * gap).sum(axis=1)) * tight[member]              # the member's field is at least this
-    far = np.maximum(np.abs(clo + h - mlo), np.abs(mhi - clo))
-    upper = np.where(solid[member], np.sqrt((far * far).sum(axis=1)), np.inf)  # some of its solid at most this away
-    key = cell * n_ctx + ctx[member]
-    order = np.argsort(key, kind="stable")
-    key, lower, upper, member, cell = key[order], lower[order], upper[order], member[order], cell[order]
-    first, seg_key = _segments(key)
-    tau = floor.copy()
-    if len(first):
-        tau[seg_key] = np.minimum(tau[seg_key], np.minimum.reduceat(upper, first))
-    keep = lower <= tau[key]
-    lex = floor.copy()
-    out_l = np.where(keep, np.inf, lower)
-    if len(first):
-        lex[seg_key] = np.minimum(lex[seg_key], np.minimum.reduceat(out_l, first))
-    # the lists: kept pairs, and every unbounded member in every cell (its L is 0)
-    uidx = np.nonzero(~bounded)[0]
-    all_cell = np.concatenate([cell[keep], np.repeat(np.arange(count), len(uidx))])
-    all_member = np.concatenate([member[keep], np.tile(uidx, count)])
-    all_lower = np.concatenate([lower[keep], np.zeros(count * len(uidx))])
-    keys = all_cell * slots + slot[all_member]
-    o = np.lexsort((all_lower, keys))
-    keys, all_member, all_lower = keys[o], all_member[o], all_lower[o]
-    counts = np.bincount(keys, minlength=count * slots)
-    table = np.zeros((count * slots, 4), dtype=np.float32)
-    table[:, 0] = 2 * np.concatenate([[0], np.cumsum(counts)[:-1]])     # two ints an entry: block, L's bits
-    table[:, 1] = counts
-    table[:, 2] = lex.reshape(count, n_ctx)[:, ctx_of_slot].reshape(-1)
-    table[:, 3] = np.tile(t_ctx[ctx_of_slot], count)                      # outside the grid: tightness x distance
-    entries = np.stack([base[all_member].astype(np.int32),
-                        all_lower.astype(np.float32).view(np.int32)], axis=1).reshape(-1)
-    uni = {"uCellSlots": slots, "uCellOrigin": tuple(float(v) for v in grid.origin),
-           "uCellSize": tuple(float(v) for v in grid.size), "uCellDims": grid.dims, "uCellMargin": float(grid.margin)}
-    out = RegionLists(table, entries, slots, (time.perf_counter() - t0) * 1e3, total + count * len(uidx), uni)
-    out.grid = grid
-    return out
+            cell = member = np.zeros(0, np.int64)
+        rows, counts, values, lex = self._lists(cell, member, cells)
+        self.lists.rewrite(rows, counts, values, per_entry=2, lex=lex)
+        self.lists.updates += 1
+        self.lists.update_ms = (time.perf_counter() - t0) * 1e3
+        return True
+
+
+def build_cells(listed, reach: float | None = None) -> RegionLists:
+    return CellLists(listed, reach).lists
 
 
 def shadow_reach(scene, shadow_tmax: float, hardness_max: float, ao_distance: float | None) -> float:

@@ -24,7 +24,7 @@ from ..core.errors import SDFError
 from ..core.fileio import atomic_write_text
 from ..gpu.renderer import Renderer, program_compiles
 from ..gpu.settings import TraceSettings, ground_truth, method_defaults
-from . import metrics
+from . import gpu_model, metrics
 
 PAPER_SCENES = ("primitives", "columns", "temple", "sponza")
 
@@ -151,14 +151,30 @@ def timed_renders(renderer: Renderer, scene, jobs: list[tuple[TraceSettings, dic
         c0 = program_compiles()
         counted = renderer.render(scene, settings.with_(count_primitives=True), size=size, inputs=inputs)
         frame.stats.primitive_evaluations = counted.stats.primitive_evaluations
+        frame.stats.gpu_model = gpu_model.frame_model(counted)
         frame.stats.compiles = compiles[i] + program_compiles() - c0
     return frames
+
+
+def reference_problem(ref) -> str:
+    """Why a reference frame cannot be compared with ("" when it can): rays its loops stopped at the
+    iteration budget (short of llvmpipe's loop cap) or at the step limit without converging."""
+    st = ref.stats
+    if st.capped_pixels or st.capped_texels:
+        return f"the reference stopped {st.capped_pixels + st.capped_texels} pixels at the iteration budget"
+    if st.step_limit_samples:
+        return f"{st.step_limit_samples} of the reference's samples reached the step limit"
+    return ""
 
 
 def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgba=None) -> dict:
     px = frame.width * frame.height
     st = frame.stats
+    invalid = reference_problem(ref)
     m = metrics.compare_frames(ref, frame)
+    if invalid:          # a wrong reference makes every figure beside it wrong: not compared
+        m = {k: (float("nan") if isinstance(v, float) else None) for k, v in m.items()}
+        m["psnr"] = float("nan")
     evaluations = st.steps.total
     conv = {}
     if converged_rgba is not None:
@@ -176,12 +192,19 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgb
         "ms_per_million_evaluations": st.frame_ms / (evaluations / 1e6) if evaluations > 0 else None,
         "primary_per_pixel": st.steps.primary / px, "shadow_per_pixel": st.steps.shadow / px,
         "prepass_per_pixel": st.steps.prepass / px,
-        "psnr": None if math.isinf(m["psnr"]) else m["psnr"], "psnr_infinite": math.isinf(m["psnr"]),
+        "valid": not invalid, "invalid_reason": invalid,
+        "psnr": None if (math.isinf(m["psnr"]) or math.isnan(m["psnr"])) else m["psnr"],
+        "psnr_infinite": math.isinf(m["psnr"]),
         "ssim": m["ssim"], "flip": m["flip"], "missed_pixels": m["missed_pixels"],
         "missed_fraction": m["missed_fraction"], "depth_max_rel": m["depth_max_rel"],
         "step_limit_samples": st.step_limit_samples, "nan_pixels": st.nan_pixels,
         "primitive_per_pixel": st.primitive_evaluations.per_pixel if st.primitive_evaluations else None,
         "untraced_fraction": st.untraced_fraction, "bounds": st.bounds,
+        # what a GPU pays: per pixel, the evaluations and steps of each warp's slowest lane (eval/gpu_model.py)
+        "gpu_warp_evaluations_per_pixel": st.gpu_model["evaluations"]["warp_8x4"] if st.gpu_model else None,
+        "gpu_warp_steps_per_pixel": st.gpu_model["steps"]["warp_8x4"] if st.gpu_model else None,
+        "llvmpipe_group_evaluations_per_pixel": st.gpu_model["evaluations"]["llvmpipe_4x2"] if st.gpu_model else None,
+        "capped_pixels": st.capped_pixels + st.capped_texels, "layout": st.layout,
         "settings": cfg.settings.to_dict(),
     }
 

@@ -48,6 +48,13 @@ LISTS_UNIT = 12          # texture units of an instanced program's lists (after 
 TILE_PIXELS = 8          # an instanced frame's tiles: about 8 x 8 pixels (two GPU warps of 8 x 4, eight llvmpipe groups)
 
 
+def _pot_rows(rows: int) -> int:
+    """Data textures are allocated a power of two rows high: llvmpipe builds a shader variant per
+    texture state it meets, whether a size is a power of two included, and a texture that grew by a
+    row (an object added) cost a first draw of 1.6 s in an instanced frame of 120 ms."""
+    return 1 << max(0, int(rows - 1).bit_length())
+
+
 @dataclass
 class _Program:
     program: object
@@ -262,17 +269,19 @@ class Renderer:
                 self._data_ubo = self.ctx.buffer(reserve=flat.nbytes)
             self._data_ubo.write(flat.tobytes())
             return
-        rows = data.shape[0]
+        rows = _pot_rows(data.shape[0])
         if self._data_tex is None or self._data_tex.size != (DATA_WIDTH, rows):
             if self._data_tex is not None:
                 self._data_tex.release()
             self._data_tex = self.ctx.texture((DATA_WIDTH, rows), 4, dtype="f4")
             self._data_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
-        self._data_tex.write(np.ascontiguousarray(data, dtype=np.float32).tobytes())
+        self._data_tex.write(np.ascontiguousarray(data, dtype=np.float32).tobytes(),
+                             viewport=(0, 0, DATA_WIDTH, data.shape[0]))
 
-    def _upload_lists(self, lists: np.ndarray, changed: bool = True) -> None:
-        """An instanced program's member and region lists: an int32 texture, DATA_WIDTH per row."""
-        rows = lists.shape[0]
+    def _upload_lists(self, lists: np.ndarray, changed: bool = True, rows_written=()) -> None:
+        """An instanced program's member and region lists: an int32 texture, DATA_WIDTH per row (all
+        of it when `changed`, else the rows an update wrote)."""
+        rows = _pot_rows(lists.shape[0])
         if self._lists_tex is None or self._lists_tex.size != (DATA_WIDTH, rows):
             if self._lists_tex is not None:
                 self._lists_tex.release()
@@ -280,12 +289,18 @@ class Renderer:
             self._lists_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
             changed = True
         if changed:
-            self._lists_tex.write(np.ascontiguousarray(lists, dtype=np.int32).tobytes())
+            self._lists_tex.write(np.ascontiguousarray(lists, dtype=np.int32).tobytes(),
+                                  viewport=(0, 0, DATA_WIDTH, lists.shape[0]))
+            return
+        for r0, r1 in rows_written:
+            self._lists_tex.write(np.ascontiguousarray(lists[r0:r1], dtype=np.int32).tobytes(),
+                                  viewport=(0, r0, DATA_WIDTH, r1 - r0))
 
-    def _upload_tables(self, tables: dict[str, np.ndarray], changed: bool = True) -> None:
-        """The region lists' tables (first, count, lex, tightness per region and slot): float textures."""
+    def _upload_tables(self, tables: dict[str, np.ndarray], changed: bool = True, rows_written=None) -> None:
+        """The region lists' tables (first, count, lex, tightness per region and slot): float textures
+        (whole when `changed`, else the rows an update wrote)."""
         for name, arr in tables.items():
-            rows = arr.shape[0]
+            rows = _pot_rows(arr.shape[0])
             tex = self._table_tex.get(name)
             if tex is None or tex.size != (DATA_WIDTH, rows):
                 if tex is not None:
@@ -294,7 +309,11 @@ class Renderer:
                 tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
                 changed = True
             if changed:
-                tex.write(np.ascontiguousarray(arr, dtype=np.float32).tobytes())
+                tex.write(np.ascontiguousarray(arr, dtype=np.float32).tobytes(), viewport=(0, 0, DATA_WIDTH, arr.shape[0]))
+            elif rows_written and name in rows_written:
+                r0, r1 = rows_written[name]
+                tex.write(np.ascontiguousarray(arr[r0:r1], dtype=np.float32).tobytes(),
+                          viewport=(0, r0, DATA_WIDTH, r1 - r0))
 
     def _target(self, p: Pass, size: tuple[int, int]):
         key = (p.name, tuple(o.name for o in p.outputs), size)
@@ -380,8 +399,8 @@ class Renderer:
         ubo_texels = self.ubo_texels(gen)
         self._upload(data, ubo_texels)
         if prepared.lists is not None:
-            self._upload_lists(prepared.lists, prepared.lists_changed)
-            self._upload_tables(prepared.tables, prepared.lists_changed)
+            self._upload_lists(prepared.lists, prepared.lists_changed, prepared.lists_dirty)
+            self._upload_tables(prepared.tables, prepared.lists_changed, prepared.tables_dirty)
             common.update(prepared.region_uniforms)
         externals = {}
         try:

@@ -170,3 +170,42 @@ def test_loops_stop_at_the_iteration_budget_and_say_so(renderer):
     assert capped.stats.capped_pixels > 0
     listed = renderer.render(scene, s.with_(lists="cells"), size=(8, 5))
     assert listed.stats.capped_pixels == 0
+
+
+def _lists_per_row(reg, per_entry):
+    t = reg.table
+    return [tuple(reg.entries[int(t[i, 0]):int(t[i, 0]) + int(t[i, 1]) * per_entry:per_entry])
+            for i in range(len(t))]
+
+
+def test_moves_update_the_lists_they_touch_as_a_fresh_build_would(renderer):
+    """Ten moves, each rewriting only the tiles and cells the moved member touches: the tiles' lists
+    are a fresh build's, the cells' field is exact below their reach and a bound elsewhere."""
+    from addon.eval import scaling_scenes
+    fresh_renderer = Renderer()
+    try:
+        s = method_defaults("skipping").with_(layout="instanced")
+        scene = scaling_scenes.grid(200)
+        renderer.render(scene, s, size=(96, 54))
+        rng = np.random.default_rng(7)
+        for k in range(10):
+            scene = scaling_scenes.moved(scene, "grid", dx=float(rng.uniform(-0.6, 0.6)))
+            renderer.render(scene, s, size=(96, 54))
+        cache = renderer._instanced_cache
+        assert cache.cells.updates > 0 and cache.tiles.updates > 0
+        fresh_renderer.render(scene, s, size=(96, 54))
+        fresh = fresh_renderer._instanced_cache
+        assert _lists_per_row(cache.tiles, 1) == _lists_per_row(fresh.tiles, 1)
+        pts = _points(20000, seed=8, spread=9.0)
+        pts[:, 2] = np.random.default_rng(9).uniform(-1.0, 4.0, len(pts))
+        updates = cache.cells.updates
+        # (the same lists setting: the probe reads the cells as they were updated, not built afresh)
+        listed = renderer.evaluate(scene, pts, settings=ground_truth().with_(layout="instanced", lists="both"))
+        assert renderer._instanced_cache.cells.updates == updates
+        reach = renderer._instanced_cache.cells.grid.reach
+        full = renderer.evaluate(scene, pts, settings=FLAT)
+        near = full < reach
+        np.testing.assert_array_equal(listed[near], full[near])
+        assert (listed <= full).all()
+    finally:
+        fresh_renderer.release()
