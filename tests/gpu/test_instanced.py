@@ -172,10 +172,18 @@ def test_loops_stop_at_the_iteration_budget_and_say_so(renderer):
     assert listed.stats.capped_pixels == 0
 
 
-def _lists_per_row(reg, per_entry):
+def _tile_lists_by_name(cache):
+    """Per tile and listed range (by its shape): the names of the members listed, in order."""
+    reg = cache.tiles
+    names = {fn.base: fn.node.name for fn in cache._gen.layout.nodes}
+    out = {}
+    slots = [s.sig for _, s in cache._listed_tiles]
     t = reg.table
-    return [tuple(reg.entries[int(t[i, 0]):int(t[i, 0]) + int(t[i, 1]) * per_entry:per_entry])
-            for i in range(len(t))]
+    for row in range(len(t)):
+        tile, k = divmod(row, reg.slots)
+        start, count = int(t[row, 0]), int(t[row, 1])
+        out[(tile, slots[k])] = tuple(names[int(b)] for b in reg.entries[start:start + count])
+    return {key: v for key, v in out.items() if v}
 
 
 def test_moves_update_the_lists_they_touch_as_a_fresh_build_would(renderer):
@@ -195,7 +203,7 @@ def test_moves_update_the_lists_they_touch_as_a_fresh_build_would(renderer):
         assert cache.cells.updates > 0 and cache.tiles.updates > 0
         fresh_renderer.render(scene, s, size=(96, 54))
         fresh = fresh_renderer._instanced_cache
-        assert _lists_per_row(cache.tiles, 1) == _lists_per_row(fresh.tiles, 1)
+        assert _tile_lists_by_name(cache) == _tile_lists_by_name(fresh)
         pts = _points(20000, seed=8, spread=9.0)
         pts[:, 2] = np.random.default_rng(9).uniform(-1.0, 4.0, len(pts))
         updates = cache.cells.updates
