@@ -16,6 +16,11 @@ from .build import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_field
 from .properties import param_values
 
 
+
+def operand_key(obj) -> tuple:
+    """Where an empty comes among its operator's operands: its Operand Order, then its name."""
+    return (obj.sdf.order, obj.name)
+
 def _matrix(m) -> np.ndarray:
     return np.array([list(row) for row in m], dtype=np.float64)
 
@@ -134,7 +139,7 @@ class SceneReader:
             self._structure[o.name] = (o.sdf.kind, parent.name if parent else None, o.sdf.order)
             self._leaves[o.name] = _leaf(o, parent)
             entries.setdefault(parent.name if parent else None, []).append(o)
-        self._children = {k: [o.name for o in sorted(v, key=lambda o: (o.sdf.order, o.name))]
+        self._children = {k: [o.name for o in sorted(v, key=operand_key)]
                           for k, v in entries.items()}
         self._roots = tuple(self._build(name, None) for name in self._children.get(None, []))
         self._lights = [o.name for o in sorted(scene.objects, key=lambda o: (o.get(ORDER_KEY, 1 << 30), o.name))

@@ -110,7 +110,8 @@ class SDF_OT_move_operand(bpy.types.Operator):
         if obj is None or obj.parent is None or not is_operator_object(obj.parent):
             return _cancel(self, "The node to move must be an operand of an SDF operator: select an empty "
                                  "parented to an operator")
-        ordered = sorted(obj.parent.children, key=lambda c: (c.sdf.order, c.name))
+        from .extract import operand_key
+        ordered = sorted(obj.parent.children, key=operand_key)
         i = ordered.index(obj)
         j = i - 1 if self.direction == "UP" else i + 1
         if 0 <= j < len(ordered):

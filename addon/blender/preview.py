@@ -208,6 +208,7 @@ class Worker:
         self.results: queue.Queue = queue.Queue()
         self._busy = False
         self.device = ""
+        self.renderer = None                    # the GL thread's (read on the main thread: its compiling state)
         self.device_index = device_index        # read on the main thread: bpy is not thread-safe
         self.started = threading.Event()
         self.thread = threading.Thread(target=self._run, name=self.THREAD_NAME, daemon=True)
@@ -236,6 +237,12 @@ class Worker:
             pass
         return out
 
+    @property
+    def compiling(self) -> str:
+        """The pass the GL thread compiles now, or "" (a plain attribute read: safe from the main thread)."""
+        r = self.renderer
+        return r.compiling if r is not None else ""
+
     def stop(self) -> None:
         self.requests.put(None)
         self.thread.join(timeout=10.0)
@@ -245,6 +252,7 @@ class Worker:
         try:
             renderer = Renderer(device_index=self.device_index)
             self.device = renderer.device
+            self.renderer = renderer
         except BaseException as e:       # no GL: every request fails with the reason
             renderer, failure = None, e
         self.started.set()
@@ -310,10 +318,15 @@ class LivePreview:
         self.capture_ms: list[float] = []        # main-thread wall time per capture (the latency benchmark)
         self.capture_cpu_ms: list[float] = []    # and its CPU time
         self.show_ms: list[float] = []           # writing each frame into the image (main thread)
+        self.compiling_shown = ""                # what the panel last showed of the GL thread's compiling
 
     @property
     def device(self) -> str:
         return getattr(self.worker, "device", "") if self.worker is not None else ""
+
+    @property
+    def compiling(self) -> str:
+        return getattr(self.worker, "compiling", "") if self.worker is not None else ""
 
     def ensure_worker(self):
         if self.worker is None:
@@ -374,6 +387,9 @@ class LivePreview:
             if scene is not None and scene.as_pointer() != self.scene_ptr:
                 self.edit(None)            # another scene in the window: show that one
             self.loop.tick(self.clock())
+            if self.compiling != self.compiling_shown:   # the panel says "Compiling" while it lasts
+                self.compiling_shown = self.compiling
+                _redraw_panels()
         except Exception as e:           # never let the timer die silently: report and go on
             self._report(f"{type(e).__name__}: {e}")
         return TIMER_S if self.loop.submitted is not None or self.loop.pending_work() else IDLE_TIMER_S
@@ -399,6 +415,14 @@ class LivePreview:
             if stop is not None:
                 stop()
             self.worker = None
+
+
+def _redraw_panels() -> None:
+    """The sidebars that show the preview's state (the 3D view's N-panel, the Image Editor's)."""
+    for window in getattr(bpy.context.window_manager, "windows", []):
+        for area in window.screen.areas:
+            if area.type in ("VIEW_3D", "IMAGE_EDITOR"):
+                area.tag_redraw()
 
 
 def _set_error(scene, message: str) -> None:

@@ -186,10 +186,14 @@ CLASSES = (*PARAM_GROUPS, SDFObjectProps, SDFSceneSettings)
 def register_properties():
     bpy.types.Object.sdf = PointerProperty(type=SDFObjectProps)
     bpy.types.Scene.sdf_preview = PointerProperty(type=SDFSceneSettings)
+    # the operand list's selected row (an index into bpy.data.objects): interface state, on the window
+    # manager, so that clicking a row neither edits an object nor goes into the file
+    bpy.types.WindowManager.sdf_operand_index = IntProperty(name="Operand", default=-1, options={"SKIP_SAVE"})
 
 
 def unregister_properties():
-    for owner, name in ((bpy.types.Object, "sdf"), (bpy.types.Scene, "sdf_preview")):
+    for owner, name in ((bpy.types.Object, "sdf"), (bpy.types.Scene, "sdf_preview"),
+                        (bpy.types.WindowManager, "sdf_operand_index")):
         if hasattr(owner, name):
             delattr(owner, name)
 

@@ -71,14 +71,68 @@ class OBJECT_PT_sdf_node(bpy.types.Panel):
                 box.prop(obj.sdf, "checker_color")
         else:
             box = layout.box()
-            box.label(text="Operands" + (" (the first minus the others)" if spec.cuts else ""))
-            for child in sorted(obj.children, key=lambda c: (c.sdf.order, c.name)):
-                row = box.row(align=True)
-                row.label(text=child.name, icon="EMPTY_DATA")
-                up = row.operator("sdf.move_operand", text="", icon="TRIA_UP")
-                up.direction, up.name = "UP", child.name
-                down = row.operator("sdf.move_operand", text="", icon="TRIA_DOWN")
-                down.direction, down.name = "DOWN", child.name
+            box.label(text=f"Operands ({len(obj.children)})" + (": the first minus the others" if spec.cuts else ""))
+            row = box.row()
+            row.template_list(SDF_UL_operands.bl_idname, "", bpy.data, "objects", context.window_manager,
+                              "sdf_operand_index", rows=5)
+            buttons = row.column(align=True)
+            chosen = _chosen_operand(context, obj)
+            for direction, icon in (("UP", "TRIA_UP"), ("DOWN", "TRIA_DOWN")):
+                sub = buttons.row()
+                sub.enabled = chosen is not None
+                op = sub.operator("sdf.move_operand", text="", icon=icon)
+                op.direction, op.name = direction, chosen.name if chosen is not None else ""
+
+
+def operand_order(parent) -> list:
+    """An operator's operands in the order they are listed (Operand Order, then name)."""
+    from .extract import operand_key
+    return sorted(parent.children, key=operand_key)
+
+
+class SDF_UL_operands(bpy.types.UIList):
+    """The operands of the SDF operator shown, in their order, with Blender's filter by name and its
+    scrolling: an operator of hundreds of operands is a list, not a row per operand."""
+    bl_idname = "SDF_UL_operands"
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0, flt_flag=0):
+        kind = item.sdf.kind if getattr(item, "sdf", None) is not None else "NONE"
+        row = layout.row(align=True)
+        row.label(text=item.name, icon="EMPTY_DATA" if kind != "NONE" else "OBJECT_DATA")
+        row.label(text=catalog.get(kind).label if kind != "NONE" else "not an SDF node")
+
+    def filter_items(self, context, data, propname):
+        return operand_filter(getattr(data, propname), context.object, self.filter_name, self.bitflag_filter_item,
+                              self.use_filter_invert)
+
+
+def operand_filter(objects, parent, name_filter: str, flag: int, invert: bool = False):
+    """A UIList's (flags, order) over `objects`: the children of `parent` that match the name filter
+    (Blender's fnmatch-style pattern, as its own lists take it), in operand order first."""
+    import fnmatch
+    pattern = f"*{name_filter}*" if name_filter and not any(ch in name_filter for ch in "*?[") else name_filter
+    flags = []
+    for o in objects:
+        keep = o.parent is not None and parent is not None and o.parent == parent
+        if keep and pattern:
+            keep = fnmatch.fnmatchcase(o.name.lower(), pattern.lower()) != invert
+        flags.append(flag if keep else 0)
+    ordered = {o.name: i for i, o in enumerate(operand_order(parent))} if parent is not None else {}
+    keys = sorted(range(len(objects)), key=lambda i: (0, ordered[objects[i].name]) if objects[i].name in ordered
+                  else (1, i))
+    order = [0] * len(objects)
+    for new, old in enumerate(keys):
+        order[old] = new
+    return flags, order
+
+
+def _chosen_operand(context, parent):
+    """The operand list's selected row, when it is an operand of `parent`."""
+    i = context.window_manager.sdf_operand_index
+    objects = bpy.data.objects
+    if 0 <= i < len(objects) and objects[i].parent == parent:
+        return objects[i]
+    return None
 
 
 def wrapped_lines(text: str, width_px: float) -> list[str]:
@@ -128,6 +182,13 @@ def draw_status(layout, context) -> None:
     from .prefs import is_software
     stats = last_stats()
     box = layout.box()
+    compiling = live.compiling if is_live() else ""
+    if compiling:
+        import time
+        since = getattr(live.worker.renderer, "compiling_since", 0.0) if live.worker is not None else 0.0
+        seconds = f" ({time.perf_counter() - since:.0f} s)" if since else ""
+        draw_wrapped(box, context, f"Compiling the shaders for new shapes{seconds}: the last image stays until "
+                                   "the new one is ready", "TIME")
     if stats:
         samples = stats.get("accumulated_samples", stats.get("spp", 1))
         box.label(text=f"{stats['method']} {stats['width']}x{stats['height']}, {samples} spp")
@@ -220,8 +281,8 @@ class IMAGE_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
         draw_status(self.layout, context)
 
 
-CLASSES = (*CATEGORY_MENUS, VIEW3D_MT_sdf_add, VIEW3D_MT_sdf_presets, OBJECT_PT_sdf_node, VIEW3D_PT_sdf_preview,
-           IMAGE_PT_sdf_preview)
+CLASSES = (*CATEGORY_MENUS, VIEW3D_MT_sdf_add, VIEW3D_MT_sdf_presets, SDF_UL_operands, OBJECT_PT_sdf_node,
+           VIEW3D_PT_sdf_preview, IMAGE_PT_sdf_preview)
 
 
 def register_menus():

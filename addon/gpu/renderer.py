@@ -60,6 +60,7 @@ class _Program:
     program: object
     vao: object
     compile_ms: float
+    drawn: bool = False          # llvmpipe builds a program's code at its first draw (seconds for a large one)
 
 
 class Renderer:
@@ -91,6 +92,11 @@ class Renderer:
         self._lists_tex = None
         self._table_tex: dict[str, object] = {}
         self.last_prepared = None
+        # what the renderer is compiling now ("" when nothing): a program's pass while it compiles and
+        # while its first draw builds it (the interface shows "Compiling" from another thread)
+        self.compiling = ""
+        self.compiling_since = 0.0
+        self.compile_log: list[tuple[str, float]] = []      # the last compiles: (pass, seconds), newest last
 
     # ---- resources -----------------------------------------------------------------
 
@@ -250,7 +256,11 @@ class Renderer:
         vert = build_source("passes/fullscreen.vert", defines)
         frag = build_source(p.fragment, defines, virtual=virtual, aliases=aliases)
         t0 = time.perf_counter()
-        program = compile_program(self.ctx, vert, frag)
+        self._set_compiling(p.name)
+        try:
+            program = compile_program(self.ctx, vert, frag)
+        finally:
+            self._set_compiling("")
         ms = (time.perf_counter() - t0) * 1e3
         _PROGRAM_COMPILES += 1
         prog = _Program(program, self.ctx.vertex_array(program, []), ms)
@@ -277,6 +287,13 @@ class Renderer:
             self._data_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
         self._data_tex.write(np.ascontiguousarray(data, dtype=np.float32).tobytes(),
                              viewport=(0, 0, DATA_WIDTH, data.shape[0]))
+
+    def _set_compiling(self, what: str) -> None:
+        if what and not self.compiling:
+            self.compiling_since = time.perf_counter()
+        elif not what and self.compiling:
+            self.compile_log = (self.compile_log + [(self.compiling, time.perf_counter() - self.compiling_since)])[-32:]
+        self.compiling = what
 
     def _upload_lists(self, lists: np.ndarray, changed: bool = True, rows_written=()) -> None:
         """An instanced program's member and region lists: an int32 texture, DATA_WIDTH per row (all
@@ -477,11 +494,19 @@ class Renderer:
         tile = s.tile_size
         tiles = [(x, y, min(tile, size[0] - x), min(tile, size[1] - y))
                  for y in range(0, size[1], tile) for x in range(0, size[0], tile)]
-        for i, rect in enumerate(tiles):
-            self.ctx.viewport = rect
-            prog.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
-            if len(tiles) > 1:
-                self._finish(self.ctx)
+        first_draw = not prog.drawn
+        if first_draw:
+            self._set_compiling(p.name)          # (the driver builds the program's code at its first draw)
+        try:
+            for i, rect in enumerate(tiles):
+                self.ctx.viewport = rect
+                prog.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
+                if len(tiles) > 1 or first_draw:
+                    self._finish(self.ctx)
+        finally:
+            if first_draw:
+                prog.drawn = True
+                self._set_compiling("")
         textures.update(outs)
 
     def evaluate(self, scene: Scene, points: np.ndarray, variant: str = "map",

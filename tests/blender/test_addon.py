@@ -428,3 +428,31 @@ def test_export_comparison_without_scikit_image(bpy_mod, fresh, tmp_path, monkey
     assert bpy_mod.ops.sdf.export_render(filepath=str(tmp_path / "f.exr"), compare=True) == {"FINISHED"}
     m = json.loads((tmp_path / "f_metrics.json").read_text())
     assert m["ssim"] is None and m["psnr"] > 20 and m["converged"]["flip"] > 0
+
+
+def test_an_operators_operands_are_a_list_with_a_filter(bpy_mod, fresh):
+    """The SDF Node panel lists an operator's operands with a UIList (Blender's filter and scroll): its
+    filter keeps the operator's children, in operand order, and the name filter narrows them."""
+    from addon.blender import ui
+    bpy_mod.ops.sdf.add_primitive(kind="union")
+    union = bpy_mod.context.active_object
+    kids = []
+    for i, kind in enumerate(("sphere", "box", "torus", "sphere")):
+        bpy_mod.ops.sdf.add_primitive(kind=kind)
+        o = bpy_mod.context.active_object
+        o.parent = union
+        o.name = f"Operand {'ABCD'[i]}"
+        o.sdf.order = 3 - i
+        kids.append(o)
+    bpy_mod.ops.sdf.add_primitive(kind="cone")          # not an operand
+    objects = bpy_mod.data.objects
+    flags, order = ui.operand_filter(objects, union, "", 1)
+    shown = [o.name for o, f in zip(objects, flags) if f]
+    assert sorted(shown) == sorted(k.name for k in kids)
+    by_position = sorted((order[i], objects[i].name) for i in range(len(objects)) if flags[i])
+    assert [name for _, name in by_position] == ["Operand D", "Operand C", "Operand B", "Operand A"]
+    flags, _ = ui.operand_filter(objects, union, "b", 1)
+    assert [o.name for o, f in zip(objects, flags) if f] == ["Operand B"]
+    assert hasattr(bpy_mod.types, "SDF_UL_operands")
+    bpy_mod.context.window_manager.sdf_operand_index = list(objects).index(kids[0])
+    assert ui._chosen_operand(bpy_mod.context, union) == kids[0]

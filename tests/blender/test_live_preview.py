@@ -415,3 +415,46 @@ def test_load_preset_menu_lists_the_bundled_presets_with_what_to_keep(bpy_mod, f
     cam = scene.camera
     assert bpy_mod.ops.sdf.load_bundled_preset(preset="temple", use_camera=False) == {"FINISHED"}
     assert scene.camera == cam and scene.render.resolution_x != 1234
+
+
+def test_the_panel_says_compiling_while_the_gl_thread_builds_a_program(bpy_mod, fresh):
+    """The first frame of a scene compiles its programs on the GL thread, and the renderer says so
+    while it does (its passes in its log); the preview's timer hands what the GL thread says to the
+    panel at each tick, and nothing once it is done."""
+    import time
+
+    from addon.blender import preview
+    scene = _load(bpy_mod, "columns", size=(40, 22))
+    live = preview.LivePreview()
+    saved, preview.live = preview.live, live
+    try:
+        live.start()
+        deadline = time.time() + 180
+        while time.time() < deadline and not (preview.last_stats() and live.loop.shown is not None):
+            live.tick()
+            assert live.compiling_shown == live.compiling or live.compiling == ""
+            time.sleep(0.005)
+        assert preview.last_stats() is not None, live.error
+        passes = {p for p, _ in live.worker.renderer.compile_log}
+        assert {"main", "prepass"} <= passes, passes
+        live.tick()
+        assert live.compiling == "" and live.compiling_shown == ""
+    finally:
+        live.stop()
+        preview.live = saved
+    # what the timer does with it, on a GL thread that is compiling
+    clock = Clock()
+    worker = StandInWorker(clock)
+    worker.compiling = "main"
+    stand_in = preview.LivePreview(worker_factory=lambda: worker, clock=clock)
+    saved, preview.live = preview.live, stand_in
+    try:
+        stand_in.start()
+        stand_in.tick()
+        assert stand_in.compiling_shown == "main"
+        worker.compiling = ""
+        stand_in.tick()
+        assert stand_in.compiling_shown == ""
+    finally:
+        stand_in.stop()
+        preview.live = saved
