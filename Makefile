@@ -37,7 +37,7 @@ test-random: venv
 # frame also against its converged image; then the tables, plots and README sections from all three
 BENCH_SPP1 := sphere enhanced relaxed relaxed:cull=true ipr ipr:cull=true skipping skipping:cull=true oracle \
               skipping:head_start=paper skipping:full_trace=sphere skipping:bounds=true skipping:lowres_factor=8 \
-              skipping:shadow_prepass=false
+              skipping:shadow_prepass=on
 BENCH_MAIN := sphere relaxed ipr skipping
 bench: venv
 	$(PY) -m addon bench --methods $(BENCH_SPP1) --ablation --spp 1 --shadows off on --size 960x540 \

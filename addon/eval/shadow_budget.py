@@ -36,7 +36,7 @@ def measure(size=(480, 270), scenes=SCENES, spp: int = 1, lowres_factor: int = 4
         for name in scenes:
             scene = preset.load(name).with_render(shadows=True, spp=spp)
             sphere = r.render(scene, ground_truth(), size=size).stats
-            skipping = method_defaults("skipping").with_(lowres_factor=lowres_factor)
+            skipping = method_defaults("skipping").with_(lowres_factor=lowres_factor, shadow_prepass="on")
             full = r.render(scene, skipping, size=size).stats
             row = {"scene": name, "sphere": sphere.steps.shadow / px, "skipping": full.steps.shadow / px,
                    "prepass": full.prepass_steps.shadow / px}

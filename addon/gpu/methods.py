@@ -28,7 +28,7 @@ TRACE_FILES = {"sphere": "trace/sphere.glsl", "relaxed": "trace/relaxed.glsl", "
 
 
 def prepass_shadow_lights(s: TraceSettings, scene_defines: dict) -> int:
-    if not (s.shadow_prepass and scene_defines.get("SHADOWS")):
+    if not (s.shadow_prepass == "on" and scene_defines.get("SHADOWS")):
         return 0
     return min(int(scene_defines.get("NUM_LIGHTS", 0)), MAX_PREPASS_SHADOW_LIGHTS)
 

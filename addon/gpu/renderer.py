@@ -74,7 +74,8 @@ class Renderer:
         self.device = renderer_string(self.ctx)
         # on a software rasteriser a uniform read costs several times the arithmetic it feeds, so
         # node data is read once per invocation into globals (README: where the time goes)
-        self.preload_nodes = is_software(self.device)
+        self.software = is_software(self.device)
+        self.preload_nodes = self.software
         self._programs: dict[tuple, _Program] = {}
         self._data_tex = None
         self._data_ubo = None
@@ -365,9 +366,18 @@ class Renderer:
         with self.ctx:
             return self._render(scene, settings, size, method, inputs, sample_center, filter_side, reuse_passes)
 
+    def resolved(self, settings: TraceSettings) -> TraceSettings:
+        """The settings with what "auto" leaves to the device decided (the frame's stats say which)."""
+        if settings.shadow_prepass == "auto":
+            # on llvmpipe the pre-pass's shadow rays cost more than the full pass's steps they save in 5
+            # of the 6 scenes measured (the paper's four at 960x540, two small ones: docs/benchmark.md);
+            # a GPU reads a light's record from cache for far less than a step
+            settings = replace(settings, shadow_prepass="off" if self.software else "on")
+        return settings
+
     def _render(self, scene, settings, size, method, inputs, sample_center=(0.5, 0.5), filter_side=None,
                 reuse_passes=False) -> Frame:
-        settings = (settings or TraceSettings()).validated()
+        settings = self.resolved((settings or TraceSettings()).validated())
         method = method or methods.get(settings.method, settings)
         missing = [n for n in method.external_inputs if n not in (inputs or {})]
         if missing:

@@ -10,6 +10,7 @@ BENCH_ONLY_METHODS = ("oracle",)
 HEAD_START_MODES = ("conservative", "paper")
 FULL_TRACES = ("relaxed", "sphere")
 LAYOUTS = ("auto", "written", "instanced")
+SHADOW_PREPASS = ("auto", "on", "off")
 # auto layout: a scene of this many nodes or more is instanced (docs/scaling.md measures where the written
 # program stops paying); back to written only below three quarters of it, so an edit at the edge compiles once
 INSTANCED_FROM = 64
@@ -96,7 +97,10 @@ class TraceSettings:
                               lo=1e-3, hi=100.0)
     validate_start: bool = setting(True, "a head start inside a surface restarts the ray from the camera")
     prepass_max_steps: int = setting(512, "pre-pass step limit", lo=1, hi=1_000_000)
-    shadow_prepass: bool = setting(True, "shadow rays in the pre-pass give the full pass's shadow rays their start")
+    shadow_prepass: str = setting("auto", "shadow rays in the pre-pass give the full pass's shadow rays their start: "
+                                          "on, off, or auto (off on a software rasteriser, where reading each "
+                                          "light's record costs more than the steps it saves: docs/benchmark.md)",
+                                  choices=SHADOW_PREPASS, noun="shadow pre-pass setting")
     shadow_cutoff: float = setting(0.01, "accelerated shadows stop once the penumbra estimate is below this",
                                    lo=0.0, hi=0.5)
 

@@ -17,7 +17,7 @@ def test_the_parts_of_skippings_shadow_evaluations_add_up_to_the_whole():
 
 def test_counting_only_part_of_the_shadow_steps_changes_no_pixel(renderer):
     scene = preset.load("columns").with_render(shadows=True)
-    s = method_defaults("skipping")
+    s = method_defaults("skipping").with_(shadow_prepass="on")
     a = renderer.render(scene, s, size=(64, 36))
     b = renderer.render(scene, s.with_(shadow_count=3), size=(64, 36))
     assert np.array_equal(a.rgba, b.rgba)

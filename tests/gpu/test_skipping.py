@@ -108,7 +108,7 @@ def test_prepass_off_gives_the_sphere_image_exactly(renderer):
 def test_stats_count_each_pass_and_add_up(renderer, mode):
     from addon.core import preset
     scene = preset.load("columns")
-    f = renderer.render(scene, method_defaults("skipping").with_(head_start=mode), size=SIZE)
+    f = renderer.render(scene, method_defaults("skipping").with_(head_start=mode, shadow_prepass="on"), size=SIZE)
     s = f.stats.steps
     assert s.prepass > 0 and s.primary > 0 and s.shadow > 0
     assert s.total == s.prepass + s.primary + s.shadow
@@ -117,6 +117,9 @@ def test_stats_count_each_pass_and_add_up(renderer, mode):
     assert s.primary == pytest.approx(float(f.steps.sum()))
     assert f.stats.steps_per_pixel == pytest.approx(s.total / (SIZE[0] * SIZE[1]))
     assert f.stats.settings.head_start == mode
+    auto = renderer.render(scene, method_defaults("skipping").with_(head_start=mode), size=SIZE).stats
+    assert auto.settings.shadow_prepass == ("off" if renderer.software else "on")   # what "auto" chose, said
+    assert (auto.prepass_steps.shadow > 0) == (auto.settings.shadow_prepass == "on")
 
 
 def test_supersampling_reuses_the_head_start(renderer):
@@ -138,9 +141,9 @@ def test_accelerated_shadows_inherit_nothing_and_save_where_it_is_safe(renderer,
     from addon.eval.metrics import compare_frames
     scene = preset.load(name).with_render(shadows=True)
     size = (192, 108)
-    fast = method_defaults("skipping")
+    fast = method_defaults("skipping").with_(shadow_prepass="on")
     on = renderer.render(scene, fast, size=size)
-    off = renderer.render(scene, fast.with_(shadow_prepass=False), size=size)
+    off = renderer.render(scene, fast.with_(shadow_prepass="off"), size=size)
     shadow = lambda f: f.stats.steps.shadow                       # noqa: E731 (full pass)
     pre_shadow = lambda f: f.stats.prepass_steps.shadow           # noqa: E731
     assert pre_shadow(on) > 0 and pre_shadow(off) == 0
@@ -161,9 +164,9 @@ def test_a_shadow_ray_whose_texel_passed_deep_through_an_occluder_is_dark_withou
     sun = Light(type="SUN", rotation_euler=(0.3, 0.0, 0.0), angle=0.05)   # no face near its terminator
     scene = Scene(camera=cam, lights=(sun,), objects=(ground, slab), render=RenderSettings(shadows=True))
     size = (192, 128)
-    fast = method_defaults("skipping")
+    fast = method_defaults("skipping").with_(shadow_prepass="on")
     on = renderer.render(scene, fast, size=size)
-    off = renderer.render(scene, fast.with_(shadow_prepass=False), size=size)
+    off = renderer.render(scene, fast.with_(shadow_prepass="off"), size=size)
     assert (on.low["shadow_start_0"][..., 3] > 0).any()           # some texels went deep into the slab
     unshadowed = renderer.render(scene.with_render(shadows=False), fast, size=size)
     lum = lambda f: f.rgba[..., :3].mean(-1)                             # noqa: E731
