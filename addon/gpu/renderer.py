@@ -90,6 +90,7 @@ class Renderer:
         self._node_counter = NodeCounter()
         self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis)
         self._instanced_ubo = True              # an instanced program's data in the uniform block
+        self.instanced_ubo_allowed = True       # (eval/micro.py measures the block against the texture)
         self._lists_tex = None
         self._table_tex: dict[str, object] = {}
         self.last_prepared = None
@@ -238,7 +239,7 @@ class Renderer:
             # compiles nothing), and a texture from when they do not until they shrink to 3/4 of it
             # (so a scene at the edge does not compile twice); llvmpipe reads the block a quarter faster
             limit = self.max_ubo_texels if self._instanced_ubo else (3 * self.max_ubo_texels) // 4
-            self._instanced_ubo = gen.texels <= limit
+            self._instanced_ubo = gen.texels <= limit and self.instanced_ubo_allowed
             return self.max_ubo_texels if self._instanced_ubo else 0
         n = max(64, -(-gen.texels // 64) * 64)
         return n if n <= self.max_ubo_texels else 0
