@@ -126,6 +126,14 @@ def many_primitives(n: int = 1200):
     return _scene(objs)
 
 
+def ten_thousand():
+    # 10,000 primitives of four kinds on a ground plane under a sun: no method, and not the reference,
+    # may run into llvmpipe's loop cap (an instanced program with its lists: the auto layout)
+    from .scaling_scenes import grid
+    sc = grid(10000)
+    return _scene(sc.objects, sc.camera, sc.lights)
+
+
 def repetition_crossing():
     # the content (1.6 wide) is wider than its cell (1.0): neighbouring cells must be seen
     rep = make_node("grid", "repeat", {"spacing": (1.0, 1.0, 0.0), "count": (0, 0, 0)}, children=[
@@ -241,6 +249,7 @@ CASES = [
     Case("nonuniform_scale", "scales of 1000:1 (and 1:500)", nonuniform_scale),
     Case("deep_tree", "an operator tree 72 levels deep", deep_tree),
     Case("many_primitives", "1200 primitives in one scene", many_primitives),
+    Case("ten_thousand", "10,000 primitives on a plane, shadows on", ten_thousand),
     Case("repetition_crossing", "endless repetition whose content crosses its cell", repetition_crossing),
     Case("smooth_extremes", "smooth blends with k = 1e-6 and k = 100", smooth_extremes),
     Case("overshoot", "thin plates behind one another, seen at a grazing angle", overshoot),
@@ -260,8 +269,10 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
     # the reference converges (8192 steps); the methods run with their own limits
     ref = renderer.render(scene, ground_truth().with_(max_steps=8192), size=size)
     px = size[0] * size[1]
-    out = {"name": case.name, "description": case.description, "methods": {}, "node_count": scene.node_count}
-    passed = True
+    out = {"name": case.name, "description": case.description, "methods": {}, "node_count": scene.node_count,
+           "reference_capped_pixels": ref.stats.capped_pixels}
+    # a reference whose loops stopped at the iteration budget (llvmpipe's loop cap) is no reference
+    passed = ref.stats.capped_pixels == 0
     nan_total = 0
     for m in methods:
         frame = renderer.render(scene, _method_settings(m), size=size)
@@ -271,14 +282,16 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
         max_evals = float((frame.steps + frame.shadow_steps).max())
         missed = metrics.missed_surface(ref.depth, frame.depth)
         depth = metrics.depth_error(ref.depth, frame.depth)
-        ok = (nonfinite == 0 and limited <= case.max_step_limit_fraction
+        capped = frame.stats.capped_pixels + frame.stats.capped_texels
+        ok = (nonfinite == 0 and limited <= case.max_step_limit_fraction and capped == 0
               and missed.mean() <= case.max_missed_fraction)
         if m == "sphere":
             ok = ok and frame.hit.mean() >= case.min_hit_fraction
         out["methods"][m] = {"nan_pixels": nonfinite, "step_limit_fraction": limited, "max_evaluations": max_evals,
                              "missed_pixels": int(missed.sum()), "missed_fraction": float(missed.mean()),
                              "depth_max_rel": depth["max_rel"], "depth_median_rel": depth["median_rel"],
-                             "hit_fraction": float(frame.hit.mean()),
+                             "hit_fraction": float(frame.hit.mean()), "capped_pixels": capped,
+                             "layout": frame.stats.layout,
                              "steps_per_pixel": frame.stats.steps_per_pixel, "passed": bool(ok)}
         passed &= ok
         nan_total += nonfinite
