@@ -88,7 +88,8 @@ class Renderer:
         self._scene_cache = SceneCache()        # the last scene's code and data, updated per edit
         self._instanced_cache = InstancedCache()     # the same for instanced programs (core/instanced.py)
         self._node_counter = NodeCounter()
-        self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis)
+        self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis) ...
+        self._instanced_scene = None            # ... while the same scene (by name) is edited
         self._instanced_ubo = True              # an instanced program's data in the uniform block
         self.instanced_ubo_allowed = True       # (eval/micro.py measures the block against the texture)
         self._lists_tex = None
@@ -115,7 +116,9 @@ class Renderer:
         if settings.layout != "auto":
             return settings.layout == "instanced"
         n = self._node_counter.count(scene.objects)
-        self._instanced_last = n >= ((3 * INSTANCED_FROM) // 4 if self._instanced_last else INSTANCED_FROM)
+        same = scene.name == self._instanced_scene
+        self._instanced_last = n >= ((3 * INSTANCED_FROM) // 4 if (self._instanced_last and same) else INSTANCED_FROM)
+        self._instanced_scene = scene.name
         return self._instanced_last
 
     @staticmethod

@@ -11,9 +11,12 @@ HEAD_START_MODES = ("conservative", "paper")
 FULL_TRACES = ("relaxed", "sphere")
 LAYOUTS = ("auto", "written", "instanced")
 SHADOW_PREPASS = ("auto", "on", "off")
-# auto layout: a scene of this many nodes or more is instanced (docs/scaling.md measures where the written
-# program stops paying); back to written only below three quarters of it, so an edit at the edge compiles once
-INSTANCED_FROM = 64
+# auto layout: a scene of this many nodes or more is instanced. Measured (bench --scaling --threshold,
+# docs/scaling/results.md): at about 50 nodes the written program's first frame, and every object added
+# after it, costs 3.8 to 5.1 s against 0.2 to 0.7 s, while its warm frame is 1.5 to 3.3x faster; from
+# 64 on a grid of four kinds its frames are slower too. Back to written only below three quarters of
+# it while the same scene is edited, so an edit at the edge compiles once.
+INSTANCED_FROM = 48
 LISTS = ("both", "tiles", "cells", "none")
 
 

@@ -217,3 +217,22 @@ def test_moves_update_the_lists_they_touch_as_a_fresh_build_would(renderer):
         assert (listed <= full).all()
     finally:
         fresh_renderer.release()
+
+
+def test_auto_writes_small_scenes_and_instances_large_ones():
+    from addon.core import preset
+    from addon.gpu.settings import INSTANCED_FROM
+    r = Renderer()
+    try:
+        auto = method_defaults("skipping")
+        for name in ("primitives", "columns", "temple", "sponza"):
+            assert not r.uses_instanced(preset.load(name), auto), name       # the paper's scenes stay written
+        big = grid_scene(INSTANCED_FROM)
+        assert r.uses_instanced(big, auto)
+        # editing the same scene just under the threshold keeps its program; another scene decides afresh
+        smaller = dataclasses.replace(big, objects=(big.objects[0], dataclasses.replace(
+            big.objects[1], children=big.objects[1].children[:INSTANCED_FROM - 8])))
+        assert r.uses_instanced(smaller, auto)
+        assert not r.uses_instanced(dataclasses.replace(smaller, name="another"), auto)
+    finally:
+        r.release()
