@@ -205,7 +205,8 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgb
         "gpu_warp_steps_per_pixel": st.gpu_model["steps"]["warp_8x4"] if st.gpu_model else None,
         "llvmpipe_group_evaluations_per_pixel": st.gpu_model["evaluations"]["llvmpipe_4x2"] if st.gpu_model else None,
         "capped_pixels": st.capped_pixels + st.capped_texels, "layout": st.layout,
-        "settings": cfg.settings.to_dict(),
+        # what the frame ran with: the configuration's settings with what "auto" left to the device decided
+        "settings": (st.settings if st.settings is not None else cfg.settings).to_dict(),
     }
 
 
