@@ -172,6 +172,7 @@ class FrameRangeTask:
         self.job, self.worker = job, worker
         self.queue = list(job.todo)
         self.done: list[int] = []
+        self.busy: list[int] = []             # another live process was writing them
         self.task = None
         self.error: BaseException | None = None
         self.stopped = False
@@ -187,7 +188,8 @@ class FrameRangeTask:
             if task.error is not None:
                 self.error = task.error
                 return self.end()
-            self.done.append(task.result)
+            f, mine = task.result
+            (self.done if mine else self.busy).append(f)
         if not self.queue or self.stopped:
             return self.end()
         if not self._held:
@@ -201,8 +203,15 @@ class FrameRangeTask:
         except Exception as e:            # a bad value at this frame: say so, keep what is written
             self.error = e
             return self.end()
-        self.task = self.worker.run(lambda renderer, task: (render_frame(f, model, job.pattern, job.settings,
-                                                                         renderer), f)[1])
+        def render(renderer, task):
+            from ..core.frames import frame_path
+            from ..gpu.sequence import claimed
+            with claimed(frame_path(job.pattern, f)) as mine:
+                if not mine:
+                    return f, False          # another process is writing it: left to it
+                render_frame(f, model, job.pattern, job.settings, renderer)
+            return f, True
+        self.task = self.worker.run(render)
         return False
 
     def stop(self) -> None:
@@ -228,6 +237,8 @@ class FrameRangeTask:
         msg = rendered_text(self.done).capitalize()
         if self.job.skipped:
             msg += f", skipped {len(self.job.skipped)} that exist"
+        if self.busy:
+            msg += f", left {len(self.busy)} that another process is writing"
         if self.queue:
             msg += f", stopped with {len(self.queue)} left"
         return msg

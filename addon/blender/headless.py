@@ -1,6 +1,8 @@
 """Headless Blender (`blender -b` or the bpy module): fresh scenes, presets in, scene models out."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import bpy
 
 from ..core import preset
@@ -87,9 +89,31 @@ def _check_drivers(scene) -> None:
                     f"--enable-autoexec (Blender's -y) if you trust the file, or fix the driver")
 
 
+def verify_blend(path) -> None:
+    """Raise ValueError unless `path` is a whole .blend: its header, a DNA1 block and the closing
+    ENDB block (Blender itself then says "Missing DNA block" of a file cut short by a full disk).
+    A zstd-compressed file is decompressed first (zstandard comes with bpy)."""
+    data = Path(path).read_bytes()
+    if data[:4] == b"\x28\xb5\x2f\xfd":
+        import io
+
+        import zstandard
+        try:
+            with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(data)) as r:
+                data = r.read()
+        except zstandard.ZstdError as e:
+            raise ValueError(f"the compressed .blend does not decompress ({e})") from None
+    if not data.startswith(b"BLENDER"):
+        raise ValueError("it is not a .blend (no BLENDER header)")
+    if b"DNA1" not in data or b"ENDB" not in data[-64:]:
+        raise ValueError("the .blend is cut short (no DNA1 or ENDB block)")
+
+
 def save_blend(path) -> None:
     from ..core.fileio import atomic_write
-    atomic_write(path, lambda tmp: bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False))
+    # create=False: Blender backs up a file already at its path (a `.tmp.blend1` beside the .blend)
+    atomic_write(path, lambda tmp: bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False),
+                 verify=verify_blend, create=False)
 
 
 def operator_preview(name_or_path, out, size=None, method: str = "skipping") -> dict:

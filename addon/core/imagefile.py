@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import OutputError, SDFError
-from .fileio import atomic_write
+from .fileio import atomic_write, quiet_stderr
 
 EXR_CHANNELS = ("R", "G", "B", "A", "Z", "steps")
 
@@ -39,11 +39,16 @@ def srgb_decode(encoded: np.ndarray) -> np.ndarray:
 
 def _write(path: Path, pixels: np.ndarray, channel_names, fmt: str) -> None:
     oiio = _oiio()
+    pixels = np.ascontiguousarray(pixels)  # (H, W, C) C-contiguous: a 2-D array is garbled by write_image
     h, w, c = pixels.shape
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.channelnames = tuple(channel_names)
+    png = path.suffix.lower() == ".png"
     if path.suffix.lower() == ".exr":
         spec.attribute("compression", "zip")
+    if png:
+        # the colour is not premultiplied: without this OpenImageIO divides it by alpha on the way out
+        spec.attribute("oiio:UnassociatedAlpha", 1)
 
     def write(tmp: Path):
         out = oiio.ImageOutput.create(str(tmp))
@@ -51,14 +56,40 @@ def _write(path: Path, pixels: np.ndarray, channel_names, fmt: str) -> None:
             raise OutputError(f"{path}: OpenImageIO cannot write this format: {oiio.geterror()}")
         try:
             if not out.open(str(tmp), spec):
-                raise OutputError(f"{path}: cannot open for writing: {out.geterror()}")
-            # (H, W, C) C-contiguous: a 2-D array is silently garbled by write_image
-            if not out.write_image(np.ascontiguousarray(pixels)):
-                raise OutputError(f"{path}: write failed: {out.geterror()}")
+                raise OutputError(f"{path}: cannot open for writing: {_first_line(out.geterror())}")
+            if not out.write_image(pixels):
+                raise OutputError(f"{path}: cannot write: {_first_line(out.geterror())}")
         finally:
-            out.close()
+            closed = out.close()
+        if closed is False:
+            raise OutputError(f"{path}: cannot write: {_first_line(out.geterror())}")
 
-    atomic_write(path, write)
+    def verify(tmp: Path):
+        # OpenImageIO reports success when its last flush hits a full disk: read the file back, whole
+        config = oiio.ImageSpec()
+        if png:
+            config.attribute("oiio:UnassociatedAlpha", 1)
+        with quiet_stderr():                 # libpng prints its own error lines
+            inp = oiio.ImageInput.open(str(tmp), config)
+            if inp is None:
+                raise ValueError(f"it does not read back ({_first_line(oiio.geterror()) or 'unreadable'})")
+            try:
+                back = inp.read_image(oiio.UINT8 if fmt == "uint8" else oiio.FLOAT)
+                err = inp.geterror()
+            finally:
+                inp.close()
+        if back is None:
+            raise ValueError(f"it does not read back whole ({_first_line(err) or 'truncated'})")
+        back = np.asarray(back).reshape(h, w, c)
+        if not np.array_equal(back, pixels.astype(back.dtype), equal_nan=back.dtype.kind == "f"):
+            raise ValueError("it reads back different from what was written")
+
+    atomic_write(path, write, verify=verify)
+
+
+def _first_line(text: str) -> str:
+    lines = [ln for ln in str(text or "").strip().splitlines() if ln.strip()]
+    return lines[0] if lines else ""
 
 
 def write_exr(path, rgba: np.ndarray, depth: np.ndarray, steps: np.ndarray) -> Path:
@@ -106,16 +137,20 @@ def read_image(path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise SDFError(f"{path}: no such file")
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise SDFError(f"{path}: cannot read as an image: {oiio.geterror().strip() or 'unknown format'}")
-    try:
-        spec = inp.spec()
-        data = inp.read_image(oiio.FLOAT)
-        if data is None:
-            raise SDFError(f"{path}: cannot decode: {inp.geterror()}")
-    finally:
-        inp.close()
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # PNG colour as stored, not divided by alpha
+    with quiet_stderr():                     # libpng prints its own error lines
+        inp = oiio.ImageInput.open(str(path), config)
+        if inp is None:
+            raise SDFError(f"{path}: cannot read as an image: {oiio.geterror().strip() or 'unknown format'}")
+        try:
+            spec = inp.spec()
+            data = inp.read_image(oiio.FLOAT)
+            err = inp.geterror()
+        finally:
+            inp.close()
+    if data is None or err:
+        raise SDFError(f"{path}: cannot decode: {_first_line(err) or 'the file is damaged or cut short'}")
     data = np.asarray(data, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)[::-1]
     names = list(spec.channelnames)
     out: dict[str, np.ndarray] = {}

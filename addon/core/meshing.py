@@ -18,7 +18,7 @@ import numpy as np
 
 from .bounds import Aabb, transform_aabb, union_bounds
 from .errors import SDFError
-from .fileio import atomic_write
+from .fileio import atomic_write_bytes
 from .flatten import FlatNode, flatten
 from .scene import Scene
 
@@ -385,16 +385,23 @@ def mesh_volume(verts: np.ndarray, faces: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
+def _srgb(colors: np.ndarray) -> np.ndarray:
+    """Linear rgb -> sRGB-encoded 0..1."""
+    c = np.clip(np.asarray(colors, np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+
+
 def _colour_bytes(colors: np.ndarray) -> np.ndarray:
     """Linear rgb -> sRGB-encoded 8-bit, as viewers show vertex colours."""
-    c = np.clip(np.asarray(colors, np.float64), 0.0, 1.0)
-    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-    return np.round(s * 255).astype(np.uint8)
+    return np.round(_srgb(colors) * 255).astype(np.uint8)
 
 
 def ply_bytes(mesh: Mesh) -> bytes:
+    """Binary PLY, Blender's axes (Z up, as its PLY importer reads by default), vertex colours as
+    sRGB-encoded 8-bit (what the PLY importer's default, "sRGB", and viewers expect)."""
     v = np.asarray(mesh.vertices, np.float32)
-    header = ("ply\nformat binary_little_endian 1.0\ncomment Fast SDF Preview bake\n"
+    header = ("ply\nformat binary_little_endian 1.0\ncomment Fast SDF Preview bake: Z up, "
+              "vertex colours sRGB-encoded 8-bit\n"
               f"element vertex {len(v)}\nproperty float x\nproperty float y\nproperty float z\n"
               "property uchar red\nproperty uchar green\nproperty uchar blue\n"
               f"element face {len(mesh.faces)}\nproperty list uchar int vertex_indices\nend_header\n")
@@ -407,10 +414,19 @@ def ply_bytes(mesh: Mesh) -> bytes:
     return header.encode("ascii") + va.tobytes() + fa.tobytes()
 
 
+def obj_axes(vertices: np.ndarray) -> np.ndarray:
+    """Blender's Z-up coordinates to OBJ's Y-up, -Z-forward convention (what Blender's OBJ importer
+    and most tools read by default): (x, y, z) -> (x, z, -y)."""
+    v = np.asarray(vertices, np.float64)
+    return np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
+
+
 def obj_text(mesh: Mesh) -> str:
-    """OBJ with the common `v x y z r g b` extension (linear colours, 0..1)."""
-    lines = ["# Fast SDF Preview bake: v x y z r g b (linear rgb)"]
-    vc = np.concatenate([mesh.vertices, np.clip(mesh.colors, 0, 1)], axis=1)
+    """OBJ, Y up (see obj_axes), with the common `v x y z r g b` extension; the colours sRGB-encoded
+    0..1, as Blender's OBJ importer and exporter read and write them."""
+    lines = ["# Fast SDF Preview bake: Y up, -Z forward; v x y z r g b with sRGB-encoded colours (0..1)"]
+    srgb = _srgb(mesh.colors)
+    vc = np.concatenate([obj_axes(mesh.vertices), srgb], axis=1)
     lines += [f"v {a:.7g} {b:.7g} {c:.7g} {r:.5g} {g:.5g} {bl:.5g}" for a, b, c, r, g, bl in vc.tolist()]
     lines += [f"f {a} {b} {c}" for a, b, c in (mesh.faces + 1).tolist()]
     return "\n".join(lines) + "\n"
@@ -420,11 +436,9 @@ def write_mesh(path, mesh: Mesh) -> Path:
     path = Path(path)
     ext = path.suffix.lower()
     if ext == ".ply":
-        data = ply_bytes(mesh)
-        return atomic_write(path, lambda tmp: tmp.write_bytes(data))
+        return atomic_write_bytes(path, ply_bytes(mesh))
     if ext == ".obj":
-        text = obj_text(mesh)
-        return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="ascii"))
+        return atomic_write_bytes(path, obj_text(mesh).encode("ascii"))
     raise BakeError(f"{path}: unsupported mesh format '{path.suffix}'; use .ply or .obj")
 
 

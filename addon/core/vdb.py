@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SDFError
-from .fileio import atomic_write
+from .errors import OutputError, SDFError
+from .fileio import atomic_write_bytes, one_line
 from .meshing import BRICK, Band
 
 SURFACE_GRID = "surface"
@@ -88,4 +88,28 @@ def level_set_grids(band: Band, colours: np.ndarray | None = None):
 def write_vdb(path, band: Band, colours: np.ndarray | None = None) -> Path:
     vdb = openvdb()
     grids = [gr for gr in level_set_grids(band, colours) if gr is not None]
-    return atomic_write(Path(path), lambda tmp: vdb.write(str(tmp), grids=grids))
+    return atomic_write_bytes(Path(path), vdb_bytes(vdb, grids))
+
+
+def vdb_bytes(vdb, grids) -> bytes:
+    """The .vdb file's bytes: OpenVDB writes only to a path, so it writes to a staging file in
+    memory (/dev/shm where there is one), is read back whole there (a flush that hit a full disk
+    can still report success), and the bytes go to their file through atomic_write_bytes, which
+    compares what lands with them. On a full output disk OpenVDB never sees a short file (its
+    reader takes a cut grid header for a type name gigabytes long)."""
+    import tempfile
+    shm = Path("/dev/shm")
+    stage_dir = shm if shm.is_dir() and os.access(shm, os.W_OK) else None
+    expected = {gr.name: gr.activeVoxelCount() for gr in grids}
+    with tempfile.TemporaryDirectory(prefix="sdf-vdb-", dir=stage_dir) as d:
+        stage = Path(d) / "grids.vdb"
+        try:
+            vdb.write(str(stage), grids=grids)
+            size = stage.stat().st_size
+            back = vdb.readAll(str(stage))[0] if size > 0 else []
+        except Exception as e:
+            raise OutputError(f"cannot stage the .vdb in {d}: {one_line(e)[:200]}") from None
+        if {gr.name: gr.activeVoxelCount() for gr in back} != expected:
+            raise OutputError(f"cannot stage the .vdb in {d}: it reads back different from what was "
+                              "written; is that disk full?")
+        return stage.read_bytes()

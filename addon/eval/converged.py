@@ -11,11 +11,12 @@ benchmark run, or the next one, does not pay for it twice.
 from __future__ import annotations
 
 import hashlib
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from ..core.errors import RenderError
+from ..core.errors import RenderError, SDFError
 from ..core.imagefile import read_image, write_exr
 from ..gpu.frame import Frame
 from ..gpu.settings import CONVERGED_SPP, converged
@@ -64,9 +65,16 @@ class ConvergedCache:
         path = self.folder / f"{label}_{size[0]}x{size[1]}_{k}.exr" if self.folder else None
         rgba = None
         if path is not None and path.is_file():
-            img = read_image(path)
-            rgba = np.concatenate([img["rgb"], img["alpha"][..., None]], axis=-1).astype(np.float32)
-            if not np.isfinite(rgba).all():
+            try:
+                img = read_image(path)
+                rgba = np.concatenate([img["rgb"], img["alpha"][..., None]], axis=-1).astype(np.float32)
+            except (SDFError, ValueError, OSError) as e:
+                print(f"{path}: unreadable converged image ({str(e).splitlines()[0] if str(e) else e}); "
+                      "rendering it again", file=sys.stderr)
+                rgba = None
+            if rgba is not None and (rgba.shape[:2] != (size[1], size[0]) or not np.isfinite(rgba).all()):
+                print(f"{path}: damaged converged image (wrong size or not finite); rendering it again",
+                      file=sys.stderr)
                 rgba = None                  # a damaged cache file: render it again
         if rgba is None:
             rgba, frame = render_converged(renderer, scene, size)

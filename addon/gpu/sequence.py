@@ -1,19 +1,27 @@
 """Frame ranges: one image per frame, Blender's `####` naming, the frame's stats beside it.
 
-A frame whose image exists is skipped unless `overwrite` is asked for, so a range that was
-interrupted (a killed job, a farm task that timed out) renders only its missing frames when it is
-started again. Each frame's stats JSON is written before its image and both go to a temporary
-file that is renamed, so an image on disk is always whole and always has its stats: the image's
-presence is the frame's "done".
+A frame whose image is there, whole, with its stats is skipped unless `overwrite` is asked for, so a
+range that was interrupted (a killed job, a farm task that timed out) renders only its missing frames
+when it is started again. Each frame's stats JSON is written before its image and both go to a
+verified temporary file that is renamed, so an image on disk is whole and has its stats: the image's
+presence is the frame's "done" (an image cut short by an older version counts as missing).
+
+Two processes may render into one folder (two farm tasks given overlapping ranges): a process claims
+a frame with a lock file (`.NAME.lock`, created exclusively, holding "host pid") before rendering it;
+a frame another live process has claimed is left to it, and a dead process's claim is taken over.
 """
 from __future__ import annotations
 
+import contextlib
+import json
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..core.fileio import atomic_write_text, remove_stale_temporaries
+from ..core.fileio import (FOREIGN_STALE_S, atomic_write_text, host_name, process_alive,
+                           remove_stale_temporaries)
 from ..core.frames import format_frames, frame_path
 from ..core.imagefile import write_frame
 
@@ -27,6 +35,7 @@ def stats_path_for(image: Path) -> Path:
 class Sequence:
     rendered: list[int] = field(default_factory=list)
     skipped: list[int] = field(default_factory=list)      # their image was there already
+    busy: list[int] = field(default_factory=list)         # another live process was writing them
     written: list[Path] = field(default_factory=list)     # images and stats, in the order written
     seconds: float = 0.0
 
@@ -34,6 +43,9 @@ class Sequence:
         done = rendered_text(self.rendered)
         if self.skipped:
             done += f", skipped {len(self.skipped)} that exist ({format_frames(self.skipped)}; --overwrite renders them again)"
+        if self.busy:
+            done += (f", left {len(self.busy)} that another process is writing ({format_frames(self.busy)}; "
+                     "run again once it is done to check them)")
         return done + f" in {self.seconds:.2f} s"
 
 
@@ -54,11 +66,16 @@ def render_sequence(frames, pattern, pose: Callable[[int], object], settings, re
     for f in frames:
         if cancelled():
             break
-        if not needs_render(pattern, f, overwrite):
+        if not needs_render(pattern, f, overwrite, stats_pattern):
             seq.skipped.append(f)
             log(f"frame {f}: {frame_path(pattern, f)} exists, skipped")
             continue
-        seq.written += render_frame(f, pose(f), pattern, settings, renderer, size, stats_pattern, log)
+        with claimed(frame_path(pattern, f)) as mine:
+            if not mine:
+                seq.busy.append(f)
+                log(f"frame {f}: another process is writing {frame_path(pattern, f)}, left to it")
+                continue
+            seq.written += render_frame(f, pose(f), pattern, settings, renderer, size, stats_pattern, log)
         seq.rendered.append(f)
         saved(seq.written[-1])
     seq.seconds = time.perf_counter() - t0
@@ -81,5 +98,86 @@ def render_frame(f: int, model, pattern, settings, renderer, size=None, stats_pa
     return written
 
 
-def needs_render(pattern, f: int, overwrite: bool) -> bool:
-    return overwrite or not frame_path(pattern, f).exists()
+def needs_render(pattern, f: int, overwrite: bool, stats_pattern=None) -> bool:
+    """Whether frame f is to be rendered: asked to overwrite, or its image is not there whole with
+    its stats."""
+    if overwrite:
+        return True
+    image = frame_path(pattern, f)
+    stats = frame_path(stats_pattern, f) if stats_pattern is not None else stats_path_for(image)
+    return not frame_is_whole(image, stats)
+
+
+def frame_is_whole(image: Path, stats: Path) -> bool:
+    """The image is there and reads back whole, and its stats JSON is there and parses."""
+    image, stats = Path(image), Path(stats)
+    if not image.is_file() or not stats.is_file():
+        return False
+    try:
+        json.loads(stats.read_text(encoding="utf-8"))
+        from ..core.imagefile import read_image
+        read_image(image)
+    except Exception:
+        return False
+    return True
+
+
+def lock_path(image: Path) -> Path:
+    image = Path(image)
+    return image.with_name(f".{image.name}.lock")
+
+
+class FrameClaim:
+    """An exclusive claim on one output file, for the time it is rendered and written."""
+
+    def __init__(self, image: Path):
+        self.path = lock_path(image)
+        self.held = False
+
+    def acquire(self) -> bool:
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:
+                if not self._stale():
+                    return False
+                with contextlib.suppress(OSError):
+                    self.path.unlink()       # a dead process's claim: take it over
+                continue
+            except OSError:
+                return True                  # a folder that takes no lock files: render without one
+            with os.fdopen(fd, "w") as fh:
+                fh.write(f"{host_name()} {os.getpid()}\n")
+            self.held = True
+            return True
+        return False
+
+    def _stale(self) -> bool:
+        try:
+            text = self.path.read_text().split()
+            age = time.time() - self.path.stat().st_mtime
+        except OSError:
+            return True
+        if len(text) != 2 or not text[1].isdigit():
+            return age > 60.0
+        host, pid = text[0], int(text[1])
+        if host == host_name():
+            return pid != os.getpid() and not process_alive(pid)
+        return age > FOREIGN_STALE_S
+
+    def release(self) -> None:
+        if self.held:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+            self.held = False
+
+
+@contextlib.contextmanager
+def claimed(image: Path):
+    """`with claimed(path) as mine:` mine is False where another live process is writing path."""
+    claim = FrameClaim(image)
+    mine = claim.acquire()
+    try:
+        yield mine
+    finally:
+        claim.release()

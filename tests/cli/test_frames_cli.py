@@ -97,7 +97,8 @@ def test_a_range_killed_half_way_renders_only_the_missing_frames_when_started_ag
         time.sleep(0.005)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    (part / ".frame_0006.k1ll3d.tmp.exr").write_bytes(b"half")      # as a kill during a write leaves it
+    from addon.core.fileio import host_name
+    (part / f".frame_0006.{host_name()}-{proc.pid}.0123abcd.tmp.exr").write_bytes(b"half")   # as a kill during a write leaves it
     done = sorted(p.name for p in part.glob("frame_*.exr"))
     assert 2 <= len(done) < 6, f"killed half way: {done}"
     print(f"killed with {len(done)} frames written")
