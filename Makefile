@@ -41,11 +41,11 @@ BENCH_SPP1 := sphere enhanced relaxed relaxed:cull=true ipr ipr:cull=true skippi
 BENCH_MAIN := sphere relaxed ipr skipping
 bench: venv
 	$(PY) -m addon bench --methods $(BENCH_SPP1) --ablation --spp 1 --shadows off on --size 960x540 \
-	  --repeats 3 --warmup 0 --out docs/bench
+	  --repeats 3 --warmup 0 --overwrite --out docs/bench
 	$(PY) -m addon bench --methods $(BENCH_MAIN) --spp 4 --shadows off on --size 960x540 \
-	  --repeats 3 --warmup 0 --out docs/bench-spp4 --converged-cache docs/bench/converged
+	  --repeats 3 --warmup 0 --overwrite --out docs/bench-spp4 --converged-cache docs/bench/converged
 	$(PY) -m addon bench --methods $(BENCH_MAIN) --spp 1 4 --shadows off on --size 480x270 \
-	  --repeats 3 --warmup 0 --out docs/bench-480
+	  --repeats 3 --warmup 0 --overwrite --out docs/bench-480
 	$(PY) -m addon bench --tables-from docs/bench/results.json docs/bench-spp4/results.json \
 	  docs/bench-480/results.json --out docs/bench --readme README.md docs/benchmark.md
 

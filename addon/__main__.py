@@ -497,13 +497,14 @@ def cmd_bench(args) -> int:
     meta = {"command": command, "size": list(args.size), "repeats": args.repeats, "warmup": args.warmup,
             "spp": list(args.spp), "shadows": list(shadow_modes), "compile_run": "full size",
             "rounds": True, "statistic": "fastest"}
-    done: list[dict] = []
-    if args.resume and (out / "results.json").exists():
-        done, old = bench.load_json(out / "results.json")
-        done = [r for r in done if [r["width"], r["height"]] == list(args.size)]
+    earlier = _earlier_rows(args, out / "results.json")
+    same = [list(args.size), [None, None]]
+    done = [r for r in earlier if [r.get("width"), r.get("height")] in same]
+    others = [r for r in earlier if [r.get("width"), r.get("height")] not in same]   # kept as they are
+    if done:
         meta["resumed"] = True
     progress = bench.Progress(bench.count_frames(configs, args.scenes, args.spp, shadow_modes) - len(done))
-    figures = bench.FigureCollector(args.spp[0], shadow_modes[0])
+    figures = bench.FigureCollector(args.spp[0], shadow_modes[0], store=out / "figure-data", size=args.size)
     # every new row is written at once: an interrupted run keeps what it measured (and --resume goes on)
     from .eval.converged import ConvergedCache
     cache = None if args.no_converged else ConvergedCache(Path(args.converged_cache) if args.converged_cache
@@ -512,12 +513,32 @@ def cmd_bench(args) -> int:
         meta["converged"] = "sphere, 16 spp, hit threshold 0.01 of the footprint, 4096 steps (1024 shadow steps)"
     rows = bench.run(configs, args.scenes, args.size, tuple(args.spp), shadow_modes, args.repeats, args.warmup,
                      progress=progress, on_frame=figures, done=done, converged_cache=cache,
-                     on_row=lambda rows: bench.save_json(rows, out / "results.json", meta))
+                     on_row=lambda rows: bench.save_json(others + rows, out / "results.json", meta))
     progress.close()
-    written = figures.write(out)
-    bench.save_json(rows, out / "results.json", meta)
+    written = figures.write(out, rows)
+    bench.save_json(others + rows, out / "results.json", meta)
     _bench_report(rows, meta, out, written, args.readme)
     return 0
+
+
+def _earlier_rows(args, results: Path) -> list[dict]:
+    """The rows an earlier run left in `results` (every size): refused without --resume or
+    --overwrite, so that running the same command again never loses finished rows."""
+    if args.resume and args.overwrite:
+        raise UsageError("--resume and --overwrite: choose one (go on from the earlier rows, or start again)")
+    if args.overwrite or not results.exists():
+        return []
+    try:
+        rows = json.loads(results.read_text(encoding="utf-8")).get("rows") or []
+    except (OSError, ValueError, AttributeError) as e:
+        if args.resume:
+            raise UsageError(f"--resume: {results} cannot be read ({e}); pass --overwrite to start again") from None
+        raise UsageError(f"--out: {results} exists and cannot be read; pass --overwrite to replace it") from None
+    if rows and not args.resume:
+        n = len(rows)
+        raise UsageError(f"--out: {results} holds {n} row{'s' * (n != 1)} of an earlier run; pass --resume to go "
+                         f"on from them, or --overwrite to start again")
+    return list(rows)
 
 
 def cmd_bench_scaling(args) -> int:
@@ -545,18 +566,21 @@ def cmd_bench_scaling(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.json"
     command = "python -m addon " + shlex.join(args.argv)
-    done = []
-    if args.resume and results.exists():
-        done = [r for r in json.loads(results.read_text())["rows"] if [r.get("width"), r.get("height")] in
-                (list(size), [None, None])]
+    earlier = _earlier_rows(args, results)
+    same = (list(size), [None, None])
+    done = [r for r in earlier if [r.get("width"), r.get("height")] in same and "study" not in r]
+    others = [r for r in earlier if [r.get("width"), r.get("height")] not in same]   # kept as they are
 
     def save(rows):
-        atomic_write_text(results, json.dumps({"command": command, "size": list(size), "rows": rows}, indent=1) + "\n")
+        atomic_write_text(results, json.dumps({"command": command, "size": list(size), "rows": others + rows},
+                                              indent=1) + "\n")
     rows = scaling.run(layouts, counts, size=size, rounds=args.repeats, done=done, on_rows=save,
                        log=lambda line: print(line, file=sys.stderr, flush=True))
     if args.threshold:
         study = scaling.threshold_study(size=size, log=lambda line: print(line, file=sys.stderr, flush=True))
         rows = rows + [dict(r, study="threshold") for r in study]
+    else:                                    # an earlier run's study stays until a run makes a new one
+        rows = rows + [r for r in earlier if "study" in r and [r.get("width"), r.get("height")] in same]
     save(rows)
     figures = scaling.plots([r for r in rows if "study" not in r], out)
     scaling.write_report(rows, out, figures, command, args.readme or ())
@@ -660,6 +684,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where the converged images are kept between runs (default: OUT/converged)")
     b.add_argument("--no-converged", action="store_true",
                    help="measure against same-spp sphere only, not against the converged image")
+    b.add_argument("--overwrite", action="store_true",
+                   help="start again: replace the rows an earlier run left in OUT/results.json (without "
+                        "--resume or --overwrite, a results file with rows is refused)")
     b.add_argument("--resume", action="store_true",
                    help="keep the rows of an interrupted run's results.json in --out and render only the rest "
                         "(their frame times then come from two processes)")

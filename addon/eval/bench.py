@@ -21,7 +21,7 @@ import numpy as np
 from ..core import preset
 from ..core.constants import FAR
 from ..core.errors import SDFError
-from ..core.fileio import atomic_write_text
+from ..core.fileio import atomic_write_bytes, atomic_write_text
 from ..gpu.renderer import Renderer, program_compiles
 from ..gpu.settings import TraceSettings, ground_truth, method_defaults
 from . import gpu_model, metrics
@@ -405,24 +405,72 @@ def sweep_configs() -> list[Config]:
 
 
 class FigureCollector:
-    """Keeps, per scene, the step-count image and FLIP map of each method (spp 1, no shadows)."""
+    """Keeps, per scene, the step-count image and FLIP map of each method (spp 1, no shadows).
 
-    def __init__(self, spp: int = 1, shadows: bool = False):
+    With a `store` folder each frame's images are also saved there (`NAME.npz`, per scene, size and
+    method), so that a resumed run draws its figures from every row's images, the earlier
+    process's included, not only from the frames it rendered itself."""
+
+    def __init__(self, spp: int = 1, shadows: bool = False, store: Path | None = None, size=None):
         self.spp, self.shadows = spp, shadows
+        self.store, self.size = (Path(store) if store is not None else None), size
         self.steps: dict[str, dict] = {}
         self.flips: dict[str, dict] = {}
+
+    def _file(self, scene_name: str, label: str) -> Path:
+        safe = "".join(c if c.isalnum() or c in "-_=" else "_" for c in label)
+        w, h = self.size or (0, 0)
+        return self.store / f"{scene_name}_{w}x{h}_{safe}.npz"
 
     def __call__(self, scene_name, cfg: Config, frame, ref, spp, shadows):
         if spp != self.spp or shadows != self.shadows or cfg.group in ("sweep", "fixed"):
             return
-        self.steps.setdefault(scene_name, {})[cfg.label] = frame.steps / max(spp, 1)
+        steps = frame.steps / max(spp, 1)
+        self.steps.setdefault(scene_name, {})[cfg.label] = steps
+        flip = None
         if cfg.label != "sphere":
             a, b = metrics.display(ref.rgba), metrics.display(frame.rgba)
             img = metrics.flip_error_image(np.ascontiguousarray(a[::-1]), np.ascontiguousarray(b[::-1]))
-            self.flips.setdefault(scene_name, {})[cfg.label] = (img, metrics.flip(a, b))
+            flip = (img, metrics.flip(a, b))
+            self.flips.setdefault(scene_name, {})[cfg.label] = flip
+        if self.store is not None:
+            import io
+            self.store.mkdir(parents=True, exist_ok=True)
+            buf = io.BytesIO()
+            extra = {"flip_image": flip[0], "flip": np.float64(flip[1])} if flip is not None else {}
+            np.savez_compressed(buf, scene=scene_name, label=cfg.label, steps=steps, **extra)
+            atomic_write_bytes(self._file(scene_name, cfg.label), buf.getvalue())
 
-    def write(self, out: Path) -> list[Path]:
+    def load_earlier(self, rows: list[dict]) -> None:
+        """The images of `rows` (an earlier process's) from the store, where they were saved."""
+        if self.store is None:
+            return
+        for r in rows:
+            if r.get("spp") != self.spp or bool(r.get("shadows")) != self.shadows or r.get("group") in ("sweep", "fixed"):
+                continue
+            f = self._file(r["scene"], r["label"])
+            if r["label"] in self.steps.get(r["scene"], {}) or not f.is_file():
+                continue
+            try:
+                with np.load(f) as z:
+                    self.steps.setdefault(r["scene"], {})[r["label"]] = z["steps"]
+                    if "flip_image" in z:
+                        self.flips.setdefault(r["scene"], {})[r["label"]] = (z["flip_image"], float(z["flip"]))
+            except (OSError, ValueError, KeyError):
+                continue                     # a damaged image file: that figure goes without it
+
+    def write(self, out: Path, rows: list[dict] | None = None) -> list[Path]:
+        """The figures, in the order the rows have them (every row's where `rows` is given)."""
         from . import plots
+        if rows:
+            self.load_earlier(rows)
+            order = {}
+            for r in rows:
+                order.setdefault(r["scene"], []).append(r["label"])
+            for d in (self.steps, self.flips):
+                for scene, images in d.items():
+                    rank = {lab: i for i, lab in enumerate(order.get(scene, []))}
+                    d[scene] = dict(sorted(images.items(), key=lambda kv: rank.get(kv[0], len(rank))))
         written = []
         for scene, images in self.steps.items():
             p = out / f"steps_{scene}.png"

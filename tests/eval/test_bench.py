@@ -221,3 +221,66 @@ def test_frames_are_timed_in_rounds_and_report_their_fastest(bench_run, tmp_path
         if b.get("ms_per_million_evaluations"):
             assert a["ms_per_million_evaluations"] == pytest.approx(b["ms_per_million_evaluations"])
     assert "fastest of" in timing_note(meta)
+
+
+def _small_bench(out, *extra, size="32x18", methods=("sphere",)):
+    return run_main("bench", "--scenes", "primitives", "--spp", "1", "--shadows", "off", "--size", size,
+                    "--repeats", "1", "--warmup", "0", "--out", out, "--methods", *methods, *extra)
+
+
+def test_running_again_refuses_to_lose_the_rows_without_resume_or_overwrite(tmp_path):
+    """Issue 24, item 2: the same command again overwrote the earlier rows at its first new row."""
+    out = tmp_path / "b"
+    assert _small_bench(out, methods=("sphere", "relaxed"))[0] == 0
+    before = (out / "results.json").read_bytes()
+    code, _, err = _small_bench(out, methods=("sphere", "relaxed"))
+    assert code == 2 and err.count("\n") == 1, err
+    assert "holds 3 rows of an earlier run" in err and "--resume" in err and "--overwrite" in err
+    assert (out / "results.json").read_bytes() == before
+    code, _, err = _small_bench(out, "--resume", "--overwrite")
+    assert code == 2 and "choose one" in err
+    assert _small_bench(out, "--overwrite")[0] == 0
+    assert [r["label"] for r in json.loads((out / "results.json").read_text())["rows"]] == ["sphere", "fixed cost"]
+
+
+def test_resume_at_another_size_keeps_the_rows_of_the_first(tmp_path):
+    out = tmp_path / "b"
+    assert _small_bench(out, methods=("sphere", "relaxed"))[0] == 0
+    first = json.loads((out / "results.json").read_text())["rows"]
+    code, _, err = _small_bench(out, "--resume", size="40x24")
+    assert code == 0, err
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    assert rows[:len(first)] == first, "the 32x18 rows are kept as they were"
+    assert [(r["width"], r["label"]) for r in rows[len(first):]] == [(40, "sphere"), (40, "fixed cost")]
+
+
+def test_a_resumed_runs_figures_hold_the_earlier_runs_methods(tmp_path):
+    """The step-count figure of a resumed run is drawn from every row's images, the earlier
+    process's included (they are kept in OUT/figure-data)."""
+    out = tmp_path / "b"
+    assert _small_bench(out, methods=("sphere", "relaxed"))[0] == 0
+    from addon.eval import bench
+    seen = []
+    real = bench.FigureCollector.write
+
+    def spy(self, out_dir, rows=None):
+        written = real(self, out_dir, rows)
+        seen.append({s: list(images) for s, images in self.steps.items()})
+        return written
+    bench.FigureCollector.write = spy
+    try:
+        code, _, err = _small_bench(out, "--resume", methods=("sphere", "relaxed", "skipping"))
+    finally:
+        bench.FigureCollector.write = real
+    assert code == 0, err
+    assert seen == [{"primitives": ["sphere", "relaxed", "skipping"]}]
+    assert len(list((out / "figure-data").glob("*.npz"))) == 3
+
+
+def test_the_scaling_benchmark_refuses_to_lose_its_rows(tmp_path):
+    out = tmp_path / "s"
+    out.mkdir()
+    (out / "results.json").write_text(json.dumps({"command": "x", "size": [48, 27], "rows": [{"layout": "grid"}]}))
+    code, _, err = run_main("bench", "--scaling", "--layouts", "grid", "--counts", "4", "--size", "48x27",
+                            "--out", out)
+    assert code == 2 and err.count("\n") == 1 and "holds 1 row of an earlier run" in err, err
