@@ -38,18 +38,19 @@ def fcurves(idb) -> list:
     return list(act.fcurves)
 
 
-def apply_animation(model: Scene, scene, made: list) -> None:
+def apply_animation(model: Scene, scene, made: list, targets: dict | None = None) -> None:
     """Key every track's values at its frames (one F-curve per component) with its interpolation,
     then evaluate the scene at its current frame, so the objects show that frame's pose. Only
     what the build made is keyed: the camera's tracks only where the preset's camera was built,
     never a camera of the user's."""
-    by_name = {o.name: o for o in made}
+    if targets is None:
+        targets = {(("light" if o.type == "LIGHT" else "object"), o.name): o for o in made}
     kinds = {n.name: n.kind for n in model.walk()}
     for tr in model.animation:
         if tr.target == "camera" and scene.camera not in made:
             continue
-        obj = scene.camera if tr.target == "camera" else by_name[tr.name]
-        on_data, rna = data_path(tr.target, kinds.get(tr.name, ""), tr.path)
+        obj = scene.camera if tr.target == "camera" else targets[(tr.target, tr.name)]
+        on_data, rna = data_path(tr.target, kinds.get(tr.name, "") if tr.target == "object" else "", tr.path)
         idb = obj.data if on_data else obj
         owner_path, _, attr = rna.rpartition(".")
         owner = idb.path_resolve(owner_path) if owner_path else idb

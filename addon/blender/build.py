@@ -68,9 +68,10 @@ def _apply_transform(obj, t):
         obj.scale = t.scale
 
 
-def _build_node(node: Node, parent, order: int, coll, made: list) -> None:
+def _build_node(node: Node, parent, order: int, coll, made: list, targets: dict) -> None:
     obj = new_sdf_empty(node.name, node.kind, node.param_dict, coll)
     made.append(obj)
+    targets[("object", node.name)] = obj    # Blender may have suffixed the name (one taken in the file)
     if parent is not None:
         obj.parent = parent                 # matrix_parent_inverse stays identity: local = TRS
     obj.sdf.order = order
@@ -81,7 +82,7 @@ def _build_node(node: Node, parent, order: int, coll, made: list) -> None:
     obj.sdf.checker_color = m.checker_color
     obj.sdf.checker_size = m.checker_size
     for i, child in enumerate(node.children):
-        _build_node(child, obj, i, coll, made)
+        _build_node(child, obj, i, coll, made, targets)
 
 
 def build_scene(model: Scene, scene=None, collection_name: str | None = None, camera: bool = True,
@@ -95,24 +96,26 @@ def build_scene(model: Scene, scene=None, collection_name: str | None = None, ca
     """
     scene = scene or bpy.context.scene
     made: list = []
+    targets: dict = {}                       # (target, the preset's name) -> the object made for it
     coll = None
     try:
         coll = _collection(collection_name or model.name, scene)
         for i, root in enumerate(model.objects):
-            _build_node(root, None, i, coll, made)
+            _build_node(root, None, i, coll, made, targets)
         if camera or scene.camera is None:
             made.append(_build_camera(model, scene, coll))
         for i, li in enumerate(model.lights):
             obj = _build_light(li, coll)
             obj[ORDER_KEY] = i
             made.append(obj)
+            targets[("light", li.name)] = obj
         if world or scene.world is None:
             _apply_world(model, scene)
         if render:
             _apply_render(model, scene)
         if model.animation:
             from .animation import apply_animation
-            apply_animation(model, scene, made)
+            apply_animation(model, scene, made, targets)
         scene[PRESET_NAME_KEY] = model.name
     except Exception:
         for obj in made:

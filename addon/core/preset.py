@@ -50,6 +50,12 @@ _UNIT = {"lo": 0.0, "hi": 1.0}                 # material colours and roughness
 _SCALE = {"lo": -1e6, "hi": 1e6}
 SPP_CHOICES = (1, 4, 16)
 MAX_RESOLUTION = 16384
+#: the largest float32: a finite float64 above it becomes inf in the renderer
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: bytes of UTF-8 an object or light name may have: Blender 4.2 keeps 63 (5.0: 255); more are cut
+MAX_NAME_BYTES = 63
+#: operators nested deeper than this are refused (the GLSL compiler, flatten and the loaders recurse)
+MAX_DEPTH = 100
 
 
 def resolve(name_or_path: str | os.PathLike) -> Path:
@@ -78,12 +84,28 @@ def load(name_or_path: str | os.PathLike) -> Scene:
 
 def loads(text: str, source: str = "<preset>") -> Scene:
     try:
-        data = json.loads(text, parse_constant=float)        # NaN and +-Infinity: found below, by where
+        data = json.loads(text, parse_constant=float, parse_int=_parse_int)  # NaN, +-Infinity: found below
     except json.JSONDecodeError as e:
         what = "truncated JSON" if e.pos >= len(text.rstrip()) else "malformed JSON"
         raise PresetError(f"{source}:{e.lineno}:{e.colno}: {what}: {e.msg}") from None
+    except RecursionError:
+        raise PresetError(f"{source}: the JSON is nested too deep to read (lists or objects inside each other "
+                          f"thousands of levels deep); a preset nests a few levels") from None
+    except ValueError as e:                                   # _parse_int's
+        raise PresetError(f"{source}: {e}") from None
     _reject_nonfinite(data, source)
     return from_dict(data, source)
+
+
+def _parse_int(text: str):
+    """A JSON integer; one of more than 20 digits is no count or index a preset holds (and Python
+    refuses more than 4,300): a float if it fits, else an error."""
+    digits = text.lstrip("-")
+    if len(digits) <= 20:
+        return int(text)
+    if len(digits) > 400:
+        raise ValueError(f"an integer of {len(digits)} digits ({text[:12]}...); write a number of a sensible size")
+    return float(text)
 
 
 _JSON_CONSTANT = {"nan": "NaN", "inf": "Infinity", "-inf": "-Infinity"}
@@ -135,10 +157,13 @@ class _V:
             if float(value) != int(value):
                 self.fail(where, f"must be a whole number, got {value!r}")
             value = int(value)
-        if lo is not None and value < lo:
-            self.fail(where, f"is {value!r}, below the minimum {lo!r}")
-        if hi is not None and value > hi:
-            self.fail(where, f"is {value!r}, above the maximum {hi!r}")
+        if not integer and abs(value) > FLOAT32_MAX:
+            self.fail(where, f"is {_short(value)}, too large for the renderer's 32-bit floats (at most "
+                             f"{FLOAT32_MAX:.4g} in size); write a smaller number")
+        if lo is not None and not value >= lo:
+            self.fail(where, f"is {_short(value)}, below the minimum {lo!r}")
+        if hi is not None and not value <= hi:
+            self.fail(where, f"is {_short(value)}, above the maximum {hi!r}")
         return value if integer else f32(value)
 
     def vec(self, value, where, n=3, lo=None, hi=None):
@@ -151,12 +176,35 @@ class _V:
             self.fail(where, f"must be true or false, got {_short(value)}")
         return value
 
+    def name(self, value, where):
+        """A name Blender can hold as it is: an ID name of at most MAX_NAME_BYTES bytes of UTF-8
+        (Blender 4.2's limit; longer names it cuts, and the cut name no longer matches), no control
+        characters (a NUL ends it), no lone surrogates (not UTF-8)."""
+        self.string(value, where)
+        try:
+            size = len(value.encode("utf-8"))
+        except UnicodeEncodeError:
+            self.fail(where, f"{_short(value)} is not valid Unicode (a lone surrogate); write the name in UTF-8")
+        if size > MAX_NAME_BYTES:
+            self.fail(where, f"is {size} bytes of UTF-8; Blender keeps at most {MAX_NAME_BYTES}: use a shorter name")
+        bad = next((c for c in value if ord(c) < 32 or ord(c) == 127), None)
+        if bad is not None:
+            self.fail(where, f"holds the control character U+{ord(bad):04X}; Blender names cannot: remove it")
+        return value
+
     def string(self, value, where, choices=None):
         if not isinstance(value, str) or not value:
             self.fail(where, f"must be a non-empty string, got {_short(value)}")
         if choices is not None and value not in choices:
             self.fail(where, f"is {value!r}, expected one of {', '.join(choices)}")
         return value
+
+
+def _default_name(stem: str) -> str:
+    """A file's stem as a scene name Blender keeps: control characters and surrogates dropped, cut
+    to MAX_NAME_BYTES of UTF-8 at a character boundary."""
+    clean = "".join(c for c in stem if ord(c) >= 32 and ord(c) != 127 and not 0xD800 <= ord(c) <= 0xDFFF)
+    return clean.encode("utf-8")[:MAX_NAME_BYTES].decode("utf-8", "ignore") or "Untitled"
 
 
 def _short(v) -> str:
@@ -171,7 +219,7 @@ def from_dict(data: Any, source: str = "<preset>") -> Scene:
         v.fail("format", f"is {_short(data['format'])}, expected \"{FORMAT}\"")
     if data["version"] != VERSION:
         v.fail("version", f"is {_short(data['version'])}; this add-on reads version {VERSION}")
-    name = v.string(data.get("name", Path(source).stem or "Untitled"), "name")
+    name = v.name(data["name"], "name") if "name" in data else _default_name(Path(source).stem)
     camera = _camera(v, data["camera"])
     render = _render(v, data.get("render", {}))
     world = _world(v, data.get("world", {}))
@@ -180,6 +228,7 @@ def from_dict(data: Any, source: str = "<preset>") -> Scene:
         v.fail("lights", f"must be a list, got {_short(lights_raw)}")
     lights = tuple(_light(v, raw, i) for i, raw in enumerate(lights_raw))
     objects = _objects(v, data["objects"])
+    lights = _unique_light_names(v, lights_raw, lights, objects)
     tracks = _scene_tracks(v, data, lights, objects)
     return Scene(name=name, camera=camera, lights=lights, world=world, render=render, objects=objects,
                  animation=tracks)
@@ -315,6 +364,32 @@ def _world(v: _V, raw) -> World:
     return World(**kw)
 
 
+def _unique_light_names(v: _V, lights_raw, lights, objects) -> tuple:
+    """In Blender lights and SDF empties are objects, one per name: a light named like an object or
+    another light would take its name with a suffix, and its keys or energy would land on the
+    other. A name given twice is an error; a default name (`Point0`) that is taken gets a suffix."""
+    import dataclasses
+    taken = {n.name: f"objects '{n.name}'" for root in objects for n in root.walk()}
+    for i, raw in enumerate(lights_raw):
+        if isinstance(raw, dict) and "name" in raw:
+            name = lights[i].name
+            if name in taken:
+                v.fail(f"lights[{i}].name", f"{name!r} is also the name of {taken[name]}; Blender keeps one "
+                                            f"object per name: rename one of them")
+            taken[name] = f"lights[{i}]"
+    out = []
+    for i, (raw, li) in enumerate(zip(lights_raw, lights)):
+        if isinstance(raw, dict) and "name" not in raw and li.name in taken:
+            base, k = li.name, 1
+            while f"{base}.{k:03d}" in taken:
+                k += 1
+            li = dataclasses.replace(li, name=f"{base}.{k:03d}")
+        if not (isinstance(raw, dict) and "name" in raw):
+            taken[li.name] = f"lights[{i}]"
+        out.append(li)
+    return tuple(out)
+
+
 def _light(v: _V, raw, i: int) -> Light:
     where = f"lights[{i}]"
     if not isinstance(raw, dict):
@@ -325,7 +400,7 @@ def _light(v: _V, raw, i: int) -> Light:
     v.obj(raw, f"{where} ({ltype})", _LIGHT_KEYS[ltype])
     kw: dict[str, Any] = {"type": ltype, "name": raw.get("name", f"{ltype.title()}{i}")}
     if "name" in raw:
-        v.string(raw["name"], f"{where}.name")
+        v.name(raw["name"], f"{where}.name")
     for key in ("location", "rotation_euler"):
         if key in raw:
             kw[key] = v.vec(raw[key], f"{where}.{key}")
@@ -363,7 +438,7 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
     for i, o in enumerate(raw):
         where = f"objects[{i}]"
         v.obj(o, where, _OBJECT_KEYS, required=("name", "kind"))
-        name = v.string(o["name"], f"{where}.name")
+        name = v.name(o["name"], f"{where}.name")
         where = f"objects[{i}] {name!r}"
         if name in names:
             v.fail(where, f"duplicate name (also objects[{names[name]}])")
@@ -509,4 +584,12 @@ def dumps(scene: Scene) -> str:
 
 
 def save(scene: Scene, path: str | os.PathLike) -> Path:
-    return atomic_write_text(Path(path), dumps(scene))
+    """Write the preset, once it is known to load again: a scene holding a value the loader
+    refuses (a NaN from Blender, a name Blender cut) is not saved, with the loader's line."""
+    text = dumps(scene)
+    try:
+        loads(text, str(path))
+    except PresetError as e:
+        msg = str(e).split(": ", 1)[-1]
+        raise PresetError(f"{path}: not saved, the preset would not load: {msg}") from None
+    return atomic_write_text(Path(path), text)
