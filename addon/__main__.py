@@ -35,9 +35,10 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 960x540, got '{text}'") from None
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 960x540, got '{text[:40]}'") from None
     if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise argparse.ArgumentTypeError(f"size {w}x{h} is outside 1x1 .. 16384x16384")
+        raise argparse.ArgumentTypeError(f"size {text[:40]}{'...' if len(text) > 40 else ''} is outside "
+                                         f"1x1 .. 16384x16384")
     return w, h
 
 
@@ -221,6 +222,8 @@ def cmd_render(args) -> int:
         scene = _apply_overrides(source.pose(f), args)
         return scene.with_render(spp=CONVERGED_SPP) if args.converged else scene
     renderer = Renderer()
+    if args.size:
+        renderer.check_frame_size(args.size)   # before any work: a frame the driver cannot hold
     if frames is not None:
         _make_folders(out, stats_path)      # as Blender's render output makes them, once all else is checked
         seq = render_sequence(frames, out, pose, settings, renderer, size=args.size, overwrite=args.overwrite,
@@ -369,7 +372,11 @@ WARM_RUNS = 3
 
 def cmd_gallery(args) -> int:
     """The paper scenes' ground-truth pictures and the README table (through Blender and without)."""
+    from .core.fileio import check_folder
     from .eval import gallery
+    if args.readme and not Path(args.readme).is_file():
+        raise UsageError(f"--readme {args.readme}: no such file (give the README, which has a gallery section)")
+    check_folder(Path(args.out), "--out")
     loader = None
     if not args.no_blender:
         from .blender import headless

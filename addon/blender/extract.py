@@ -10,6 +10,8 @@ import bpy
 import numpy as np
 
 from ..core import catalog
+from ..core.preset import MAX_DEPTH, check_light, check_material, check_transform, check_world
+from ..core.errors import PresetError
 from ..core.mathutil import affine_inverse, decompose_trs, trs_matrix
 from ..core.scene import (Camera, Light, Material, Node, RenderSettings, Scene, Transform, World, f32, f32v)
 from .build import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
@@ -47,6 +49,9 @@ def reads_directly(obj, parent) -> bool:
 
 
 def _transform(obj, parent) -> Transform:
+    where = f"object '{obj.name}'"
+    check_transform({"location": obj.location, "rotation_euler": obj.rotation_euler, "scale": obj.scale,
+                     "matrix": _matrix(obj.matrix_world)}, where)
     if reads_directly(obj, parent):
         return Transform(f32v(obj.location), f32v(obj.rotation_euler), f32v(obj.scale))
     world = _matrix(obj.matrix_world)
@@ -59,8 +64,9 @@ def _transform(obj, parent) -> Transform:
 
 def _material(obj) -> Material:
     s = obj.sdf
-    return Material(color=f32v(s.color), roughness=f32(s.roughness), checker_color=f32v(s.checker_color),
-                    checker_size=f32(s.checker_size))
+    return check_material(Material(color=f32v(s.color), roughness=f32(s.roughness),
+                                   checker_color=f32v(s.checker_color), checker_size=f32(s.checker_size)),
+                          f"object '{obj.name}'")
 
 
 def _params(obj) -> tuple:
@@ -68,7 +74,7 @@ def _params(obj) -> tuple:
     values = param_values(obj)
     out = []
     for p in spec.params:
-        v = values[p.name]
+        v = p.validate(values[p.name], f"object '{obj.name}'")     # the kind's own range, NaN refused
         if p.type in ("float",):
             v = f32(v)
         elif p.type == "vec3":
@@ -98,6 +104,21 @@ def extract_nodes(scene) -> tuple[Node, ...]:
 def _leaf(obj, parent) -> tuple:
     """What of an object its node holds besides its operands."""
     return _params(obj), _transform(obj, parent), _material(obj)
+
+
+def _check_depth(children: dict) -> None:
+    """Operators nested at most MAX_DEPTH deep (the preset's limit), found without recursion."""
+    depth = {n: 0 for n in children.get(None, [])}
+    todo = list(depth)
+    while todo:
+        n = todo.pop()
+        for c in children.get(n, []):
+            depth[c] = depth[n] + 1
+            if depth[c] > MAX_DEPTH:
+                raise PresetError(f"object '{c}': is nested under {depth[c]} SDF operators (below '{n}'); they "
+                                  f"nest at most {MAX_DEPTH} deep: flatten the chain (a union takes any number "
+                                  f"of operands)")
+            todo.append(c)
 
 
 class SceneReader:
@@ -141,6 +162,7 @@ class SceneReader:
             entries.setdefault(parent.name if parent else None, []).append(o)
         self._children = {k: [o.name for o in sorted(v, key=operand_key)]
                           for k, v in entries.items()}
+        _check_depth(self._children)
         self._roots = tuple(self._build(name, None) for name in self._children.get(None, []))
         self._lights = [o.name for o in sorted(scene.objects, key=lambda o: (o.get(ORDER_KEY, 1 << 30), o.name))
                         if o.type == "LIGHT"]
@@ -233,7 +255,7 @@ def _light(obj) -> Light:
         kw.update(location=f32v(obj.location), rotation_euler=f32v(obj.rotation_euler))
     else:
         kw["matrix_override"] = tuple(float(v) for v in _matrix(obj.matrix_world).ravel())
-    return Light(**kw)
+    return check_light(Light(**kw), f"light '{obj.name}'")
 
 
 def _world(scene) -> World:
@@ -242,9 +264,9 @@ def _world(scene) -> World:
         return World(color=(0.0, 0.0, 0.0))
     bg = world_background(w)
     if bg is not None and not bg.inputs["Color"].is_linked:
-        return World(color=f32v(bg.inputs["Color"].default_value[:3]),
-                     strength=f32(bg.inputs["Strength"].default_value))
-    return World(color=f32v(w.color))
+        return check_world(World(color=f32v(bg.inputs["Color"].default_value[:3]),
+                                 strength=f32(bg.inputs["Strength"].default_value)), f"world '{w.name}'")
+    return check_world(World(color=f32v(w.color)), f"world '{w.name}'")
 
 
 def _render(scene) -> RenderSettings:

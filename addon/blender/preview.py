@@ -163,8 +163,8 @@ def _renderer():
 def render_now(scene) -> dict:
     """Render the preview on this thread (background mode) and show it. Returns the stats."""
     settings = trace_settings(scene)
-    model = scene_model(scene)
     try:
+        model = scene_model(scene)            # a value Blender let through (a NaN) is refused here
         frame = _renderer().render(model, settings, size=preview_size(scene))
     except SDFError as e:
         scene.sdf_preview.last_error = str(e)
@@ -391,7 +391,7 @@ class LivePreview:
                 self.compiling_shown = self.compiling
                 _redraw_panels()
         except Exception as e:           # never let the timer die silently: report and go on
-            self._report(f"{type(e).__name__}: {e}")
+            self._report(str(e) if isinstance(e, SDFError) else f"{type(e).__name__}: {e}")
         return TIMER_S if self.loop.submitted is not None or self.loop.pending_work() else IDLE_TIMER_S
 
     def _show(self, shown, frame) -> None:

@@ -12,6 +12,9 @@ from typing import Any, Callable
 
 from .errors import PresetError
 
+#: the largest float32: a finite float64 above it becomes inf in the renderer
+FLOAT32_MAX = 3.4028234663852886e38
+
 PRIMITIVE = "primitive"     # a leaf shape in its own local space
 COMBINE = "combine"         # n-ary: union, subtraction, intersection and smooth forms
 DOMAIN = "domain"           # folds or warps space for its operands (repeat, twist, ...)
@@ -79,6 +82,8 @@ class Param:
             v = int(v)
         else:
             v = float(v)
+            if abs(v) > FLOAT32_MAX:
+                raise PresetError(f"{where} is {v!r}, too large for the renderer's 32-bit floats")
         if self.min is not None and v < self.min:
             raise PresetError(f"{where} is {v!r}, below its minimum {self.min!r}{self._unit()}")
         if self.max is not None and v > self.max:

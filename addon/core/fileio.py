@@ -220,3 +220,18 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
 
 def atomic_write_text(path: Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def check_folder(folder: Path, flag: str = "--out") -> Path:
+    """Make `folder` (and its parents) and prove it takes files, before any work is done for it: a
+    read-only disk or a missing permission is one line now, not after minutes of rendering."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / temporary_name(folder / "probe")
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise OutputError(f"{flag} {folder}: cannot write there: {one_line(e)}") from None
+    return folder

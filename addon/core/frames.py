@@ -37,6 +37,10 @@ def parse_frames(text: str, where: str = "--frames") -> tuple[int, ...]:
         if m is None:
             raise FrameRangeError(f"{where}: '{item.strip()}' in '{text}' is not a frame range; write "
                                   f"START-END[:STEP] or a frame number, e.g. 1-250:10 or 1-6,10")
+        longest = max((g.lstrip("-") for g in m.groups() if g is not None), key=len)
+        if len(longest) > 12:                # int() refuses more than 4,300 digits; no frame has 13
+            raise FrameRangeError(f"{where}: {longest[:12]}... in '{item.strip()[:40]}' has {len(longest)} digits; "
+                                  f"frames are -{FRAME_LIMIT} .. {FRAME_LIMIT}")
         start = int(m.group(1))
         end = int(m.group(2)) if m.group(2) is not None else start
         step = int(m.group(3)) if m.group(3) is not None else 1

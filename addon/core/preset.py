@@ -51,7 +51,7 @@ _SCALE = {"lo": -1e6, "hi": 1e6}
 SPP_CHOICES = (1, 4, 16)
 MAX_RESOLUTION = 16384
 #: the largest float32: a finite float64 above it becomes inf in the renderer
-FLOAT32_MAX = float(np.finfo(np.float32).max)
+FLOAT32_MAX = catalog.FLOAT32_MAX
 #: bytes of UTF-8 an object or light name may have: Blender 4.2 keeps 63 (5.0: 255); more are cut
 MAX_NAME_BYTES = 63
 #: operators nested deeper than this are refused (the GLSL compiler, flatten and the loaders recurse)
@@ -98,14 +98,12 @@ def loads(text: str, source: str = "<preset>") -> Scene:
 
 
 def _parse_int(text: str):
-    """A JSON integer; one of more than 20 digits is no count or index a preset holds (and Python
-    refuses more than 4,300): a float if it fits, else an error."""
+    """A JSON integer. One of more than 20 digits is no count, size or coordinate a preset holds
+    (and Python refuses to read more than 4,300): an error that says so, not a traceback or inf."""
     digits = text.lstrip("-")
-    if len(digits) <= 20:
-        return int(text)
-    if len(digits) > 400:
+    if len(digits) > 20:
         raise ValueError(f"an integer of {len(digits)} digits ({text[:12]}...); write a number of a sensible size")
-    return float(text)
+    return int(text)
 
 
 _JSON_CONSTANT = {"nan": "NaN", "inf": "Infinity", "-inf": "-Infinity"}
@@ -477,6 +475,20 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
             v.fail(where, f"is a primitive ('{spec.name}') but has children ({', '.join(kids)}); "
                           f"only operators take operands")
 
+    # depth first, without recursion: a chain thousands deep is one line, not a RecursionError
+    depth = {n: 0 for n in children.get(None, [])}    # operators above each node
+    todo = list(depth)
+    while todo:
+        n = todo.pop()
+        for c in children.get(n, []):
+            if c not in depth:
+                depth[c] = depth[n] + 1
+                if depth[c] > MAX_DEPTH:
+                    v.fail(by_name[c][6], f"is nested under {depth[c]} operators (below {n!r}); operators nest "
+                                          f"at most {MAX_DEPTH} deep here: flatten the chain (a union takes any "
+                                          f"number of operands)")
+                todo.append(c)
+
     def build(name: str, stack: tuple[str, ...]) -> Node:
         if name in stack:
             v.fail(by_name[name][6], f"parent cycle: {' -> '.join(stack + (name,))}")
@@ -577,6 +589,37 @@ def _light_dict(li: Light) -> dict:
     for key in LIGHT_COMMON + LIGHT_FIELDS[li.type]:
         d[key] = list(values[key]) if key in values else getattr(li, key)
     return d
+
+
+# ---- the same checks for values that come from elsewhere (Blender's properties) ----------------
+
+def check_material(m: Material, where: str) -> Material:
+    """A material's values through the preset's own check; `where` names the object."""
+    raw = {"color": list(m.color), "roughness": m.roughness, "checker_color": list(m.checker_color),
+           "checker_size": m.checker_size}
+    return _material(_V(where), raw, "material")
+
+
+def check_light(li: Light, where: str) -> Light:
+    """A light's values (energy, colour, size, angle, placement) through the preset's own check."""
+    import dataclasses
+    checked = _light(_V(where), {k: v for k, v in _light_dict(li).items() if k != "name"}, 0)
+    return dataclasses.replace(checked, name=li.name, matrix_override=li.matrix_override)
+
+
+def check_world(w: World, where: str) -> World:
+    return _world(_V(where), {"color": list(w.color), "strength": w.strength})
+
+
+def check_transform(values: dict, where: str) -> None:
+    """Location, rotation and scale (and a matrix, if given) finite and within float32."""
+    v = _V(where)
+    for key in ("location", "rotation_euler", "scale"):
+        if key in values:
+            v.vec(list(values[key]), key, **(_SCALE if key == "scale" else {}))
+    if "matrix" in values:
+        for i, x in enumerate(np.asarray(values["matrix"], dtype=np.float64).ravel()):
+            v.num(float(x), f"matrix[{i}]")
 
 
 def dumps(scene: Scene) -> str:

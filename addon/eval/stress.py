@@ -361,6 +361,8 @@ def _cmd(args) -> int:
         if not Path(page).is_file():
             from ..core.errors import OutputError
             raise OutputError(f"--readme {page}: no such file (give the README or a docs page with stress sections)")
+    from ..core.fileio import check_folder
+    check_folder(Path(args.out), "--out")       # a read-only disk is one line now, not after the cases ran
     cases = [c for c in CASES if not args.cases or c.name in args.cases]
     report = run(Path(args.out), cases, progress=lambda s: print(f"stress: {s} ...", file=sys.stderr))
     print(summary(report))

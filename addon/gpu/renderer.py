@@ -370,6 +370,31 @@ class Renderer:
         with self.ctx:
             return self._render(scene, settings, size, method, inputs, sample_center, filter_side, reuse_passes)
 
+    #: llvmpipe refuses a texture of more than 1 GiB (Mesa's LP_MAX_TEXTURE_SIZE), and then reports
+    #: only an incomplete framebuffer
+    SOFTWARE_TEXTURE_BYTES = 1 << 30
+    #: the widest render target a frame uses: RGBA float32
+    TARGET_TEXEL_BYTES = 16
+
+    def check_frame_size(self, size) -> None:
+        """A frame the driver can hold, said before any work: its texture and viewport limits, and on
+        llvmpipe its 1 GiB per texture."""
+        width, height = (int(v) for v in size)
+        if width < 1 or height < 1:
+            raise RenderError(f"frame size {width}x{height} is empty")
+        info = self.ctx.info
+        tex = int(info.get("GL_MAX_TEXTURE_SIZE", 16384))
+        vw, vh = info.get("GL_MAX_VIEWPORT_DIMS", (tex, tex))
+        limit = min(tex, int(vw)), min(tex, int(vh))
+        if width > limit[0] or height > limit[1]:
+            raise RenderError(f"frame size {width}x{height} is larger than this driver's {limit[0]}x{limit[1]}; "
+                              f"render smaller (--size, or the resolution percentage)")
+        if self.software and width * height * self.TARGET_TEXEL_BYTES > self.SOFTWARE_TEXTURE_BYTES:
+            side = int((self.SOFTWARE_TEXTURE_BYTES / self.TARGET_TEXEL_BYTES) ** 0.5)
+            raise RenderError(f"frame size {width}x{height} needs render targets of "
+                              f"{width * height * self.TARGET_TEXEL_BYTES / (1 << 30):.1f} GiB; the software "
+                              f"renderer holds 1 GiB per target (about {side}x{side}): render smaller (--size)")
+
     def resolved(self, settings: TraceSettings) -> TraceSettings:
         """The settings with what "auto" leaves to the device decided (the frame's stats say which)."""
         if settings.shadow_prepass == "auto":
@@ -388,8 +413,7 @@ class Renderer:
             raise RenderError(f"method {method.name} needs the inputs {', '.join(missing)}")
         passes = [p for p in method.passes if p.enabled(settings)]
         width, height = size or scene.render.size
-        if width < 1 or height < 1:
-            raise RenderError(f"frame size {width}x{height} is empty")
+        self.check_frame_size((width, height))
         prep = method.prepare
         if self.uses_instanced(scene, settings):
             # lists take the place of culling and bounds in an instanced program

@@ -1,6 +1,8 @@
 """Tracer settings: one typed dataclass for every method's parameters, validated once."""
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from ..core.errors import RenderError
@@ -50,7 +52,8 @@ class TraceSettings:
     hit_eps: float = setting(0.05, "hit threshold as a fraction of the pixel footprint", lo=1e-6, hi=100.0,
                              cli="main")
     shadow_max_steps: int = setting(256, "shadow-ray step limit", lo=1, hi=1_000_000)
-    shadow_hardness_max: float = setting(1e4, "cap on a light's shadow hardness (distance over its radius)")
+    shadow_hardness_max: float = setting(1e4, "cap on a light's shadow hardness (distance over its radius)",
+                                         lo=1.0, hi=1e6)
     ao_distance: float = setting(0.5, "how far the ambient occlusion looks out along the normal", lo=1e-4, hi=1e4,
                                  unit="m")
     tile_size: int = setting(1024, "largest square drawn by one call (GPU watchdogs)", lo=16, hi=1 << 15)
@@ -113,7 +116,10 @@ class TraceSettings:
             if spec.choices and v not in spec.choices:
                 shown = METHODS if f.name == "method" else spec.choices     # the oracle is the benchmark's own
                 raise RenderError(f"unknown {spec.noun} '{v}' (choose from {', '.join(shown)})")
-            if (spec.lo is not None and v < spec.lo) or (spec.hi is not None and v > spec.hi):
+            if isinstance(v, float) and not math.isfinite(v):
+                raise RenderError(f"setting {f.name} = {v!r} must be a finite number")
+            # written so that NaN fails too: `not lo <= v` is true for NaN, `v < lo` is not
+            if (spec.lo is not None and not spec.lo <= v) or (spec.hi is not None and not v <= spec.hi):
                 raise RenderError(f"setting {f.name} = {v!r} is out of range [{spec.lo}, {spec.hi}]")
         return self
 

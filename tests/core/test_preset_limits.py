@@ -69,7 +69,8 @@ def test_numbers_beyond_float32_are_refused(value):
 def test_integers_of_thousands_of_digits_are_one_line():
     text = json.dumps(_doc()).replace('"version": 1', '"version": ' + "9" * 5000)
     _refused(text, "an integer of 5000 digits")
-    assert preset.loads(json.dumps(_doc()).replace('[0, -6, 1]', '[0, -6, 1' + '0' * 25 + ']'), "t.json")
+    doc = json.dumps(_doc()) .replace('"objects": [', '"render": {"resolution": [' + "4" * 401 + ', 10]}, "objects": [')
+    _refused(doc, "an integer of 401 digits")
 
 
 def test_json_nested_100000_deep_is_one_line():
@@ -91,3 +92,62 @@ def test_save_refuses_a_scene_that_would_not_load(tmp_path):
     with pytest.raises(PresetError, match="not saved, the preset would not load"):
         preset.save(bad, tmp_path / "p.json")
     assert not (tmp_path / "p.json").exists()
+
+
+def _chain(depth):
+    objs = [{"name": f"U{i}", "kind": "union", **({"parent": f"U{i - 1}"} if i else {})} for i in range(depth)]
+    return objs + [{"name": "S", "kind": "sphere", "parent": f"U{depth - 1}"}]
+
+
+def test_operators_nested_deeper_than_the_limit_are_one_line():
+    """Issue 24, item 4: 320 deep was a RecursionError in the loader, flatten and `mesh`."""
+    _refused(_doc(_chain(preset.MAX_DEPTH + 1)), "'S'", f"nested under {preset.MAX_DEPTH + 1} operators")
+    _refused(_doc(_chain(5000)), f"nested under {preset.MAX_DEPTH + 1} operators")
+    assert preset.loads(json.dumps(_doc(_chain(preset.MAX_DEPTH)))).node_count == preset.MAX_DEPTH + 1
+
+
+def test_the_deepest_tree_allowed_renders_and_meshes(tmp_path):
+    p = tmp_path / "deep.json"
+    p.write_text(json.dumps(_doc(_chain(preset.MAX_DEPTH))))
+    code, _, err = run_main("render", "--preset", p, "--no-blender", "--size", "32x18", "--out", tmp_path / "a.png")
+    assert code == 0, err
+    code, _, err = run_main("mesh", "--preset", p, "--resolution", "16", "--out", tmp_path / "m.ply")
+    assert code == 0, err
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--frames", "1-" + "9" * 5000, "--out", "{d}/f_####.png"], "has 5000 digits"),
+    (["--size", "9" * 401 + "x10", "--out", "{d}/a.png"], "is outside 1x1 .. 16384x16384"),
+    (["--size", "16384x16384", "--out", "{d}/a.png"], "render smaller"),
+    (["--hit-eps", "nan", "--out", "{d}/a.png"], "hit_eps = nan must be a finite number"),
+    (["--scale-factor", "nan", "--out", "{d}/a.png"], "scale_factor = nan must be a finite number"),
+])
+def test_bad_numbers_on_the_command_line_are_one_line(tmp_path, args, fragment):
+    code, _, err = run_main("render", "--preset", "primitives", "--no-blender", *[a.format(d=tmp_path) for a in args])
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
+    assert len(err) < 400
+    assert not list(tmp_path.iterdir())
+
+
+def test_every_float_setting_refuses_nan():
+    from dataclasses import fields, replace
+
+    from addon.core.errors import RenderError
+    from addon.gpu.settings import TraceSettings
+    s = TraceSettings()
+    floats = [f.name for f in fields(s) if isinstance(getattr(s, f.name), float)]
+    assert "shadow_hardness_max" in floats
+    for name in floats:
+        with pytest.raises(RenderError, match=name):
+            replace(s, **{name: float("nan")}).validated()
+    with pytest.raises(RenderError, match="shadow_hardness_max"):
+        replace(s, shadow_hardness_max=-1.0).validated()
+
+
+def test_gallery_and_stress_check_their_output_first(tmp_path):
+    code, _, err = run_main("gallery", "--readme", tmp_path / "missing.md", "--out", tmp_path / "g")
+    assert code == 2 and "missing.md" in err and err.count("\n") == 1
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = run_main("stress", "--out", blocker / "s")        # a folder under a file: not writable
+    assert code == 2 and "cannot write there" in err and err.count("\n") == 1, err
