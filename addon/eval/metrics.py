@@ -102,10 +102,19 @@ def flip_error_image(ref: np.ndarray, test: np.ndarray) -> np.ndarray:
     return np.clip(np.asarray(img, dtype=np.float32)[..., :3], 0.0, 1.0)
 
 
-def missed_surface(ref_depth: np.ndarray, test_depth: np.ndarray, fraction: float = MISSED_DEPTH_FRACTION) -> np.ndarray:
-    """Pixels where the ground truth hits and the test misses, or hits at a depth off by > fraction."""
+def missed_surface(ref_depth: np.ndarray, test_depth: np.ndarray, fraction: float = MISSED_DEPTH_FRACTION,
+                   ref_limited: np.ndarray | None = None) -> np.ndarray:
+    """Pixels where the ground truth hits and the test misses, or hits at a depth off by > fraction.
+
+    `ref_limited` (the ground truth's samples that ended at its step limit, Frame.step_limit) leaves
+    out the pixels where the ground truth itself did not converge: at a grazing angle plain sphere
+    tracing creeps towards a plane geometrically and stops at its step limit short of it (9 % short
+    on median on the horizon of eval/grazing_horizon.py's scene), so a method that gets closer to
+    the plane there is not a miss."""
     _check_pair(ref_depth, test_depth, "missed-surface")
     ref_hit = ref_depth < NO_HIT
+    if ref_limited is not None:
+        ref_hit = ref_hit & ~(np.asarray(ref_limited) > 0)
     test_hit = test_depth < NO_HIT
     off = np.abs(test_depth.astype(np.float64) - ref_depth) > fraction * np.abs(ref_depth.astype(np.float64))
     return ref_hit & (~test_hit | off)
@@ -119,13 +128,13 @@ def depth_error(ref_depth: np.ndarray, test_depth: np.ndarray) -> dict:
     return {"max_rel": float(rel.max()), "mean_rel": float(rel.mean()), "median_rel": float(np.median(rel))}
 
 
-def compare(ref_rgb: np.ndarray, test_rgb: np.ndarray, ref_depth=None, test_depth=None) -> dict:
+def compare(ref_rgb: np.ndarray, test_rgb: np.ndarray, ref_depth=None, test_depth=None, ref_limited=None) -> dict:
     """All metrics of the contract for linear RGB images (and depths where both are given)."""
     a, b = display(ref_rgb), display(test_rgb)
     _check_pair(a, b, "compare")
     out = {"psnr": psnr(a, b), "ssim": ssim(a, b), "flip": flip(a, b)}
     if ref_depth is not None and test_depth is not None:
-        missed = missed_surface(ref_depth, test_depth)
+        missed = missed_surface(ref_depth, test_depth, ref_limited=ref_limited)
         out["missed_pixels"] = int(missed.sum())
         out["missed_fraction"] = float(missed.mean())
         out.update({f"depth_{k}": v for k, v in depth_error(ref_depth, test_depth).items()})
@@ -133,4 +142,4 @@ def compare(ref_rgb: np.ndarray, test_rgb: np.ndarray, ref_depth=None, test_dept
 
 
 def compare_frames(ref, test) -> dict:
-    return compare(ref.rgba, test.rgba, ref.depth, test.depth)
+    return compare(ref.rgba, test.rgba, ref.depth, test.depth, ref_limited=getattr(ref, "step_limit", None))

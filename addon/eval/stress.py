@@ -223,6 +223,19 @@ def bumpy_grazing():
                                    clip_end=300.0))
 
 
+def sunk_spheres(n: int = 300, seed: int = 1):
+    """Issue 24's held-out scene: a few hundred small spheres (3 to 12 cm) half sunk into a ground
+    plane, seen from 25 cm above it looking almost level (pitch 89 degrees). Just below the horizon
+    plain sphere tracing stops at its step limit short of the plane: those pixels are the ground
+    truth's own misses, not the methods' (metrics.missed_surface's ref_limited)."""
+    rng = np.random.default_rng(seed)
+    objs = [make_node("ground", "plane", {})]
+    for i in range(n):
+        x, y = (float(v) for v in rng.uniform(-5.0, 5.0, 2))
+        objs.append(make_node(f"pebble {i}", "sphere", {"radius": float(rng.uniform(0.03, 0.12))}, location=(x, y, 0.0)))
+    return _scene(objs, Camera(location=(0, 0, 0.25), rotation_euler=(math.radians(89.0), 0, 0)))
+
+
 def smooth_rows():
     # rows of smooth blends, each a smooth union of a ball and a box under a smooth subtraction
     rows = []
@@ -260,6 +273,8 @@ CASES = [
     Case("thin_wires", "wires a fiftieth of a pixel thick, 6 to 10 m away", thin_wires, max_missed_fraction=0.004),
     Case("far_hundreds", "posts from 300 to 900 m away, a few pixels wide", far_hundreds_of_metres),
     Case("bumpy_grazing", "bumpy ground at a grazing angle from 0.9 m above it", bumpy_grazing),
+    Case("sunk_spheres", "300 pebbles half sunk in a plane, seen level from 25 cm above it", sunk_spheres,
+         max_step_limit_fraction=0.05),
     Case("smooth_rows", "rows of smooth unions under smooth subtractions", smooth_rows),
 ]
 
@@ -280,7 +295,7 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
                         np.count_nonzero(~np.isfinite(frame.depth)))
         limited = float(np.count_nonzero(frame.step_limit)) / px
         max_evals = float((frame.steps + frame.shadow_steps).max())
-        missed = metrics.missed_surface(ref.depth, frame.depth)
+        missed = metrics.missed_surface(ref.depth, frame.depth, ref_limited=ref.step_limit)
         depth = metrics.depth_error(ref.depth, frame.depth)
         capped = frame.stats.capped_pixels + frame.stats.capped_texels
         ok = (nonfinite == 0 and limited <= case.max_step_limit_fraction and capped == 0

@@ -71,3 +71,16 @@ def test_depth_error_and_missed_surface_on_known_depths():
     assert e["max_rel"] == pytest.approx(0.0075, rel=1e-4) and e["median_rel"] == pytest.approx(0.00375, rel=1e-3)
     assert missed_surface(ref, test).tolist() == [[False, False, True, False]]
     assert missed_surface(ref, test, fraction=0.005).tolist() == [[False, True, True, False]]
+
+
+def test_a_pixel_where_the_ground_truth_stopped_at_its_step_limit_is_no_miss():
+    """Issue 24, item 7: just below a grazing horizon plain sphere tracing creeps towards the plane
+    and stops at its step limit short of it; a method that gets closer is not a miss there."""
+    import numpy as np
+
+    from addon.eval.metrics import missed_surface
+    ref = np.array([[55.0, 10.0, 1e10]], np.float32)
+    test = np.array([[74.0, 12.0, 1e10]], np.float32)        # nearer the plane's 78 m; a real miss at 10 m
+    limited = np.array([[1, 0, 0]])
+    assert missed_surface(ref, test).tolist() == [[True, True, False]]
+    assert missed_surface(ref, test, ref_limited=limited).tolist() == [[False, True, False]]
