@@ -57,3 +57,10 @@ def test_the_readme_gets_one_line_and_the_docs_page_the_table(tmp_path):
     table = page.read_text()
     assert "old" not in table and "| inside_solid | the camera inside a solid sphere | yes |" in table
     assert f"Made by `python -m addon stress --out {out} --readme {readme} {page}`" in table
+
+
+def test_the_warp_rate_measurement_runs():
+    from addon.eval import warp_rates
+    rows = warp_rates.measure(size=(32, 18), rates=(6,), kinds=("twist",))
+    assert len(rows) == 1 and set(warp_rates.METHODS) <= set(rows[0])
+    assert rows[0]["relaxed"] <= 0.05 and "| twist | 6 |" in warp_rates.table(rows)
