@@ -72,6 +72,11 @@ def tiny_features():
     return _scene(objs, cam, shadows=False)
 
 
+def tiny_shadowed():
+    """tiny_features with a sun's shadows on (issue 24, item 8)."""
+    return tiny_features().with_render(shadows=True)
+
+
 def grazing_plane():
     cam = Camera(location=(0, 0, 0.02), rotation_euler=(math.radians(89.5), 0, 0.0), lens=35, clip_end=500.0)
     objs = [make_node("ground", "plane", material=Material(checker_size=0.5)),
@@ -256,6 +261,7 @@ CASES = [
     # than 1024 steps (the methods' limit was 1024 until this case and bumpy_grazing showed it: 1.4 %
     # of the rays ran out, and a row of distant ground went missing; it is 4096 now, which rays in
     # the paper's scenes never reach; the reference takes 8192)
+    Case("tiny_shadowed", "the features of 1e-4 m with a sun's shadows", tiny_shadowed),
     Case("grazing_plane", "a plane seen at half a degree, 2 cm above it", grazing_plane),
     Case("inside_solid", "the camera inside a solid sphere", inside_solid),
     Case("inside_hollow", "the camera inside a hollow room (onion)", inside_hollow),
