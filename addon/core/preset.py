@@ -601,10 +601,12 @@ def check_material(m: Material, where: str) -> Material:
 
 
 def check_light(li: Light, where: str) -> Light:
-    """A light's values (energy, colour, size, angle, placement) through the preset's own check."""
-    import dataclasses
-    checked = _light(_V(where), {k: v for k, v in _light_dict(li).items() if k != "name"}, 0)
-    return dataclasses.replace(checked, name=li.name, matrix_override=li.matrix_override)
+    """A light's values (energy, colour, size, angle, placement) through the preset's own check;
+    the light itself is returned (a sun keeps the location a preset does not save)."""
+    _light(_V(where), {k: v for k, v in _light_dict(li).items() if k != "name"}, 0)
+    if li.matrix_override is not None:
+        check_transform({"matrix": li.matrix_override}, where)
+    return li
 
 
 def check_world(w: World, where: str) -> World:

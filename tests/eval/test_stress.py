@@ -64,3 +64,12 @@ def test_the_warp_rate_measurement_runs():
     rows = warp_rates.measure(size=(32, 18), rates=(6,), kinds=("twist",))
     assert len(rows) == 1 and set(warp_rates.METHODS) <= set(rows[0])
     assert rows[0]["relaxed"] <= 0.05 and "| twist | 6 |" in warp_rates.table(rows)
+
+
+def test_the_grazing_horizon_measurement_says_who_is_right():
+    """At 160x90 the sunk pebbles' horizon already splits sphere and skipping; the plane's own depth
+    shows skipping never beyond it (eval/grazing_horizon.py)."""
+    from addon.eval import grazing_horizon
+    (row,) = grazing_horizon.measure(size=(160, 90))
+    assert row["method_beyond_plane"] == 0
+    assert "| skipping |" in grazing_horizon.report([row])
