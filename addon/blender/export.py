@@ -141,6 +141,9 @@ class FrameRange:
         self.current = scene.frame_current
         self.todo = [f for f in self.frames if needs_render(self.pattern, f, overwrite)]
         self.skipped = [f for f in self.frames if f not in self.todo]
+        from ..gpu.sequence import FrameClaim
+        for f in self.skipped:                    # a killed run's claim on a frame it had finished
+            FrameClaim(frame_path(self.pattern, f)).remove_if_stale()
 
     def pose(self, f: int):
         from .headless import posed

@@ -67,6 +67,7 @@ def render_sequence(frames, pattern, pose: Callable[[int], object], settings, re
         if cancelled():
             break
         if not needs_render(pattern, f, overwrite, stats_pattern):
+            FrameClaim(frame_path(pattern, f)).remove_if_stale()   # a run killed just after writing it
             seq.skipped.append(f)
             log(f"frame {f}: {frame_path(pattern, f)} exists, skipped")
             continue
@@ -164,6 +165,13 @@ class FrameClaim:
         if host == host_name():
             return pid != os.getpid() and not process_alive(pid)
         return age > FOREIGN_STALE_S
+
+    def remove_if_stale(self) -> None:
+        """Remove the claim a dead process left (it was killed between writing the frame and
+        letting it go); a live process's claim stays."""
+        if self.path.exists() and self._stale():
+            with contextlib.suppress(OSError):
+                self.path.unlink()
 
     def release(self) -> None:
         if self.held:
