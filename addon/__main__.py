@@ -420,7 +420,8 @@ def cmd_micro(args) -> int:
     if args.runs < 1:
         raise UsageError(f"--runs {args.runs}: give 1 or more")
     ctx = create_context()
-    text = micro.table(micro.run(args.size, args.runs, ctx), renderer_string(ctx), args.size)
+    device = renderer_string(ctx)          # before the cases: they make other contexts current
+    text = micro.table(micro.run(args.size, args.runs, ctx), device, args.size)
     print(text)
     if out:
         atomic_write_text(out, f"# Driver microbenchmarks\n\n`python -m addon micro --out {args.out}`\n\n{text}\n")
