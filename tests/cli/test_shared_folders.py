@@ -89,12 +89,14 @@ def test_a_frame_cut_short_is_not_done(tmp_path, renderer):
                                    size=(48, 27))
     assert seq.rendered == [1, 2]
     whole = (tmp_path / "f_0001.exr").read_bytes()
+    first = read_image(tmp_path / "f_0001.exr")
     (tmp_path / "f_0001.exr").write_bytes(whole[: len(whole) * 2 // 3])   # as an older version left it
     (tmp_path / "f_0002.json").unlink()                                    # an image without its stats
     seq = sequence.render_sequence([1, 2], pattern, lambda f: scene, TraceSettings(method="sphere"), renderer,
                                    size=(48, 27))
     assert seq.rendered == [1, 2] and seq.skipped == []
-    assert (tmp_path / "f_0001.exr").read_bytes() == whole
+    again = read_image(tmp_path / "f_0001.exr")       # whole again (its header's time may differ)
+    assert all(np.array_equal(first[c], again[c]) for c in first)
     seq = sequence.render_sequence([1, 2], pattern, lambda f: scene, TraceSettings(method="sphere"), renderer,
                                    size=(48, 27))
     assert seq.skipped == [1, 2]
