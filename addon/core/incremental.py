@@ -314,6 +314,10 @@ class NodeCounter:
             total = sum(self._node(n) for n in objects)
         return total
 
+    def depth(self, objects) -> int:
+        """The deepest chain of operators (nodes with operands) in the scene, from the same memo."""
+        return max((self._memo[id(n)][2] if self._node(n) else 0 for n in objects), default=0)
+
     def _node(self, node) -> int:
         hit = self._memo.get(id(node))
         if hit is not None and hit[0] is node:
@@ -328,5 +332,6 @@ class NodeCounter:
             stack.extend(n.children)
         for n in reversed(order):
             c = 1 + sum(self._memo[id(k)][1] for k in n.children)
-            self._memo[id(n)] = (n, c)
+            d = 1 + max(self._memo[id(k)][2] for k in n.children) if n.children else 0
+            self._memo[id(n)] = (n, c, d)
         return self._memo[id(node)][1]

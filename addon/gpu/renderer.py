@@ -23,7 +23,7 @@ from . import methods
 from .context import create_context, gl_finish, is_software, renderer_string
 from .frame import Frame, FrameStats, PrepassSteps, PrimitiveEvaluations, Steps
 from .passes import FrameInfo, Method, Output, Pass
-from .settings import INSTANCED_FROM, TraceSettings
+from .settings import INSTANCED_FROM, INSTANCED_MAX_DEPTH, TraceSettings
 from .shaders import build_source, compile_program
 
 _PROGRAM_COMPILES = 0          # programs compiled so far in this process (the contract's counter)
@@ -117,7 +117,12 @@ class Renderer:
             return settings.layout == "instanced"
         n = self._node_counter.count(scene.objects)
         same = scene.name == self._instanced_scene
-        self._instanced_last = n >= ((3 * INSTANCED_FROM) // 4 if (self._instanced_last and same) else INSTANCED_FROM)
+        # an instanced program nests a shape's code in its operator's: compile time grows exponentially
+        # with the operator depth (the stress case deep_tree: 0.6 s at 3 levels, 8.4 s at 9, 109 s at
+        # 12), while a written program compiles a deep tree in a fraction of a second
+        shallow = self._node_counter.depth(scene.objects) <= INSTANCED_MAX_DEPTH
+        self._instanced_last = shallow and n >= ((3 * INSTANCED_FROM) // 4 if (self._instanced_last and same)
+                                                 else INSTANCED_FROM)
         self._instanced_scene = scene.name
         return self._instanced_last
 

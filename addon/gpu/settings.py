@@ -19,6 +19,9 @@ SHADOW_PREPASS = ("auto", "on", "off")
 # 64 on a grid of four kinds its frames are slower too. Back to written only below three quarters of
 # it while the same scene is edited, so an edit at the edge compiles once.
 INSTANCED_FROM = 48
+#: ... and only where operators nest at most this deep (an instanced program's compile time grows
+#: exponentially with the depth: 1.6 s at 6 levels of the stress case deep_tree, 8.4 s at 9)
+INSTANCED_MAX_DEPTH = 6
 LISTS = ("both", "tiles", "cells", "none")
 
 
@@ -65,7 +68,8 @@ class TraceSettings:
     layout: str = setting("auto", "how the program holds the scene: written (every node in the code: fastest for "
                                   "small scenes, compiles on every change of structure), instanced (code per shape, "
                                   "objects as data: adding, deleting or reordering objects compiles nothing), or "
-                                  f"auto (instanced from {INSTANCED_FROM} nodes on)",
+                                  f"auto (instanced from {INSTANCED_FROM} nodes on where operators nest at most "
+                                  f"{INSTANCED_MAX_DEPTH} deep)",
                           choices=LAYOUTS, noun="program layout", cli="main")
     lists: str = setting("both", "instanced programs: members evaluated from per-tile lists (primary rays), "
                                  "per-cell lists (shadows, occlusion, normals' neighbours), both, or none "

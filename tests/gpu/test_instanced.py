@@ -236,3 +236,26 @@ def test_auto_writes_small_scenes_and_instances_large_ones():
         assert not r.uses_instanced(dataclasses.replace(smaller, name="another"), auto)
     finally:
         r.release()
+
+
+def test_auto_writes_a_deep_tree_whatever_its_size():
+    """An instanced program nests each operator's code in its parent's: compile time grows
+    exponentially with the depth (the stress case deep_tree, 145 nodes 72 levels deep, compiled for
+    minutes and took gigabytes), so auto writes a scene whose operators nest deeper than
+    INSTANCED_MAX_DEPTH."""
+    from addon.eval import stress
+    from addon.gpu.settings import INSTANCED_FROM, INSTANCED_MAX_DEPTH
+    r = Renderer()
+    try:
+        auto = method_defaults("skipping")
+        deep = stress.deep_tree(INSTANCED_MAX_DEPTH + 1)
+        shallow = stress.deep_tree(INSTANCED_MAX_DEPTH)
+        wide = grid_scene(INSTANCED_FROM)
+        deep = dataclasses.replace(deep, objects=deep.objects + wide.objects)     # large and deep
+        shallow = dataclasses.replace(shallow, objects=shallow.objects + wide.objects)
+        assert not r.uses_instanced(deep, auto)
+        assert r.uses_instanced(dataclasses.replace(shallow, name="shallow"), auto)
+        frame = r.render(stress.deep_tree(72), auto, size=(32, 18))
+        assert frame.stats.layout == "written" and frame.hit.any()
+    finally:
+        r.release()
