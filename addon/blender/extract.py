@@ -10,7 +10,7 @@ import bpy
 import numpy as np
 
 from ..core import catalog
-from ..core.preset import MAX_DEPTH, check_light, check_material, check_transform, check_world
+from ..core.preset import MAX_DEPTH, too_deep, check_light, check_material, check_transform, check_world
 from ..core.errors import PresetError
 from ..core.mathutil import affine_inverse, decompose_trs, trs_matrix
 from ..core.scene import (Camera, Light, Material, Node, RenderSettings, Scene, Transform, World, f32, f32v)
@@ -107,18 +107,12 @@ def _leaf(obj, parent) -> tuple:
 
 
 def _check_depth(children: dict) -> None:
-    """Operators nested at most MAX_DEPTH deep (the preset's limit), found without recursion."""
-    depth = {n: 0 for n in children.get(None, [])}
-    todo = list(depth)
-    while todo:
-        n = todo.pop()
-        for c in children.get(n, []):
-            depth[c] = depth[n] + 1
-            if depth[c] > MAX_DEPTH:
-                raise PresetError(f"object '{c}': is nested under {depth[c]} SDF operators (below '{n}'); they "
-                                  f"nest at most {MAX_DEPTH} deep: flatten the chain (a union takes any number "
-                                  f"of operands)")
-            todo.append(c)
+    """Operators nested at most MAX_DEPTH deep (the preset's limit, the same walk)."""
+    deep = too_deep(children)
+    if deep is not None:
+        c, n, d = deep
+        raise PresetError(f"object '{c}': is nested under {d} SDF operators (below '{n}'); they nest at most "
+                          f"{MAX_DEPTH} deep: flatten the chain (a union takes any number of operands)")
 
 
 class SceneReader:

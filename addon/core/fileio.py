@@ -72,13 +72,23 @@ def temporary_owner(path: Path, tmp: Path) -> Optional[tuple[str, int]]:
     raise ValueError(f"{tmp} is not a temporary of {path}")
 
 
+def owner_gone(host: str | None, pid: int, age_s: float, unowned_after_s: float = UNOWNED_STALE_S) -> bool:
+    """Whether what a writer left (a temporary, a frame's claim) is abandoned: its process on this
+    host is gone, another host's is older than a day, an unowned one (host None) older than
+    `unowned_after_s`. This process's own is never abandoned."""
+    if host is None:
+        return age_s > unowned_after_s
+    if host == host_name():
+        return pid != os.getpid() and not process_alive(pid)
+    return age_s > FOREIGN_STALE_S
+
+
 def remove_stale_temporaries(path: Path) -> list[Path]:
     """Remove the temporaries of `path` that a killed writer left (a SIGKILL runs no `finally`): those
     of a process of this host that is gone, another host's after a day, unowned ones after a minute.
     A temporary of a live writer is left alone. Returns what it removed."""
     path = Path(path)
     parent = path.parent if str(path.parent) else Path(".")
-    me = host_name()
     now = time.time()
     gone = []
     for tmp in parent.glob(f".{glob.escape(path.stem)}.*.tmp{glob.escape(path.suffix)}"):
@@ -90,13 +100,7 @@ def remove_stale_temporaries(path: Path) -> list[Path]:
             age = now - tmp.stat().st_mtime
         except OSError:
             continue
-        if owner is None:
-            stale = age > UNOWNED_STALE_S
-        elif owner[0] == me:
-            stale = owner[1] != os.getpid() and not process_alive(owner[1])
-        else:
-            stale = age > FOREIGN_STALE_S
-        if stale:
+        if owner_gone(*(owner or (None, 0)), age):
             with contextlib.suppress(OSError):
                 tmp.unlink()
                 gone.append(tmp)

@@ -198,6 +198,23 @@ class _V:
         return value
 
 
+def too_deep(children: dict) -> tuple | None:
+    """(node, its parent, the operators above it) of the first node under more than MAX_DEPTH
+    operators, or None; `children` maps a parent's name (None: the roots) to its operands' names.
+    Without recursion: a chain thousands deep is one line, not a RecursionError."""
+    depth = {n: 0 for n in children.get(None, [])}
+    todo = list(depth)
+    while todo:
+        n = todo.pop()
+        for c in children.get(n, []):
+            if c not in depth:
+                depth[c] = depth[n] + 1
+                if depth[c] > MAX_DEPTH:
+                    return c, n, depth[c]
+                todo.append(c)
+    return None
+
+
 def _default_name(stem: str) -> str:
     """A file's stem as a scene name Blender keeps: control characters and surrogates dropped, cut
     to MAX_NAME_BYTES of UTF-8 at a character boundary."""
@@ -475,19 +492,11 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
             v.fail(where, f"is a primitive ('{spec.name}') but has children ({', '.join(kids)}); "
                           f"only operators take operands")
 
-    # depth first, without recursion: a chain thousands deep is one line, not a RecursionError
-    depth = {n: 0 for n in children.get(None, [])}    # operators above each node
-    todo = list(depth)
-    while todo:
-        n = todo.pop()
-        for c in children.get(n, []):
-            if c not in depth:
-                depth[c] = depth[n] + 1
-                if depth[c] > MAX_DEPTH:
-                    v.fail(by_name[c][6], f"is nested under {depth[c]} operators (below {n!r}); operators nest "
-                                          f"at most {MAX_DEPTH} deep here: flatten the chain (a union takes any "
-                                          f"number of operands)")
-                todo.append(c)
+    deep = too_deep(children)
+    if deep is not None:
+        c, n, d = deep
+        v.fail(by_name[c][6], f"is nested under {d} operators (below {n!r}); operators nest at most {MAX_DEPTH} "
+                              f"deep here: flatten the chain (a union takes any number of operands)")
 
     def build(name: str, stack: tuple[str, ...]) -> Node:
         if name in stack:

@@ -20,8 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..core.fileio import (FOREIGN_STALE_S, atomic_write_text, host_name, process_alive,
-                           remove_stale_temporaries)
+from ..core.fileio import atomic_write_text, host_name, owner_gone, remove_stale_temporaries
 from ..core.frames import format_frames, frame_path
 from ..core.imagefile import write_frame
 
@@ -160,11 +159,8 @@ class FrameClaim:
         except OSError:
             return True
         if len(text) != 2 or not text[1].isdigit():
-            return age > 60.0
-        host, pid = text[0], int(text[1])
-        if host == host_name():
-            return pid != os.getpid() and not process_alive(pid)
-        return age > FOREIGN_STALE_S
+            return owner_gone(None, 0, age)
+        return owner_gone(text[0], int(text[1]), age)
 
     def remove_if_stale(self) -> None:
         """Remove the claim a dead process left (it was killed between writing the frame and
