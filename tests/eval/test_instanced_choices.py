@@ -23,3 +23,10 @@ def test_the_choices_table_lists_every_case():
     text = instanced_choices.table(m)
     assert "| grid | 16 |" in text and text.count("| grid | 16 |") == 2
     assert all(m["lists"][0][k] > 0 for k in ("both", "cells", "tiles"))
+
+
+def test_the_list_cost_measurement_runs():
+    from addon.eval import list_costs
+    (row,) = list_costs.measure(counts=(100,), size=(48, 27), moves=1)
+    assert row["layout"] == "instanced" and row["build_cpu_ms"] > 0 and row["move_cpu_ms"] > 0
+    assert "| 100 | instanced |" in list_costs.table([row])
