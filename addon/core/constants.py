@@ -19,6 +19,12 @@ CONE_MARGIN = 1.01
 # them mid-way and leave garbage
 DRIVER_LOOP_CAP = 65535
 ITER_BUDGET = 60000
+# An instanced program's primary rays read their tile's lists (every member whose bound meets the tile's
+# frustum, at every step) until the invocation has run this many iterations, and then the cells' lists
+# (the members that can be nearest around the point, sorted by a bound so that the walk stops early):
+# a ray that crawls along a surface seen edge-on past a long list (the stress case sunk_spheres: about
+# 160 members at each of thousands of steps) costs the few members near it, not its tile's
+RAY_CELLS_AFTER = 4096
 MAX_PREPASS_SHADOW_LIGHTS = 6   # lights whose shadows the skipping pre-pass traces: an RGBA target each (with the
                                 # head start and the counts, 8); later lights trace in full
 

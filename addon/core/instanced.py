@@ -430,11 +430,26 @@ class _Generator:
             call = self.need(s, value, mode)
             texel = f"{first_texel} + {j}"
             lines.append(f"{pad}{{   // the members of shape {s}")
-            if listable == "C":
+            if listable == "B":
+                # a primary ray's function reads the tile's lists until its invocation has run
+                # RAY_CELLS_AFTER iterations (the renderer's define), the cells' lists after that
+                # (gRayCells): two loops, one of them empty
+                rng = f"gRootT[{j}]" if root else f"rangeT(D({texel}))"
+                lines.append(f"{pad}    ivec2 r = {rng};")
+                lines.append(f"{pad}    r.y = gRayCells ? 0 : r.y;")
+                lines.append(f"{pad}    ITERS(r.y + 1);")
+                lines.append(f"{pad}    int k = r.x;")
+                lines.append(f"{pad}    int e = r.x + r.y;")
+                lines.append(f"{pad}    if (k < e) do {{")
+                lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
+                lines.append(f"{pad}    }} while (++k < e);")
+                lines.append(f"{pad}}}")
+                lines.append(f"{pad}{{")
+            if listable in ("C", "B"):
                 # a cell's entries come sorted by the lower bound of their field: none after the first
                 # whose bound is not below the minimum so far can lower it (an exact min context)
                 lines.append(f"{pad}    int stride;")
-                lines.append(f"{pad}    ivec2 r = rangeC(D({texel}), lex, stride);")
+                lines.append(f"{pad}    ivec2 r = range{'CB' if listable == 'B' else 'C'}(D({texel}), lex, stride);")
                 lines.append(f"{pad}    ITERS(r.y + 1);")
                 lines.append(f"{pad}    int k = r.x;")
                 lines.append(f"{pad}    int e = r.x + r.y * stride;")
@@ -467,11 +482,11 @@ class _Generator:
         pad = "    " * indent
         lines.append(f"{pad}{vtype} {acc} = {empty};")
         listable = mode if frameless else "G"
-        if listable == "C":
+        if listable in ("C", "B"):
             lines.append(f"{pad}float lex = SDF_FAR;")
         self._loops(lines, acc, self._min(value), sigs, first_texel, value, mode if frameless else "G",
                     listable, point, indent, root)
-        if listable == "C":
+        if listable in ("C", "B"):
             lines.append(f"{pad}{acc}{'.d' if value == 'M' else ''} = min({acc}{'.d' if value == 'M' else ''}, lex);")
 
     def _function(self, d: ShapeDef, value: str, mode: str) -> str:
@@ -503,7 +518,7 @@ class _Generator:
                 self._min_context(lines, value, mode, d.members, f"base + {off.ranges}", "p", True)
             else:
                 template = spec.glsl_material if value == "M" else spec.glsl
-                listable = mode if spec.operands in (MEMBERS, CUTTERS) and mode == "T" else "G"
+                listable = "T" if spec.operands in (MEMBERS, CUTTERS) and mode in ("T", "B") else "G"
                 first_range = off.ranges
                 if spec.operands == CUTTERS:
                     call = self.need(d.first, value, mode)
@@ -564,8 +579,10 @@ class _Generator:
     def root(self, fname: str, value: str, mode: str) -> str:
         vtype, empty, _ = _VALUE[value]
         lines = [f"{vtype} {fname}(vec3 p) {{"]
-        if mode == "C":
+        if mode in ("C", "B"):
             lines.append("    cellsAt(p);")
+        if mode == "B":
+            lines.append("    gRayCells = ITERS_SPENT() > RAY_CELLS_AFTER;")
         # the ranges' loops inside a loop of one pass: Mesa's compile time grows exponentially with the
         # number of loops in sequence outside any loop (15 loops: 13 s), linearly inside one
         # (`python -m addon micro` measures it)
@@ -610,8 +627,11 @@ def generate_source(shape_set: ShapeSet, variants, ray_mode: str = "G", sec_mode
     for fname in wanted:
         value, which = ROOT_FUNCTIONS[fname]
         mode = ray_mode if which == "ray" else sec_mode
+        # the cells' lists bound the plain field: the pre-pass's inflated one and the materials (read
+        # once per sample) keep the tile's
+        mode = "T" if mode == "B" and fname != "mapRay" else mode
         roots.append(gen.root(fname, value, mode))
-    return _root_ranges(len(shape_set.root), "T" in (ray_mode, sec_mode)) + "".join(gen.out) + "".join(roots)
+    return _root_ranges(len(shape_set.root), bool({"T", "B"} & {ray_mode, sec_mode})) + "".join(gen.out) + "".join(roots)
 
 
 def libs_of(shape_set: ShapeSet) -> list[str]:

@@ -1,67 +1,131 @@
 """Grazing horizon (issue 24, item 7): the stress case sunk_spheres (300 pebbles half sunk in a plane,
-seen level from 25 cm above it) against the plane's analytic depth.
+seen level from 25 cm above it), measured as the issue measured it, with an instanced program's
+primary rays on their tile's lists alone (as before) and leaving them for the cells' lists after
+RAY_CELLS_AFTER iterations (as now).
 
-    python -m addon.eval.grazing_horizon [--size 480x270]
+    python -m addon.eval.grazing_horizon [--size 480x270] [--out docs/grazing_horizon.md]
 
-For every pixel where `sphere` and a method disagree by more than 1 % in depth (the missed-surface
-measure without its step-limit exclusion), the analytic depth of the plane z = 0 along the pixel's
-ray says who is right, and the frames' step-limit and iteration-budget flags say why. Measured on
-llvmpipe (2026-12-24, 480x270): 2,552 such pixels, all in the rows just below the horizon; there
-`skipping` is within 1.2 % of the plane on median and beyond it on none, while `sphere` stops
-9 % short on median: the rays loop over their tile's list at every step and reach llvmpipe's
-65,535-iteration budget (the ITER guard) after a few hundred steps."""
+What failed was not the head start: just below the horizon a ray creeps towards the plane in
+thousands of steps, and with the tile's lists every step walks every pebble whose bound meets the
+tile's frustum (about 160), so the invocation reaches llvmpipe's loop cap (the ITER guard stops it
+at ITER_BUDGET and flags the pixel) after a few hundred steps: `sphere` stops short of the plane
+there, the converged image cannot be made, and `skipping`, whose head start saves it most of
+those steps, lands where `sphere` does not. The cells' lists hold the few pebbles near a point,
+sorted so that the walk stops at the first that cannot be nearer.
+
+Per row: capped pixels (a loop stopped at the iteration budget), the surface pixels `skipping`
+misses that `sphere` hits, PSNR of both against the converged image and what skipping adds over
+sphere at the same sample count, and a warm frame's CPU time (llvmpipe) of each. `cost_elsewhere`
+checks that scenes whose rays never reach RAY_CELLS_AFTER render the same image at the same cost."""
 from __future__ import annotations
 
 import argparse
+import time
+from pathlib import Path
 
 import numpy as np
 
+TILES_ONLY = 1 << 30
+NOTE = ("With the tile's lists alone the rays below the horizon reach the iteration budget: sphere "
+        "stops short of the plane there, the converged image cannot be made with them (it is made "
+        "with the cells' lists), and a frame costs what the tile holds at every step.")          # RAY_CELLS_AFTER out of reach: the tile's lists alone
 
-def measure(size=(480, 270), methods=("skipping",)) -> list[dict]:
-    from ..core.camera import pixel_rays
+
+def _warm(renderer, scene, settings, size):
+    renderer.render(scene, settings, size=size)
+    t0 = time.perf_counter()
+    f = renderer.render(scene, settings, size=size)
+    return f, (time.perf_counter() - t0) * 1e3
+
+
+def measure(size=(480, 270), spps=(1, 4), shadows=(False, True)) -> list[dict]:
     from ..gpu.renderer import Renderer
     from ..gpu.settings import TraceSettings
     from . import stress
+    from .converged import against, render_converged
     from .metrics import missed_surface
-    scene = stress.sunk_spheres()
-    r = Renderer()
     rows = []
+    r = Renderer()
     try:
-        ref = r.render(scene, TraceSettings(method="sphere"), size=size)
-        for m in methods:
-            f = r.render(scene, stress._method_settings(m), size=size)
-            off = missed_surface(ref.depth, f.depth)
-            ys, xs = np.nonzero(off)
-            px = np.stack([xs + 0.5, ys + 0.5], axis=1).astype(np.float64)
-            ro, rd, _tmin, zscale = pixel_rays(scene.camera, size[0], size[1], px)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                plane = np.where(rd[:, 2] < 0, -ro[:, 2] / rd[:, 2] * zscale, np.inf)
-            ok = np.isfinite(plane) & (plane <= scene.camera.clip_end)   # beyond the far clip: no hit is right
-            rel = lambda d: (d[ys, xs][ok] - plane[ok]) / plane[ok]
-            rows.append({"method": m, "disagreeing_pixels": int(off.sum()), "rows": sorted(set(ys.tolist())),
-                         "sphere_median_short": float(-np.median(rel(ref.depth))) if ok.any() else 0.0,
-                         "method_median_off": float(np.median(np.abs(rel(f.depth)))) if ok.any() else 0.0,
-                         "method_beyond_plane": int((rel(f.depth) > 0.01).sum()),
-                         "sphere_capped_pixels": ref.stats.capped_pixels,
-                         "method_capped_pixels": f.stats.capped_pixels})
+        for sh in shadows:
+            base = stress.sunk_spheres().with_render(shadows=sh)
+            conv, _ = render_converged(r, base, size)          # with the cells' lists: no pixel capped
+            for spp in spps:
+                scene = base.with_render(spp=spp)
+                for label, after in (("tile lists only", TILES_ONLY), ("cells after the budget", None)):
+                    r.ray_cells_after = after if after is not None else _default_after()
+                    ref, ref_ms = _warm(r, scene, TraceSettings(method="sphere"), size)
+                    f, ms = _warm(r, scene, stress._method_settings("skipping"), size)
+                    missed = missed_surface(ref.depth, f.depth, ref_limited=ref.step_limit)
+                    a, b = against(conv, ref.rgba), against(conv, f.rgba)
+                    rows.append({"shadows": sh, "spp": spp, "lists": label,
+                                 "sphere_capped": ref.stats.capped_pixels,
+                                 "skipping_capped": f.stats.capped_pixels + f.stats.capped_texels,
+                                 "missed_fraction": float(missed.mean()),
+                                 "sphere_psnr": a["psnr"], "skipping_psnr": b["psnr"],
+                                 "added_db": a["psnr"] - b["psnr"], "sphere_ms": ref_ms, "skipping_ms": ms,
+                                 "sphere_steps": ref.stats.steps_per_pixel, "skipping_steps": f.stats.steps_per_pixel})
+        r.ray_cells_after = _default_after()
     finally:
         r.release()
     return rows
 
 
-def report(rows) -> str:
-    lines = ["| method | pixels disagreeing with sphere | sphere short of the plane (median) | method off the plane "
-             "(median) | method beyond the plane | capped pixels: sphere / method |", "|---|---|---|---|---|---|"]
+def _default_after() -> int:
+    from ..core.constants import RAY_CELLS_AFTER
+    return RAY_CELLS_AFTER
+
+
+def cost_elsewhere(size=(240, 135), cases=(("grid", 400), ("random", 400))) -> list[dict]:
+    """Scenes of the scaling benchmark, whose rays stay under RAY_CELLS_AFTER: the same image (the
+    largest channel difference) and a warm frame's time with the tile's lists alone and with the switch."""
+    from ..gpu.renderer import Renderer
+    from . import scaling, scaling_scenes
+    rows = []
+    r = Renderer()
+    try:
+        for layout, n in cases:
+            scene = scaling_scenes.scene(layout, n)
+            s = scaling.settings_for("lists", "skipping")
+            r.ray_cells_after = TILES_ONLY
+            a, a_ms = _warm(r, scene, s, size)
+            r.ray_cells_after = _default_after()
+            b, b_ms = _warm(r, scene, s, size)
+            rows.append({"scene": f"{layout} {n}", "tiles_ms": a_ms, "switch_ms": b_ms,
+                         "max_difference": float(np.abs(a.rgba - b.rgba).max())})
+    finally:
+        r.release()
+    return rows
+
+
+def report(rows, elsewhere=()) -> str:
+    lines = ["| shadows | spp | primary rays' lists | capped pixels: sphere / skipping | surface skipping misses "
+             "| PSNR vs converged: sphere / skipping | skipping adds | steps per pixel: sphere / skipping "
+             "| warm frame, llvmpipe: sphere / skipping |", "|---|---|---|---|---|---|---|---|---|"]
     for x in rows:
-        lines.append(f"| {x['method']} | {x['disagreeing_pixels']} | {100 * x['sphere_median_short']:.1f} % | "
-                     f"{100 * x['method_median_off']:.1f} % | {x['method_beyond_plane']} | "
-                     f"{x['sphere_capped_pixels']} / {x['method_capped_pixels']} |")
+        lines.append(f"| {'on' if x['shadows'] else 'off'} | {x['spp']} | {x['lists']} | {x['sphere_capped']} / "
+                     f"{x['skipping_capped']} | {100 * x['missed_fraction']:.2f} % | {x['sphere_psnr']:.2f} / "
+                     f"{x['skipping_psnr']:.2f} dB | {x['added_db']:+.2f} dB | {x['sphere_steps']:.1f} / "
+                     f"{x['skipping_steps']:.1f} | {x['sphere_ms']:.0f} / {x['skipping_ms']:.0f} ms |")
+    if elsewhere:
+        lines += ["", "| scene (skipping, instanced) | warm frame: tile lists only / with the switch | "
+                  "largest difference |", "|---|---|---|"]
+        for x in elsewhere:
+            lines.append(f"| {x['scene']} | {x['tiles_ms']:.0f} / {x['switch_ms']:.0f} ms | {x['max_difference']:.2g} |")
     return "\n".join(lines)
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="480x270")
+    ap.add_argument("--out", type=Path, help="write the tables to this Markdown file")
     a = ap.parse_args()
     w, h = (int(v) for v in a.size.split("x"))
-    print(report(measure((w, h))))
+    text = report(measure((w, h)), cost_elsewhere())
+    print(text)
+    if a.out:
+        from ..core.fileio import atomic_write_text
+        atomic_write_text(a.out, f"# Grazing horizon (issue 24, item 7)\n\n`python -m addon.eval.grazing_horizon "
+                          f"--size {a.size} --out {a.out}`, llvmpipe (CPU times). The stress case sunk_spheres; "
+                          f"*skipping adds* is sphere's PSNR against the converged image minus skipping's "
+                          f"(negative: skipping is the nearer). {NOTE}\n\n{text}\n")

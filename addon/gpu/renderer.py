@@ -16,7 +16,7 @@ from ..core import codegen
 from ..core.camera import camera_frame, view_plane
 from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
-from ..core.constants import CONE_MARGIN, DRIVER_LOOP_CAP, PIXEL_HALF_DIAGONAL
+from ..core.constants import CONE_MARGIN, DRIVER_LOOP_CAP, PIXEL_HALF_DIAGONAL, RAY_CELLS_AFTER
 from ..core.incremental import InstancedCache, NodeCounter, Regions, SceneCache
 from ..core.scene import Scene
 from . import methods
@@ -76,6 +76,9 @@ class Renderer:
         # node data is read once per invocation into globals (README: where the time goes)
         self.software = is_software(self.device)
         self.preload_nodes = self.software
+        # the iterations after which an instanced program's primary rays leave their tile's lists for the
+        # cells' (core/constants.py; eval/grazing_horizon.py sets it out of reach to show the tile's alone)
+        self.ray_cells_after = RAY_CELLS_AFTER
         self._programs: dict[tuple, _Program] = {}
         self._data_tex = None
         self._data_ubo = None
@@ -167,7 +170,8 @@ class Renderer:
             return "G", "G"
         cells = settings.lists in ("both", "cells")
         tiles = settings.lists in ("both", "tiles") and p.tiles
-        return ("T" if tiles else ("C" if cells else "G")), ("C" if cells else "G")
+        ray = ("B" if cells else "T") if tiles else ("C" if cells else "G")
+        return ray, ("C" if cells else "G")
 
     def release(self) -> None:
         with self.ctx:
@@ -220,11 +224,12 @@ class Renderer:
 
     def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene, spp: int = 1) -> dict:
         ray, sec = self._ray_modes(p, settings, gen)
-        lists = {"LISTS_TILES": int(ray == "T"), "LISTS_CELLS": int("C" in (ray, sec))} \
+        lists = {"LISTS_TILES": int(ray in ("T", "B")), "LISTS_CELLS": int(bool({"C", "B"} & {ray, sec}))} \
             if getattr(gen, "instanced", False) else {}
         return {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
                 "PRELOAD_NODES": int(self.preload_nodes), "CULL": int(settings.cull), "CULL_TILE": methods.CULL_TILE,
                 "ITER_GUARD": int(self.needs_iteration_guard(settings, gen, spp)),
+                **({"RAY_CELLS_AFTER": int(self.ray_cells_after)} if ray == "B" else {}),
                 **lists, **p.defines(settings, gen.defines)}
 
     @staticmethod

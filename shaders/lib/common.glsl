@@ -16,9 +16,11 @@ bool gCapped = false;
 int gIters = 0;
 #define ITERS(n) (gIters += (n))
 #define ITERS_LEFT() (gIters < SDF_ITER_BUDGET)
+#define ITERS_SPENT() gIters
 #else
 #define ITERS(n) 0
 #define ITERS_LEFT() true
+#define ITERS_SPENT() 0
 #endif
 vec2 gPixel = vec2(0.0);   // the full-resolution pixel being shaded (passes that have one)
 

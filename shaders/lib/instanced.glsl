@@ -64,3 +64,18 @@ ivec2 rangeC(vec4 r, inout float lex, out int stride) {
     return (slot >= 0) ? ivec2(c.xy) : ivec2(r.xy);
 }
 #endif
+
+#if LISTS_TILES && LISTS_CELLS
+// A primary ray reads its tile's lists (short, shared by the tile's rays) until its invocation has
+// run RAY_CELLS_AFTER iterations, then the cells' lists (core/constants.py RAY_CELLS_AFTER):
+// both fields are exact where the ray can meet a surface. rangeCB is rangeC with no members, nor
+// bound, while the tile's lists serve.
+bool gRayCells = false;
+
+ivec2 rangeCB(vec4 r, inout float lex, out int stride) {
+    float l = lex;
+    ivec2 c = rangeC(r, l, stride);
+    lex = gRayCells ? l : lex;
+    return ivec2(c.x, gRayCells ? c.y : 0);
+}
+#endif

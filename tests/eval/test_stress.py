@@ -66,10 +66,21 @@ def test_the_warp_rate_measurement_runs():
     assert rows[0]["relaxed"] <= 0.05 and "| twist | 6 |" in warp_rates.table(rows)
 
 
-def test_the_grazing_horizon_measurement_says_who_is_right():
-    """At 160x90 the sunk pebbles' horizon already splits sphere and skipping; the plane's own depth
-    shows skipping never beyond it (eval/grazing_horizon.py)."""
+def test_rays_below_a_grazing_horizon_finish_within_the_iteration_budget():
+    """Issue 24, item 7: the sunk pebbles seen level. With their tile's lists alone (as before) the
+    rays just below the horizon walk ~160 pebbles at every step and reach the iteration budget, and
+    sphere tracing stops short; leaving them for the cells' lists after RAY_CELLS_AFTER iterations,
+    no pixel is capped and skipping adds no error over sphere against the converged image."""
     from addon.eval import grazing_horizon
-    (row,) = grazing_horizon.measure(size=(160, 90))
-    assert row["method_beyond_plane"] == 0
-    assert "| skipping |" in grazing_horizon.report([row])
+    before, now = grazing_horizon.measure(size=(128, 72), spps=(1,), shadows=(False,))
+    assert before["lists"] == "tile lists only" and before["sphere_capped"] > 0
+    assert now["sphere_capped"] == 0 and now["skipping_capped"] == 0
+    assert now["missed_fraction"] <= 0.001
+    assert now["added_db"] <= 0.2
+    assert "| cells after the budget |" in grazing_horizon.report([before, now])
+
+
+def test_the_stress_suite_holds_the_grazing_pebbles(renderer):
+    r = stress.run_case(renderer, next(c for c in stress.CASES if c.name == "sunk_spheres"),
+                        methods=("sphere", "skipping"))
+    assert r["passed"] is True and r["reference_capped_pixels"] == 0
