@@ -13,7 +13,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from .core.errors import SDFError
+from .core.errors import SceneError, SDFError
 
 EXIT_USAGE = 2
 DEFAULT_METHOD = "skipping"
@@ -778,6 +778,8 @@ def main(argv=None) -> int:
         return 143
     except SDFError as e:
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if isinstance(e, SceneError) and getattr(args, "preset", None):
+            msg = f"{args.preset}: {msg}"            # which scene's object
         sys.stderr.write(f"error: {msg}\n")
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -173,6 +173,13 @@ class NodeKind:
     # (core/flatten.py), so the field stays the distance instead of the distance times the smallest
     # factor: a cube scaled to a 9 mm plate is traced as a plate, without a halo of false hits.
     absorb_scale: Callable[[dict, Any], dict | None] | None = None
+    # The kind the scaled solid becomes when it is not this one (a sphere scaled unevenly is an
+    # ellipsoid: absorb_scale then gives the ellipsoid's parameters).
+    absorb_as: str | None = None
+    # Kinds whose field falls further below the distance the longer the solid is on one axis than
+    # on another (the ellipsoid's estimate, about 2 / ratio of it): params -> that ratio. Flattening
+    # refuses one beyond flatten.MAX_SCALE_RATIO, as it does an uneven frame it cannot absorb.
+    aspect: Callable[[dict], float] | None = None
     # Whether the node's field is continuous (it then stays 1-Lipschitz with its step factor). A
     # terrain returns a cheap bound above its highest peak, a warp the distance to its cylinder outside
     # it: both jump. The soft shadows' estimate guards against a field that grows faster than its

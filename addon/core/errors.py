@@ -10,6 +10,11 @@ class PresetError(SDFError):
     """A preset file or scene description is malformed, incomplete or out of range."""
 
 
+class SceneError(PresetError):
+    """An object of a well-formed scene cannot be traced as it is (found when the scene is flattened:
+    the command line names the scene's file in front of it)."""
+
+
 class RenderError(SDFError):
     """The renderer cannot run: no GL context, a shader that fails to compile, a bad setting."""
 

@@ -21,6 +21,7 @@ from . import catalog
 from .catalog import DOMAIN, MODIFIER, PRIMITIVE, NodeKind
 from .bounds import Aabb, expand, transform_aabb, union_bounds
 from .constants import FAR
+from .errors import SceneError
 from .mathutil import affine_inverse, singular_values
 from .scene import Node, Scene
 
@@ -37,6 +38,15 @@ MATERIAL_TEXELS = 2
 BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame; unbounded: FAR)
 _EYE3 = np.eye(3)
 DEGENERATE_SCALE = 1e-12
+# A frame scaled unevenly, of a kind that cannot take the scale into its parameters (catalog's
+# absorb_scale), is traced with its field times the smallest factor: a bound, but one that falls R
+# times below the distance beside the flattened solid, whose hit test then fires in the air around
+# it (a halo). Up to this ratio of the largest to the smallest factor every method draws the same
+# image; beyond it culling cuts the halo off at the bound's tiles and the methods disagree (at 1e8 a
+# squashed ball became an infinite plane), and an ellipsoid's own estimate (what a sphere scaled
+# unevenly becomes) draws a halo of its own: such a frame, and an ellipsoid that long, is refused
+# (python -m addon.eval.scale_ratio measures it: docs/scale_ratio.md).
+MAX_SCALE_RATIO = 100.0
 LIGHT_TEXELS = 4
 DATA_WIDTH = 1024         # texels per row of the data texture
 
@@ -313,6 +323,14 @@ def _frame(fn: FlatNode, frame_inv: np.ndarray) -> np.ndarray:
     _absorb_scale(fn)
     fn.inv_composite = affine_inverse(fn.composite)
     fn.scale_range = singular_values(fn.composite)
+    lo, hi = fn.scale_range
+    if lo >= DEGENERATE_SCALE and hi > MAX_SCALE_RATIO * lo * (1.0 + 1e-6):     # (Blender's float32 scales)
+        what = ("its kind cannot take an uneven scale into its parameters (a Sphere, Box, Ellipsoid, Cylinder, "
+                "Cone or Ground Plane scaled along its own axes can)" if fn.category == PRIMITIVE else
+                "its operands' distances are scaled by the smallest factor")
+        raise SceneError(f"object '{fn.node.name}': its scale (with its parents') stretches one axis {hi / lo:.3g} "
+                          f"times another, more than {MAX_SCALE_RATIO:g}: {what}, and so stretched it would be "
+                          f"drawn with a halo of false surface; scale it more evenly, or scale its size parameters")
     return affine_inverse(fn.world)
 
 
@@ -326,11 +344,12 @@ def _absorb_scale(fn: FlatNode) -> None:
     the smallest factor (whose hit test stops rays in the air beside a thin scaled plate). Not for a
     checker, whose squares are measured in the node's own, scaled frame."""
     fn.absorbed_scale = None
+    fn.spec = catalog.get(fn.node.kind)
     if fn.category != PRIMITIVE or fn.spec.absorb_scale is None or fn.node.material.has_checker:
         return
     a = fn.composite[:3, :3]
     n = np.linalg.norm(a, axis=0)
-    if n.min() < 1e-6 or n.max() - n.min() <= ABSORB_TOLERANCE * n.max():
+    if n.min() < DEGENERATE_SCALE or n.max() - n.min() <= ABSORB_TOLERANCE * n.max():
         return
     gram = a.T @ a
     if np.abs(gram - np.diag(np.diag(gram))).max() > ABSORB_TOLERANCE * n.max() ** 2:
@@ -338,6 +357,8 @@ def _absorb_scale(fn: FlatNode) -> None:
     if fn.spec.absorb_scale(fn.node.param_dict, n) is None:
         return
     fn.absorbed_scale = n
+    if fn.spec.absorb_as is not None:
+        fn.spec = catalog.get(fn.spec.absorb_as)
     fn.composite = fn.composite.copy()
     fn.composite[:3, :3] = a / n
 
@@ -447,7 +468,7 @@ def _bound_and_factor(fn: FlatNode, general_frames: frozenset[str] = frozenset()
 
 def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
     if fn.absorbed_scale is not None:
-        fn.params = fn.spec.absorb_scale(fn.node.param_dict, fn.absorbed_scale)
+        fn.params = catalog.get(fn.node.kind).absorb_scale(fn.node.param_dict, fn.absorbed_scale)
     else:
         fn.params = None
     a = fn.param_values
@@ -456,6 +477,11 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
                                bool(np.abs(fn.inv_composite[:3, :3] - _EYE3).max() <= 1e-12))
     if fn.category == PRIMITIVE:
         fn.checker = fn.node.material.has_checker
+        if fn.spec.aspect is not None and not fn.is_empty and fn.spec.aspect(a) > MAX_SCALE_RATIO * (1.0 + 1e-6):
+            article = "an" if fn.spec.label[:1] in "AEIOU" else "a"
+            raise SceneError(f"object '{fn.node.name}': {article} {fn.spec.label} {fn.spec.aspect(a):.3g} times longer on one "
+                              f"axis than another (with its scale), more than {MAX_SCALE_RATIO:g}: its distance "
+                              f"estimate would draw a halo of false surface around it; make it less elongated")
         fn.local_bound = _as_box(fn.spec.aabb(a)) if fn.spec.aabb else None
         fn.dist_factor = fn.scale_range[0] * fn.spec.step_factor(a, fn.local_bound)
         fn.bound = transform_aabb(fn.composite, fn.local_bound)
@@ -512,8 +538,8 @@ def shape(fn: FlatNode, instanced: bool = False) -> tuple:
     instanced program reads frames, reaches and bounds as data; only a node that empties (or comes
     back) changes which contexts it is a member of."""
     if instanced:
-        return (fn.is_empty,)
-    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None)
+        return (fn.is_empty, fn.spec.name)
+    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None, fn.spec.name)
 
 
 def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozenset[str] = frozenset()

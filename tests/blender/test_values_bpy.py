@@ -98,3 +98,21 @@ def test_operators_nested_too_deep_are_one_line(fresh, bpy_mod):
     leaf.parent = parent.parent                            # one level less: it is read
     bpy.data.objects.remove(parent)
     assert extract_scene(bpy.context.scene).node_count == MAX_DEPTH + 1
+
+
+def test_a_stretch_beyond_what_renders_right_is_refused_in_the_preview(fresh, bpy_mod):
+    """Issue 24, item 8: an empty scaled 10,000:1 whose kind cannot take the scale (a torus) is
+    refused by name (flatten.MAX_SCALE_RATIO); a sphere scaled 10:1 renders, as an ellipsoid."""
+    bpy = bpy_mod
+    from addon.blender import preview
+    bpy.ops.sdf.add_primitive(kind="sphere", location=(0, 0, 1))
+    bpy.context.active_object.scale = (1.0, 1.0, 0.1)
+    preview.render_now(bpy.context.scene)
+    assert not bpy.context.scene.sdf_preview.last_error
+    bpy.ops.sdf.add_primitive(kind="torus", location=(1, 0, 1))
+    ring = bpy.context.active_object
+    ring.scale = (1.0, 1.0, 1e-4)
+    with pytest.raises(SDFError) as e:
+        preview.render_now(bpy.context.scene)
+    assert f"object '{ring.name}'" in str(e.value) and "stretches one axis" in str(e.value)
+    assert ring.name in bpy.context.scene.sdf_preview.last_error

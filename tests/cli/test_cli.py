@@ -53,6 +53,16 @@ def test_bad_preset_exit_2_one_line(tmp_path, name):
     assert not out.exists()
 
 
+def test_an_object_that_cannot_be_traced_is_one_line_naming_file_and_object(tmp_path):
+    """A well-formed preset whose torus is scaled 1e8:1 (issue 24, item 8): found when the scene is
+    flattened, refused with the file and the object named, and nothing written."""
+    src = BAD.parent / "unrenderable" / "stretched_scale.json"
+    out = tmp_path / "x.png"
+    code, _, err = run_main("render", "--preset", src, "--no-blender", "--out", out)
+    assert code == 2 and err.count("\n") == 1 and not out.exists()
+    assert f"{src}: object 'Ring': its scale (with its parents') stretches one axis 1e+08 times another" in err
+
+
 def test_bad_preset_through_blender_is_one_line_too(cli, tmp_path):
     r = cli("render", "--preset", BAD / "unknown_kind.json", "--out", tmp_path / "x.png")
     assert r.returncode == 2

@@ -8,7 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from addon.core import codegen, flatten, reference
+from addon.core import catalog, codegen, flatten, reference
+from addon.core.errors import PresetError
 from addon.core.incremental import SceneCache
 from addon.core.mathutil import trs_matrix
 from addon.core.scene import Camera, Material, Scene, make_node
@@ -51,7 +52,9 @@ def test_a_cube_scaled_to_a_plate_has_the_exact_distance():
     ("cylinder", {"radius": 0.5, "height": 1.0}, (2.0, 2.0, 0.2), True),
     ("cone", {"radius": 0.5, "height": 1.0}, (0.7, 0.7, 3.0), True),
     ("cylinder", {"radius": 0.5, "height": 1.0}, (2.0, 1.0, 1.0), False),      # an elliptic cylinder
-    ("sphere", {"radius": 0.5}, (2.0, 1.0, 1.0), False),                      # an ellipsoid: another kind
+    ("sphere", {"radius": 0.5}, (2.0, 1.0, 1.0), True),                       # becomes an ellipsoid
+    ("plane", {}, (0.001, 1.0, 1000.0), True),                                # the same plane
+    ("box", {"size": (1, 1, 1)}, (1.0, 1.0, 1e-8), True),                     # any scale above degenerate
     ("round_box", {"size": (1, 1, 1), "radius": 0.1}, (2.0, 1.0, 1.0), False),  # its rounding would stretch
 ])
 def test_which_kinds_take_their_scale(kind, params, scale, absorbed):
@@ -62,7 +65,7 @@ def test_which_kinds_take_their_scale(kind, params, scale, absorbed):
     pts = np.random.default_rng(2).uniform(-2, 2, size=(3000, 3)) + (0, 0, 1)
     field = reference.evaluate(flat, pts)
     # the same solid either way: the sign of the field agrees with the unabsorbed evaluation
-    raw = fn.spec.reference(_local(pts, fn.world), **node.param_dict)
+    raw = catalog.get(kind).reference(_local(pts, fn.world), **node.param_dict)
     assert np.mean(np.sign(field) == np.sign(raw)) > 0.999
     if absorbed:
         assert fn.dist_factor == pytest.approx(1.0)
@@ -99,3 +102,44 @@ def test_editing_an_absorbed_box_repacks_its_scaled_parameters():
         np.testing.assert_allclose(reference.evaluate(got.gen.flat, pts), reference.evaluate(fresh, pts),
                                    rtol=0, atol=1e-6)
         np.testing.assert_array_equal(got.data, codegen.generate(scene).pack(scene))
+
+
+def test_a_sphere_scaled_unevenly_is_an_ellipsoid_and_back_when_even():
+    """Issue 24, item 8: a sphere scaled unevenly was traced with its field times the smallest factor,
+    a halo of false surface around its rim (4 % of the frame at 100:1, eval/scale_ratio.py); as an
+    ellipsoid of those radii it is 0.4 %. Made even again, it is a sphere again (a recompile)."""
+    ball = make_node("ball", "sphere", {"radius": 0.5}, location=(0, 0, 1), scale=(1.0, 1.0, 0.1))
+    fn = flatten.flatten(_scene(ball)).nodes[0]
+    assert fn.spec.name == "ellipsoid" and fn.param_values["size"] == pytest.approx((1.0, 1.0, 0.1))
+    cache = SceneCache()
+    cache.prepare(_scene(ball))
+    even = dataclasses.replace(ball, transform=dataclasses.replace(ball.transform, scale=(0.5, 0.5, 0.5)))
+    got = cache.prepare(_scene(even))
+    assert got.rebuilt and got.gen.flat.nodes[0].spec.name == "sphere"
+    np.testing.assert_array_equal(got.data, codegen.generate(_scene(even)).pack(_scene(even)))
+
+
+@pytest.mark.parametrize("node, name, words", [
+    (make_node("coin", "sphere", {"radius": 0.5}, scale=(1.0, 1.0, 1e-8)), "coin", "an Ellipsoid 1e+08 times longer"),
+    (make_node("cigar", "ellipsoid", {"size": (1.0, 0.001, 0.001)}), "cigar", "an Ellipsoid 1e+03 times longer"),
+    (make_node("ring", "torus", {"major_radius": 0.5, "minor_radius": 0.1}, scale=(1.0, 1.0, 0.001)), "ring",
+     "stretches one axis 1e+03 times"),
+    # a union has no frame: its operands carry its scale (the box takes it, the torus cannot)
+    (make_node("group", "smooth_union", {"k": 0.1}, scale=(1.0, 500.0, 1.0),
+               children=[make_node("t", "torus"), make_node("b", "box")]), "t", "stretches one axis 500 times"),
+])
+def test_a_stretch_past_what_renders_right_is_refused_in_one_line(node, name, words):
+    """Beyond flatten.MAX_SCALE_RATIO the methods stop agreeing (culling cut the halo of a 1e-8
+    squashed ball into a dark quad); such a frame, or an ellipsoid that long, is refused by name."""
+    with pytest.raises(PresetError) as e:
+        flatten.flatten(_scene(node))
+    msg = str(e.value)
+    assert "\n" not in msg and f"object '{name}'" in msg and words in msg and "100" in msg
+
+
+def test_a_stretch_within_the_limit_and_a_null_scale_are_fine():
+    ok = [make_node("ring", "torus", {"major_radius": 0.5, "minor_radius": 0.1}, scale=(1.0, 1.0, 0.011)),
+          make_node("flat", "torus", scale=(1.0, 1.0, 0.0)),          # degenerate: nothing, as before
+          make_node("cigar", "ellipsoid", {"size": (1.0, 0.011, 0.011)})]
+    flat = flatten.flatten(_scene(*ok))
+    assert [fn.is_empty for fn in flat.roots] == [False, True, False]

@@ -84,3 +84,16 @@ def test_the_stress_suite_holds_the_grazing_pebbles(renderer):
     r = stress.run_case(renderer, next(c for c in stress.CASES if c.name == "sunk_spheres"),
                         methods=("sphere", "skipping"))
     assert r["passed"] is True and r["reference_capped_pixels"] == 0
+
+
+def test_the_scale_limit_is_where_the_methods_still_agree():
+    """Issue 24, item 8: a ball squashed 1e8:1 was a dark quad with culling and an infinite plane
+    without; at the limit (flatten.MAX_SCALE_RATIO, 100:1) every method draws the analytic disc, past
+    it they disagree (eval/scale_ratio.py renders past the limit to show it)."""
+    from addon.core import flatten
+    from addon.eval import scale_ratio
+    m = ("sphere", "skipping:cull=true")
+    at, past = scale_ratio.measure(size=(160, 90), ratios=(flatten.MAX_SCALE_RATIO, 1e8), methods=m, kinds=("sphere",))
+    assert max(at[x] for x in m) < 0.01 and abs(at[m[0]] - at[m[1]]) < 0.002
+    assert abs(past[m[0]] - past[m[1]]) > 0.05
+    assert flatten.MAX_SCALE_RATIO == 100.0 and "| sphere | 1e+02 |" in scale_ratio.table([at], m)

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from addon.core import catalog, preset
-from addon.core.errors import SDFError
+from addon.core.errors import SceneError, SDFError
 from addon.core.scene import RenderSettings, Scene, make_node
 from addon.gpu.settings import method_defaults
 
@@ -105,8 +105,13 @@ def node_tree(draw, depth=0):
 @given(tree=node_tree(), method=st.sampled_from(["sphere", "skipping", "enhanced", "relaxed", "ipr"]))
 def test_any_node_tree_renders_without_nan(renderer, tree, method):
     scene = Scene(objects=(tree,), render=RenderSettings(resolution=SIZE, shadows=True))
-    frame = renderer.render(scene, method_defaults(method).with_(max_steps=256, prepass_max_steps=128,
-                                                                 shadow_max_steps=64), size=SIZE)
+    try:
+        frame = renderer.render(scene, method_defaults(method).with_(max_steps=256, prepass_max_steps=128,
+                                                                     shadow_max_steps=64), size=SIZE)
+    except SceneError as e:
+        # a frame stretched past flatten.MAX_SCALE_RATIO (0.01 against 100 on two axes) is refused by name
+        assert "\n" not in str(e) and "stretch" in str(e) or "longer on one axis" in str(e), str(e)
+        return
     assert np.isfinite(frame.rgba).all()
     assert frame.stats.nan_pixels == 0
     assert np.isfinite(frame.depth).all()

@@ -267,17 +267,36 @@ def _rad(name, default, lo=0.0, hi=math.pi, desc=""):
 
 
 def _prim(name, label, description, params, glsl, reference, aabb, exact=True, weakness="",
-          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None, absorb_scale=None, invariant_axes=()):
+          display=("SPHERE", lambda p: 1.0), lipschitz=None, tightness=None, absorb_scale=None, invariant_axes=(),
+          absorb_as=None, aspect=None):
     return register(NodeKind(
         name=name, category=PRIMITIVE, label=label, description=description,
         params=tuple(params), glsl=glsl, exact=exact, weakness=weakness,
         reference=reference, aabb=aabb, display=display, lipschitz=lipschitz, tightness=tightness,
-        absorb_scale=absorb_scale, invariant_axes=invariant_axes))
+        absorb_scale=absorb_scale, invariant_axes=invariant_axes, absorb_as=absorb_as,
+        aspect=aspect))
 
 
 def _scaled_size(a, s):
     """A box or an ellipsoid scaled along its axes: the same kind, its extents times the factors."""
     return {**a, "size": tuple(float(v) for v in np.asarray(a["size"], dtype=np.float64) * s)}
+
+
+def _sphere_as_ellipsoid(a, s):
+    """A sphere scaled unevenly along its axes: the ellipsoid of those radii (whose field, Quilez's
+    estimate, stays near the distance where the sphere's times the smallest factor would not)."""
+    return {"size": tuple(float(2.0 * a["radius"] * v) for v in np.asarray(s, dtype=np.float64))}
+
+
+def _size_aspect(a) -> float:
+    """The longest extent over the shortest (an ellipsoid's aspect)."""
+    s = np.abs(np.asarray(a["size"], dtype=np.float64))
+    return float(s.max() / s.min()) if s.min() > 0 else (math.inf if s.max() > 0 else 1.0)
+
+
+def _plane_scaled(a, s):
+    """The ground plane under any axis-aligned scale is the same plane."""
+    return dict(a)
 
 
 def _scaled_along_z(a, s):
@@ -306,7 +325,7 @@ _prim("sphere", "Sphere", "A ball of the given radius.",
       "sdSphere({p}, {radius})",
       lambda p, radius: sd_sphere(p, radius),
       lambda a: _box_aabb((a["radius"],) * 3),
-      display=("SPHERE", lambda a: a["radius"]))
+      display=("SPHERE", lambda a: a["radius"]), absorb_scale=_sphere_as_ellipsoid, absorb_as="ellipsoid")
 
 _prim("box", "Box", "An axis-aligned box; size is the full extent along X, Y, Z.",
       [_v("size", (1.0, 1.0, 1.0), desc="full extents")],
@@ -354,7 +373,7 @@ _prim("plane", "Ground Plane", "The local XY plane, solid below; unbounded.",
       [],
       "sdPlane({p})",
       lambda p: sd_plane(p),
-      lambda a: None, invariant_axes=(0, 1),
+      lambda a: None, invariant_axes=(0, 1), absorb_scale=_plane_scaled,
       display=("PLAIN_AXES", lambda a: 1.0))
 
 _prim("box_frame", "Box Frame", "The twelve edges of a box, as bars of a given thickness.",
@@ -406,7 +425,7 @@ _prim("ellipsoid", "Ellipsoid", "An ellipsoid; size is the full extent along X, 
       exact=False, weakness="below the true distance everywhere, but steeper than 1 near the rim of a "
                              "thin ellipsoid and far below it inside; outside at least 2 r_min r_max / "
                              "(r_min^2 + r_max^2) of the distance",
-      tightness=ellipsoid_tightness,
+      tightness=ellipsoid_tightness, aspect=_size_aspect,
       display=("SPHERE", lambda a: 0.5 * max(a["size"])), absorb_scale=_scaled_size)
 
 _prim("octahedron", "Octahedron", "A regular octahedron; radius is centre to vertex.",
