@@ -180,6 +180,10 @@ class NodeKind:
     # on another (the ellipsoid's estimate, about 2 / ratio of it): params -> that ratio. Flattening
     # refuses one beyond flatten.MAX_SCALE_RATIO, as it does an uneven frame it cannot absorb.
     aspect: Callable[[dict], float] | None = None
+    # Warps: the steepest slope (the kind's lipschitz over its operands' bound) at which every tracer
+    # still draws what plain sphere tracing does; flattening refuses a steeper one with the largest
+    # rate it allows (python -m addon.eval.warp_rates measures it: docs/warp_rates.md).
+    max_slope: float | None = None
     # Whether the node's field is continuous (it then stays 1-Lipschitz with its step factor). A
     # terrain returns a cheap bound above its highest peak, a warp the distance to its cylinder outside
     # it: both jump. The soft shadows' estimate guards against a field that grows faster than its

@@ -47,6 +47,8 @@ DEGENERATE_SCALE = 1e-12
 # unevenly becomes) draws a halo of its own: such a frame, and an ellipsoid that long, is refused
 # (python -m addon.eval.scale_ratio measures it: docs/scale_ratio.md).
 MAX_SCALE_RATIO = 100.0
+# Warps steeper than their kind's max_slope are refused (eval/warp_rates.py turns it off to render past it).
+WARP_SLOPE_CHECK = True
 LIGHT_TEXELS = 4
 DATA_WIDTH = 1024         # texels per row of the data texture
 
@@ -509,12 +511,33 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         if fn.spec.cell_reach:
             fn.reach, fn.cell_bound = fn.spec.cell_reach(a, inner)
         fn.local_bound = own
+        if fn.spec.max_slope is not None and live and WARP_SLOPE_CHECK:
+            _check_slope(fn, a, inner)
         fn.dist_factor = fn.scale_range[0] * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
         fn.tightness = _own_tightness(fn) * fn.spec.own_tightness(a, inner) * inner_tight
     else:
         fn.bound = own
         fn.tightness = fn.spec.own_tightness(a, union_bounds(child_bounds) if live else None) * inner_tight
+
+
+def _check_slope(fn: FlatNode, a: dict, inner) -> None:
+    """A warp steeper over its operands than its kind's max_slope: refused, with the largest rate
+    that its operands allow (the slope grows with the rate times their radius)."""
+    slope = float(fn.spec.lipschitz(a, inner))
+    if not slope > fn.spec.max_slope:
+        return
+    lo, hi = 0.0, abs(float(a["rate"]))
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if fn.spec.lipschitz({**a, "rate": mid}, inner) > fn.spec.max_slope:
+            hi = mid
+        else:
+            lo = mid
+    raise SceneError(f"object '{fn.node.name}': a {fn.spec.label} of {abs(float(a['rate'])):.4g} rad/m over operands "
+                     f"{fn.warp_values[0]:.3g} m from its axis is {slope:.3g} times steeper than they are, more than "
+                     f"{fn.spec.max_slope:g}, where the tracers stop drawing the same surface; lower its rate to "
+                     f"{lo:.4g} rad/m or less, or warp smaller operands")
 
 
 def _own_tightness(fn: FlatNode) -> float:

@@ -143,3 +143,22 @@ def test_a_stretch_within_the_limit_and_a_null_scale_are_fine():
           make_node("cigar", "ellipsoid", {"size": (1.0, 0.011, 0.011)})]
     flat = flatten.flatten(_scene(*ok))
     assert [fn.is_empty for fn in flat.roots] == [False, True, False]
+
+
+@pytest.mark.parametrize("kind", ["twist", "bend"])
+def test_a_warp_steeper_than_renders_alike_is_refused_with_the_rate_it_allows(kind):
+    """Issue 24, item 8: at rates up to the allowed 1,000 rad/m the tracers disagreed on up to 65 %
+    of the surface; the slope (rate times the operands' radius) past the kind's max_slope is refused,
+    naming the largest rate these operands allow, and that rate flattens."""
+    box = make_node("b", "box", {"size": (0.6, 0.6, 1.6)})
+    steep = make_node("w", kind, {"rate": 30.0}, children=[box])
+    with pytest.raises(PresetError) as e:
+        flatten.flatten(_scene(steep))
+    msg = str(e.value)
+    assert "\n" not in msg and "object 'w'" in msg and "lower its rate to" in msg
+    allowed = float(msg.split("lower its rate to ")[1].split(" rad/m")[0])
+    assert 10.0 < allowed < 30.0
+    flatten.flatten(_scene(make_node("w", kind, {"rate": allowed * 0.999}, children=[box])))
+    # the same slope at half the size is twice the rate: the limit follows the operands' size
+    small = make_node("b", "box", {"size": (0.3, 0.3, 0.8)})
+    flatten.flatten(_scene(make_node("w", kind, {"rate": 1.9 * allowed}, children=[small])))

@@ -97,3 +97,13 @@ def test_the_scale_limit_is_where_the_methods_still_agree():
     assert max(at[x] for x in m) < 0.01 and abs(at[m[0]] - at[m[1]]) < 0.002
     assert abs(past[m[0]] - past[m[1]]) > 0.05
     assert flatten.MAX_SCALE_RATIO == 100.0 and "| sphere | 1e+02 |" in scale_ratio.table([at], m)
+
+
+def test_the_warp_limit_is_where_the_methods_still_agree():
+    """At the largest rate the kinds allow on the measured box every method misses at most 0.2 % of
+    sphere tracing's surface; at 100 rad/m (refused now) they missed up to 40 %."""
+    from addon.eval import warp_rates
+    rows = warp_rates.measure(size=(128, 72), rates=(15, 100))
+    for r in rows:
+        worst = max(r[m] for m in warp_rates.METHODS)
+        assert (worst <= 0.002) if r["rate"] == 15 else (worst > 0.05 and r["refused"])

@@ -109,8 +109,9 @@ def test_any_node_tree_renders_without_nan(renderer, tree, method):
         frame = renderer.render(scene, method_defaults(method).with_(max_steps=256, prepass_max_steps=128,
                                                                      shadow_max_steps=64), size=SIZE)
     except SceneError as e:
-        # a frame stretched past flatten.MAX_SCALE_RATIO (0.01 against 100 on two axes) is refused by name
-        assert "\n" not in str(e) and "stretch" in str(e) or "longer on one axis" in str(e), str(e)
+        # a frame stretched past flatten.MAX_SCALE_RATIO (0.01 against 100 on two axes), or a warp
+        # steeper than its kind's max_slope, is refused by name
+        assert "\n" not in str(e) and str(e).startswith("object '"), str(e)
         return
     assert np.isfinite(frame.rgba).all()
     assert frame.stats.nan_pixels == 0

@@ -349,7 +349,7 @@ def _polar_copies(a, limit):
 
 def _domain(name, label, description, params, glsl, reference, bound_op, exact=True, weakness="",
             lipschitz=None, warp=None, warp_axes=(0, 1, 2), display=("PLAIN_AXES", lambda p: 0.5), tightness=None,
-            copies=None, cell_reach=None, lib="lib/sdf.glsl"):
+            copies=None, cell_reach=None, lib="lib/sdf.glsl", max_slope=None):
     # the derived data after the parameters: a warp's cylinder; a repetition's cell bound and reach,
     # then the bound of the cells beyond (codegen's _emit_repeat_reach reads them)
     extra = 1 if warp is not None else (1 + 2 if cell_reach is not None else 0)
@@ -358,7 +358,8 @@ def _domain(name, label, description, params, glsl, reference, bound_op, exact=T
         glsl=glsl, exact=exact, weakness=weakness, reference=reference, lipschitz=lipschitz,
         bound_op=bound_op, warp=warp, warp_axes=warp_axes, tightness=tightness, copies=copies,
         operands=MEMBERS if copies is not None else "", cell_reach=cell_reach, extra_texels=extra, lib=lib,
-        min_children=1, max_children=None, has_space=True, display=display, continuous=warp is None))
+        min_children=1, max_children=None, has_space=True, display=display, continuous=warp is None,
+        max_slope=max_slope))
 
 
 _domain("repeat", "Repeat", "Copies of the operands on a grid; count 0 on an axis repeats endlessly.",
@@ -393,14 +394,18 @@ _domain("elongate", "Elongate", "Stretches the operands by inserting straight se
         lambda p, size: op_elongate(p, size), _bound_elongate,
         exact=True, display=("ARROWS", lambda a: 0.5))
 
+# the steepest warp slope that renders alike (docs/warp_rates.md)
+WARP_MAX_SLOPE = {"twist": 7.5, "bend": 15.5}
+
+
 def _warp(name, label, description, rate, glsl, reference, bound_op, axis, cylinder, warp_axes, lipschitz,
-          inverse_contraction):
+          inverse_contraction, max_slope):
     """A warp (twist, bend): its step factor and tightness from its slope at the radius of the
     cylinder its operands fill, (rate, radius) -> the warp's Lipschitz constant and 1 / the inverse
     warp's; outside that cylinder its field is the distance to it (opWarpBound)."""
     def radius(a, aabb):
         return cylinder(a, aabb)[0]
-    return _domain(name, label, description, [rate], glsl, reference, bound_op,
+    return _domain(name, label, description, [rate], glsl, reference, bound_op, max_slope=max_slope,
                    exact=False, weakness=f"steeper than 1 away from the {axis}: step factor from the operands' "
                                          "bound, outside which the field is the distance to that bound",
                    lipschitz=lambda a, aabb: lipschitz(a["rate"], radius(a, aabb)),
@@ -414,12 +419,18 @@ _warp("twist", "Twist", "Twists the operands around the local Z axis.",
       _twist_lipschitz,
       # the inverse twist is as steep as the twist: the operand's field at the twisted point is at
       # least the distance over that; outside the cylinder, see warp_tightness
-      lambda rate, rho: 1.0 / _twist_lipschitz(rate, rho))
+      lambda rate, rho: 1.0 / _twist_lipschitz(rate, rho),
+      # every method agrees with sphere tracing up to a rate times the operands' radius of about 7
+      # (slope 7.1), misses 0.1 to 0.6 % of the surface from 9 (eval/warp_rates.py)
+      WARP_MAX_SLOPE["twist"])
 
 _warp("bend", "Bend", "Bends the local X axis towards +Z.",
       Param("rate", "float", 0.5, -1e3, 1e3, "rad/m", "bend per metre along X"),
       "opBend({p}, {rate})", lambda p, rate: op_bend(p, rate), _bound_ball, "Y axis", _bend_cylinder, (0, 2, 1),
-      _bend_lipschitz, _bend_inverse_contraction)
+      _bend_lipschitz, _bend_inverse_contraction,
+      # agreement up to a rate times the operands' radius of about 14 (slope 15), 0.2 to 1.3 % missed
+      # from 19 (eval/warp_rates.py)
+      WARP_MAX_SLOPE["bend"])
 
 
 # ---- distance modifiers -------------------------------------------------------------
