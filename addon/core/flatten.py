@@ -299,7 +299,7 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
         fn = FlatNode(index=next(counter), node=node, spec=spec, world=world,
                       composite=None, inv_composite=None, dist_factor=1.0)
         nodes.append(fn)
-        child_frame_inv = _frame(fn, frame_inv)
+        child_frame_inv = _frame(fn, frame_inv, general_frames)
         fn.children = [visit(c, world, child_frame_inv) for c in node.children]
         if len(fn.children) >= OPERAND_TREE_MIN:
             fn.operands = OperandTree(fn.children)
@@ -316,13 +316,13 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     return flat
 
 
-def _frame(fn: FlatNode, frame_inv: np.ndarray) -> np.ndarray:
+def _frame(fn: FlatNode, frame_inv: np.ndarray, general_frames: frozenset[str] = frozenset()) -> np.ndarray:
     """A framed node's composite (its transform relative to the framed ancestor, whose inverse world
     is `frame_inv`) and its inverse; returns the inverse world frame its children are placed in."""
     if not fn.spec.has_space:
         return frame_inv
     fn.composite = frame_inv @ fn.world
-    _absorb_scale(fn)
+    _absorb_scale(fn, general_frames)
     fn.inv_composite = affine_inverse(fn.composite)
     fn.scale_range = singular_values(fn.composite)
     lo, hi = fn.scale_range
@@ -339,20 +339,28 @@ def _frame(fn: FlatNode, frame_inv: np.ndarray) -> np.ndarray:
 ABSORB_TOLERANCE = 1e-6     # relative: Blender's float32 matrices are orthogonal to about 1e-7
 
 
-def _absorb_scale(fn: FlatNode) -> None:
+def _absorb_scale(fn: FlatNode, general_frames: frozenset[str] = frozenset()) -> None:
     """Where a primitive's frame is a rotation times an axis-aligned scale (its linear part has
     orthogonal columns of unequal lengths) and its kind can take that scale into its parameters,
     do so: the frame becomes rigid and the field the exact distance, instead of the distance times
     the smallest factor (whose hit test stops rays in the air beside a thin scaled plate). Not for a
-    checker, whose squares are measured in the node's own, scaled frame."""
+    checker, whose squares are measured in the node's own, scaled frame.
+
+    A kind that becomes another (a sphere, an ellipsoid: catalog's absorb_as) does so whenever its
+    frame rotates or scales at all, and stays so once its frame has been read in full
+    (`general_frames`): an ellipsoid of equal radii is the sphere's exact distance, and a sphere that
+    went back and forth between the two kinds would compile at each crossing."""
     fn.absorbed_scale = None
     fn.spec = catalog.get(fn.node.kind)
     if fn.category != PRIMITIVE or fn.spec.absorb_scale is None or fn.node.material.has_checker:
         return
     a = fn.composite[:3, :3]
     n = np.linalg.norm(a, axis=0)
-    if n.min() < DEGENERATE_SCALE or n.max() - n.min() <= ABSORB_TOLERANCE * n.max():
+    if n.min() < DEGENERATE_SCALE:
         return
+    if n.max() - n.min() <= ABSORB_TOLERANCE * n.max():
+        if fn.spec.absorb_as is None or (np.abs(a - _EYE3).max() <= 1e-12 and fn.node.name not in general_frames):
+            return
     gram = a.T @ a
     if np.abs(gram - np.diag(np.diag(gram))).max() > ABSORB_TOLERANCE * n.max() ** 2:
         return                                   # sheared: no axis-aligned scale to take out
@@ -475,7 +483,7 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.params = None
     a = fn.param_values
     if fn.spec.has_space:
-        fn.translation_only = (fn.node.name not in general_frames and
+        fn.translation_only = (fn.node.name not in general_frames and fn.spec.name == fn.node.kind and
                                bool(np.abs(fn.inv_composite[:3, :3] - _EYE3).max() <= 1e-12))
     if fn.category == PRIMITIVE:
         fn.checker = fn.node.material.has_checker
@@ -511,7 +519,7 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         if fn.spec.cell_reach:
             fn.reach, fn.cell_bound = fn.spec.cell_reach(a, inner)
         fn.local_bound = own
-        if fn.spec.max_slope is not None and live and WARP_SLOPE_CHECK:
+        if fn.spec.max_slope is not None and live and WARP_SLOPE_CHECK and fn.warp_values[0] < FAR:
             _check_slope(fn, a, inner)
         fn.dist_factor = fn.scale_range[0] * fn.spec.step_factor(a, inner)
         fn.bound = transform_aabb(fn.composite, own)
@@ -600,7 +608,7 @@ def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.n
     fn.node = node
     if moved:
         fn.world = parent_world @ node.transform.matrix()
-        child_frame_inv = _frame(fn, frame_inv)
+        child_frame_inv = _frame(fn, frame_inv, general_frames)
     else:
         child_frame_inv = affine_inverse(fn.world) if fn.spec.has_space else frame_inv
     for i, (c, cn) in enumerate(zip(fn.children, node.children)):

@@ -206,6 +206,26 @@ def steep_warps():
     return _scene([tw, bd, fl, tr])
 
 
+def warps_at_limit():
+    """Issue 24, item 8: a twist and a bend at rate 15 over eval/warp_rates.py's box, slopes 7.2 and
+    15.1, just inside their kinds' max_slope (past it the methods missed up to 65 %)."""
+    tw = make_node("twisted", "twist", {"rate": 15.0}, location=(-1, 0, 1), children=[
+        make_node("t bar", "box", {"size": (0.6, 0.6, 1.6)})])
+    bd = make_node("bent", "bend", {"rate": 15.0}, location=(1, 0, 1), children=[
+        make_node("b bar", "box", {"size": (0.6, 0.6, 1.6)})])
+    return _scene([tw, bd, make_node("ground", "plane")])
+
+
+def squashed_at_limit():
+    """Issue 24, item 8: a ball and a torus squashed 100:1 (flatten.MAX_SCALE_RATIO), tilted over the
+    ground; the ball is traced as an ellipsoid, the torus with its scale in its frame."""
+    ball = make_node("coin", "sphere", {"radius": 0.8}, location=(-1, 0, 1), rotation_euler=(0.5, 0.3, 0),
+                     scale=(1.0, 1.0, 0.01))
+    ring = make_node("flat ring", "torus", {"major_radius": 0.6, "minor_radius": 0.2}, location=(1, 0, 1),
+                     rotation_euler=(0.5, -0.3, 0), scale=(1.0, 1.0, 0.01))
+    return _scene([ball, ring, make_node("ground", "plane")])
+
+
 def thin_wires():
     # wires a fiftieth of a pixel thick at 10 m, strung across the frame in front of a wall
     wires = [make_node(f"wire{i}", "capsule", {"radius": 0.002, "height": 12.0}, location=(0, 6.0 + 0.8 * i, 0.4 + 0.35 * i),
@@ -280,6 +300,9 @@ CASES = [
     Case("thin_wires", "wires a fiftieth of a pixel thick, 6 to 10 m away", thin_wires, max_missed_fraction=0.004),
     Case("far_hundreds", "posts from 300 to 900 m away, a few pixels wide", far_hundreds_of_metres),
     Case("bumpy_grazing", "bumpy ground at a grazing angle from 0.9 m above it", bumpy_grazing),
+    Case("warps_at_limit", "a twist and a bend at the steepest slopes their kinds allow", warps_at_limit),
+    Case("squashed_at_limit", "a ball and a torus squashed 100:1, the most a frame may be stretched",
+         squashed_at_limit),
     Case("sunk_spheres", "300 pebbles half sunk in a plane, seen level from 25 cm above it", sunk_spheres,
          max_step_limit_fraction=0.05),
     Case("smooth_rows", "rows of smooth unions under smooth subtractions", smooth_rows),

@@ -104,10 +104,11 @@ def test_editing_an_absorbed_box_repacks_its_scaled_parameters():
         np.testing.assert_array_equal(got.data, codegen.generate(scene).pack(scene))
 
 
-def test_a_sphere_scaled_unevenly_is_an_ellipsoid_and_back_when_even():
+def test_a_sphere_scaled_unevenly_is_an_ellipsoid_and_stays_one():
     """Issue 24, item 8: a sphere scaled unevenly was traced with its field times the smallest factor,
     a halo of false surface around its rim (4 % of the frame at 100:1, eval/scale_ratio.py); as an
-    ellipsoid of those radii it is 0.4 %. Made even again, it is a sphere again (a recompile)."""
+    ellipsoid of those radii it is 0.4 %. Scaled evenly again it stays an ellipsoid (of equal radii:
+    the sphere's exact distance), so a drag across even scale compiles nothing."""
     ball = make_node("ball", "sphere", {"radius": 0.5}, location=(0, 0, 1), scale=(1.0, 1.0, 0.1))
     fn = flatten.flatten(_scene(ball)).nodes[0]
     assert fn.spec.name == "ellipsoid" and fn.param_values["size"] == pytest.approx((1.0, 1.0, 0.1))
@@ -115,8 +116,15 @@ def test_a_sphere_scaled_unevenly_is_an_ellipsoid_and_back_when_even():
     cache.prepare(_scene(ball))
     even = dataclasses.replace(ball, transform=dataclasses.replace(ball.transform, scale=(0.5, 0.5, 0.5)))
     got = cache.prepare(_scene(even))
-    assert got.rebuilt and got.gen.flat.nodes[0].spec.name == "sphere"
+    assert not got.rebuilt and got.gen.flat.nodes[0].spec.name == "ellipsoid"
     np.testing.assert_array_equal(got.data, codegen.generate(_scene(even)).pack(_scene(even)))
+    pts = np.random.default_rng(4).uniform(-2, 2, size=(3000, 3)) + (0, 0, 1)
+    np.testing.assert_allclose(reference.evaluate(got.gen.flat, pts),
+                               np.linalg.norm(pts - (0, 0, 1), axis=1) - 0.25, atol=1e-6)
+    # a sphere that only ever moved is a sphere
+    moved = make_node("pebble", "sphere", {"radius": 0.5}, location=(0, 0, 1))
+    assert flatten.flatten(_scene(moved)).nodes[0].spec.name == "sphere"
+    assert flatten.flatten(_scene(moved), frozenset({"pebble"})).nodes[0].spec.name == "ellipsoid"
 
 
 @pytest.mark.parametrize("node, name, words", [
