@@ -480,11 +480,12 @@ def structure_defines(scene: Scene, checker: bool | None = None) -> dict[str, in
     }
 
 
-def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] = frozenset()) -> GeneratedScene:
+def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] = frozenset(),
+             reshaped: frozenset[str] = frozenset()) -> GeneratedScene:
     """The scene's GLSL; `bounds` also skips subtrees and cutters by their bounding volumes (large
     groups of same-kind primitives always run over bounded clusters); `general_frames` as for
     flatten()."""
-    flat = flatten(scene, general_frames)
+    flat = flatten(scene, general_frames, reshaped=reshaped)
     libs = ["lib/cull.glsl", "lib/bounds.glsl"] + sorted({fn.spec.lib for fn in flat.nodes} - {"lib/sdf.glsl"})
     includes = "".join(f'#include "{lib}"\n' for lib in libs)
     cull = cull_plan(flat)

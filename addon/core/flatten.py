@@ -284,7 +284,8 @@ class FlatScene:
         return [r for r in self.roots if not r.is_empty]
 
 
-def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instanced: bool = False) -> FlatScene:
+def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instanced: bool = False,
+            reshaped: frozenset[str] = frozenset()) -> FlatScene:
     """`general_frames`: names of nodes whose frame is read as a full transform even where it only
     translates (a renderer keeps the nodes it has seen rotated or scaled, so that an edit that
     rotates an empty compiles once, not on every return to no rotation). `instanced`: every node
@@ -299,7 +300,7 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
         fn = FlatNode(index=next(counter), node=node, spec=spec, world=world,
                       composite=None, inv_composite=None, dist_factor=1.0)
         nodes.append(fn)
-        child_frame_inv = _frame(fn, frame_inv, general_frames)
+        child_frame_inv = _frame(fn, frame_inv, reshaped)
         fn.children = [visit(c, world, child_frame_inv) for c in node.children]
         if len(fn.children) >= OPERAND_TREE_MIN:
             fn.operands = OperandTree(fn.children)
@@ -316,13 +317,13 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     return flat
 
 
-def _frame(fn: FlatNode, frame_inv: np.ndarray, general_frames: frozenset[str] = frozenset()) -> np.ndarray:
+def _frame(fn: FlatNode, frame_inv: np.ndarray, reshaped: frozenset[str] = frozenset()) -> np.ndarray:
     """A framed node's composite (its transform relative to the framed ancestor, whose inverse world
     is `frame_inv`) and its inverse; returns the inverse world frame its children are placed in."""
     if not fn.spec.has_space:
         return frame_inv
     fn.composite = frame_inv @ fn.world
-    _absorb_scale(fn, general_frames)
+    _absorb_scale(fn, reshaped)
     fn.inv_composite = affine_inverse(fn.composite)
     fn.scale_range = singular_values(fn.composite)
     lo, hi = fn.scale_range
@@ -339,17 +340,18 @@ def _frame(fn: FlatNode, frame_inv: np.ndarray, general_frames: frozenset[str] =
 ABSORB_TOLERANCE = 1e-6     # relative: Blender's float32 matrices are orthogonal to about 1e-7
 
 
-def _absorb_scale(fn: FlatNode, general_frames: frozenset[str] = frozenset()) -> None:
+def _absorb_scale(fn: FlatNode, reshaped: frozenset[str] = frozenset()) -> None:
     """Where a primitive's frame is a rotation times an axis-aligned scale (its linear part has
     orthogonal columns of unequal lengths) and its kind can take that scale into its parameters,
     do so: the frame becomes rigid and the field the exact distance, instead of the distance times
     the smallest factor (whose hit test stops rays in the air beside a thin scaled plate). Not for a
     checker, whose squares are measured in the node's own, scaled frame.
 
-    A kind that becomes another (a sphere, an ellipsoid: catalog's absorb_as) does so whenever its
-    frame rotates or scales at all, and stays so once its frame has been read in full
-    (`general_frames`): an ellipsoid of equal radii is the sphere's exact distance, and a sphere that
-    went back and forth between the two kinds would compile at each crossing."""
+    A kind that becomes another (a sphere, an ellipsoid: catalog's absorb_as) does so when scaled
+    unevenly, and stays so, evenly scaled again, while its name is in `reshaped` (the renderer's
+    memory of the nodes it has seen become another kind): an ellipsoid of equal radii is the
+    sphere's exact distance, and a sphere going back and forth between the two kinds (an animated
+    or undone scale) would compile at each crossing."""
     fn.absorbed_scale = None
     fn.spec = catalog.get(fn.node.kind)
     if fn.category != PRIMITIVE or fn.spec.absorb_scale is None or fn.node.material.has_checker:
@@ -359,7 +361,7 @@ def _absorb_scale(fn: FlatNode, general_frames: frozenset[str] = frozenset()) ->
     if n.min() < DEGENERATE_SCALE:
         return
     if n.max() - n.min() <= ABSORB_TOLERANCE * n.max():
-        if fn.spec.absorb_as is None or (np.abs(a - _EYE3).max() <= 1e-12 and fn.node.name not in general_frames):
+        if fn.spec.absorb_as is None or fn.node.name not in reshaped:
             return
     gram = a.T @ a
     if np.abs(gram - np.diag(np.diag(gram))).max() > ABSORB_TOLERANCE * n.max() ** 2:
@@ -483,6 +485,8 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.params = None
     a = fn.param_values
     if fn.spec.has_space:
+        # (a kind traced as another reads its full frame from the start: a stretched sphere is
+        # usually turned or rescaled next, and it stays the other kind)
         fn.translation_only = (fn.node.name not in general_frames and fn.spec.name == fn.node.kind and
                                bool(np.abs(fn.inv_composite[:3, :3] - _EYE3).max() <= 1e-12))
     if fn.category == PRIMITIVE:
@@ -573,8 +577,8 @@ def shape(fn: FlatNode, instanced: bool = False) -> tuple:
     return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None, fn.spec.name)
 
 
-def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozenset[str] = frozenset()
-            ) -> list[FlatNode] | None:
+def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozenset[str] = frozenset(),
+            reshaped: frozenset[str] = frozenset()) -> list[FlatNode] | None:
     """Bring a flattened scene up to date with new values of the same structure (transforms,
     parameters, materials), in place: only the nodes that changed and their ancestors are computed
     again, a node that is the same object as before is skipped with its subtree. Returns the nodes
@@ -587,7 +591,7 @@ def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozense
     changed: list[FlatNode] = []
     identity = np.eye(4)
     for fn, node in zip(flat.roots, objects):
-        if not _refresh(fn, node, identity, identity, False, general_frames, changed, flat.instanced):
+        if not _refresh(fn, node, identity, identity, False, general_frames, changed, flat.instanced, reshaped):
             return None
     if changed:
         flat.bound = union_bounds([r.bound for r in flat.live_roots])
@@ -595,7 +599,8 @@ def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozense
 
 
 def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.ndarray, moved: bool,
-             general_frames: frozenset[str], changed: list[FlatNode], instanced: bool = False) -> bool:
+             general_frames: frozenset[str], changed: list[FlatNode], instanced: bool = False,
+             reshaped: frozenset[str] = frozenset()) -> bool:
     if node is fn.node and not moved:
         return True
     old = fn.node
@@ -608,12 +613,12 @@ def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.n
     fn.node = node
     if moved:
         fn.world = parent_world @ node.transform.matrix()
-        child_frame_inv = _frame(fn, frame_inv, general_frames)
+        child_frame_inv = _frame(fn, frame_inv, reshaped)
     else:
         child_frame_inv = affine_inverse(fn.world) if fn.spec.has_space else frame_inv
     for i, (c, cn) in enumerate(zip(fn.children, node.children)):
         before_child = len(changed)
-        if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed, instanced):
+        if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed, instanced, reshaped):
             return False
         if fn.operands is not None and len(changed) > before_child:
             fn.operands.update(i, c)

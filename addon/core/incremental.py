@@ -55,8 +55,9 @@ class SceneCache:
 
     def prepare(self, scene: Scene, bounds: bool = False, general_frames: frozenset[str] = frozenset(),
                 inflation: Callable[[Scene, codegen.GeneratedScene], dict | None] | None = None,
-                cull: bool = True) -> Prepared:
-        """`cull`: whether this frame reads the culling boxes (they are packed only then)."""
+                cull: bool = True, reshaped: frozenset[str] = frozenset()) -> Prepared:
+        """`cull`: whether this frame reads the culling boxes (they are packed only then); `reshaped`
+        as for flatten."""
         t0, c0 = time.perf_counter(), time.thread_time()
         key = (bounds,)
         gen, data = self._gen, self._data
@@ -69,9 +70,9 @@ class SceneCache:
             if scene.objects is self._scene.objects:
                 changed = []
             else:
-                changed = flatten.refresh(gen.flat, scene.objects, general_frames)
+                changed = flatten.refresh(gen.flat, scene.objects, general_frames, reshaped)
         if changed is None:                       # first frame or a new structure
-            gen = codegen.generate(scene, bounds=bounds, general_frames=general_frames)
+            gen = codegen.generate(scene, bounds=bounds, general_frames=general_frames, reshaped=reshaped)
             infl = (inflation(scene, gen) if inflation else None) or {}
             data = gen.pack(scene, infl)
             self._gen, self._data, self._key, self._inflation = gen, data, key, infl
@@ -165,7 +166,8 @@ class InstancedCache:
         self._listed_cells = lists_mod.assign_slots(gen.layout.contexts, "cells") if regions.cells else []
 
     def prepare(self, scene: Scene, inflation: Callable[[Scene, instanced.InstancedScene], dict | None] | None = None,
-                regions: Callable[[instanced.InstancedScene], Regions] | Regions | None = None) -> Prepared:
+                regions: Callable[[instanced.InstancedScene], Regions] | Regions | None = None,
+                reshaped: frozenset[str] = frozenset()) -> Prepared:
         """`regions`: the lists this frame reads, or a function of the laid-out scene that gives them
         (the shading's reach depends on its bound)."""
         t0, c0 = time.perf_counter(), time.thread_time()
@@ -177,10 +179,10 @@ class InstancedCache:
             if scene.objects is self._scene.objects:
                 changed = []
             else:
-                changed = flatten.refresh(gen.flat, scene.objects)
+                changed = flatten.refresh(gen.flat, scene.objects, reshaped=reshaped)
         rebuilt = changed is None
         if rebuilt:                               # first frame or a new structure: lay it out again
-            gen = instanced.generate(scene, self.compiled)
+            gen = instanced.generate(scene, self.compiled, reshaped=reshaped)
         regions = (regions(gen) if callable(regions) else regions) or Regions(lists="none")
         slots_changed = rebuilt or self._regions is None or self._regions.lists != regions.lists
         if rebuilt:

@@ -678,12 +678,13 @@ class InstancedScene:
         return pack_lists(self.layout.member_list)
 
 
-def generate(scene: Scene, compiled: ShapeSet | None = None, flat: FlatScene | None = None) -> InstancedScene:
+def generate(scene: Scene, compiled: ShapeSet | None = None, flat: FlatScene | None = None,
+             reshaped: frozenset[str] = frozenset()) -> InstancedScene:
     """The scene laid out for an instanced program: `compiled`'s shapes where they cover it (no
     compile), grown by what they do not."""
     from .codegen import structure_defines
     from .flatten import flatten
-    flat = flat if flat is not None else flatten(scene, instanced=True)
+    flat = flat if flat is not None else flatten(scene, instanced=True, reshaped=reshaped)
     asg = assign(flat, compiled)
     lay = layout(flat, asg, len(scene.lights))
     libs = ["lib/cull.glsl", "lib/bounds.glsl", "lib/instanced.glsl"] + libs_of(asg.shapes)

@@ -87,6 +87,7 @@ class Renderer:
         self._targets: dict[tuple, tuple] = {}     # (pass, size) -> (fbo, {name: texture})
         self.last_compile_ms = 0.0
         self._general_frames: set[str] = set()
+        self._reshaped: set[str] = set()        # nodes seen traced as another kind (flatten._absorb_scale)
         self._last_key = None
         self._scene_cache = SceneCache()        # the last scene's code and data, updated per edit
         self._instanced_cache = InstancedCache()     # the same for instanced programs (core/instanced.py)
@@ -430,12 +431,16 @@ class Renderer:
             settings = replace(settings, cull=False, bounds=False)
             passes = [p for p in method.passes if p.enabled(settings)]
             prepared = self._instanced_cache.prepare(scene, (lambda sc, g: prep(sc, g, settings)) if prep else None,
-                                                     self._regions_for(scene, settings, passes, width, height))
+                                                     self._regions_for(scene, settings, passes, width, height),
+                                                     reshaped=frozenset(self._reshaped))
         else:
             prepared = self._scene_cache.prepare(scene, settings.bounds, frozenset(self._general_frames),
                                                  (lambda sc, g: prep(sc, g, settings)) if prep else None,
-                                                 cull=settings.cull)
+                                                 cull=settings.cull, reshaped=frozenset(self._reshaped))
         gen, data = prepared.gen, prepared.data
+        if prepared.rebuilt:
+            # a sphere seen scaled unevenly stays an ellipsoid: scaled evenly again it compiles nothing
+            self._reshaped |= {fn.node.name for fn in gen.flat.nodes if fn.spec.name != fn.node.kind}
         if prepared.rebuilt and not getattr(gen, "instanced", False):
             # a node seen rotated or scaled keeps a full frame from now on: editing it compiles once
             self._general_frames |= {fn.node.name for fn in gen.flat.nodes

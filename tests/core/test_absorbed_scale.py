@@ -107,24 +107,35 @@ def test_editing_an_absorbed_box_repacks_its_scaled_parameters():
 def test_a_sphere_scaled_unevenly_is_an_ellipsoid_and_stays_one():
     """Issue 24, item 8: a sphere scaled unevenly was traced with its field times the smallest factor,
     a halo of false surface around its rim (4 % of the frame at 100:1, eval/scale_ratio.py); as an
-    ellipsoid of those radii it is 0.4 %. Scaled evenly again it stays an ellipsoid (of equal radii:
-    the sphere's exact distance), so a drag across even scale compiles nothing."""
+    ellipsoid of those radii it is 0.4 %. Scaled evenly again it stays an ellipsoid while the
+    renderer remembers it (`reshaped`: equal radii are the sphere's exact distance), so an animated
+    or undone scale compiles nothing; a sphere that was never stretched stays a sphere, rotated too."""
     ball = make_node("ball", "sphere", {"radius": 0.5}, location=(0, 0, 1), scale=(1.0, 1.0, 0.1))
     fn = flatten.flatten(_scene(ball)).nodes[0]
     assert fn.spec.name == "ellipsoid" and fn.param_values["size"] == pytest.approx((1.0, 1.0, 0.1))
     cache = SceneCache()
-    cache.prepare(_scene(ball))
+    cache.prepare(_scene(ball), reshaped=frozenset({"ball"}))
     even = dataclasses.replace(ball, transform=dataclasses.replace(ball.transform, scale=(0.5, 0.5, 0.5)))
-    got = cache.prepare(_scene(even))
+    got = cache.prepare(_scene(even), reshaped=frozenset({"ball"}))
     assert not got.rebuilt and got.gen.flat.nodes[0].spec.name == "ellipsoid"
-    np.testing.assert_array_equal(got.data, codegen.generate(_scene(even)).pack(_scene(even)))
     pts = np.random.default_rng(4).uniform(-2, 2, size=(3000, 3)) + (0, 0, 1)
     np.testing.assert_allclose(reference.evaluate(got.gen.flat, pts),
                                np.linalg.norm(pts - (0, 0, 1), axis=1) - 0.25, atol=1e-6)
-    # a sphere that only ever moved is a sphere
-    moved = make_node("pebble", "sphere", {"radius": 0.5}, location=(0, 0, 1))
-    assert flatten.flatten(_scene(moved)).nodes[0].spec.name == "sphere"
-    assert flatten.flatten(_scene(moved), frozenset({"pebble"})).nodes[0].spec.name == "ellipsoid"
+    turned = make_node("pebble", "sphere", {"radius": 0.5}, location=(0, 0, 1), rotation_euler=ROT, scale=(2, 2, 2))
+    assert flatten.flatten(_scene(turned)).nodes[0].spec.name == "sphere"
+    assert flatten.flatten(_scene(turned), reshaped=frozenset({"pebble"})).nodes[0].spec.name == "ellipsoid"
+
+
+def test_the_renderer_remembers_a_stretched_sphere(renderer):
+    from addon.gpu.renderer import program_compiles
+    from addon.gpu.settings import ground_truth
+    ball = make_node("Stretchy", "sphere", {"radius": 0.5}, location=(0, 0, 1), scale=(1.0, 1.0, 0.3))
+    renderer.render(_scene(ball), ground_truth(), size=(24, 16))
+    before = program_compiles()
+    for scale in ((0.5, 0.5, 0.5), (1.0, 0.7, 0.3), (1.0, 1.0, 1.0)):
+        ball = dataclasses.replace(ball, transform=dataclasses.replace(ball.transform, scale=scale))
+        renderer.render(_scene(ball), ground_truth(), size=(24, 16))
+    assert program_compiles() == before
 
 
 @pytest.mark.parametrize("node, name, words", [

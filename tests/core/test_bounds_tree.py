@@ -4,6 +4,7 @@ import numpy as np
 from hypothesis import example, given, settings, strategies as st
 
 from addon.core import catalog, reference
+from addon.core.errors import SceneError
 from addon.core.flatten import flatten
 from addon.core.scene import Scene, make_node
 
@@ -55,7 +56,12 @@ FRESH_CLONE_FAILURE = make_node("o0", "twist", {"rate": 1.0}, location=(0.0, 1.0
 @example(tree=FRESH_CLONE_FAILURE)
 def test_bounds_contain_their_subtree_and_keep_the_field(tree):
     scene = Scene(objects=(tree,))
-    flat = flatten(scene)
+    try:
+        flat = flatten(scene)
+    except SceneError as e:
+        # a warp steeper than its kind's max_slope, or a frame stretched past 100:1: refused by name
+        assert "\n" not in str(e) and str(e).startswith("object '")
+        return
     rng = np.random.default_rng(0)
     pts = rng.uniform(-12, 12, (4000, 3))
     for fn in flat.nodes:

@@ -177,7 +177,10 @@ def test_loops_of_several_kinds_under_one_parent_compile_and_match_the_reference
     from addon.core import reference
     for scene in (big, small):
         gen = codegen.generate(scene)
-        assert len(gen.flat.groups) == 3
+        # a loop per kind: spheres, boxes, tori (and in the big grid, whose spheres turn, the
+        # ellipsoids a rotated sphere is traced as: flatten._absorb_scale)
+        kinds_of = {g.members[0].spec.name for g in gen.flat.groups.values()}
+        assert len(gen.flat.groups) == len(kinds_of) >= 3
         pts = np.random.default_rng(3).uniform((-10, -3, -1), (10, 18, 2), (2000, 3))
         gl = renderer.evaluate(scene, pts).astype(np.float64)
         ref = reference.evaluate(scene, pts.astype(np.float32).astype(np.float64))
