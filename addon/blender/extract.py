@@ -2,7 +2,14 @@
 
 Transforms are read as Blender stores them: an object parented without a parent-inverse
 (as presets build them) gives its location, rotation and scale directly, so a preset
-round-trips bit for bit; any other parenting is resolved from the world matrices.
+round-trips bit for bit; any other parenting, and any object with a constraint, is resolved from
+the evaluated world matrices (what Blender draws).
+
+What is read follows Blender's visibility for the purpose: the live preview shows what the
+viewport shows (H, the eye and monitor icons, excluded collections: `Object.visible_get`); exports,
+bakes and farm renders what a render shows (the object's and its collections' render toggles, and
+excluded collections). An empty instancing a collection (Add > Collection Instance) adds the SDF
+trees of that collection, placed by the instancer.
 """
 from __future__ import annotations
 
@@ -42,10 +49,59 @@ def sdf_parent(obj):
     return p
 
 
+def constrained(obj) -> bool:
+    """Whether an enabled constraint moves the object (its world matrix is then not its channels')."""
+    return any(not getattr(c, "mute", False) for c in obj.constraints)
+
+
 def reads_directly(obj, parent) -> bool:
     """Whether an object's node transform is its own location, rotation and scale (else it is
     resolved from the world matrices)."""
-    return obj.parent is parent and _is_identity(obj.matrix_parent_inverse) and obj.rotation_mode == "XYZ"
+    return (obj.parent is parent and _is_identity(obj.matrix_parent_inverse) and obj.rotation_mode == "XYZ"
+            and not constrained(obj))
+
+
+VIEWPORT, RENDER = "viewport", "render"
+
+
+def _view_layer(scene):
+    vl = getattr(bpy.context, "view_layer", None)
+    if bpy.context.scene is scene and vl is not None:
+        return vl
+    return scene.view_layers[0]
+
+
+def render_collections(scene) -> set:
+    """The collections whose objects a render of the scene's view layer shows: not excluded, and
+    none of them or their parents with its render toggle off."""
+    out = set()
+
+    def walk(lc):
+        if lc.exclude or lc.collection.hide_render:
+            return
+        out.add(lc.collection.name)
+        for c in lc.children:
+            walk(c)
+    walk(_view_layer(scene).layer_collection)
+    return out
+
+
+class Visibility:
+    """Whether an object is shown, for the viewport (as Blender's viewport shows it) or a render."""
+
+    def __init__(self, scene, purpose: str = RENDER):
+        self.purpose = purpose
+        self.view_layer = _view_layer(scene)
+        self.collections = render_collections(scene) if purpose == RENDER else None
+
+    def __call__(self, obj) -> bool:
+        if self.purpose == VIEWPORT:
+            return bool(obj.visible_get(view_layer=self.view_layer))
+        return not obj.hide_render and any(c.name in self.collections for c in obj.users_collection)
+
+    def instanced(self, obj) -> bool:
+        """An object inside an instanced collection (no view layer base): its own toggle only."""
+        return not (obj.hide_viewport if self.purpose == VIEWPORT else obj.hide_render)
 
 
 def _transform(obj, parent) -> Transform:
@@ -56,6 +112,10 @@ def _transform(obj, parent) -> Transform:
         return Transform(f32v(obj.location), f32v(obj.rotation_euler), f32v(obj.scale))
     world = _matrix(obj.matrix_world)
     local = world if parent is None else affine_inverse(_matrix(parent.matrix_world)) @ world
+    return _from_matrix(local)
+
+
+def _from_matrix(local) -> Transform:
     loc, rot, scale = decompose_trs(local)
     if np.allclose(trs_matrix(loc, rot, scale), local, atol=1e-6 * max(1.0, float(np.abs(local).max()))):
         return Transform(f32v(loc), f32v(rot), f32v(scale))
@@ -83,8 +143,25 @@ def _params(obj) -> tuple:
     return tuple(out)
 
 
-def sdf_objects(scene) -> list:
-    return [o for o in scene.objects if is_sdf(o) and not o.hide_render]
+def sdf_objects(scene, purpose: str = RENDER) -> list:
+    shown = Visibility(scene, purpose)
+    return [o for o in scene.objects if is_sdf(o) and shown(o)]
+
+
+MAX_INSTANCE_DEPTH = 8      # collection instances inside instanced collections, this many deep
+
+
+def instancers(scene, shown) -> list:
+    """The shown empties that instance a collection holding SDF objects."""
+    return [o for o in scene.objects if o.instance_type == "COLLECTION" and o.instance_collection is not None
+            and shown(o) and _holds_sdf(o.instance_collection, 0)]
+
+
+def _holds_sdf(col, depth) -> bool:
+    if depth > MAX_INSTANCE_DEPTH:
+        return False
+    return any(is_sdf(o) or (o.instance_type == "COLLECTION" and o.instance_collection is not None
+                             and _holds_sdf(o.instance_collection, depth + 1)) for o in col.all_objects)
 
 
 def _effective_parent(obj, members: set[str]):
@@ -97,8 +174,8 @@ def _effective_parent(obj, members: set[str]):
     return parent
 
 
-def extract_nodes(scene) -> tuple[Node, ...]:
-    return SceneReader().read_nodes(scene)
+def extract_nodes(scene, purpose: str = RENDER) -> tuple[Node, ...]:
+    return SceneReader(purpose).read_nodes(scene)
 
 
 def _leaf(obj, parent) -> tuple:
@@ -125,7 +202,14 @@ class SceneReader:
     renamed, re-parented, re-ordered, hidden, or its kind changed) or `changed=None` reads the
     whole scene."""
 
-    def __init__(self):
+    # in `changed`: something other than objects changed (a collection, the view layer: what is shown)
+    SHOWN = "\0shown"
+
+    def __init__(self, purpose: str = RENDER):
+        self.purpose = purpose
+        self._shown: frozenset[str] = frozenset()     # the SDF objects shown, last read
+        self._instance_sources: set[str] = set()    # instancers and the objects of their collections
+        self._instance_roots: tuple[Node, ...] = ()
         self._scene_ptr = None
         self._count = -1
         self._structure: dict[str, tuple] = {}     # name -> (kind, parent name, order)
@@ -144,8 +228,10 @@ class SceneReader:
         return self._roots
 
     def _full(self, scene) -> None:
-        objs = sdf_objects(scene)
+        shown = Visibility(scene, self.purpose)
+        objs = [o for o in scene.objects if is_sdf(o) and shown(o)]
         members = {o.name for o in objs}
+        self._shown = frozenset(members)
         self._scene_ptr, self._count = scene.as_pointer(), len(scene.objects)
         self._structure, self._leaves, self._nodes = {}, {}, {}
         entries: dict[str | None, list] = {}
@@ -157,7 +243,10 @@ class SceneReader:
         self._children = {k: [o.name for o in sorted(v, key=operand_key)]
                           for k, v in entries.items()}
         _check_depth(self._children)
-        self._roots = tuple(self._build(name, None) for name in self._children.get(None, []))
+        self._instance_sources = set()
+        self._instance_roots = tuple(r for inst in instancers(scene, shown)
+                                     for r in self._expand(inst, _matrix(inst.matrix_world), inst.name, shown, 0))
+        self._roots = tuple(self._build(name, None) for name in self._children.get(None, [])) + self._instance_roots
         self._lights = [o.name for o in sorted(scene.objects, key=lambda o: (o.get(ORDER_KEY, 1 << 30), o.name))
                         if o.type == "LIGHT"]
         self.last_read = "full"
@@ -171,10 +260,50 @@ class SceneReader:
         self._nodes[name] = node
         return node
 
+    def _expand(self, inst, world: np.ndarray, prefix: str, shown, depth: int) -> list[Node]:
+        """The SDF trees of the collection `inst` instances, placed by `world` (the instancer's world
+        matrix, less the collection's offset), named `prefix/object`; instances in it, nested."""
+        col = inst.instance_collection
+        self._instance_sources.add(inst.name)
+        base = world.copy()
+        base[:3, 3] -= base[:3, :3] @ np.asarray(col.instance_offset, dtype=np.float64)
+        objs = list(col.all_objects)
+        self._instance_sources.update(o.name for o in objs)
+        sdf = [o for o in objs if is_sdf(o) and shown.instanced(o)]
+        members = {o.name for o in sdf}
+        kids: dict[str | None, list] = {}
+        for o in sdf:
+            p = _effective_parent(o, members)
+            kids.setdefault(p.name if p else None, []).append(o)
+        order = {k: sorted(v, key=operand_key) for k, v in kids.items()}
+        _check_depth({k: [o.name for o in v] for k, v in order.items()})
+
+        def build(o, parent) -> Node:
+            params, transform, material = _leaf(o, parent)
+            if parent is None:
+                transform = _from_matrix(base @ _matrix(o.matrix_world))
+            return Node(name=f"{prefix}/{o.name}", kind=o.sdf.kind, params=params, transform=transform,
+                        material=material, children=tuple(build(c, o) for c in order.get(o.name, [])))
+        out = [build(o, None) for o in order.get(None, [])]
+        if depth < MAX_INSTANCE_DEPTH:
+            for j in objs:
+                if j.instance_type == "COLLECTION" and j.instance_collection is not None and shown.instanced(j) \
+                        and _holds_sdf(j.instance_collection, depth + 1):
+                    out += self._expand(j, base @ _matrix(j.matrix_world), f"{prefix}/{j.name}", shown, depth + 1)
+        return out
+
     def _update(self, scene, changed) -> bool:
         """Re-read the changed objects; False when the tree may have changed (read it all)."""
         if scene.as_pointer() != self._scene_ptr or len(scene.objects) != self._count:
             return False
+        shown = Visibility(scene, self.purpose)
+        if self.SHOWN in changed:
+            # a collection or the view layer changed: what is shown may have (H, the eye icon, exclude)
+            if frozenset(o.name for o in scene.objects if is_sdf(o) and shown(o)) != self._shown:
+                return False
+            changed = set(changed) - {self.SHOWN}
+        if any(n in self._instance_sources for n in changed):
+            return False                             # an instancer or an instanced object: read it all
         objects = scene.objects
         dirty: set[str] = set()
         for name in changed:
@@ -184,7 +313,7 @@ class SceneReader:
                 if known:
                     return False                     # removed or renamed
                 continue
-            if not (is_sdf(obj) and not obj.hide_render):
+            if not (is_sdf(obj) and shown(obj)):
                 if known:
                     return False
                 continue
@@ -204,7 +333,8 @@ class SceneReader:
                 while name is not None and name not in up:
                     up.add(name)
                     name = self._structure[name][1]
-            self._roots = tuple(self._build(name, up) for name in self._children.get(None, []))
+            self._roots = tuple(self._build(name, up) for name in self._children.get(None, [])) + \
+                self._instance_roots
         self.last_read = len(dirty)
         return True
 
@@ -214,7 +344,8 @@ class SceneReader:
         scene = scene or bpy.context.scene
         objects = self.read_nodes(scene, changed)
         found = (scene.objects.get(n) for n in self._lights)
-        lights = tuple(_light(o) for o in found if o is not None and o.type == "LIGHT" and not o.hide_render
+        shown = Visibility(scene, self.purpose)
+        lights = tuple(_light(o) for o in found if o is not None and o.type == "LIGHT" and shown(o)
                        and o.data.type in ("SUN", "POINT", "SPOT", "AREA"))
         name = scene.get(PRESET_NAME_KEY, scene.name)
         return Scene(name=str(name), camera=_camera(scene, view_matrix), lights=lights, world=_world(scene),
@@ -234,7 +365,7 @@ def _camera(scene, view_matrix=None) -> Camera:
               ortho_scale=f32(c.ortho_scale), sensor_width=f32(c.sensor_width), sensor_height=f32(c.sensor_height),
               sensor_fit=c.sensor_fit, shift_x=f32(c.shift_x), shift_y=f32(c.shift_y),
               clip_start=f32(c.clip_start), clip_end=f32(c.clip_end))
-    if obj.parent is None and obj.rotation_mode == "XYZ":
+    if obj.parent is None and obj.rotation_mode == "XYZ" and not constrained(obj):
         return Camera(location=f32v(obj.location), rotation_euler=f32v(obj.rotation_euler), **kw)
     return Camera(matrix_override=tuple(float(v) for v in _matrix(obj.matrix_world).ravel()), **kw)
 
@@ -245,7 +376,7 @@ def _light(obj) -> Light:
     for key in light_data_fields(li.type):
         v = getattr(li, BPY_LIGHT_PROPS.get(key, key))
         kw[key] = v if isinstance(v, (bool, str)) else f32(v) if isinstance(v, float) else f32v(v)
-    if obj.parent is None and obj.rotation_mode == "XYZ":
+    if obj.parent is None and obj.rotation_mode == "XYZ" and not constrained(obj):
         kw.update(location=f32v(obj.location), rotation_euler=f32v(obj.rotation_euler))
     else:
         kw["matrix_override"] = tuple(float(v) for v in _matrix(obj.matrix_world).ravel())
@@ -273,6 +404,6 @@ def _render(scene) -> RenderSettings:
                           frame_end=int(scene.frame_end))
 
 
-def extract_scene(scene=None, view_matrix=None) -> Scene:
-    """The whole scene, read afresh."""
-    return SceneReader().read(scene, view_matrix=view_matrix)
+def extract_scene(scene=None, view_matrix=None, purpose: str = RENDER) -> Scene:
+    """The whole scene, read afresh: what a render shows, or (VIEWPORT) what the viewport does."""
+    return SceneReader(purpose).read(scene, view_matrix=view_matrix)

@@ -62,9 +62,11 @@ def viewport_view_matrix():
     return None
 
 
-def scene_model(scene) -> Scene:
+def scene_model(scene, purpose: str = "render") -> Scene:
+    """The scene as a render shows it (exports, bakes), or as the viewport does ("viewport": the
+    preview)."""
     view = viewport_view_matrix() if scene.camera is None and not bpy.app.background else None
-    return extract_scene(scene, view_matrix=view)
+    return extract_scene(scene, view_matrix=view, purpose=purpose)
 
 
 # ---- the image --------------------------------------------------------------------------
@@ -164,7 +166,7 @@ def render_now(scene) -> dict:
     """Render the preview on this thread (background mode) and show it. Returns the stats."""
     settings = trace_settings(scene)
     try:
-        model = scene_model(scene)            # a value Blender let through (a NaN) is refused here
+        model = scene_model(scene, "viewport")  # a value Blender let through (a NaN) is refused here
         frame = _renderer().render(model, settings, size=preview_size(scene))
     except SDFError as e:
         scene.sdf_preview.last_error = str(e)
@@ -341,7 +343,7 @@ class LivePreview:
         from ..core.preview_loop import PreviewLoop
         from .extract import SceneReader
         self.ensure_worker()
-        self.reader = SceneReader()
+        self.reader = SceneReader("viewport")
         self.loop = PreviewLoop(self.worker, capture=self.capture, show=self._show,
                                 passes=lambda: int(bpy.context.scene.sdf_preview.spp), report=self._report)
         self.running = True
@@ -370,7 +372,7 @@ class LivePreview:
             model = self.reader.read(scene, changed, view_matrix=view)
         except Exception:
             from .extract import SceneReader
-            self.reader = SceneReader()              # read everything next time
+            self.reader = SceneReader("viewport")    # read everything next time
             self.pending = None
             raise
         out = (model, trace_settings(scene), preview_size(scene))
@@ -477,7 +479,7 @@ def refresh_task(scene) -> Task:
 
 
 def capture_once(scene):
-    return scene_model(scene), trace_settings(scene), preview_size(scene)
+    return scene_model(scene, "viewport"), trace_settings(scene), preview_size(scene)
 
 
 # ---- handlers ---------------------------------------------------------------------------
@@ -499,9 +501,12 @@ def on_depsgraph_update(scene, depsgraph):
             names.add(idb.original.name if getattr(idb, "original", None) is not None else idb.name)
         elif kind in _WATCHED:
             other = True
-    if other and not names:
-        live.edit(set())           # settings, world, camera data: the tree is read from the cache
-    elif names or other:
+    if other:
+        # settings, world, camera data, or what is shown (H, a collection's eye or exclusion): the
+        # reader checks which objects are shown, and reads the tree from its cache if they are the same
+        from .extract import SceneReader
+        names.add(SceneReader.SHOWN)
+    if names:
         live.edit(names)
     else:
         return
