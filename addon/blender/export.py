@@ -13,7 +13,7 @@ from ..core.fileio import atomic_write_text
 from ..core.imagefile import write_frame, write_image
 from ..gpu.settings import ground_truth
 from ..gpu.sequence import needs_render
-from .preview import _renderer, gl_worker, preview_size, scene_model, trace_settings, trace_settings_for
+from .preview import _renderer, gl_worker, scene_model, trace_settings, trace_settings_for
 
 
 def check_path(filepath) -> Path:
@@ -26,18 +26,31 @@ def check_path(filepath) -> Path:
     return path
 
 
+def final_render(scene):
+    """What a final render of the scene is (Export SDF Render): what a render shows, at the scene's
+    output resolution (its render percentage, not the preview's) and the panel's Render Samples."""
+    model = scene_model(scene).with_render(spp=int(scene.sdf_preview.render_spp))
+    return model, trace_settings(scene), model.render.size
+
+
+def resolve(filepath) -> Path:
+    """A path as Blender means it: `//` is the .blend's folder."""
+    import bpy
+    return Path(bpy.path.abspath(str(filepath)))
+
+
 def export_render(scene, filepath, compare: bool = False, progress: Callable[[int], None] = lambda i: None) -> list:
     """Background mode: read the scene and render on this thread."""
-    check_path(filepath)
-    return export_model(scene_model(scene), trace_settings(scene), preview_size(scene), filepath, compare,
-                        _renderer(), progress)
+    filepath = check_path(resolve(filepath))
+    model, settings, size = final_render(scene)
+    return export_model(model, settings, size, filepath, compare, _renderer(), progress)
 
 
 def export_task(scene, filepath, compare: bool = False):
     """The interface: read the scene here (main thread), render and write on the GL thread. Returns
     the task: its progress counts the steps, setting its `cancelled` stops it between steps."""
-    check_path(filepath)
-    model, settings, size = scene_model(scene), trace_settings(scene), preview_size(scene)
+    filepath = check_path(resolve(filepath))
+    model, settings, size = final_render(scene)
 
     def run(renderer, task):
         return export_model(model, settings, size, filepath, compare, renderer,

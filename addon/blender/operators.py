@@ -148,7 +148,8 @@ def _load_preset(op, context, filepath):
     from .build import build_scene
 
     def load():
-        model = preset.load(filepath)       # validated in full before anything is created
+        # (validated in full before anything is created; `//` is the .blend's folder, a bare name a preset's)
+        model = preset.load(bpy.path.abspath(str(filepath)) if str(filepath).startswith("//") else filepath)
         build_scene(model, context.scene, camera=op.use_camera, world=op.use_world, render=op.use_render)
         return model
 
@@ -195,7 +196,7 @@ class SDF_OT_save_preset(_NeedsScene, bpy.types.Operator, ExportHelper):
             model = extract_scene(context.scene)
             tracks, notes = read_animation(context.scene, model)
             model = dataclasses.replace(model, animation=tracks)
-            preset.save(model, self.filepath)
+            preset.save(model, bpy.path.abspath(self.filepath))
             return model, notes
 
         def saved(result):

@@ -168,6 +168,9 @@ class SDFSceneSettings(bpy.types.PropertyGroup):
     spp: EnumProperty(name="Samples", items=_SPP_ITEMS, default="1",
                       description="Samples per pixel: the live preview shows 1 at once, then accumulates the rest "
                                   "while nothing changes")
+    render_spp: EnumProperty(name="Render Samples", items=_SPP_ITEMS, default="16",
+                             description="Samples per pixel of Export SDF Render (a final render, at the scene's "
+                                         "output resolution)")
     shadows: BoolProperty(name="Shadows", default=True, description="Soft shadows from every light that casts them")
     ambient_occlusion: BoolProperty(name="Ambient Occlusion", default=False,
                                     description="Darken creases and contact points")

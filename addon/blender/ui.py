@@ -175,6 +175,35 @@ def draw_toggle(layout) -> None:
     row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
 
 
+# the N-panel's settings, in the order an artist reaches for them
+ARTIST_SETTINGS = ("spp", "render_spp", "shadows", "ambient_occlusion", "fog_density", "resolution_percentage")
+
+
+def advanced_settings(s) -> list[str]:
+    """The Advanced sub-panel's settings for the current method (a head start's knobs only for it)."""
+    out = ["method"]
+    if s.method == "skipping":
+        out += ["head_start_mode", "lowres_factor"]
+        if s.head_start_mode == "paper":
+            out += ["scale_factor", "early_eps"]
+    return out + ["cull", "bounds"]
+
+
+def trouble_lines(stats: dict) -> list[str]:
+    """What in the last frame an artist can act on: NaN pixels, rays that ran out of steps or of the
+    driver's loop budget."""
+    px = max(1, int(stats.get("width", 1)) * int(stats.get("height", 1)))
+    out = []
+    if stats.get("nan_pixels"):
+        out.append(f"{stats['nan_pixels']} pixels are not numbers (NaN)")
+    limited = int(stats.get("step_limit_samples", 0))
+    if limited:
+        out.append(f"{100.0 * limited / px / max(1, int(stats.get('spp', 1))):.2f} % of the rays ran out of steps")
+    if stats.get("capped_pixels"):
+        out.append(f"{stats['capped_pixels']} pixels stopped at the driver's loop budget")
+    return out
+
+
 def draw_status(layout, context) -> None:
     """The last frame (method, size, samples, time, evaluations), the device, and the error if any:
     shared by the 3D view's N-panel and the Image Editor's sidebar."""
@@ -194,6 +223,10 @@ def draw_status(layout, context) -> None:
         box.label(text=f"{stats['method']} {stats['width']}x{stats['height']}, {samples} spp")
         box.label(text=f"{stats['frame_ms']:.1f} ms, {stats['steps_per_pixel']:.1f} evaluations/px")
         box.label(text=f"programs compiled: {stats['program_compiles']}")
+        for line in trouble_lines(stats):
+            row = box.row()
+            row.alert = True
+            row.label(text=line, icon="ERROR")
     else:
         box.label(text="No preview rendered yet")
     device = live.device or (stats or {}).get("device", "")
@@ -242,26 +275,33 @@ class VIEW3D_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
         draw_toggle(layout)
         col = layout.column()
         col.use_property_split = True
-        col.prop(s, "method")
-        if s.method == "skipping":
-            col.prop(s, "head_start_mode")
-            col.prop(s, "lowres_factor")
-            if s.head_start_mode == "paper":
-                col.prop(s, "scale_factor")
-                col.prop(s, "early_eps")
-        col.prop(s, "cull")
-        col.prop(s, "bounds")
-        col.prop(s, "spp")
-        col.prop(s, "shadows")
-        col.prop(s, "ambient_occlusion")
-        col.prop(s, "fog_density")
-        col.prop(s, "resolution_percentage")
+        # what an artist sets first; the tracer's own knobs are in the Advanced sub-panel
+        for prop in ARTIST_SETTINGS:
+            col.prop(s, prop)
         draw_status(layout, context)
         row = layout.row(align=True)
         row.menu(VIEW3D_MT_sdf_presets.bl_idname, text="Load Preset", icon="IMPORT")
         row.operator("sdf.save_preset", text="Save Preset", icon="EXPORT")
         layout.operator("sdf.export_render", icon="RENDER_STILL")
         layout.operator("sdf.render_frames", icon="RENDER_ANIMATION")
+
+
+class VIEW3D_PT_sdf_preview_advanced(bpy.types.Panel):
+    """The tracer's method and its knobs (the paper's and this add-on's), collapsed at first."""
+    bl_idname = "VIEW3D_PT_sdf_preview_advanced"
+    bl_label = "Advanced"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "SDF"
+    bl_parent_id = "VIEW3D_PT_sdf_preview"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        s = context.scene.sdf_preview
+        col = self.layout.column()
+        col.use_property_split = True
+        for prop in advanced_settings(s):
+            col.prop(s, prop)
 
 
 class IMAGE_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
@@ -282,7 +322,7 @@ class IMAGE_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
 
 
 CLASSES = (*CATEGORY_MENUS, VIEW3D_MT_sdf_add, VIEW3D_MT_sdf_presets, SDF_UL_operands, OBJECT_PT_sdf_node,
-           VIEW3D_PT_sdf_preview, IMAGE_PT_sdf_preview)
+           VIEW3D_PT_sdf_preview, VIEW3D_PT_sdf_preview_advanced, IMAGE_PT_sdf_preview)
 
 
 def register_menus():

@@ -271,7 +271,11 @@ def test_n_panel_shows_the_last_frame_and_the_error(bpy_mod, fresh):
     ui.VIEW3D_PT_sdf_preview.draw(type("P", (), {"layout": layout})(), bpy_mod.context)
     labels = [t for kind, t in layout.log if kind == "label"]
     props = {t for kind, t in layout.log if kind == "prop"}
-    assert {"method", "lowres_factor", "spp", "shadows", "ambient_occlusion", "resolution_percentage"} <= props
+    assert {"spp", "render_spp", "shadows", "ambient_occlusion", "resolution_percentage"} <= props
+    assert "method" not in props                  # the tracer's knobs: the collapsed Advanced sub-panel
+    sub = _Layout()
+    ui.VIEW3D_PT_sdf_preview_advanced.draw(type("P", (), {"layout": sub})(), bpy_mod.context)
+    assert {"method", "lowres_factor", "cull"} <= {t for kind, t in sub.log if kind == "prop"}
     assert f"{st['method']} 32x18, 1 spp" in labels
     assert f"{st['frame_ms']:.1f} ms, {st['steps_per_pixel']:.1f} evaluations/px" in labels
     assert f"programs compiled: {st['program_compiles']}" in labels
@@ -456,3 +460,27 @@ def test_an_operators_operands_are_a_list_with_a_filter(bpy_mod, fresh):
     assert hasattr(bpy_mod.types, "SDF_UL_operands")
     bpy_mod.context.window_manager.sdf_operand_index = list(objects).index(kids[0])
     assert ui._chosen_operand(bpy_mod.context, union) == kids[0]
+
+
+def test_export_is_a_final_render_and_blend_relative_paths_resolve(bpy_mod, fresh, tmp_path):
+    """Issue 25, item 4: Export SDF Render took the preview's resolution percentage (25 % gave a 40x22
+    EXR of a 160x90 scene) and its 1 sample; it renders the scene's output resolution at the panel's
+    Render Samples. `//` paths in Export, Save Preset and Load Preset are the .blend's folder."""
+    bpy = bpy_mod
+    bpy.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
+    _small(bpy, 160, 90)
+    s = bpy.context.scene.sdf_preview
+    s.resolution_percentage, s.spp, s.render_spp = 25, "1", "4"
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "shot.blend"))
+    assert bpy.ops.sdf.export_render(filepath="//final.exr", compare=True) == {"FINISHED"}
+    from addon.core.imagefile import read_image
+    img = read_image(tmp_path / "final.exr")
+    assert img["rgb"].shape[:2] == (90, 160)
+    m = json.loads((tmp_path / "final_metrics.json").read_text())
+    assert (m["width"], m["height"]) == (160, 90)
+    from addon.blender.export import final_render
+    model, _settings, size = final_render(bpy.context.scene)
+    assert size == (160, 90) and model.render.spp == 4
+    assert bpy.ops.sdf.save_preset(filepath="//look.json") == {"FINISHED"}
+    assert (tmp_path / "look.json").is_file()
+    assert bpy.ops.sdf.load_preset(filepath="//look.json") == {"FINISHED"}

@@ -29,3 +29,31 @@ def test_the_preview_reads_every_panel_property_into_its_setting(bpy_mod, fresh)
     assert (s.scale_factor, s.early_eps) == pytest.approx((1.02, 0.1))
     p.early_eps = 1e9                                     # clamped to the setting's maximum
     assert p.early_eps == pytest.approx(TraceSettings.spec("early_eps").hi)
+
+
+def test_the_panel_puts_what_an_artist_sets_first_and_the_tracer_in_advanced(bpy_mod, fresh):
+    """Issue 25, item 6: quality, samples, shadows and resolution come first; the method, head start
+    and culling are in a collapsed Advanced sub-panel, each one a property the scene holds."""
+    from addon.blender import ui
+    from addon.blender.properties import PANEL_SETTINGS
+    props = bpy_mod.types.Scene.bl_rna.properties["sdf_preview"].fixed_type.properties
+    assert ui.ARTIST_SETTINGS[:2] == ("spp", "render_spp") and "method" not in ui.ARTIST_SETTINGS
+    p = fresh.sdf_preview
+    p.method, p.head_start_mode = "skipping", "paper"
+    advanced = ui.advanced_settings(p)
+    assert advanced[0] == "method" and {"cull", "bounds", "scale_factor"} <= set(advanced)
+    assert set(PANEL_SETTINGS) <= set(advanced) | {"method"} | set(ui.ARTIST_SETTINGS)
+    assert all(name in props for name in (*ui.ARTIST_SETTINGS, *advanced))
+    sub = bpy_mod.types.VIEW3D_PT_sdf_preview_advanced
+    assert sub.bl_parent_id == "VIEW3D_PT_sdf_preview" and "DEFAULT_CLOSED" in sub.bl_options
+    p.method = "sphere"
+    assert ui.advanced_settings(p) == ["method", "cull", "bounds"]
+
+
+def test_the_status_names_what_an_artist_can_act_on():
+    from addon.blender.ui import trouble_lines
+    assert trouble_lines({"width": 10, "height": 10, "spp": 1}) == []
+    lines = trouble_lines({"width": 10, "height": 10, "spp": 1, "nan_pixels": 3, "step_limit_samples": 5,
+                           "capped_pixels": 2})
+    assert lines == ["3 pixels are not numbers (NaN)", "5.00 % of the rays ran out of steps",
+                     "2 pixels stopped at the driver's loop budget"]
