@@ -270,7 +270,7 @@ class SDF_OT_preview_toggle(_NeedsScene, bpy.types.Operator):
             preview.set_background_live(on)
             return _render_now(self, scene) if on else {"FINISHED"}
         if preview.is_live():
-            preview.stop_live()
+            preview.stop_live(wait=False)         # a frame in flight finishes on the GL thread alone
             return {"FINISHED"}
         w, h = preview.preview_size(scene)
         preview.preview_image(w, h)
@@ -372,6 +372,12 @@ def _split_ext(path: str) -> tuple[str, str]:
     return (path[:-len(p.suffix)], p.suffix) if p.suffix else (path, "")
 
 
+def _method_choices() -> list:
+    """The Render Frames dialog's methods: the panel's, then each method."""
+    from .properties import _METHOD_ITEMS
+    return [("PANEL", "The Panel's", "The method the SDF panel uses"), *_METHOD_ITEMS]
+
+
 class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
     """Render a frame range of the SDF scene, one EXR or PNG per frame (#### is the frame number) with
     each frame's stats JSON beside it; frames whose image exists are skipped unless Overwrite is on"""
@@ -383,8 +389,11 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
     frames: StringProperty(name="Frames", default="",
                            description="START-END[:STEP], or frames and ranges separated by commas; empty: "
                                        "the scene's frame range and step")
+    # (scripts and the farm pass `method` by name; the dialog shows the choice as a list)
     method: StringProperty(name="Method", default="", description="sphere, enhanced, relaxed, ipr or skipping; "
-                                                                    "empty: the panel's")
+                                                                    "empty: the panel's", options={"SKIP_SAVE"})
+    method_choice: EnumProperty(name="Method", description="How the frames trace their rays",
+                                items=_method_choices(), default="PANEL")
     spp: IntProperty(name="Samples", default=0, min=0, max=16, description="1, 4 or 16; 0: the scene's")
     overwrite: BoolProperty(name="Overwrite", default=False, description="Render frames whose image exists again")
 
@@ -394,11 +403,24 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
     def invoke(self, context, event):
         return context.window_manager.invoke_props_dialog(self)
 
+    def draw(self, context):
+        col = self.layout.column()
+        col.use_property_split = True
+        for prop in ("filepath", "frames", "method_choice", "spp", "overwrite"):
+            col.prop(self, prop)
+
+    def chosen_method(self) -> str:
+        """The method by name (a script's), else the dialog's choice ("" for the panel's)."""
+        if self.method:
+            return self.method
+        return "" if self.method_choice in ("", "PANEL") else self.method_choice
+
     def execute(self, context):
         from . import export, preview
+        method = self.chosen_method()
 
         def job():
-            return export.FrameRange(context.scene, self.filepath, self.frames, self.method, self.spp, self.overwrite)
+            return export.FrameRange(context.scene, self.filepath, self.frames, method, self.spp, self.overwrite)
         if bpy.app.background:
             return _attempt(self, lambda: job().run(preview._renderer()), self._report_done)
         return _attempt(self, job, lambda j: self._start(context, export.FrameRangeTask(j, preview.gl_worker())))

@@ -245,9 +245,12 @@ class Worker:
         r = self.renderer
         return r.compiling if r is not None else ""
 
-    def stop(self) -> None:
+    def stop(self, wait: bool = True) -> None:
+        """End the GL thread after what it is doing; `wait=False` (Stop Preview in the interface)
+        returns at once and lets a frame in flight finish on its own (its result is dropped)."""
         self.requests.put(None)
-        self.thread.join(timeout=10.0)
+        if wait:
+            self.thread.join(timeout=10.0)
 
     def _run(self):
         from ..gpu.renderer import Renderer
@@ -408,14 +411,17 @@ class LivePreview:
         self.error = message
         _set_error(bpy.context.scene, message)
 
-    def stop(self) -> None:
+    def stop(self, wait: bool = True) -> None:
         self.running = False
         self.loop = None
         self.reader = None
         if self.worker is not None:
             stop = getattr(self.worker, "stop", None)
             if stop is not None:
-                stop()
+                try:
+                    stop(wait=wait)
+                except TypeError:             # a stand-in worker's stop() takes no wait
+                    stop()
             self.worker = None
 
 
@@ -453,10 +459,12 @@ def start_live() -> None:
         bpy.app.timers.register(_timer, first_interval=TIMER_S, persistent=True)
 
 
-def stop_live() -> None:
+def stop_live(wait: bool = True) -> None:
+    """Stop the live preview; `wait=False` does not block the interface while a frame finishes (3 s
+    at 1080p on a CPU): the GL thread ends after it."""
     if bpy.app.timers.is_registered(_timer):
         bpy.app.timers.unregister(_timer)
-    live.stop()
+    live.stop(wait=wait)
 
 
 def set_background_live(on: bool) -> None:

@@ -60,6 +60,15 @@ class Shown:
     at: float = 0.0
 
 
+def _same(a, b) -> bool:
+    """Whether two captures are equal (scene models are frozen dataclasses: the reader hands back
+    the nodes an edit did not touch as the same objects, so this is quick)."""
+    try:
+        return bool(a == b)
+    except Exception:                               # (something without a plain equality)
+        return False
+
+
 class PreviewLoop:
     def __init__(self, worker: Worker, capture: Callable[[], Any], show: Callable[[Shown, Any], None],
                  passes: Callable[[], int] = lambda: 1, report: Callable[[str], None] = lambda message: None):
@@ -73,6 +82,8 @@ class PreviewLoop:
         self.shown = Shown()
         self.edits: list[float] = []    # when each edit came (for latency measurements)
         self._payload = None
+        self._payload_serial = -1       # the edit `_payload` was captured for
+        self._shown_ok = False          # the last image was written (show did not raise)
         self._given_up = -1             # an edit whose frame failed: tried again only after the next edit
 
     def edit(self, now: float) -> None:
@@ -105,11 +116,18 @@ class PreviewLoop:
             return None
         if self.shown.serial != self.serial:
             try:
-                self._payload = self.capture()
+                payload = self.capture()
             except Exception as e:                   # a bad value: say so, try again on the next edit
                 self.report(str(e))
                 self._given_up = self.serial
                 return None
+            if self.shown.rgba is not None and self.shown.serial == self._payload_serial \
+                    and self._given_up < self._payload_serial and self._shown_ok and _same(payload, self._payload):
+                # nothing the image shows changed (a click that only selected an object): the
+                # image is this edit's, and its samples go on accumulating
+                self.shown.serial = self._payload_serial = self.serial
+                return Job(self.serial, self.shown.passes, want, self._payload) if self.shown.passes < want else None
+            self._payload, self._payload_serial = payload, self.serial
             return Job(self.serial, 0, want, self._payload)
         if self.shown.passes < want:
             return Job(self.serial, self.shown.passes, want, self._payload)
@@ -129,4 +147,6 @@ class PreviewLoop:
         else:
             return                                   # a pass of an image that moved on
         self.shown.stats.accumulated_samples = self.shown.passes * frame.stats.spp
+        self._shown_ok = False
         self.show(self.shown, frame)
+        self._shown_ok = True

@@ -438,3 +438,23 @@ def test_saving_says_what_moves_an_object_besides_its_own_channels(bpy_mod, fres
     assert f"{box.name}: the keys on rotation_quaternion are not saved" in text
     assert "Sphere: moves with the animated parent 'Rig'" in text
     assert f"{torus.name}: constraints are not saved" in text
+
+
+def test_the_render_frames_dialog_offers_the_methods_as_a_list(bpy_mod, fresh, tmp_path):
+    """Issue 25, item 6: the dialog's method was free text; it is a choice of the panel's method or
+    one of the methods, while scripts and the farm still pass `method` by name."""
+    from addon.blender.build import build_scene
+    from addon.core import preset
+    from addon.gpu import methods
+    build_scene(preset.load(ANIMATED), bpy_mod.context.scene)
+    rna = bpy_mod.ops.sdf.render_frames.get_rna_type().properties["method_choice"]
+    assert rna.type == "ENUM"
+    from addon.blender.operators import _method_choices
+    ids = [i[0] for i in _method_choices()]
+    from addon.blender.properties import METHODS
+    assert ids[0] == "PANEL" and set(METHODS) <= set(ids) and set(ids) - {"PANEL"} <= set(methods.available())
+    out = tmp_path / "c" / "f_####.json"
+    assert bpy_mod.ops.sdf.render_frames(filepath=str(tmp_path / "c" / "f_####.exr"), frames="2",
+                                         method_choice="sphere", spp=1) == {"FINISHED"}
+    import json
+    assert json.loads((tmp_path / "c" / "f_0002.json").read_text())["method"] == "sphere"

@@ -458,3 +458,20 @@ def test_the_panel_says_compiling_while_the_gl_thread_builds_a_program(bpy_mod, 
     finally:
         stand_in.stop()
         preview.live = saved
+
+
+def test_stop_preview_does_not_wait_for_a_frame_in_flight(bpy_mod):
+    """Issue 25, item 6: Stop Preview joined the GL thread, blocking the interface while a frame
+    finished (3 s at 1080p on a CPU); with wait=False it returns with the thread still busy, and the
+    thread ends on its own once the frame is done."""
+    import threading as th
+
+    from addon.blender import preview
+    worker = preview.Worker(0)
+    release = th.Event()
+    busy = worker.run(lambda renderer, task: release.wait(60))
+    worker.stop(wait=False)
+    assert worker.thread.is_alive() and not busy.done.is_set()
+    release.set()
+    worker.thread.join(60)
+    assert busy.done.is_set() and not worker.thread.is_alive()

@@ -119,12 +119,14 @@ def test_a_failed_frame_keeps_the_last_image_and_the_loop_goes_on():
         clock.t += TICK
     good = len(shown)
     worker.fail = True
+    scene["value"] = 1.0                      # (an edit that changes nothing shown renders nothing)
     loop.edit(clock.t)
     for _ in range(5):
         loop.tick(clock.t)
         clock.t += TICK
     assert len(shown) == good and errors == ["shaders/x.glsl:1: broken"]
     worker.fail = False
+    scene["value"] = 2.0
     loop.edit(clock.t)
     for _ in range(5):
         loop.tick(clock.t)
@@ -143,3 +145,26 @@ def test_a_scene_that_cannot_be_read_is_reported_once_until_the_next_edit():
         loop.tick(clock.t)
         clock.t += TICK
     assert errors == ["node 'x': radius must be finite"] and not worker.submitted
+
+
+def test_an_edit_that_changes_nothing_shown_keeps_accumulating():
+    """Issue 25, item 6: a click that only selects an object is a depsgraph update, and it restarted
+    the accumulation; a capture equal to the last one keeps the image and its samples."""
+    clock, worker, scene, loop, shown, errors = make_loop(frame_time=0.05, passes=4)
+    loop.edit(clock.t)
+    while clock.t < 1.0:
+        loop.tick(clock.t)
+        clock.t = round(clock.t + TICK, 6)
+    assert shown[-1][2] == 4
+    count = len(shown)
+    loop.edit(clock.t)                       # a selection: the scene reads the same
+    while clock.t < 2.0:
+        loop.tick(clock.t)
+        clock.t = round(clock.t + TICK, 6)
+    assert len(shown) == count and loop.shown.passes == 4 and not loop.pending_work()
+    scene["value"] = 5.0                     # a real edit starts again
+    loop.edit(clock.t)
+    while clock.t < 3.0:
+        loop.tick(clock.t)
+        clock.t = round(clock.t + TICK, 6)
+    assert shown[count][2] == 1 and shown[-1][2] == 4 and shown[-1][3].min() >= 5.0
