@@ -52,6 +52,8 @@ def place_mesh(context, data, name: str = BAKE_NAME, replace: bool = True):
     """With `replace`, the last bake's object gets `data` (its old mesh removed when unused); else
     (or with no earlier bake) a new object in the scene."""
     obj = next((o for o in bpy.data.objects if o.get("sdf_bake")), None) if replace else None
+    if not data.materials:
+        data.materials.append(bake_material())
     if obj is not None and obj.type == "MESH":
         old = obj.data
         obj.data = data
@@ -60,8 +62,81 @@ def place_mesh(context, data, name: str = BAKE_NAME, replace: bool = True):
     else:
         obj = bpy.data.objects.new(name, data)
         obj["sdf_bake"] = True
-        context.scene.collection.objects.link(obj)
+        _active_collection(context).objects.link(obj)
+    _select_only(context, obj)
     return obj
+
+
+def _active_collection(context):
+    """Where Blender adds new objects: the active collection of the view layer (the scene's own
+    collection when there is none)."""
+    lc = getattr(context.view_layer, "active_layer_collection", None) if context.view_layer else None
+    return lc.collection if lc is not None else context.scene.collection
+
+
+def _select_only(context, obj) -> None:
+    """A new or rebaked object is selected and active, the rest deselected, as an added object is."""
+    vl = context.view_layer
+    if vl is None:
+        return
+    if obj.name not in vl.objects:
+        vl.update()                          # (a view layer's objects follow a new link once synced)
+        if obj.name not in vl.objects:
+            return
+    for o in vl.objects:
+        if o.select_get():
+            o.select_set(False)
+    obj.select_set(True)
+    vl.objects.active = obj
+
+
+BAKE_MATERIAL = "SDF Bake"
+VOLUME_MATERIAL = "SDF Bake Volume"
+
+
+def bake_material():
+    """The bake's mesh material: its colour attribute ("Col") as the base colour, so the colours
+    show in Material Preview and renders (made once, shared by every bake)."""
+    mat = bpy.data.materials.get(BAKE_MATERIAL)
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new(BAKE_MATERIAL)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_name = COLOUR_ATTRIBUTE
+    attr.location = (bsdf.location.x - 300, bsdf.location.y)
+    links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    return mat
+
+
+def volume_material():
+    """The baked volume's material: solid (density 1) where the level set "surface" is negative,
+    coloured by the "Cd" grid: without it a level set renders as nothing (no density grid)."""
+    mat = bpy.data.materials.get(VOLUME_MATERIAL)
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new(VOLUME_MATERIAL)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    for n in list(nodes):
+        if n.type != "OUTPUT_MATERIAL":
+            nodes.remove(n)
+    out = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
+    vol = nodes.new("ShaderNodeVolumePrincipled")
+    surface = nodes.new("ShaderNodeAttribute")
+    surface.attribute_name = "surface"
+    inside = nodes.new("ShaderNodeMath")
+    inside.operation = "LESS_THAN"
+    inside.inputs[1].default_value = 0.0
+    colour = nodes.new("ShaderNodeAttribute")
+    colour.attribute_name = "Cd"
+    links.new(surface.outputs["Fac"], inside.inputs[0])
+    links.new(inside.outputs["Value"], vol.inputs["Density"])
+    links.new(colour.outputs["Color"], vol.inputs["Color"])
+    links.new(vol.outputs["Volume"], out.inputs["Volume"])
+    return mat
 
 
 # ---- through Blender's Volume to Mesh --------------------------------------------------------
@@ -137,9 +212,17 @@ def volume_object(context, path, name: str = BAKE_NAME + " Volume"):
     vol = bpy.data.volumes.new(name)             # (there is no volumes.load: a Volume reads its filepath)
     vol.filepath = str(path)
     vol.grids.load()
+    vol.materials.append(volume_material())
     obj = bpy.data.objects.new(name, vol)
-    context.scene.collection.objects.link(obj)
+    _active_collection(context).objects.link(obj)
+    _select_only(context, obj)
     return obj
+
+
+def clipped_note(stats) -> str:
+    """What the report adds when part of the scene is unbounded (a ground plane, an endless repetition)."""
+    return ("; the unbounded parts (a ground plane, an endless repetition) are baked only inside the box around "
+            "the bounded ones: a slab of the plane, the repetition's cells in the box") if stats.get("clipped") else ""
 
 
 def _model(context):
@@ -305,7 +388,7 @@ class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
             obj = mesh_object(context, mesh, replace=self.replace)
         st = mesh.stats
         self.report({"INFO"}, f"Baked '{obj.name}' ({how}): {st['vertices']} vertices, {st['faces']} faces at "
-                              f"{st['resolution']} voxels across in {st.get('total_s', 0.0):.1f} s")
+                              f"{st['resolution']} voxels across in {st.get('total_s', 0.0):.1f} s{clipped_note(st)}")
         return {"FINISHED"}
 
 
@@ -371,7 +454,8 @@ class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
     def _done(self, context, bake):
         if self.load:
             volume_object(context, self._path)
-        self.report({"INFO"}, f"Wrote {self._path}: {bake.stats['active_voxels']} active voxels")
+        self.report({"INFO"}, f"Wrote {self._path}: {bake.stats['active_voxels']} active voxels"
+                              f"{clipped_note(bake.stats)}")
         return {"FINISHED"}
 
 

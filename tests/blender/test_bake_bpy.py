@@ -185,3 +185,68 @@ def test_bake_mesh_blender_method_bad_input_leaves_the_scene(fresh, bpy_mod):
         bpy.ops.sdf.bake_mesh(resolution=32, method="BLENDER")
     assert (len(bpy.data.objects), len(bpy.data.meshes)) == (n_obj, n_mesh)
     assert vc.temporary_leftovers(bpy) == []
+
+
+def _material_links(mat):
+    return {(link.from_node.bl_idname, getattr(link.from_node, "attribute_name", ""), link.from_socket.identifier,
+             link.to_node.bl_idname, link.to_socket.identifier) for link in mat.node_tree.links}
+
+
+@needs_a_mesher
+def test_the_baked_mesh_shows_its_colours_and_lands_where_an_added_object_does(fresh, bpy_mod):
+    """Issue 25, item 6: the mesh gets a material whose base colour is its colour attribute, and lands
+    in the active collection, selected and active, the rest deselected."""
+    bpy = bpy_mod
+    _sphere_and_box(bpy)
+    props = bpy.data.collections.new("Props")
+    bpy.context.scene.collection.children.link(props)
+    bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection.children["Props"]
+    assert bpy.ops.sdf.bake_mesh(resolution=24) == {"FINISHED"}
+    obj = next(o for o in bpy.data.objects if o.get("sdf_bake"))
+    assert [c.name for c in obj.users_collection] == ["Props"]
+    assert obj.select_get() and bpy.context.view_layer.objects.active == obj
+    assert [o.name for o in bpy.context.view_layer.objects if o.select_get()] == [obj.name]
+    mat = obj.data.materials[0]
+    assert ("ShaderNodeAttribute", "Col", "Color", "ShaderNodeBsdfPrincipled", "Base Color") in _material_links(mat)
+
+
+@needs_openvdb
+def test_the_baked_volume_has_a_material_that_reads_its_level_set(fresh, bpy_mod, tmp_path):
+    """A level set has no density grid, so a Volume object of it renders as nothing; the bake's
+    material makes the inside (surface < 0) dense, coloured by the Cd grid."""
+    bpy = bpy_mod
+    bpy.ops.sdf.add_primitive(kind="sphere", location=(0, 0, 0))
+    assert bpy.ops.sdf.bake_volume(filepath=str(tmp_path / "s.vdb"), resolution=24) == {"FINISHED"}
+    vol = next(o for o in bpy.data.objects if o.type == "VOLUME")
+    assert vol.select_get() and bpy.context.view_layer.objects.active == vol
+    links = _material_links(vol.data.materials[0])
+    assert ("ShaderNodeAttribute", "surface", "Fac", "ShaderNodeMath", "Value") in links
+    assert ("ShaderNodeMath", "", "Value", "ShaderNodeVolumePrincipled", "Density") in links
+    assert ("ShaderNodeAttribute", "Cd", "Color", "ShaderNodeVolumePrincipled", "Color") in links
+
+
+def test_a_bake_of_an_unbounded_scene_says_what_it_baked():
+    from addon.blender.bake import clipped_note
+    assert clipped_note({"clipped": False}) == ""
+    assert "endless repetition" in clipped_note({"clipped": True}) and "inside the box" in clipped_note({"clipped": True})
+
+
+@needs_openvdb
+def test_the_baked_volume_renders_in_cycles(fresh, bpy_mod, tmp_path):
+    """The baked ball, rendered by Cycles (CPU, 24x24, 4 samples, transparent film): opaque in the
+    middle through its material, nothing at the corner."""
+    bpy = bpy_mod
+    sc = bpy.context.scene
+    bpy.ops.sdf.add_primitive(kind="sphere", location=(0, 0, 0))
+    assert bpy.ops.sdf.bake_volume(filepath=str(tmp_path / "ball.vdb"), resolution=24) == {"FINISHED"}
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    sc.collection.objects.link(cam)
+    cam.location, cam.rotation_euler, sc.camera = (0, -4, 0), (1.5708, 0, 0), cam
+    sc.render.engine, sc.cycles.samples, sc.cycles.device = "CYCLES", 4, "CPU"
+    sc.render.resolution_x = sc.render.resolution_y = 24
+    sc.render.resolution_percentage, sc.render.film_transparent = 100, True
+    sc.render.filepath = str(tmp_path / "ball.png")
+    bpy.ops.render.render(write_still=True)
+    from addon.core.imagefile import read_image
+    alpha = read_image(tmp_path / "ball.png")["alpha"]
+    assert alpha[12, 12] > 0.5 and alpha[0, 0] == 0.0
