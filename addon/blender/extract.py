@@ -361,7 +361,12 @@ def _camera(scene, view_matrix=None) -> Camera:
             return Camera(matrix_override=tuple(float(v) for v in m.ravel()))
         return Camera()
     c = obj.data
-    kw = dict(type=c.type if c.type in ("PERSP", "ORTHO") else "PERSP", lens=f32(c.lens),
+    if c.type not in ("PERSP", "ORTHO"):
+        kind = str(getattr(c, "panorama_type", "") or c.type).replace("_", " ").title()
+        raise PresetError(f"camera '{obj.name}': a panoramic camera ({kind}) cannot be traced by the preview (its "
+                          f"head start's cones, tile lists and culling assume a pinhole or parallel projection); "
+                          f"set the camera's Type to Perspective or Orthographic")
+    kw = dict(type=c.type, lens=f32(c.lens),
               ortho_scale=f32(c.ortho_scale), sensor_width=f32(c.sensor_width), sensor_height=f32(c.sensor_height),
               sensor_fit=c.sensor_fit, shift_x=f32(c.shift_x), shift_y=f32(c.shift_y),
               clip_start=f32(c.clip_start), clip_end=f32(c.clip_end))

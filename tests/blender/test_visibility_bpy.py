@@ -173,3 +173,26 @@ def test_collection_instances_add_their_sdf_trees_where_the_instancers_are(fresh
     finally:
         r.release()
     assert frame.hit.mean() > 0.01
+
+
+def test_a_panoramic_camera_is_refused_not_traced_as_a_perspective_one(fresh, bpy_mod):
+    """Issue 25, item 5: a panoramic camera was rendered as a perspective one, silently; the preview
+    cannot trace one (its cones, tile lists and culling assume a pinhole or parallel projection), so
+    it says so by name, in the preview and in exports."""
+    bpy = bpy_mod
+    from addon.core.errors import SDFError
+    _ball(bpy, "Ball")
+    cam = bpy.data.objects.new("Pano", bpy.data.cameras.new("Pano"))
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+    cam.data.type = "PANO"
+    if hasattr(cam.data, "panorama_type"):
+        cam.data.panorama_type = "EQUIRECTANGULAR"
+    for purpose in ("viewport", "render"):
+        with pytest.raises(SDFError) as e:
+            _read(bpy, purpose)
+        assert "camera 'Pano': a panoramic camera" in str(e.value) and "\n" not in str(e.value)
+    if hasattr(cam.data, "panorama_type"):
+        assert "Equirectangular" in str(e.value)
+    cam.data.type = "PERSP"
+    assert _read(bpy, "render").camera.type == "PERSP"
