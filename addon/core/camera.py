@@ -35,6 +35,9 @@ def sensor_fit(cam: Camera, width: int, height: int) -> str:
 
 def view_plane(cam: Camera, width: int, height: int) -> ViewPlane:
     """The frame's extent on the plane at unit distance (PERSP) or in metres (ORTHO)."""
+    if cam.frustum is not None:
+        x0, x1, y0, y1 = cam.frustum
+        return ViewPlane(x0, y0, x1 - x0, y1 - y0, cam.type == "ORTHO")
     fit = sensor_fit(cam, width, height)
     if cam.type == "ORTHO":
         size = cam.ortho_scale

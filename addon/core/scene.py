@@ -149,7 +149,10 @@ class Camera(_Float32Fields):
     clip_start: float = 0.1
     clip_end: float = 100.0
     matrix_override: tuple[float, ...] | None = None
-    _exact_fields = ("matrix_override",)
+    # a 3D viewport's own projection (core/viewcam.py): the frame's extent (xmin, xmax, ymin, ymax)
+    # on the plane at unit distance (PERSP) or in metres (ORTHO), in place of lens, sensor and shift
+    frustum: tuple[float, float, float, float] | None = None
+    _exact_fields = ("matrix_override", "frustum")
 
     def matrix(self) -> np.ndarray:
         return _matrix(self.location, self.rotation_euler, (1.0, 1.0, 1.0), self.matrix_override)
