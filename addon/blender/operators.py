@@ -279,6 +279,32 @@ class SDF_OT_preview_toggle(_NeedsScene, bpy.types.Operator):
         return {"FINISHED"}
 
 
+class SDF_OT_viewport_preview_toggle(_NeedsScene, bpy.types.Operator):
+    """Draw the SDF preview in this 3D viewport, from its own view (each viewport has its own
+    toggle; off by default), interleaved with meshes and overlays by depth"""
+    bl_idname = "sdf.viewport_preview_toggle"
+    bl_label = "SDF Preview in This Viewport"
+
+    def execute(self, context):
+        from . import viewport
+        space = getattr(context, "space_data", None)
+        if bpy.app.background:
+            self.report({"ERROR"}, "the 3D viewport preview draws in Blender's interface; in background mode "
+                                   "use the preview image (sdf.preview_toggle) or the command line")
+            return {"CANCELLED"}
+        if space is None or space.type != "VIEW_3D":
+            self.report({"ERROR"}, "run it from a 3D viewport (its SDF tab or header): it draws in that viewport")
+            return {"CANCELLED"}
+        if viewport.is_on(space):
+            viewport.turn_off(space)
+        else:
+            viewport.turn_on(space)
+        for area in context.screen.areas if context.screen else ():
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+        return {"FINISHED"}
+
+
 class SDF_OT_preview_refresh(_NeedsScene, _GLTask, bpy.types.Operator):
     """Render the SDF preview again now"""
     bl_idname = "sdf.preview_refresh"
@@ -482,5 +508,6 @@ class SDF_OT_load_bundled_preset(_PresetOptions, bpy.types.Operator):
 
 
 CLASSES = (SDF_OT_add_primitive, SDF_OT_move_operand, SDF_OT_load_preset, SDF_OT_save_preset,
-           SDF_OT_preview_toggle, SDF_OT_preview_refresh, SDF_OT_export_render, SDF_OT_render_frames,
+           SDF_OT_preview_toggle, SDF_OT_viewport_preview_toggle, SDF_OT_preview_refresh, SDF_OT_export_render,
+           SDF_OT_render_frames,
            SDF_OT_load_bundled_preset)

@@ -293,7 +293,7 @@ class Worker:
 def render_pass(renderer, job):
     """One pass of the preview: the job's edit at one sample per pixel, at its place in the grid of the
     panel's samples; refinement passes reuse the pre-pass of the first."""
-    model, settings, size = job.payload
+    model, settings, size = job.payload[:3]       # (a viewport's payload also holds its depth map)
     side = max(1, int(round(job.passes ** 0.5)))
     t0 = time.perf_counter()
     frame = renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
@@ -345,9 +345,11 @@ class LivePreview:
     def start(self) -> None:
         from ..core.preview_loop import PreviewLoop
         from .extract import SceneReader
+        from .viewport import _lanes_for
         self.ensure_worker()
         self.reader = SceneReader("viewport")
-        self.loop = PreviewLoop(self.worker, capture=self.capture, show=self._show,
+        # (a lane of the GL thread: the 3D viewports' previews share it)
+        self.loop = PreviewLoop(_lanes_for(self.worker).lane("image"), capture=self.capture, show=self._show,
                                 passes=lambda: int(bpy.context.scene.sdf_preview.spp), report=self._report)
         self.running = True
         self.pending = None
@@ -415,6 +417,13 @@ class LivePreview:
         self.running = False
         self.loop = None
         self.reader = None
+        from . import viewport
+        if viewport.active():
+            return                            # the 3D viewports' previews still use the GL thread
+        self.release_worker(wait)
+
+    def release_worker(self, wait: bool = False) -> None:
+        """End the GL thread (when neither the Image Editor's preview nor a viewport's uses it)."""
         if self.worker is not None:
             stop = getattr(self.worker, "stop", None)
             if stop is not None:
@@ -498,8 +507,10 @@ _WATCHED = ("Object", "Light", "Camera", "World", "Scene", "Collection")
 @bpy.app.handlers.persistent
 def on_depsgraph_update(scene, depsgraph):
     """Note what the edit changed (objects by name; anything else: read it all) and submit at once
-    if the GL thread is idle; the timer picks the frame up."""
-    if not live.running:
+    if the GL thread is idle; the timer picks the frame up. The 3D viewports' previews get the same
+    edits."""
+    from . import viewport
+    if not live.running and not viewport.active():
         return
     names, other = set(), False
     for update in depsgraph.updates:
@@ -514,11 +525,12 @@ def on_depsgraph_update(scene, depsgraph):
         # reader checks which objects are shown, and reads the tree from its cache if they are the same
         from .extract import SceneReader
         names.add(SceneReader.SHOWN)
-    if names:
-        live.edit(names)
-    else:
+    if not names:
         return
-    live.tick()
+    viewport.edit(names)
+    if live.running:
+        live.edit(names)
+        live.tick()
 
 
 @bpy.app.handlers.persistent
@@ -550,11 +562,16 @@ def on_frame_change(scene, *_args):
     read again (camera, lights and world always are). A frame change that comes while a frame is
     rendering is one more edit: the loop renders the newest frame once the GL thread is free, so
     playback drops frames rather than falling behind."""
-    if not live.running or _ranges_rendering or threading.current_thread() is not threading.main_thread():
+    from . import viewport
+    if not (live.running or viewport.active()) or _ranges_rendering or \
+            threading.current_thread() is not threading.main_thread():
         return        # (a render calls frame_change_post from its own thread: bpy is not for that thread)
     from .animation import animated_objects
-    live.edit(animated_objects(scene))
-    live.tick()
+    names = animated_objects(scene)
+    viewport.edit(names)
+    if live.running:
+        live.edit(names)
+        live.tick()
 
 
 @bpy.app.handlers.persistent
@@ -562,6 +579,8 @@ def on_load_post(*_args):
     """A file was opened: its scenes never carry a running preview; stop ours and its thread, and
     forget errors saved with the file (they were about a preview that is not running)."""
     global _ranges_rendering
+    from . import viewport
+    viewport.turn_all_off()          # the file's viewports are new ones
     stop_live()
     set_background_live(False)
     _ranges_rendering = 0            # a range that was rendering in the interface ended with the file
@@ -572,7 +591,10 @@ def on_load_post(*_args):
 @bpy.app.handlers.persistent
 def on_undo_post(*_args):
     """Undo or redo replaced the data under the preview: read it all again."""
-    live.edit(None)
+    from . import viewport
+    viewport.edit(None)
+    if live.running:
+        live.edit(None)
 
 
 _HANDLERS = (("depsgraph_update_post", on_depsgraph_update), ("depsgraph_update_post", on_depsgraph_display),
@@ -592,5 +614,7 @@ def unregister_handlers():
         handlers = getattr(bpy.app.handlers, name)
         if fn in handlers:
             handlers.remove(fn)
+    from . import viewport
+    viewport.turn_all_off(wait=True)
     stop_live()
     release_sync_renderer()

@@ -175,6 +175,20 @@ def draw_toggle(layout) -> None:
     row.operator("sdf.preview_refresh", text="", icon="FILE_REFRESH")
 
 
+def draw_viewport_toggle(layout, context) -> None:
+    """The 3D viewport's own toggle (its N-panel), and its last error."""
+    from . import viewport
+    space = getattr(context, "space_data", None)
+    if space is None or getattr(space, "type", "") != "VIEW_3D":
+        return
+    on = viewport.is_on(space)
+    layout.operator("sdf.viewport_preview_toggle", text="Stop Drawing in This Viewport" if on
+                    else "Draw in This Viewport", icon="VIEW3D", depress=on)
+    st = viewport._views.get(space.as_pointer()) if on else None
+    if st is not None and st.error:
+        draw_error(layout, context, st.error)
+
+
 # the N-panel's settings, in the order an artist reaches for them
 ARTIST_SETTINGS = ("spp", "render_spp", "shadows", "ambient_occlusion", "fog_density", "resolution_percentage")
 
@@ -273,6 +287,7 @@ class VIEW3D_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
         s = context.scene.sdf_preview
         layout = self.layout
         draw_toggle(layout)
+        draw_viewport_toggle(layout, context)
         col = layout.column()
         col.use_property_split = True
         # what an artist sets first; the tracer's own knobs are in the Advanced sub-panel

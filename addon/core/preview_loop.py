@@ -150,3 +150,47 @@ class PreviewLoop:
         self._shown_ok = False
         self.show(self.shown, frame)
         self._shown_ok = True
+
+
+class Lanes:
+    """One worker shared by several loops (the Image Editor's preview and each 3D viewport's): a
+    job's result goes back to the loop that submitted it, and a loop submits only when the worker
+    is idle, so there is still never more than one frame in flight."""
+
+    def __init__(self, worker: Worker):
+        self.worker = worker
+        self._owner: dict[int, str] = {}
+        self._inbox: dict[str, list] = {}
+
+    def lane(self, name: str) -> "Lane":
+        return Lane(self, name)
+
+    def _collect(self) -> None:
+        for job, result in self.worker.poll():
+            name = self._owner.pop(id(job), None)
+            if name is not None:                     # (a lane that was dropped: its result too)
+                self._inbox.setdefault(name, []).append((job, result))
+
+    def drop(self, name: str) -> None:
+        self._inbox.pop(name, None)
+        for k in [k for k, v in self._owner.items() if v == name]:
+            self._owner[k] = None
+
+
+class Lane:
+    """A loop's view of a shared worker (the Worker protocol)."""
+
+    def __init__(self, lanes: Lanes, name: str):
+        self.lanes, self.name = lanes, name
+
+    @property
+    def idle(self) -> bool:
+        return self.lanes.worker.idle
+
+    def submit(self, job: Job) -> None:
+        self.lanes._owner[id(job)] = self.name
+        self.lanes.worker.submit(job)
+
+    def poll(self) -> list[tuple[Job, Any]]:
+        self.lanes._collect()
+        return self.lanes._inbox.pop(self.name, [])

@@ -168,3 +168,26 @@ def test_an_edit_that_changes_nothing_shown_keeps_accumulating():
         loop.tick(clock.t)
         clock.t = round(clock.t + TICK, 6)
     assert shown[count][2] == 1 and shown[-1][2] == 4 and shown[-1][3].min() >= 5.0
+
+
+def test_loops_sharing_one_worker_get_their_own_frames():
+    """The Image Editor's preview and two viewports share the GL thread (issue 25, item 1): each
+    loop gets the frames of its own jobs, one frame in flight in all."""
+    from addon.core.preview_loop import Lanes
+    clock = Clock()
+    worker = StandInWorker(clock, 0.05)
+    lanes = Lanes(worker)
+    scenes = {name: {"value": float(i)} for i, name in enumerate(("image", "view 1", "view 2"))}
+    shown = {name: [] for name in scenes}
+    loops = {name: PreviewLoop(lanes.lane(name), capture=lambda n=name: dict(scenes[n]), passes=lambda: 2,
+                               show=lambda s, frame, n=name: shown[n].append(float(s.rgba.min())))
+             for name in scenes}
+    for loop in loops.values():
+        loop.edit(clock.t)
+    while clock.t < 2.0:
+        for loop in loops.values():
+            loop.tick(clock.t)
+        clock.t = round(clock.t + TICK, 6)
+    for i, name in enumerate(scenes):
+        assert shown[name] and all(int(v) == i for v in shown[name]), (name, shown[name])
+        assert loops[name].shown.passes == 2
