@@ -257,6 +257,15 @@ void main() {
 """
 
 
+# What create_from_info declares for the sources above (its OpenGL form): the same declarations let
+# the tests compile the sources with moderngl, where bpy cannot draw
+DECLARATIONS = {
+    "vertex": "in vec2 pos;\nsmooth out vec2 uv;\n",
+    "fragment": "smooth in vec2 uv;\nuniform sampler2D colorTex;\nuniform sampler2D depthTex;\n"
+                "layout(location = 0) out vec4 fragColor;\n",
+}
+
+
 def shader_info():
     """The draw shader's description (gpu.types.GPUShaderCreateInfo: buildable without drawing)."""
     import gpu
@@ -282,7 +291,8 @@ def _shader():
         from gpu_extras.batch import batch_for_shader
         info, iface = shader_info()
         shader = gpu.shader.create_from_info(info)
-        batch = batch_for_shader(shader, "TRI_FAN", {"pos": ((-1, -1), (1, -1), (1, 1), (-1, 1))})
+        # (a strip: fans are deprecated on Vulkan and Metal)
+        batch = batch_for_shader(shader, "TRI_STRIP", {"pos": ((-1, -1), (1, -1), (-1, 1), (1, 1))})
         _shader_cache = (shader, batch, info, iface)     # (the infos live as long as the shader)
     return _shader_cache[:2]
 

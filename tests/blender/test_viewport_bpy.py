@@ -91,3 +91,43 @@ def test_background_mode_cannot_draw_so_the_toggle_says_so(bpy_mod, fresh):
         gpu.types.GPUOffScreen(8, 8)
     with pytest.raises(RuntimeError, match="draws in Blender's interface"):
         bpy_mod.ops.sdf.viewport_preview_toggle()
+
+
+def test_the_draw_shaders_sources_compile_and_write_depth_and_display_colour(renderer):
+    """The sources the viewport's shader is built from, with the declarations create_from_info adds,
+    compiled and run by a real GL (moderngl, EGL): a hit pixel gets its depth and its colour in
+    display (sRGB) encoding, a pixel with nothing hit is discarded (the viewport's own shows)."""
+    import moderngl
+    from addon.blender import viewport
+    ctx = renderer.ctx
+    with ctx:
+        prog = ctx.program(vertex_shader="#version 330\n" + viewport.DECLARATIONS["vertex"] + viewport.VERTEX,
+                           fragment_shader="#version 330\n" + viewport.DECLARATIONS["fragment"] + viewport.FRAGMENT)
+        colour = ctx.texture((2, 1), 4, np.array([[0.5, 0.25, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]], np.float32).tobytes(),
+                             dtype="f4")
+        depth = ctx.texture((2, 1), 1, np.array([0.25, 1.0], np.float32).tobytes(), dtype="f4")
+        for t in (colour, depth):
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        colour.use(0)
+        depth.use(1)
+        prog["colorTex"].value, prog["depthTex"].value = 0, 1
+        out = ctx.texture((2, 1), 4, dtype="f4")
+        zbuf = ctx.depth_texture((2, 1))
+        fbo = ctx.framebuffer([out], zbuf)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.75)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="
+        vbo = ctx.buffer(np.array([-1, -1, 1, -1, -1, 1, 1, 1], np.float32).tobytes())
+        vao = ctx.vertex_array(prog, [(vbo, "2f", "pos")])
+        vao.render(moderngl.TRIANGLE_STRIP)
+        rgba = np.frombuffer(out.read(), np.float32).reshape(2, 4)
+        z = np.frombuffer(zbuf.read(), np.float32)
+        ctx.disable(moderngl.DEPTH_TEST)
+        for o in (vao, vbo, fbo, zbuf, out, colour, depth, prog):
+            o.release()
+    srgb = lambda c: 1.055 * c ** (1 / 2.4) - 0.055
+    np.testing.assert_allclose(rgba[0], (srgb(0.5), srgb(0.25), 0.0, 1.0), atol=1e-5)
+    assert z[0] == pytest.approx(0.25, abs=1e-6)
+    np.testing.assert_array_equal(rgba[1], (0, 0, 0, 0))         # discarded: what was there stays
+    assert z[1] == pytest.approx(0.75, abs=1e-6)
