@@ -101,7 +101,8 @@ def bake_material():
     if mat is not None:
         return mat
     mat = bpy.data.materials.new(BAKE_MATERIAL)
-    mat.use_nodes = True
+    if mat.node_tree is None:               # (materials have nodes from 5.0; use_nodes goes in 6.0)
+        mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
     attr = nodes.new("ShaderNodeAttribute")
@@ -118,7 +119,8 @@ def volume_material():
     if mat is not None:
         return mat
     mat = bpy.data.materials.new(VOLUME_MATERIAL)
-    mat.use_nodes = True
+    if mat.node_tree is None:               # (materials have nodes from 5.0; use_nodes goes in 6.0)
+        mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     for n in list(nodes):
         if n.type != "OUTPUT_MATERIAL":

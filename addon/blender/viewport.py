@@ -15,7 +15,8 @@ viewport's depth, so meshes, the grid and the overlays interleave with the SDF b
 In `blender -b` and the bpy module there is no drawing (`gpu` refuses: "GPU functions for drawing
 are not available in background mode"): the view maths are core/viewcam.py's and are tested
 without a window, the loop logic here with a stand-in worker (tests/blender/test_viewport_bpy.py);
-the drawing itself (draw_frame, _shader) runs only in Blender's interface.
+the drawing itself (draw_frame, _shader) runs in Blender's interface, and in background mode where
+bpy can open an offscreen context (bpy 5.3's gpu.init(): the 5.3 tier of `make matrix` tests it).
 """
 from __future__ import annotations
 
@@ -239,12 +240,13 @@ float to_display(float c) {   // linear to sRGB, as the preview image and the PN
     return c <= 0.0031308 ? 12.92 * c : 1.055 * pow(c, 1.0 / 2.4) - 0.055;
 }
 void main() {
-    float d = texture(depthTex, uv).r;
+    vec4 t = texture(frameTex, uv);   // rgb: linear colour, a: the viewport's depth
+    float d = t.a;
     if (d >= 1.0) {
         discard;              // nothing hit: the viewport's own background, grid and objects show
     }
     gl_FragDepth = d;
-    vec3 c = max(texture(colorTex, uv).rgb, vec3(0.0));
+    vec3 c = max(t.rgb, vec3(0.0));
     fragColor = vec4(to_display(c.r), to_display(c.g), to_display(c.b), 1.0);
 }
 """
@@ -261,8 +263,7 @@ void main() {
 # the tests compile the sources with moderngl, where bpy cannot draw
 DECLARATIONS = {
     "vertex": "in vec2 pos;\nsmooth out vec2 uv;\n",
-    "fragment": "smooth in vec2 uv;\nuniform sampler2D colorTex;\nuniform sampler2D depthTex;\n"
-                "layout(location = 0) out vec4 fragColor;\n",
+    "fragment": "smooth in vec2 uv;\nuniform sampler2D frameTex;\nlayout(location = 0) out vec4 fragColor;\n",
 }
 
 
@@ -274,8 +275,9 @@ def shader_info():
     iface.smooth("VEC2", "uv")
     info.vertex_in(0, "VEC2", "pos")
     info.vertex_out(iface)
-    info.sampler(0, "FLOAT_2D", "colorTex")
-    info.sampler(1, "FLOAT_2D", "depthTex")
+    # one texture, colour and depth together: with two, uniform_sampler bound the second texture to
+    # both samplers here (bpy 5.3, OpenGL), and one binding is one thing that cannot go wrong
+    info.sampler(0, "FLOAT_2D", "frameTex")
     info.fragment_out(0, "VEC4", "fragColor")
     if hasattr(info, "depth_write"):          # (Blender 4.2 has no depth_write: OpenGL needs none)
         info.depth_write("ANY")
@@ -297,29 +299,34 @@ def _shader():
     return _shader_cache[:2]
 
 
-def textures(st: ViewState):
-    """The frame as GPU textures, uploaded once per frame shown."""
+def frame_texels(colour: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """What the draw shader samples: linear rgb and the viewport's depth in alpha, bottom row first."""
+    out = np.empty(colour.shape[:2] + (4,), np.float32)
+    out[..., :3] = colour[..., :3]
+    out[..., 3] = depth
+    return out
+
+
+def texture(st: ViewState):
+    """The frame as one GPUTexture (colour and depth), uploaded once per frame shown."""
     import gpu
-    if st.uploaded is not None and st.uploaded[2] == st.serial_drawn:
-        return st.uploaded[:2]
+    if st.uploaded is not None and st.uploaded[1] == st.serial_drawn:
+        return st.uploaded[0]
     h, w = st.colour.shape[:2]
-    rgba = np.ascontiguousarray(st.colour, dtype=np.float32)
-    depth = np.ascontiguousarray(st.depth, dtype=np.float32)
-    colour = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", w * h * 4, rgba.ravel()))
-    depth_tex = gpu.types.GPUTexture((w, h), format="R32F", data=gpu.types.Buffer("FLOAT", w * h, depth.ravel()))
-    st.uploaded = (colour, depth_tex, st.serial_drawn)
-    return colour, depth_tex
+    texels = frame_texels(st.colour, st.depth)
+    tex = gpu.types.GPUTexture((w, h), format="RGBA32F", data=gpu.types.Buffer("FLOAT", w * h * 4, texels.ravel()))
+    st.uploaded = (tex, st.serial_drawn)
+    return tex
 
 
 def draw_frame(st: ViewState) -> None:
     import gpu
     shader, batch = _shader()
-    colour, depth = textures(st)
+    tex = texture(st)
     gpu.state.depth_test_set("LESS_EQUAL")
     gpu.state.depth_mask_set(True)
     shader.bind()
-    shader.uniform_sampler("colorTex", colour)
-    shader.uniform_sampler("depthTex", depth)
+    shader.uniform_sampler("frameTex", tex)
     batch.draw(shader)
     gpu.state.depth_mask_set(False)
     gpu.state.depth_test_set("NONE")

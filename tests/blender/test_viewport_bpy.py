@@ -85,12 +85,59 @@ def test_the_draw_shader_writes_the_viewports_depth_and_is_built_from_create_inf
     assert type(info).__name__ == "GPUShaderCreateInfo"
 
 
-def test_background_mode_cannot_draw_so_the_toggle_says_so(bpy_mod, fresh):
+def _in_own_process(*args) -> dict | str:
+    """Run a drawing check in a process of its own (Blender's GPU context must stay current on the
+    thread that made it, where this process's moderngl contexts come and go)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    r = subprocess.run([sys.executable, *args], cwd=root, capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1]) if args[0] != "-m" else r.stdout
+
+
+def _can_init_gpu() -> bool:
     import gpu
-    with pytest.raises(SystemError, match="not available in background mode"):
-        gpu.types.GPUOffScreen(8, 8)
+    return hasattr(gpu, "init")
+
+
+def test_background_mode_draws_only_where_gpu_init_opens_a_context(bpy_mod, fresh):
+    import gpu
+    if not hasattr(gpu, "init"):
+        with pytest.raises(SystemError, match="not available in background mode"):
+            gpu.types.GPUOffScreen(8, 8)
     with pytest.raises(RuntimeError, match="draws in Blender's interface"):
         bpy_mod.ops.sdf.viewport_preview_toggle()
+
+
+def test_the_viewport_draw_code_composites_by_depth(bpy_mod):
+    """The add-on's own drawing code (the create_from_info shader, the GPUTexture, draw_frame) into
+    an offscreen framebuffer, over a grey "mesh" quad at depth 0.5: the SDF's pixels nearer than it
+    cover it, those behind it and those that hit nothing leave it (tests/blender/gpu_draw_check.py).
+    Runs where bpy can draw without a window (bpy 5.3's gpu.init: the 5.3 tier of `make matrix`)."""
+    if not _can_init_gpu():
+        pytest.skip(f"bpy {bpy_mod.app.version_string} cannot draw in background mode (no gpu.init); "
+                    "bpy 5.3 in `make matrix` runs this")
+    got = _in_own_process("tests/blender/gpu_draw_check.py")
+    if "skip" in got:
+        pytest.skip(got["skip"])
+    np.testing.assert_allclose(got["front"], (1.0, 0.0, 0.0), atol=2e-3)        # in front: the SDF
+    np.testing.assert_allclose(got["behind"], (0.5, 0.5, 0.5), atol=2e-3)       # behind: the mesh
+    np.testing.assert_allclose(got["nothing"], (0.5, 0.5, 0.5), atol=2e-3)      # nothing hit: the mesh
+
+
+def test_the_viewport_picture_script_makes_its_picture(bpy_mod, tmp_path):
+    if not _can_init_gpu():
+        pytest.skip(f"bpy {bpy_mod.app.version_string} cannot draw in background mode (no gpu.init)")
+    out = tmp_path / "v.png"
+    _in_own_process("-m", "addon.blender.viewport_shot", "--out", str(out), "--size", "96x54")
+    from addon.core.imagefile import read_image
+    img = read_image(out)
+    assert img["rgb"].shape[:2] == (54, 96) and img["rgb"].std() > 0.02
 
 
 def test_the_draw_shaders_sources_compile_and_write_depth_and_display_colour(renderer):
@@ -103,14 +150,12 @@ def test_the_draw_shaders_sources_compile_and_write_depth_and_display_colour(ren
     with ctx:
         prog = ctx.program(vertex_shader="#version 330\n" + viewport.DECLARATIONS["vertex"] + viewport.VERTEX,
                            fragment_shader="#version 330\n" + viewport.DECLARATIONS["fragment"] + viewport.FRAGMENT)
-        colour = ctx.texture((2, 1), 4, np.array([[0.5, 0.25, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]], np.float32).tobytes(),
-                             dtype="f4")
-        depth = ctx.texture((2, 1), 1, np.array([0.25, 1.0], np.float32).tobytes(), dtype="f4")
-        for t in (colour, depth):
-            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        colour.use(0)
-        depth.use(1)
-        prog["colorTex"].value, prog["depthTex"].value = 0, 1
+        texels = viewport.frame_texels(np.array([[[0.5, 0.25, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]]], np.float32),
+                                       np.array([[0.25, 1.0]], np.float32))
+        frame = ctx.texture((2, 1), 4, texels.tobytes(), dtype="f4")
+        frame.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        frame.use(0)
+        prog["frameTex"].value = 0
         out = ctx.texture((2, 1), 4, dtype="f4")
         zbuf = ctx.depth_texture((2, 1))
         fbo = ctx.framebuffer([out], zbuf)
@@ -124,7 +169,7 @@ def test_the_draw_shaders_sources_compile_and_write_depth_and_display_colour(ren
         rgba = np.frombuffer(out.read(), np.float32).reshape(2, 4)
         z = np.frombuffer(zbuf.read(), np.float32)
         ctx.disable(moderngl.DEPTH_TEST)
-        for o in (vao, vbo, fbo, zbuf, out, colour, depth, prog):
+        for o in (vao, vbo, fbo, zbuf, out, frame, prog):
             o.release()
     srgb = lambda c: 1.055 * c ** (1 / 2.4) - 0.055
     np.testing.assert_allclose(rgba[0], (srgb(0.5), srgb(0.25), 0.0, 1.0), atol=1e-5)
