@@ -418,6 +418,8 @@ class LivePreview:
         self.loop = None
         self.reader = None
         from . import viewport
+        if viewport._lanes is not None:
+            viewport._lanes.drop("image")     # a frame in flight is not the next start's
         if viewport.active():
             return                            # the 3D viewports' previews still use the GL thread
         self.release_worker(wait)
