@@ -406,7 +406,8 @@ class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".vdb"
     filter_glob: StringProperty(default="*.vdb", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the .vdb")
+    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+                              description="Where to write the .vdb")
     resolution: IntProperty(name="Resolution", default=128, min=8, max=2048, soft_max=512,
                             description="Voxels across the scene's largest side")
     load: BoolProperty(name="Load as Volume", default=True, description="Add a Volume object that reads the file")

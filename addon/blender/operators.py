@@ -171,7 +171,8 @@ class SDF_OT_load_preset(_PresetOptions, bpy.types.Operator, ImportHelper):
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="The preset to load")
+    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+                              description="The preset to load")
 
     def execute(self, context):
         return _load_preset(self, context, self.filepath)
@@ -183,7 +184,8 @@ class SDF_OT_save_preset(_NeedsScene, bpy.types.Operator, ExportHelper):
     bl_label = "Save SDF Preset"
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the preset")
+    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+                              description="Where to write the preset")
 
     def execute(self, context):
         import dataclasses
@@ -341,7 +343,8 @@ class SDF_OT_export_render(_NeedsScene, _GLTask, bpy.types.Operator, ExportHelpe
     bl_label = "Export SDF Render"
     filename_ext = ".exr"
     filter_glob: StringProperty(default="*.exr;*.png", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", name="File Path", description="Where to write the render")
+    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+                              description="Where to write the render")
     file_format: EnumProperty(
         name="File Format", default="OPEN_EXR", description="What to write; the file name's extension follows",
         items=[("OPEN_EXR", "OpenEXR", "Linear half-float R G B A, with Z and the steps per pixel"),
@@ -409,7 +412,8 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
     each frame's stats JSON beside it; frames whose image exists are skipped unless Overwrite is on"""
     bl_idname = "sdf.render_frames"
     bl_label = "Render SDF Frames"
-    filepath: StringProperty(name="Output", subtype="FILE_PATH", default="//sdf/frame_####.exr",
+    filepath: StringProperty(name="Output", subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+                             default="//sdf/frame_####.exr",
                              description="Where the frames go: .exr or .png, #### is the frame number, // the "
                                          ".blend's folder")
     frames: StringProperty(name="Frames", default="",
