@@ -12,6 +12,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.errors import SDFError
+from .properties import BLEND_RELATIVE
 from .operators import _GLTask
 from .ui import _SidebarPanel
 
@@ -406,7 +407,7 @@ class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".vdb"
     filter_glob: StringProperty(default="*.vdb", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
                               description="Where to write the .vdb")
     resolution: IntProperty(name="Resolution", default=128, min=8, max=2048, soft_max=512,
                             description="Voxels across the scene's largest side")

@@ -16,6 +16,7 @@ from bpy_extras.object_utils import AddObjectHelper, add_object_align_init
 
 from ..core import catalog
 from ..core.errors import SDFError
+from .properties import BLEND_RELATIVE
 
 
 def is_operator_object(obj) -> bool:
@@ -171,7 +172,7 @@ class SDF_OT_load_preset(_PresetOptions, bpy.types.Operator, ImportHelper):
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
                               description="The preset to load")
 
     def execute(self, context):
@@ -184,7 +185,7 @@ class SDF_OT_save_preset(_NeedsScene, bpy.types.Operator, ExportHelper):
     bl_label = "Save SDF Preset"
     filename_ext = ".json"
     filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
                               description="Where to write the preset")
 
     def execute(self, context):
@@ -343,7 +344,7 @@ class SDF_OT_export_render(_NeedsScene, _GLTask, bpy.types.Operator, ExportHelpe
     bl_label = "Export SDF Render"
     filename_ext = ".exr"
     filter_glob: StringProperty(default="*.exr;*.png", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"}, name="File Path",
+    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
                               description="Where to write the render")
     file_format: EnumProperty(
         name="File Format", default="OPEN_EXR", description="What to write; the file name's extension follows",
@@ -412,7 +413,7 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
     each frame's stats JSON beside it; frames whose image exists are skipped unless Overwrite is on"""
     bl_idname = "sdf.render_frames"
     bl_label = "Render SDF Frames"
-    filepath: StringProperty(name="Output", subtype="FILE_PATH", options={"PATH_SUPPORTS_BLEND_RELATIVE"},
+    filepath: StringProperty(name="Output", subtype="FILE_PATH", options=BLEND_RELATIVE,
                              default="//sdf/frame_####.exr",
                              description="Where the frames go: .exr or .png, #### is the frame number, // the "
                                          ".blend's folder")

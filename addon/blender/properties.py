@@ -114,6 +114,9 @@ for _group, _kind in zip(PARAM_GROUPS, catalog.kinds()):
 SDFObjectProps = type("SDFObjectProps", (bpy.types.PropertyGroup,), {"__annotations__": _object_annotations})
 
 
+# `//` paths: Blender 4.5 added the option that says a path property takes them (5.0 warns without it)
+BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
+
 _SPP_ITEMS = [("1", "1", "One sample per pixel"), ("4", "4", "4 samples per pixel (2x2)"),
               ("16", "16", "16 samples per pixel (4x4)")]
 _MODE_LABELS = {"conservative": ("Conservative", "Cone test: a head start never passes a surface its pixels see"),
