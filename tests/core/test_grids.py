@@ -1,0 +1,109 @@
+"""Sampled distance grids (issue 26, groundwork): a level set read from a .vdb and one built from a
+triangle mesh, sampled as the tracer will sample them: the distance within half a voxel over the
+band, a bound outside the grid's box, one clear error for a missing file or grid."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from addon.core import grids
+from addon.core.errors import SDFError
+
+
+
+def _openvdb_or_skip():
+    from addon.core.vdb import openvdb
+    try:
+        return openvdb()
+    except SDFError as e:
+        pytest.skip(str(e))
+
+
+def _ico_sphere(radius=1.0, subdivisions=4):
+    """A closed triangle mesh of a sphere (an icosahedron, subdivided and pushed out)."""
+    t = (1 + 5 ** 0.5) / 2
+    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t),
+         (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
+    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4), (11, 10, 2),
+         (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5), (2, 4, 11),
+         (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    verts = [np.array(p, float) / np.linalg.norm(p) for p in v]
+    for _ in range(subdivisions):
+        mid, nf = {}, []
+
+        def m(a, b):
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                p = verts[a] + verts[b]
+                verts.append(p / np.linalg.norm(p))
+                mid[key] = len(verts) - 1
+            return mid[key]
+        for a, b, c in f:
+            ab, bc, ca = m(a, b), m(b, c), m(c, a)
+            nf += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        f = nf
+    return np.array(verts) * radius, np.array(f)
+
+
+def _near_surface(r, n=4000, spread=0.12, seed=0):
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d * (r + rng.uniform(-spread, spread, (n, 1)))
+
+
+def test_a_mesh_sphere_is_the_spheres_distance_within_half_a_voxel():
+    _openvdb_or_skip()
+    v, f = _ico_sphere(1.0)
+    g = grids.from_mesh(v, f, resolution=64)
+    assert g.voxel == pytest.approx(2.0 / 64, rel=1e-3)
+    pts = _near_surface(1.0, spread=2 * g.voxel)
+    err = np.abs(g.sample(pts) - (np.linalg.norm(pts, axis=1) - 1.0))
+    assert err.max() < 0.5 * g.voxel
+    assert g.sample(np.zeros((1, 3)))[0] < 0 and g.sample(np.array([[0.0, 0.0, 1.5]]))[0] > 0
+
+
+def test_outside_its_box_the_grid_is_a_bound_on_the_distance():
+    _openvdb_or_skip()
+    v, f = _ico_sphere(1.0)
+    g = grids.from_mesh(v, f, resolution=32)
+    rng = np.random.default_rng(3)
+    far = rng.normal(size=(2000, 3))
+    far = far / np.linalg.norm(far, axis=1, keepdims=True) * rng.uniform(1.3, 20.0, (2000, 1))
+    true = np.linalg.norm(far, axis=1) - 1.0
+    got = g.sample(far)
+    assert (got <= true + 0.5 * g.voxel).all() and (got > 0).all()
+    box = np.linalg.norm(far - np.clip(far, g.lo, g.hi), axis=1)
+    assert (got >= box - 1e-9).all()
+
+
+def test_a_baked_vdb_reads_back_as_the_same_surface(tmp_path, renderer):
+    """The round trip: the add-on's own bake of a sphere, read as a level set, within a voxel."""
+    _openvdb_or_skip()
+    from addon.core import vdb as vdbfile
+    from addon.core.scene import Scene, make_node
+    from addon.gpu.sampling import bake_volume
+    scene = Scene(objects=(make_node("ball", "sphere", {"radius": 0.8}, location=(0.1, 0.2, 0.3)),))
+    bake = bake_volume(scene, 48, renderer)
+    path = vdbfile.write_vdb(tmp_path / "ball.vdb", bake.band, bake.band_colours)
+    g = grids.read_level_set(path, "surface")
+    assert g.voxel == pytest.approx(bake.grid.voxel)
+    pts = _near_surface(0.8, spread=2 * g.voxel) + (0.1, 0.2, 0.3)
+    err = np.abs(g.sample(pts) - (np.linalg.norm(pts - (0.1, 0.2, 0.3), axis=1) - 0.8))
+    assert err.max() < g.voxel
+
+
+def test_a_missing_file_or_grid_is_one_clear_error(tmp_path):
+    _openvdb_or_skip()
+    with pytest.raises(SDFError, match="no such file"):
+        grids.read_level_set(tmp_path / "none.vdb")
+    from addon.core import vdb as vdbfile
+    vdb = vdbfile.openvdb()
+    g = vdb.FloatGrid(0.1)
+    g.name = "density"
+    vdb.write(str(tmp_path / "d.vdb"), grids=[g])
+    with pytest.raises(SDFError, match="no grid 'surface' \\(it holds 'density'\\)"):
+        grids.read_level_set(tmp_path / "d.vdb")
+    (tmp_path / "junk.vdb").write_bytes(b"not a vdb")
+    with pytest.raises(SDFError, match="not a readable OpenVDB file"):
+        grids.read_level_set(tmp_path / "junk.vdb")
