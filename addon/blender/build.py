@@ -4,6 +4,7 @@ from __future__ import annotations
 import bpy
 
 from ..core import catalog
+from ..core.errors import SDFError
 from ..core.scene import LIGHT_COMMON, LIGHT_FIELDS, Node, Scene
 from .properties import set_param_values
 
@@ -22,7 +23,7 @@ def display_for(node_kind: str, params: dict) -> tuple[str, float]:
     dtype, size_fn = spec.display
     try:
         size = float(size_fn(params))
-    except (KeyError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError, SDFError):      # (a sampled kind whose file is not there yet)
         size = 1.0
     return dtype, max(size, 1e-3)
 

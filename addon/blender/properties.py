@@ -39,6 +39,10 @@ def _float_limits(kw: dict, p: Param, soft: bool):
         kw["soft_max"] = min(p.max, SOFT_LENGTH) if p.max is not None else SOFT_LENGTH
 
 
+# `//` paths: Blender 4.5 added the option that says a path property takes them (5.0 warns without it)
+BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
+
+
 def _blender_property(p: Param):
     desc = p.description[:1].upper() + p.description[1:] if p.description else p.display_name
     # (no update callbacks: with one registered, the bpy module of Blender 4.2 crashes when Python
@@ -75,6 +79,10 @@ def _blender_property(p: Param):
         return IntVectorProperty(**kw)
     if p.type == "bvec3":
         return BoolVectorProperty(size=3, default=tuple(bool(v) for v in p.default), subtype="XYZ", **kw)
+    if p.type == "str":
+        if p.unit == "path":
+            return StringProperty(default=str(p.default), subtype="FILE_PATH", options=BLEND_RELATIVE, **kw)
+        return StringProperty(default=str(p.default), **kw)
     raise AssertionError(p.type)
 
 
@@ -113,9 +121,6 @@ for _group, _kind in zip(PARAM_GROUPS, catalog.kinds()):
 
 SDFObjectProps = type("SDFObjectProps", (bpy.types.PropertyGroup,), {"__annotations__": _object_annotations})
 
-
-# `//` paths: Blender 4.5 added the option that says a path property takes them (5.0 warns without it)
-BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
 
 _SPP_ITEMS = [("1", "1", "One sample per pixel"), ("4", "4", "4 samples per pixel (2x2)"),
               ("16", "16", "16 samples per pixel (4x4)")]
@@ -223,6 +228,8 @@ def param_values(obj) -> dict:
             v = int(v)
         elif p.type == "bool":
             v = bool(v)
+        elif p.type == "str":
+            v = bpy.path.abspath(str(v)) if p.unit == "path" else str(v)     # (`//`: the .blend's folder)
         else:
             v = float(v)
         out[p.name] = v

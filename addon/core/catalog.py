@@ -25,8 +25,12 @@ CATEGORIES = (PRIMITIVE, COMBINE, DOMAIN, MODIFIER)
 MEMBERS = "members"         # each one a part of a union: union, smooth union, the copies of a repetition
 CUTTERS = "cutters"         # the operands after the first cut it away: subtraction, smooth subtraction
 
-_FLOAT_SIZES = {"float": 1, "int": 1, "bool": 1, "vec3": 3, "ivec3": 3, "bvec3": 3}
-_BASE_TYPES = {"float": "float", "vec3": "float", "int": "int", "ivec3": "int", "bool": "bool", "bvec3": "bool"}
+# (a "str" parameter names a resource, a file: it is not packed; unit "path" is a file path, relative
+# to the preset's folder in a preset)
+_FLOAT_SIZES = {"float": 1, "int": 1, "bool": 1, "vec3": 3, "ivec3": 3, "bvec3": 3, "str": 0}
+_BASE_TYPES = {"float": "float", "vec3": "float", "int": "int", "ivec3": "int", "bool": "bool", "bvec3": "bool",
+               "str": "str"}
+MAX_TEXT = 4096
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,12 @@ class Param:
 
     def _scalar(self, v: Any, where: str):
         base = _BASE_TYPES[self.type]
+        if base == "str":
+            if not isinstance(v, str) or not v.strip():
+                raise PresetError(f"{where} must be a non-empty string, got {v!r}")
+            if len(v) > MAX_TEXT or any(ord(c) < 32 for c in v):
+                raise PresetError(f"{where} must be at most {MAX_TEXT} characters with no control characters")
+            return v
         if base == "bool":
             if not isinstance(v, bool):
                 raise PresetError(f"{where} must be true or false, got {v!r}")
@@ -94,6 +104,8 @@ class Param:
         return f" {self.unit}" if self.unit else ""
 
     def as_floats(self, value: Any) -> list[float]:
+        if self.size == 0:
+            return []
         if self.is_vector:
             return [float(v) for v in value]
         return [float(value)]
@@ -184,6 +196,11 @@ class NodeKind:
     # still draws what plain sphere tracing does; flattening refuses a steeper one with the largest
     # rate it allows (python -m addon.eval.warp_rates measures it: docs/warp_rates.md).
     max_slope: float | None = None
+    # Sampled kinds (a mesh, an OpenVDB level set): params -> the core.grids.DistanceGrid they sample,
+    # and the values flattening derives from it (its box, its place in the scene's grid atlas), packed
+    # and read like parameters but never set by a user.
+    grid: Callable[[dict], Any] | None = None
+    derived: tuple[Param, ...] = ()
     # Whether the node's field is continuous (it then stays 1-Lipschitz with its step factor). A
     # terrain returns a cheap bound above its highest peak, a warp the distance to its cylinder outside
     # it: both jump. The soft shadows' estimate guards against a field that grows faster than its
@@ -193,6 +210,11 @@ class NodeKind:
     @property
     def param_names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.params)
+
+    @property
+    def packed_params(self) -> tuple[Param, ...]:
+        """What the data holds per node: the numeric parameters, then the derived values."""
+        return tuple(p for p in self.params if p.size) + self.derived
 
     def param(self, name: str) -> Param:
         for p in self.params:
@@ -252,7 +274,7 @@ def _ensure_loaded():
     global _loaded
     if not _loaded:
         _loaded = True
-        from .kinds import operators, primitives, procedural  # noqa: F401  (registers the kinds)
+        from .kinds import operators, primitives, procedural, sampled  # noqa: F401  (registers the kinds)
 
 
 def get(name: str, where: str = "") -> NodeKind:

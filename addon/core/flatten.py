@@ -82,6 +82,8 @@ class FlatNode:
     param_texels: dict[str, tuple[int, str]] = field(default_factory=dict)  # name -> (texel, swizzle)
     shape_signature: str = ""             # core/shapes.py signature(), once computed
     operands: "OperandTree | None" = None   # many operands: their bounds, tightness and liveness in a tree
+    grid: object = None                   # sampled kinds: the core.grids.DistanceGrid they sample
+    atlas_offset: tuple = (0, 0, 0)       # and its first texel in the scene's atlas
 
     @property
     def param_values(self) -> dict:
@@ -237,8 +239,8 @@ def param_slots(spec: NodeKind) -> dict[str, tuple[int, str]]:
     of a texel each, scalars first in those texels' w, then four to a texel (a round box's size and
     radius are one read)."""
     slots: dict[str, tuple[int, str]] = {}
-    vectors = [p for p in spec.params if p.is_vector]
-    scalars = [p for p in spec.params if not p.is_vector]
+    vectors = [p for p in spec.packed_params if p.is_vector]
+    scalars = [p for p in spec.packed_params if not p.is_vector]
     for t, p in enumerate(vectors):
         slots[p.name] = (t, "xyz")
     for t, p in zip(range(len(vectors)), scalars):
@@ -278,6 +280,7 @@ class FlatScene:
     bound: Aabb | None                    # world bound of everything
     groups: dict[int, Group] = field(default_factory=dict)   # first member's index -> group
     instanced: bool = False               # laid out for an instanced program (flatten's `instanced`)
+    atlas: object = None                  # the sampled kinds' grids in one texture (core.grids.Atlas)
 
     @property
     def live_roots(self) -> list[FlatNode]:
@@ -312,9 +315,28 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     live = [r for r in roots if not r.is_empty]
     flat = FlatScene(roots=roots, nodes=nodes, data_texels=0, bound=union_bounds([r.bound for r in live]),
                      instanced=instanced)
+    _plan_atlas(flat)
     if not instanced:
         layout(flat)
     return flat
+
+
+def _plan_atlas(flat: FlatScene) -> None:
+    """The sampled nodes' grids side by side in one texture, each distinct grid once; every such
+    node's derived values then say where its grid is."""
+    sampled = [fn for fn in flat.nodes if fn.grid is not None]
+    if not sampled:
+        return
+    from .grids import Atlas, derived_values
+    distinct: dict[int, object] = {}
+    for fn in sampled:
+        distinct.setdefault(id(fn.grid), fn.grid)
+    atlas = Atlas.plan(distinct.values())
+    where = {id(g): off for g, off in zip(atlas.grids, atlas.offsets)}
+    for fn in sampled:
+        fn.atlas_offset = where[id(fn.grid)]
+        fn.params = {**fn.node.param_dict, **derived_values(fn.grid, fn.atlas_offset)}
+    flat.atlas = atlas
 
 
 def _frame(fn: FlatNode, frame_inv: np.ndarray, reshaped: frozenset[str] = frozenset()) -> np.ndarray:
@@ -483,6 +505,10 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.params = catalog.get(fn.node.kind).absorb_scale(fn.node.param_dict, fn.absorbed_scale)
     else:
         fn.params = None
+    if fn.spec.grid is not None:
+        from .grids import derived_values
+        fn.grid = fn.spec.grid(fn.node.param_dict)
+        fn.params = {**fn.node.param_dict, **derived_values(fn.grid, fn.atlas_offset)}
     a = fn.param_values
     if fn.spec.has_space:
         # (a kind traced as another reads its full frame from the start: a stretched sphere is
@@ -572,9 +598,10 @@ def shape(fn: FlatNode, instanced: bool = False) -> tuple:
     """What of a node's values the generated code depends on: a change of it compiles again. An
     instanced program reads frames, reaches and bounds as data; only a node that empties (or comes
     back) changes which contexts it is a member of."""
+    grid = id(fn.grid) if fn.grid is not None else None      # a new grid: the atlas is laid out again
     if instanced:
-        return (fn.is_empty, fn.spec.name)
-    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None, fn.spec.name)
+        return (fn.is_empty, fn.spec.name, grid)
+    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None, fn.spec.name, grid)
 
 
 def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozenset[str] = frozenset(),
@@ -668,7 +695,7 @@ def pack_node(data: np.ndarray, fn: FlatNode, inflation: dict[int, float]) -> No
         _pack_bound(block, fn.extra_texel - b + 1, fn.local_bound)     # the cells beyond lie inside it too
     _pack_bound(block, fn.bound_texel - b, fn.bound)
     a = fn.param_values
-    for p in fn.spec.params:
+    for p in fn.spec.packed_params:
         texel, swz = fn.param_texels[p.name]
         vals = p.as_floats(a[p.name])
         for i, v in enumerate(vals):

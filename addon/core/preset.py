@@ -466,6 +466,9 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
             params = spec.validate_params(o.get("params", {}), f"{where}.params")
         except PresetError as e:
             raise PresetError(f"{v.source}: {e}") from None
+        for p in spec.params:
+            if p.unit == "path":              # a file a node reads: relative to the preset's folder
+                params[p.name] = _resolve_path(params[p.name], v.source)
         transform = Transform(
             location=v.vec(o.get("location", [0, 0, 0]), f"{where}.location"),
             rotation_euler=v.vec(o.get("rotation_euler", [0, 0, 0]), f"{where}.rotation_euler"),
@@ -529,6 +532,16 @@ def _clean(x):
     if isinstance(x, dict):
         return {k: _clean(e) for k, e in x.items()}
     return x
+
+
+def _resolve_path(value: str, source: str) -> str:
+    """A path in a preset, relative to the preset's folder (to the working folder for a preset that
+    is not a file)."""
+    path = Path(value).expanduser()
+    if path.is_absolute():
+        return str(path)
+    src = Path(source)
+    return str((src.parent / path).resolve()) if src.is_file() else str(path.resolve())
 
 
 def to_dict(scene: Scene) -> dict:

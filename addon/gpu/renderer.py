@@ -45,6 +45,8 @@ def _set(prog, name: str, value) -> None:
 
 
 LISTS_UNIT = 12          # texture units of an instanced program's lists (after every pass's own inputs)
+GRIDS_UNIT = LISTS_UNIT + 3   # the sampled kinds' grid atlas (core/grids.py, shaders/lib/grids.glsl)
+GRIDS_UNIT = LISTS_UNIT + 3   # the sampled kinds' grid atlas (core/grids.py, shaders/lib/grids.glsl)
 TILE_PIXELS = 8          # an instanced frame's tiles: about 8 x 8 pixels (two GPU warps of 8 x 4, eight llvmpipe groups)
 
 
@@ -97,6 +99,7 @@ class Renderer:
         self._instanced_ubo = True              # an instanced program's data in the uniform block
         self.instanced_ubo_allowed = True       # (eval/micro.py measures the block against the texture)
         self._lists_tex = None
+        self._grids_tex = None                   # (atlas key, texture3d)
         self._table_tex: dict[str, object] = {}
         self.last_prepared = None
         # what the renderer is compiling now ("" when nothing): a program's pass while it compiles and
@@ -194,6 +197,9 @@ class Renderer:
         if self._lists_tex is not None:
             self._lists_tex.release()
             self._lists_tex = None
+        if self._grids_tex is not None:
+            self._grids_tex[1].release()
+            self._grids_tex = None
         for tex in self._table_tex.values():
             tex.release()
         self._table_tex = {}
@@ -208,7 +214,7 @@ class Renderer:
     def gl_object_count(self) -> int:
         """Programs, textures and framebuffers this renderer holds (for leak checks)."""
         n = 2 * len(self._programs) + (self._data_tex is not None) + (self._data_ubo is not None) + \
-            (self._lists_tex is not None) + len(self._table_tex)
+            (self._lists_tex is not None) + len(self._table_tex) + (self._grids_tex is not None)
         for _fbo, texs in self._targets.values():
             n += 1 + len(texs)
         return n
@@ -310,6 +316,17 @@ class Renderer:
         elif not what and self.compiling:
             self.compile_log = (self.compile_log + [(self.compiling, time.perf_counter() - self.compiling_since)])[-32:]
         self.compiling = what
+
+    def _upload_grids(self, atlas) -> None:
+        """The scene's grid atlas as a linear-filtered R32F 3D texture, uploaded when its grids change."""
+        if atlas is None or (self._grids_tex is not None and self._grids_tex[0] == atlas.key):
+            return
+        if self._grids_tex is not None:
+            self._grids_tex[1].release()
+        tex = self.ctx.texture3d(atlas.size, 1, atlas.texels().tobytes(), dtype="f4")
+        tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+        self._grids_tex = (atlas.key, tex)
 
     def _upload_lists(self, lists: np.ndarray, changed: bool = True, rows_written=()) -> None:
         """An instanced program's member and region lists: an int32 texture, DATA_WIDTH per row (all
@@ -468,6 +485,7 @@ class Renderer:
         t0 = time.perf_counter()
         ubo_texels = self.ubo_texels(gen)
         self._upload(data, ubo_texels)
+        self._upload_grids(gen.flat.atlas)
         if prepared.lists is not None:
             self._upload_lists(prepared.lists, prepared.lists_changed, prepared.lists_dirty)
             self._upload_tables(prepared.tables, prepared.lists_changed, prepared.tables_dirty)
@@ -536,6 +554,9 @@ class Renderer:
         if "uLists" in program:
             self._lists_tex.use(location=LISTS_UNIT)
             _set(program, "uLists", LISTS_UNIT)
+        if "uGrids" in program:
+            self._grids_tex[1].use(location=GRIDS_UNIT)
+            _set(program, "uGrids", GRIDS_UNIT)
         for unit, name in ((LISTS_UNIT + 1, "uTileTable"), (LISTS_UNIT + 2, "uCellTable")):
             if name in program:
                 self._table_tex[name].use(location=unit)
@@ -585,12 +606,14 @@ class Renderer:
                                                      self._regions_for(scene, settings, [probe], 1, 1))
             gen = prepared.gen
             self._upload(prepared.data, self.ubo_texels(gen))
+            self._upload_grids(gen.flat.atlas)
             self._upload_lists(prepared.lists, True)
             self._upload_tables(prepared.tables, True)
             region_uniforms = prepared.region_uniforms
         else:
             gen = codegen.generate(scene)
             self._upload(gen.pack(scene, inflation), self.ubo_texels(gen))
+            self._upload_grids(gen.flat.atlas)
             region_uniforms = {}
         prog = self._program(probe, settings, gen)   # (the probe evaluates the bounded map())
         points_tex = self.ctx.texture((width, rows), 4, buf.tobytes(), dtype="f4")

@@ -12,6 +12,7 @@ slope.
 import numpy as np
 import pytest
 
+from addon.core.errors import SceneError
 from addon.core import catalog, reference
 from addon.core.flatten import flatten
 from addon.core.scene import Scene, make_node
@@ -105,8 +106,11 @@ def test_widening_operators_keep_bound_and_tightness_over_every_kind(op, wrap):
     solid = 0
     for kind in BOUNDED:
         for _ in range(3):
-            solid += _check(_tree(rng, kind, op, "none" if wrap == "bounds" else wrap), rng,
-                            bounds_in_map=(wrap == "bounds"))
+            try:
+                solid += _check(_tree(rng, kind, op, "none" if wrap == "bounds" else wrap), rng,
+                                bounds_in_map=(wrap == "bounds"))
+            except SceneError as e:      # a warp steeper than its kind allows over these operands
+                assert str(e).startswith("object ") and "\n" not in str(e)
     assert solid > 1000, "the samples must meet the solids"
 
 

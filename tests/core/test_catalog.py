@@ -75,7 +75,11 @@ def test_entry_is_complete(kind):
     if not kind.exact:
         assert kind.weakness, "a bound says where it is weak"
     for p in kind.params:
-        assert p.name in kind.glsl or kind.category == catalog.COMBINE and p.name == "k"
+        # (a sampled kind's file and grid name choose its grid, whose derived values the GLSL reads)
+        assert p.name in kind.glsl or kind.category == catalog.COMBINE and p.name == "k" or \
+            kind.grid is not None and p.size == 0 or kind.grid is not None and p.name == "resolution"
+    for p in kind.derived:
+        assert p.name in kind.glsl
         assert p.validate(p.default, "default") == (tuple(p.default) if p.is_vector else p.default)
     if kind.category == catalog.PRIMITIVE:
         assert kind.aabb is not None
@@ -205,7 +209,8 @@ def test_every_primitive_bound_holds_its_solid_for_random_parameters():
         if p.type == "vec3":
             return tuple(float(x) for x in rng.uniform(max(lo, 0.0), hi, 3))
         if p.type == "int":
-            return int(rng.integers(int(max(lo, 0)), int(min(hi, 8)) + 1))
+            low = int(max(lo, 0))
+            return int(rng.integers(low, max(low, int(min(hi, 8))) + 1))
         return p.default
     checked = 0
     for kind in catalog.kinds("primitive"):

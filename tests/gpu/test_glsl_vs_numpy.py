@@ -87,6 +87,8 @@ def test_glsl_equals_numpy_at_the_ends_of_the_ranges(renderer, kind, end):
     no phantom surface, the same field in both languages."""
     params = {}
     for p in kind.params:
+        if p.size == 0:
+            continue                  # (a file: its default)
         v = p.min if end == "min" else p.max
         params[p.name] = tuple(v for _ in range(3)) if p.is_vector else v
     scale = (1e-4,) * 3 if end == "max" else (1.0,) * 3

@@ -1,0 +1,58 @@
+"""Sampled kinds (issue 26): an OpenVDB level set (`vdb`) and a triangle mesh (`mesh`, from a PLY or
+OBJ file) as SDF primitives, each a narrow-band distance grid the shader samples from the scene's
+grid atlas (core/grids.py, shaders/lib/grids.glsl). Their field is a bound everywhere, Lipschitz
+sqrt(3) (the trilinear interpolant of 1-Lipschitz samples), so they take that step factor."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import grids
+from ..catalog import PRIMITIVE, NodeKind, Param, register
+
+# the defaults: a pebble 1 m across, as a mesh and as a level set (python -m addon.eval.sample_assets)
+ASSETS = Path(__file__).resolve().parents[3] / "presets" / "assets"
+
+DERIVED = (Param("grid_origin", "vec3", (0.0, 0.0, 0.0), description="the grid's first node"),
+           Param("grid_nodes", "vec3", (2.0, 2.0, 2.0), description="nodes along each axis"),
+           Param("grid_atlas", "vec3", (0.0, 0.0, 0.0), description="the grid's first texel in the atlas"),
+           Param("grid_voxel", "float", 1.0, description="the distance between nodes"))
+GLSL = "sdGrid({p}, {grid_origin}, {grid_nodes}, {grid_atlas}, {grid_voxel})"
+
+
+def _box(g) -> tuple:
+    return (np.asarray(g.lo, dtype=np.float64), np.asarray(g.hi, dtype=np.float64))
+
+
+def _tightness(g) -> float:
+    """field / distance at least: a sample saturates at the band, inside the box as far as its diagonal."""
+    diag = float(np.linalg.norm(g.hi - g.lo))
+    return g.band / (g.band + diag)
+
+
+def _sampled(name, label, description, params, grid_of):
+    return register(NodeKind(
+        name=name, category=PRIMITIVE, label=label, description=description, params=tuple(params),
+        glsl=GLSL, exact=False, lib="lib/grids.glsl",
+        weakness="a sampled grid: trilinear between nodes (within half a voxel of the distance over the band, "
+                 "steeper than 1 by up to sqrt(3)), saturating at the band's half width, a bound outside its box",
+        reference=lambda p, **a: grid_of(a).sample(p),
+        aabb=lambda a: _box(grid_of(a)), lipschitz=lambda a, _aabb=None: math.sqrt(3.0),
+        tightness=lambda a, _aabb=None: _tightness(grid_of(a)),
+        display=("CUBE", lambda a: 0.5 * float(np.max(grid_of(a).hi - grid_of(a).lo))),
+        grid=grid_of, derived=DERIVED))
+
+
+_sampled("vdb", "OpenVDB Level Set", "A float level set from a .vdb file (a bake, Blender's volumes, any OpenVDB "
+         "tool), in the node's frame.",
+         [Param("file", "str", str(ASSETS / "pebble.vdb"), unit="path", description="the .vdb file"),
+          Param("grid", "str", "surface", description="the level set's grid name")],
+         lambda a: grids.vdb_grid(a["file"], a["grid"]))
+
+_sampled("mesh", "Mesh", "A closed triangle mesh from a PLY or OBJ file as a narrow-band distance grid (its "
+         "sign tolerates self-intersections and small holes), in the node's frame.",
+         [Param("file", "str", str(ASSETS / "pebble.ply"), unit="path", description="the .ply or .obj file"),
+          Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side")],
+         lambda a: grids.mesh_grid(a["file"], a["resolution"]))

@@ -1,0 +1,131 @@
+"""Sampled kinds (issue 26): a mesh (PLY/OBJ) and an OpenVDB level set as SDF primitives, sampled
+by the shader from the scene's grid atlas: the GLSL field is the numpy reference's, a mesh sphere is
+the sphere's distance within half a voxel and draws its silhouette, it blends with primitives,
+moving it or changing its resolution compiles nothing, and a bake read back as a vdb node is the
+same surface."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from addon.core import reference
+from addon.core.scene import Scene, make_node
+from addon.gpu.renderer import program_compiles
+from addon.gpu.settings import TraceSettings
+
+
+def _vdb_or_skip():
+    from addon.core.errors import SDFError
+    from addon.core.vdb import openvdb
+    try:
+        openvdb()
+    except SDFError as e:
+        pytest.skip(str(e))
+
+
+@pytest.fixture(scope="module")
+def ball_ply(tmp_path_factory):
+    _vdb_or_skip()
+    from addon.eval.sample_assets import ico_sphere, write_ply
+    v, f = ico_sphere(0.8, 4)
+    return write_ply(tmp_path_factory.mktemp("mesh") / "ball.ply", v, f)
+
+
+def _shell(pts, centre, r):
+    return np.abs(np.linalg.norm(pts - centre, axis=1) - r)
+
+
+@pytest.mark.parametrize("layout", ["written", "instanced"])
+def test_a_mesh_sphere_in_glsl_is_the_spheres_distance_and_the_references(renderer, ball_ply, layout):
+    centre = np.array([0.2, -0.1, 1.0])
+    scene = Scene(objects=(make_node("rock", "mesh", {"file": str(ball_ply), "resolution": 64},
+                                     location=tuple(centre)),))
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=(3000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    pts = centre + d * rng.uniform(0.75, 0.85, (3000, 1))          # within 2 voxels: the band
+    gl = renderer.evaluate(scene, pts, settings=TraceSettings(layout=layout)).astype(np.float64)
+    ref = reference.evaluate(scene, pts)
+    np.testing.assert_allclose(gl, ref, atol=1e-5)
+    # (the field a tracer steps by is the grid's distance over its Lipschitz bound, sqrt(3))
+    voxel = 1.6 / 64
+    assert np.abs(gl * np.sqrt(3.0) - (np.linalg.norm(pts - centre, axis=1) - 0.8)).max() < 0.5 * voxel
+
+
+def test_a_mesh_sphere_draws_the_spheres_silhouette(renderer, ball_ply):
+    from addon.eval.metrics import missed_surface
+    ground = make_node("ground", "plane")
+    mesh = Scene(objects=(make_node("rock", "mesh", {"file": str(ball_ply), "resolution": 64},
+                                    location=(0, 0, 1)), ground))
+    ball = Scene(objects=(make_node("ball", "sphere", {"radius": 0.8}, location=(0, 0, 1)), ground))
+    a = renderer.render(ball, size=(96, 54))
+    b = renderer.render(mesh, size=(96, 54))
+    assert missed_surface(a.depth, b.depth).mean() < 0.01 and missed_surface(b.depth, a.depth).mean() < 0.01
+    assert b.stats.nan_pixels == 0
+
+
+def test_a_smooth_union_of_a_mesh_and_a_box_is_the_references(renderer, ball_ply):
+    blend = make_node("blend", "smooth_union", {"k": 0.3}, children=[
+        make_node("rock", "mesh", {"file": str(ball_ply), "resolution": 48}, location=(0, 0, 1)),
+        make_node("block", "box", {"size": (1.0, 1.0, 1.0)}, location=(0.8, 0, 0.8), rotation_euler=(0.2, 0.3, 0))])
+    scene = Scene(objects=(blend,))
+    pts = np.random.default_rng(6).uniform((-1.5, -1.5, -0.5), (2.0, 1.5, 2.5), (4000, 3))
+    gl = renderer.evaluate(scene, pts).astype(np.float64)
+    np.testing.assert_allclose(gl, reference.evaluate(scene, pts), atol=2e-5)
+
+
+def test_moving_a_mesh_or_changing_its_resolution_compiles_nothing(renderer, ball_ply):
+    def scene(x, res):
+        return Scene(objects=(make_node("rock", "mesh", {"file": str(ball_ply), "resolution": res},
+                                        location=(x, 0, 1)), make_node("ground", "plane")))
+    renderer.render(scene(0.0, 32), size=(48, 27))
+    before = program_compiles()
+    for x, res in ((0.3, 32), (0.6, 48), (0.1, 24)):
+        frame = renderer.render(scene(x, res), size=(48, 27))
+        assert frame.hit.mean() > 0.2
+    assert program_compiles() == before
+
+
+def test_a_baked_vdb_read_back_by_a_vdb_node_is_the_same_surface(renderer, tmp_path):
+    _vdb_or_skip()
+    from addon.core import vdb as vdbfile
+    from addon.eval.metrics import missed_surface
+    from addon.gpu.sampling import bake_volume
+    ball = Scene(objects=(make_node("ball", "torus", {"major_radius": 0.6, "minor_radius": 0.25},
+                                    location=(0, 0, 1), rotation_euler=(1.2, 0, 0)),))
+    bake = bake_volume(ball, 64, renderer)
+    path = vdbfile.write_vdb(tmp_path / "ring.vdb", bake.band, bake.band_colours)
+    back = Scene(objects=(make_node("ring", "vdb", {"file": str(path), "grid": "surface"}),))
+    pts = np.random.default_rng(8).uniform((-1, -1, 0), (1, 1, 2), (3000, 3))
+    near = np.abs(reference.evaluate(ball, pts)) < 2 * bake.grid.voxel
+    got = renderer.evaluate(back, pts).astype(np.float64) * np.sqrt(3.0)     # (its step factor)
+    assert np.abs(got[near] - reference.evaluate(ball, pts)[near]).max() < bake.grid.voxel
+    a, b = renderer.render(ball, size=(96, 54)), renderer.render(back, size=(96, 54))
+    assert missed_surface(a.depth, b.depth).mean() < 0.01
+
+
+def test_a_preset_names_its_mesh_relative_to_itself_through_both_paths(tmp_path, ball_ply):
+    import json
+    import shutil
+    from tests.helpers import run_main
+    shutil.copy(ball_ply, tmp_path / "rock.ply")
+    preset = {"format": "sdf-preview-preset", "version": 1, "name": "Rock",
+              "camera": {"location": [0, -5, 1.5], "rotation_euler": [1.35, 0, 0]},
+              "render": {"resolution": [48, 27]},
+              "objects": [{"name": "Rock", "kind": "mesh", "params": {"file": "rock.ply", "resolution": 32},
+                           "location": [0, 0, 1]}, {"name": "Ground", "kind": "plane"}]}
+    (tmp_path / "rock.json").write_text(json.dumps(preset))
+    outs = []
+    for extra in (["--no-blender"], []):
+        out = tmp_path / f"r{len(outs)}.exr"
+        code, _, err = run_main("render", "--preset", tmp_path / "rock.json", "--out", out, *extra)
+        assert code == 0, err
+        outs.append(out)
+    from addon.core.imagefile import read_image
+    a, b = (read_image(p)["Z"] for p in outs)
+    assert (a < 1e9).mean() > 0.2 and np.array_equal(a < 1e9, b < 1e9)
+    # a missing file is one line naming it
+    preset["objects"][0]["params"]["file"] = "gone.ply"
+    (tmp_path / "gone.json").write_text(json.dumps(preset))
+    code, _, err = run_main("render", "--preset", tmp_path / "gone.json", "--no-blender", "--out", tmp_path / "g.exr")
+    assert code == 2 and "gone.ply: no such file" in err and err.count("\n") == 1
