@@ -83,6 +83,7 @@ class FlatNode:
     shape_signature: str = ""             # core/shapes.py signature(), once computed
     operands: "OperandTree | None" = None   # many operands: their bounds, tightness and liveness in a tree
     grid: object = None                   # sampled kinds: the core.grids.DistanceGrid they sample
+    blend_reach: float = 0.0              # how far outside its surface the operators above read its field
     atlas_offset: tuple = (0, 0, 0)       # and its first texel in the scene's atlas
 
     @property
@@ -297,14 +298,15 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     nodes: list[FlatNode] = []
     counter = itertools.count()
 
-    def visit(node: Node, parent_world: np.ndarray, frame_inv: np.ndarray) -> FlatNode:
+    def visit(node: Node, parent_world: np.ndarray, frame_inv: np.ndarray, reach: float = 0.0) -> FlatNode:
         spec = catalog.get(node.kind)
         world = parent_world @ node.transform.matrix()
         fn = FlatNode(index=next(counter), node=node, spec=spec, world=world,
-                      composite=None, inv_composite=None, dist_factor=1.0)
+                      composite=None, inv_composite=None, dist_factor=1.0, blend_reach=reach)
         nodes.append(fn)
         child_frame_inv = _frame(fn, frame_inv, reshaped)
-        fn.children = [visit(c, world, child_frame_inv) for c in node.children]
+        inner = reach + _grow(spec, node.param_dict)
+        fn.children = [visit(c, world, child_frame_inv, inner) for c in node.children]
         if len(fn.children) >= OPERAND_TREE_MIN:
             fn.operands = OperandTree(fn.children)
         _bound_and_factor(fn, general_frames, instanced)
@@ -321,6 +323,12 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     return flat
 
 
+def _grow(spec: NodeKind, params: dict) -> float:
+    """How far outside its operands' surfaces an operator reads their fields (a smooth blend's radius,
+    a rounding's): a sampled operand's band must reach that far."""
+    return float(spec.bound_grow(params)) if spec.bound_grow is not None else 0.0
+
+
 def _plan_atlas(flat: FlatScene) -> None:
     """The sampled nodes' grids side by side in one texture, each distinct grid once; every such
     node's derived values then say where its grid is."""
@@ -335,7 +343,7 @@ def _plan_atlas(flat: FlatScene) -> None:
     where = {id(g): off for g, off in zip(atlas.grids, atlas.offsets)}
     for fn in sampled:
         fn.atlas_offset = where[id(fn.grid)]
-        fn.params = {**fn.node.param_dict, **derived_values(fn.grid, fn.atlas_offset)}
+        fn.params = {**fn.params, **derived_values(fn.grid, fn.atlas_offset)}
     flat.atlas = atlas
 
 
@@ -507,8 +515,11 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.params = None
     if fn.spec.grid is not None:
         from .grids import derived_values
-        fn.grid = fn.spec.grid(fn.node.param_dict)
-        fn.params = {**fn.node.param_dict, **derived_values(fn.grid, fn.atlas_offset)}
+        scale = fn.scale_range[0] if fn.scale_range[0] > 0 else 1.0
+        reach = fn.blend_reach / scale
+        fn.grid = fn.spec.grid(fn.node.param_dict, reach)
+        # (grid_reach is not packed: the numpy reference and the bound build the same grid with it)
+        fn.params = {**fn.node.param_dict, **derived_values(fn.grid, fn.atlas_offset), "grid_reach": reach}
     a = fn.param_values
     if fn.spec.has_space:
         # (a kind traced as another reads its full frame from the start: a stretched sphere is
@@ -645,6 +656,7 @@ def _refresh(fn: FlatNode, node: Node, parent_world: np.ndarray, frame_inv: np.n
         child_frame_inv = affine_inverse(fn.world) if fn.spec.has_space else frame_inv
     for i, (c, cn) in enumerate(zip(fn.children, node.children)):
         before_child = len(changed)
+        c.blend_reach = fn.blend_reach + _grow(fn.spec, node.param_dict)
         if not _refresh(c, cn, fn.world, child_frame_inv, moved, general_frames, changed, instanced, reshaped):
             return False
         if fn.operands is not None and len(changed) > before_child:

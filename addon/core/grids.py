@@ -103,11 +103,28 @@ def from_vdb_grid(grid, where: str) -> DistanceGrid:
     if np.abs(step - (h[0], 0.0, 0.0)).max() > 1e-6 * h[0]:
         raise SDFError(f"{where}: grid '{grid.name}' is rotated in its file; bake it axis-aligned "
                        f"(rotate the node instead)")
-    bg = float(grid.background)
+    bg = abs(float(grid.background))
     values = np.full(shape, bg, dtype=np.float32)
     grid.copyToArray(values, ijk=tuple(int(v) for v in lo))
-    values = np.clip(values, -abs(bg), abs(bg)).astype(np.float32)
-    return DistanceGrid(values, o.astype(np.float64), float(h[0]), abs(bg))
+    values = beyond_the_band(np.clip(values, -bg, bg), bg, float(h[0]))
+    return DistanceGrid(values, o.astype(np.float64), float(h[0]), bg)
+
+
+def beyond_the_band(values: np.ndarray, band: float, voxel: float) -> np.ndarray:
+    """A level set's nodes beyond its narrow band hold only the band's half width; give them a lower
+    bound on their distance instead: a path from such a node to the surface crosses the band's edge,
+    so its distance is at least the half width plus its distance to the nearest node in the band
+    (less a voxel, for the nodes' spacing). Soft shadows, occlusion and wide blends then read a
+    distance, not a plateau (a plateau cast a square penumbra around a grid's box)."""
+    from scipy.ndimage import distance_transform_edt
+    inband = np.abs(values) < band * (1.0 - 1e-6)
+    if not inband.any() or inband.all():
+        return values.astype(np.float32)
+    far = ~inband
+    edt = distance_transform_edt(far)            # voxels to the nearest node in the band
+    out = values.astype(np.float64)
+    out[far] = np.sign(values[far]) * (band + np.maximum(edt[far] - 1.0, 0.0) * voxel)
+    return out.astype(np.float32)
 
 
 def read_level_set(path, grid_name: str = "surface") -> DistanceGrid:
@@ -177,16 +194,37 @@ def vdb_grid(file: str, grid: str = "surface") -> DistanceGrid:
     return _cached(("vdb", _file_key(path), grid), lambda: read_level_set(path, grid))
 
 
-def mesh_grid(file: str, resolution: int) -> DistanceGrid:
-    """A mesh node's grid from a PLY or OBJ file (built once per file version and resolution)."""
+MAX_HALF_WIDTH = 32          # voxels: the widest band a blend radius may ask of a mesh's grid
+
+
+def mesh_grid(file: str, resolution: int, reach: float = 0.0) -> DistanceGrid:
+    """A mesh node's grid from a PLY or OBJ file (built once per file version, resolution and band):
+    its band reaches `reach` (the widest blend or rounding above it) beyond the surface, and at
+    least 3 voxels."""
     path = Path(file)
     if not path.is_file():
         raise SDFError(f"{path}: no such file (a mesh node reads a .ply or .obj mesh)")
 
+    v, f = _cached_mesh(path)
+    ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 1.0
+    voxel = ext / max(int(resolution), 2)
+    half = int(min(MAX_HALF_WIDTH, max(3, math.ceil(reach / max(voxel, 1e-12)) + 2)))
+
     def make():
-        v, f = read_mesh(path)
-        return from_mesh(v, f, resolution, where=str(path))
-    return _cached(("mesh", _file_key(path), int(resolution)), make)
+        return from_mesh(v, f, resolution, half_width=float(half), where=str(path))
+    return _cached(("mesh", _file_key(path), int(resolution), half), make)
+
+
+_MESHES: dict[tuple, tuple] = {}
+
+
+def _cached_mesh(path: Path):
+    key = _file_key(path)
+    if key not in _MESHES:
+        if len(_MESHES) >= MAX_CACHED:
+            _MESHES.pop(next(iter(_MESHES)))
+        _MESHES[key] = read_mesh(path)
+    return _MESHES[key]
 
 
 def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:

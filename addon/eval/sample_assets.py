@@ -48,12 +48,21 @@ def write_ply(path: Path, v: np.ndarray, f: np.ndarray) -> Path:
     return path
 
 
+def rock(radius: float = 0.6, subdivisions: int = 4):
+    """A lumpy stone: an ico sphere pushed in and out by a few waves (deterministic)."""
+    v, f = ico_sphere(1.0, subdivisions)
+    bump = (0.12 * np.sin(3.1 * v[:, 0] + 1.3) * np.cos(2.3 * v[:, 1] - 0.4) + 0.08 * np.sin(5.7 * v[:, 2] + 2.1)
+            + 0.05 * np.cos(7.9 * v[:, 0] * v[:, 1] + 0.7))
+    return v * (radius * (1.0 + bump))[:, None] * (1.0, 0.85, 0.7), f
+
+
 def make(folder: Path = ASSETS) -> list[Path]:
     from ..core import grids
     from ..core.vdb import openvdb
     folder.mkdir(parents=True, exist_ok=True)
     v, f = ico_sphere()
     ply = write_ply(folder / "pebble.ply", v, f)
+    write_ply(folder / "rock.ply", *rock())
     vdb = openvdb()
     g = vdb.FloatGrid.createLevelSetFromPolygons(v.astype(np.float32), triangles=f.astype(np.uint32),
                                                    transform=vdb.createLinearTransform(1.0 / 32), halfWidth=3.0)
@@ -61,7 +70,7 @@ def make(folder: Path = ASSETS) -> list[Path]:
     out = folder / "pebble.vdb"
     vdb.write(str(out), grids=[g])
     grids.read_level_set(out)                  # it reads back
-    return [ply, out]
+    return [ply, out, folder / "rock.ply"]
 
 
 if __name__ == "__main__":

@@ -72,7 +72,8 @@ def test_add_primitive_for_every_kind(bpy_mod, fresh, kind):
     assert tuple(obj.location) == pytest.approx((1.0, 2.0, 3.0))
     assert obj.empty_display_type == catalog.get(kind).display[0]
     spec = catalog.get(kind)
-    expected_size = spec.display[1](spec.validate_params({}, kind))
+    from addon.blender.build import display_for       # (a sampled kind without OpenVDB: size 1)
+    expected_size = display_for(kind, spec.validate_params({}, kind))[1]
     assert obj.empty_display_size == pytest.approx(max(expected_size, 1e-3), rel=1e-6)
 
 

@@ -27,9 +27,10 @@ def _box(g) -> tuple:
 
 
 def _tightness(g) -> float:
-    """field / distance at least: a sample saturates at the band, inside the box as far as its diagonal."""
-    diag = float(np.linalg.norm(g.hi - g.lo))
-    return g.band / (g.band + diag)
+    """field / distance at least: inside the box the band's half width over itself and two voxels
+    (beyond the band a node holds its distance less a voxel: grids.beyond_the_band), outside it a
+    third (max(a, s - a) against s + a, where a is the way to the box and s the sample there)."""
+    return min(g.band / (g.band + 2.0 * g.voxel), 1.0 / 3.0)
 
 
 def _sampled(name, label, description, params, grid_of):
@@ -38,9 +39,9 @@ def _sampled(name, label, description, params, grid_of):
         glsl=GLSL, exact=False, lib="lib/grids.glsl",
         weakness="a sampled grid: trilinear between nodes (within half a voxel of the distance over the band, "
                  "steeper than 1 by up to sqrt(3)), saturating at the band's half width, a bound outside its box",
-        reference=lambda p, **a: grid_of(a).sample(p),
-        aabb=lambda a: _box(grid_of(a)), lipschitz=lambda a, _aabb=None: math.sqrt(3.0),
-        tightness=lambda a, _aabb=None: _tightness(grid_of(a)),
+        reference=lambda p, **a: grid_of(a, a.get("grid_reach", 0.0)).sample(p),
+        aabb=lambda a: _box(grid_of(a, a.get("grid_reach", 0.0))), lipschitz=lambda a, _aabb=None: math.sqrt(3.0),
+        tightness=lambda a, _aabb=None: _tightness(grid_of(a, a.get("grid_reach", 0.0))),
         display=("CUBE", lambda a: 0.5 * float(np.max(grid_of(a).hi - grid_of(a).lo))),
         grid=grid_of, derived=DERIVED))
 
@@ -49,10 +50,10 @@ _sampled("vdb", "OpenVDB Level Set", "A float level set from a .vdb file (a bake
          "tool), in the node's frame.",
          [Param("file", "str", str(ASSETS / "pebble.vdb"), unit="path", description="the .vdb file"),
           Param("grid", "str", "surface", description="the level set's grid name")],
-         lambda a: grids.vdb_grid(a["file"], a["grid"]))
+         lambda a, reach=0.0: grids.vdb_grid(a["file"], a["grid"]))
 
 _sampled("mesh", "Mesh", "A closed triangle mesh from a PLY or OBJ file as a narrow-band distance grid (its "
          "sign tolerates self-intersections and small holes), in the node's frame.",
          [Param("file", "str", str(ASSETS / "pebble.ply"), unit="path", description="the .ply or .obj file"),
           Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side")],
-         lambda a: grids.mesh_grid(a["file"], a["resolution"]))
+         lambda a, reach=0.0: grids.mesh_grid(a["file"], a["resolution"], reach))
