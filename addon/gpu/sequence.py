@@ -135,19 +135,41 @@ class FrameClaim:
         self.held = False
 
     def acquire(self) -> bool:
+        """The claim is written whole to a temporary and then linked to its name (atomic, and it
+        fails where the name exists): a process killed while claiming never leaves an empty claim,
+        which no one could tell from one being written and which would keep the frame for a minute."""
+        from ..core.fileio import remove_stale_temporaries, temporary_name
+        remove_stale_temporaries(self.path)        # a killed claimer's temporary
         for _ in range(2):
+            tmp = self.path.with_name(temporary_name(self.path))
             try:
-                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+                tmp.write_text(f"{host_name()} {os.getpid()}\n")
+            except OSError:
+                return True                  # a folder that takes no lock files: render without one
+            try:
+                os.link(tmp, self.path)
             except FileExistsError:
                 if not self._stale():
                     return False
                 with contextlib.suppress(OSError):
                     self.path.unlink()       # a dead process's claim: take it over
                 continue
-            except OSError:
-                return True                  # a folder that takes no lock files: render without one
-            with os.fdopen(fd, "w") as fh:
-                fh.write(f"{host_name()} {os.getpid()}\n")
+            except OSError:                  # no hard links here: create it exclusively instead
+                try:
+                    fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+                except FileExistsError:
+                    if not self._stale():
+                        return False
+                    with contextlib.suppress(OSError):
+                        self.path.unlink()
+                    continue
+                except OSError:
+                    return True
+                with os.fdopen(fd, "w") as fh:
+                    fh.write(f"{host_name()} {os.getpid()}\n")
+            finally:
+                with contextlib.suppress(OSError):
+                    tmp.unlink()
             self.held = True
             return True
         return False
@@ -165,6 +187,8 @@ class FrameClaim:
     def remove_if_stale(self) -> None:
         """Remove the claim a dead process left (it was killed between writing the frame and
         letting it go); a live process's claim stays."""
+        from ..core.fileio import remove_stale_temporaries
+        remove_stale_temporaries(self.path)
         if self.path.exists() and self._stale():
             with contextlib.suppress(OSError):
                 self.path.unlink()

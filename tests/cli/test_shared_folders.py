@@ -163,3 +163,22 @@ def test_a_damaged_converged_cache_file_is_a_miss(tmp_path, renderer, capsys):
     assert again.rendered == 1 and np.array_equal(got, want)
     assert "rendering it again" in capsys.readouterr().err
     read_image(cached)                                     # and the cache file is whole again
+
+
+def test_a_claim_is_never_seen_half_written_and_a_killed_claimers_temporary_is_swept(tmp_path):
+    """A frame's claim is written whole to a temporary and linked to its name: a claimer killed
+    between creating the claim and writing its owner left an empty claim, which the next run had to
+    leave alone for a minute (the killed-range test lost a frame to it under load)."""
+    import os
+    from addon.core.fileio import host_name
+    from addon.gpu.sequence import FrameClaim, lock_path
+    image = tmp_path / "frame_0003.exr"
+    dead = tmp_path / f"..frame_0003.exr.{host_name()}-999999999.0123abcd.tmp.lock"   # no such process
+    dead.write_text("half")
+    claim = FrameClaim(image)
+    assert claim.acquire()
+    assert lock_path(image).read_text().split() == [host_name(), str(os.getpid())]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [lock_path(image).name], "the temporaries are gone"
+    assert not FrameClaim(image).acquire(), "a live claim holds"
+    claim.release()
+    assert not lock_path(image).exists()
