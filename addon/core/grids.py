@@ -116,7 +116,7 @@ def beyond_the_band(values: np.ndarray, band: float, voxel: float) -> np.ndarray
     so its distance is at least the half width plus its distance to the nearest node in the band
     (less a voxel, for the nodes' spacing). Soft shadows, occlusion and wide blends then read a
     distance, not a plateau (a plateau cast a square penumbra around a grid's box)."""
-    from scipy.ndimage import distance_transform_edt
+    from .mathutil import distance_transform as distance_transform_edt   # (SciPy's where installed)
     inband = np.abs(values) < band * (1.0 - 1e-6)
     if not inband.any() or inband.all():
         return values.astype(np.float32)

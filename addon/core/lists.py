@@ -451,7 +451,8 @@ class CellLists:
     # -- the full build
     def full(self) -> None:
         import time
-        from scipy.ndimage import distance_transform_edt
+
+        from .mathutil import distance_transform as distance_transform_edt   # (SciPy's where installed)
         t0 = time.perf_counter()
         m = self.members
         slots, n_ctx = self.slots, self.n_ctx

@@ -101,3 +101,25 @@ def normalize(v) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     n = np.linalg.norm(v)
     return v / n if n > 0 else v
+
+
+def distance_transform(outside: np.ndarray) -> np.ndarray:
+    """For each True cell of a 3D mask, a lower bound on the Euclidean distance (in cells) to the
+    nearest False cell; 0 on False cells. SciPy's exact transform where SciPy is installed; else
+    (Blender's Python has numpy only) the city-block distance over sqrt(3), which is never more
+    than the Euclidean one, by two sweeps per axis of numpy slices."""
+    try:
+        from scipy.ndimage import distance_transform_edt
+    except ImportError:
+        pass
+    else:
+        return distance_transform_edt(outside)
+    big = float(sum(outside.shape)) + 1.0
+    d = np.where(outside, big, 0.0)
+    for axis in range(d.ndim):
+        a = np.moveaxis(d, axis, 0)              # a view: the sweeps write through it
+        for i in range(1, a.shape[0]):
+            np.minimum(a[i], a[i - 1] + 1.0, out=a[i])
+        for i in range(a.shape[0] - 2, -1, -1):
+            np.minimum(a[i], a[i + 1] + 1.0, out=a[i])
+    return d / math.sqrt(3.0)

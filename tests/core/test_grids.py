@@ -107,3 +107,25 @@ def test_a_missing_file_or_grid_is_one_clear_error(tmp_path):
     (tmp_path / "junk.vdb").write_bytes(b"not a vdb")
     with pytest.raises(SDFError, match="not a readable OpenVDB file"):
         grids.read_level_set(tmp_path / "junk.vdb")
+
+
+def test_without_scipy_the_distance_transform_is_still_a_lower_bound(monkeypatch):
+    """Blender's Python has no SciPy (the extension bundles none): the numpy fallback, the city-block
+    distance over sqrt(3), never exceeds the exact Euclidean one (the cells' floor and a grid's
+    nodes beyond its band rely on it being a lower bound)."""
+    import builtins
+    from scipy.ndimage import distance_transform_edt
+    from addon.core.mathutil import distance_transform
+    rng = np.random.default_rng(2)
+    mask = rng.uniform(size=(30, 20, 25)) > 0.02
+    exact = distance_transform_edt(mask)
+    real_import = builtins.__import__
+
+    def no_scipy(name, *a, **kw):
+        if name.startswith("scipy"):
+            raise ImportError(name)
+        return real_import(name, *a, **kw)
+    monkeypatch.setattr(builtins, "__import__", no_scipy)
+    fallback = distance_transform(mask)
+    assert (fallback <= exact + 1e-9).all() and (fallback[~mask] == 0).all()
+    assert fallback[mask].mean() > 0.5 * exact[mask].mean()
