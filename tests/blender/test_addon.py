@@ -485,3 +485,17 @@ def test_export_is_a_final_render_and_blend_relative_paths_resolve(bpy_mod, fres
     assert bpy.ops.sdf.save_preset(filepath="//look.json") == {"FINISHED"}
     assert (tmp_path / "look.json").is_file()
     assert bpy.ops.sdf.load_preset(filepath="//look.json") == {"FINISHED"}
+
+
+def test_an_instanced_scene_with_cell_lists_renders_inside_blender(bpy_mod, fresh):
+    """A scene past INSTANCED_FROM nodes, with its cells' lists, where Blender's Python has no SciPy
+    (the bare bpy of `make matrix`, as an installed extension): the cells' floor used SciPy's
+    distance transform and failed there; core/mathutil.distance_transform falls back to numpy."""
+    from addon.blender import preview
+    from addon.gpu.renderer import INSTANCED_FROM
+    for i in range(INSTANCED_FROM + 4):
+        bpy_mod.ops.sdf.add_primitive(kind="sphere", location=(i % 8 - 3.5, i // 8 - 3.0, 0.5))
+    bpy_mod.context.scene.sdf_preview.shadows = True
+    _small(bpy_mod, 48, 27)
+    stats = preview.render_now(bpy_mod.context.scene)
+    assert stats.layout == "instanced" and stats.nan_pixels == 0
