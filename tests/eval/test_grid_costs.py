@@ -1,0 +1,19 @@
+"""eval/grid_costs.py, the measurement behind docs/grid_costs.md, runs and reports."""
+import pytest
+
+
+def test_the_grid_cost_measurement_runs():
+    from addon.core.errors import SDFError
+    from addon.core.vdb import openvdb
+    try:
+        openvdb()
+    except SDFError as e:
+        pytest.skip(str(e))
+    from addon.eval import grid_costs
+    rows = grid_costs.measure(resolutions=(16, 24))
+    assert {r["mesh"] for r in rows} == {"rock", "sphere"} and all(r["MiB"] > 0 and r["build_ms"] > 0 for r in rows)
+    by = {(r["mesh"], r["resolution"]): r for r in rows}
+    assert by[("rock", 24)]["MiB"] > by[("rock", 16)]["MiB"]
+    frames = grid_costs.frame_costs(size=(48, 27), resolutions=(24,))
+    assert frames[0]["missed"] < 0.05
+    assert "| rock | 5120 | 16 |" in grid_costs.report(rows, frames)
