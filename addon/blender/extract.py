@@ -129,9 +129,38 @@ def _material(obj) -> Material:
                           f"object '{obj.name}'")
 
 
+def mesh_source(obj):
+    """The mesh object a node samples in place of its file (catalog's takes_mesh_object), or None."""
+    spec = catalog.get(obj.sdf.kind)
+    return getattr(obj.sdf, "mesh_object", None) if spec.takes_mesh_object else None
+
+
+def evaluated_mesh(src):
+    """A geometry object's evaluated mesh (modifiers applied) in its own coordinates, as triangles."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    ob = src.evaluated_get(dg)
+    me = ob.to_mesh()
+    try:
+        me.calc_loop_triangles()
+        v = np.empty(len(me.vertices) * 3, np.float32)
+        me.vertices.foreach_get("co", v)
+        t = np.empty(len(me.loop_triangles) * 3, np.int32)
+        me.loop_triangles.foreach_get("vertices", t)
+    finally:
+        ob.to_mesh_clear()
+    return v.reshape(-1, 3), t.reshape(-1, 3)
+
+
 def _params(obj) -> tuple:
     spec = catalog.get(obj.sdf.kind)
     values = param_values(obj)
+    src = mesh_source(obj)
+    if src is not None:
+        from ..core import grids
+        v, t = evaluated_mesh(src)
+        if not len(t):
+            raise PresetError(f"object '{obj.name}': its mesh object '{src.name}' has no faces")
+        values["file"] = grids.remember_mesh(src.name, v, t)
     out = []
     for p in spec.params:
         v = p.validate(values[p.name], f"object '{obj.name}'")     # the kind's own range, NaN refused
@@ -209,6 +238,7 @@ class SceneReader:
         self.purpose = purpose
         self._shown: frozenset[str] = frozenset()     # the SDF objects shown, last read
         self._instance_sources: set[str] = set()    # instancers and the objects of their collections
+        self._mesh_users: dict[str, set[str]] = {}   # a mesh object -> the mesh nodes that sample it
         self._instance_roots: tuple[Node, ...] = ()
         self._scene_ptr = None
         self._count = -1
@@ -235,9 +265,14 @@ class SceneReader:
         self._scene_ptr, self._count = scene.as_pointer(), len(scene.objects)
         self._structure, self._leaves, self._nodes = {}, {}, {}
         entries: dict[str | None, list] = {}
+        self._mesh_users = {}
         for o in objs:
             parent = _effective_parent(o, members)
-            self._structure[o.name] = (o.sdf.kind, parent.name if parent else None, o.sdf.order)
+            src = mesh_source(o)
+            self._structure[o.name] = (o.sdf.kind, parent.name if parent else None, o.sdf.order,
+                                       src.name if src is not None else None)
+            if src is not None:
+                self._mesh_users.setdefault(src.name, set()).add(o.name)
             self._leaves[o.name] = _leaf(o, parent)
             entries.setdefault(parent.name if parent else None, []).append(o)
         self._children = {k: [o.name for o in sorted(v, key=operand_key)]
@@ -304,6 +339,8 @@ class SceneReader:
             changed = set(changed) - {self.SHOWN}
         if any(n in self._instance_sources for n in changed):
             return False                             # an instancer or an instanced object: read it all
+        # an edited mesh object: the mesh nodes that sample it are read again
+        changed = set(changed) | {u for n in changed for u in self._mesh_users.get(n, ())}
         objects = scene.objects
         dirty: set[str] = set()
         for name in changed:
@@ -323,7 +360,9 @@ class SceneReader:
             if parent is not None and (parent.name not in self._structure or
                                        catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
                 parent = None
-            if (obj.sdf.kind, parent.name if parent else None, obj.sdf.order) != self._structure[name]:
+            src = mesh_source(obj)
+            if (obj.sdf.kind, parent.name if parent else None, obj.sdf.order,
+                    src.name if src is not None else None) != self._structure[name]:
                 return False
             self._leaves[name] = _leaf(obj, parent)
             dirty.add(name)

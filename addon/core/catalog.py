@@ -201,6 +201,9 @@ class NodeKind:
     # and read like parameters but never set by a user.
     grid: Callable[[dict], Any] | None = None
     derived: tuple[Param, ...] = ()
+    # In Blender, the node may name a mesh object whose evaluated geometry (in its own coordinates,
+    # placed by the node's empty) is what it samples, in place of its file.
+    takes_mesh_object: bool = False
     # Whether the node's field is continuous (it then stays 1-Lipschitz with its step factor). A
     # terrain returns a cheap bound above its highest peak, a warp the distance to its cylinder outside
     # it: both jump. The soft shadows' estimate guards against a field that grows faster than its

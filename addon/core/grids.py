@@ -197,22 +197,54 @@ def vdb_grid(file: str, grid: str = "surface") -> DistanceGrid:
 MAX_HALF_WIDTH = 32          # voxels: the widest band a blend radius may ask of a mesh's grid
 
 
-def mesh_grid(file: str, resolution: int, reach: float = 0.0) -> DistanceGrid:
-    """A mesh node's grid from a PLY or OBJ file (built once per file version, resolution and band):
-    its band reaches `reach` (the widest blend or rounding above it) beyond the surface, and at
-    least 3 voxels."""
-    path = Path(file)
-    if not path.is_file():
-        raise SDFError(f"{path}: no such file (a mesh node reads a .ply or .obj mesh)")
+MEMORY = "memory:"           # a mesh node's file that names a mesh held in memory (a Blender object's)
+_MEMORY: dict[str, tuple] = {}
 
-    v, f = _cached_mesh(path)
+
+def remember_mesh(label: str, vertices: np.ndarray, triangles: np.ndarray) -> str:
+    """A mesh held in memory (Blender's evaluated mesh of an object) under a name for a mesh node's
+    `file`: `memory:LABEL:HASH`, the hash of its data, so that an edit of the mesh is a new name
+    (a new grid) and the same mesh is the same name (the same grid)."""
+    import hashlib
+    v = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
+    t = np.ascontiguousarray(triangles, dtype=np.int64).reshape(-1, 3)
+    key = f"{MEMORY}{label}:{hashlib.sha1(v.tobytes() + t.tobytes()).hexdigest()[:16]}"
+    if key not in _MEMORY:
+        if len(_MEMORY) >= 4 * MAX_CACHED:
+            _MEMORY.pop(next(iter(_MEMORY)))
+        _MEMORY[key] = (v, t)
+    return key
+
+
+def remembered_mesh(file: str):
+    """The mesh a `memory:` name holds, or None."""
+    return _MEMORY.get(file)
+
+
+def mesh_grid(file: str, resolution: int, reach: float = 0.0) -> DistanceGrid:
+    """A mesh node's grid from a PLY or OBJ file, or a mesh held in memory (remember_mesh), built once
+    per file version, resolution and band: its band reaches `reach` (the widest blend or rounding
+    above it) beyond the surface, and at least 3 voxels."""
+    if file.startswith(MEMORY):
+        held = _MEMORY.get(file)
+        if held is None:
+            raise SDFError(f"mesh '{file.split(':')[1]}': its geometry is not in memory any more; read the "
+                           f"scene again")
+        v, f = held
+        key = ("memory", file)
+    else:
+        path = Path(file)
+        if not path.is_file():
+            raise SDFError(f"{path}: no such file (a mesh node reads a .ply or .obj mesh)")
+        v, f = _cached_mesh(path)
+        key = ("mesh", _file_key(path))
     ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 1.0
     voxel = ext / max(int(resolution), 2)
     half = int(min(MAX_HALF_WIDTH, max(3, math.ceil(reach / max(voxel, 1e-12)) + 2)))
 
     def make():
-        return from_mesh(v, f, resolution, half_width=float(half), where=str(path))
-    return _cached(("mesh", _file_key(path), int(resolution), half), make)
+        return from_mesh(v, f, resolution, half_width=float(half), where=file)
+    return _cached((*key, int(resolution), half), make)
 
 
 _MESHES: dict[tuple, tuple] = {}
@@ -352,3 +384,16 @@ def derived_values(g: DistanceGrid, offset=(0, 0, 0)) -> dict:
     place in the atlas and voxel."""
     return {"grid_origin": tuple(float(v) for v in g.origin), "grid_nodes": tuple(float(v) for v in g.shape),
             "grid_atlas": tuple(float(v) for v in offset), "grid_voxel": float(g.voxel)}
+
+
+def write_mesh_ply(path, vertices: np.ndarray, triangles: np.ndarray) -> Path:
+    """A triangle mesh as a binary PLY (what a mesh node held in memory is saved as beside a preset),
+    written whole or not at all."""
+    from .fileio import atomic_write_bytes
+    v = np.asarray(vertices, dtype="<f4").reshape(-1, 3)
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(v)}\nproperty float x\nproperty float y\n"
+            f"property float z\nelement face {len(t)}\nproperty list uchar int vertex_indices\nend_header\n")
+    faces = np.zeros(len(t), dtype=[("n", "u1"), ("i", "<i4", 3)])
+    faces["n"], faces["i"] = 3, t
+    return atomic_write_bytes(Path(path), head.encode() + v.tobytes() + faces.tobytes())

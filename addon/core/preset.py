@@ -650,9 +650,33 @@ def dumps(scene: Scene) -> str:
     return json.dumps(to_dict(scene), indent=2) + "\n"
 
 
+def _meshes_beside(scene: Scene, path: Path) -> Scene:
+    """Mesh nodes whose geometry is held in memory (a Blender object's) get it written as a PLY beside
+    the preset, named after the preset and the node, and refer to it relative to the preset."""
+    import dataclasses
+
+    from . import grids
+    from .scene import Node
+
+    def fix(node: Node) -> Node:
+        kids = tuple(fix(c) for c in node.children)
+        params = dict(node.params)
+        held = grids.remembered_mesh(params["file"]) if isinstance(params.get("file"), str) else None
+        if held is not None:
+            safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in node.name)
+            ply = path.with_name(f"{path.stem}_{safe}.ply")
+            grids.write_mesh_ply(ply, *held)
+            params["file"] = ply.name
+        if kids == node.children and params == dict(node.params):
+            return node
+        return dataclasses.replace(node, params=tuple((k, params[k]) for k, _ in node.params), children=kids)
+    return dataclasses.replace(scene, objects=tuple(fix(n) for n in scene.objects))
+
+
 def save(scene: Scene, path: str | os.PathLike) -> Path:
     """Write the preset, once it is known to load again: a scene holding a value the loader
     refuses (a NaN from Blender, a name Blender cut) is not saved, with the loader's line."""
+    scene = _meshes_beside(scene, Path(path))
     text = dumps(scene)
     try:
         loads(text, str(path))

@@ -33,7 +33,7 @@ def _tightness(g) -> float:
     return min(g.band / (g.band + 2.0 * g.voxel), 1.0 / 3.0)
 
 
-def _sampled(name, label, description, params, grid_of):
+def _sampled(name, label, description, params, grid_of, takes_mesh_object=False):
     return register(NodeKind(
         name=name, category=PRIMITIVE, label=label, description=description, params=tuple(params),
         glsl=GLSL, exact=False, lib="lib/grids.glsl",
@@ -43,7 +43,7 @@ def _sampled(name, label, description, params, grid_of):
         aabb=lambda a: _box(grid_of(a, a.get("grid_reach", 0.0))), lipschitz=lambda a, _aabb=None: math.sqrt(3.0),
         tightness=lambda a, _aabb=None: _tightness(grid_of(a, a.get("grid_reach", 0.0))),
         display=("CUBE", lambda a: 0.5 * float(np.max(grid_of(a).hi - grid_of(a).lo))),
-        grid=grid_of, derived=DERIVED))
+        grid=grid_of, derived=DERIVED, takes_mesh_object=takes_mesh_object))
 
 
 _sampled("vdb", "OpenVDB Level Set", "A float level set from a .vdb file (a bake, Blender's volumes, any OpenVDB "
@@ -56,4 +56,4 @@ _sampled("mesh", "Mesh", "A closed triangle mesh from a PLY or OBJ file as a nar
          "sign tolerates self-intersections and small holes), in the node's frame.",
          [Param("file", "str", str(ASSETS / "pebble.ply"), unit="path", description="the .ply or .obj file"),
           Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side")],
-         lambda a, reach=0.0: grids.mesh_grid(a["file"], a["resolution"], reach))
+         lambda a, reach=0.0: grids.mesh_grid(a["file"], a["resolution"], reach), takes_mesh_object=True)
