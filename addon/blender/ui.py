@@ -57,6 +57,8 @@ class OBJECT_PT_sdf_node(bpy.types.Panel):
         spec = catalog.get(obj.sdf.kind)
         group = getattr(obj.sdf, param_group_name(spec.name))
         col = layout.column()
+        if spec.takes_mesh_object:
+            col.prop(obj.sdf, "mesh_object")         # in place of the file, when set
         for p in spec.params:
             col.prop(group, p.name)
         label = "exact distance" if spec.exact else f"bound: {spec.weakness}"
