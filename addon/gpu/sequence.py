@@ -75,6 +75,11 @@ def render_sequence(frames, pattern, pose: Callable[[int], object], settings, re
                 seq.busy.append(f)
                 log(f"frame {f}: another process is writing {frame_path(pattern, f)}, left to it")
                 continue
+            if not needs_render(pattern, f, overwrite, stats_pattern):
+                # another process wrote it and let it go between the check above and the claim
+                seq.skipped.append(f)
+                log(f"frame {f}: {frame_path(pattern, f)} exists, skipped")
+                continue
             seq.written += render_frame(f, pose(f), pattern, settings, renderer, size, stats_pattern, log)
         seq.rendered.append(f)
         saved(seq.written[-1])
