@@ -147,11 +147,11 @@ class FrameClaim:
         remove_stale_temporaries(self.path)        # a killed claimer's temporary
         for _ in range(2):
             tmp = self.path.with_name(temporary_name(self.path))
-            try:
-                tmp.write_text(f"{host_name()} {os.getpid()}\n")
-            except OSError:
-                return True                  # a folder that takes no lock files: render without one
-            try:
+            try:                             # (the temporary goes whatever ends the claim: SIGTERM too)
+                try:
+                    tmp.write_text(f"{host_name()} {os.getpid()}\n")
+                except OSError:
+                    return True              # a folder that takes no lock files: render without one
                 os.link(tmp, self.path)
             except FileExistsError:
                 if not self._stale():
