@@ -129,10 +129,17 @@ def _material(obj) -> Material:
                           f"object '{obj.name}'")
 
 
+GEOMETRY_TYPES = ("MESH", "CURVE", "SURFACE", "META", "FONT")
+
+
 def mesh_source(obj):
     """The mesh object a node samples in place of its file (catalog's takes_mesh_object), or None."""
     spec = catalog.get(obj.sdf.kind)
-    return getattr(obj.sdf, "mesh_object", None) if spec.takes_mesh_object else None
+    src = getattr(obj.sdf, "mesh_object", None) if spec.takes_mesh_object else None
+    if src is not None and src.type not in GEOMETRY_TYPES:
+        raise PresetError(f"object '{obj.name}': its mesh object '{src.name}' is a {src.type.lower()}, which has no "
+                          f"faces; choose a mesh, curve, surface, metaball or text object")
+    return src
 
 
 def evaluated_mesh(src):

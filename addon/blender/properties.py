@@ -112,9 +112,10 @@ _object_annotations = {
                                description="0: a sharp highlight, 1: none (diffuse)"),
     "checker_color": FloatVectorProperty(name="Checker Color", subtype="COLOR", size=3, default=(0.1, 0.1, 0.1),
                                          min=0.0, max=1.0, description="Colour of every other checker square"),
+    # (no poll callback, as no update callback: with one registered the bpy module of Blender 4.2
+    # crashes when Python exits; extract.mesh_source refuses an object without geometry)
     "mesh_object": PointerProperty(
         name="Mesh Object", type=bpy.types.Object,
-        poll=lambda self, o: o.type in {"MESH", "CURVE", "SURFACE", "META", "FONT"},
         description="A Mesh node's geometry: this object's, evaluated (modifiers applied), in its own "
                     "coordinates, placed by the node's empty; empty: the node's file"),
     "checker_size": FloatProperty(name="Checker Size", default=0.0, min=0.0, max=1e4, soft_max=SOFT_LENGTH,
