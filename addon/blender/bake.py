@@ -95,15 +95,23 @@ BAKE_MATERIAL = "SDF Bake"
 VOLUME_MATERIAL = "SDF Bake Volume"
 
 
+def _material(name: str):
+    """(the material of that name, True when it was made now with its node tree), made once."""
+    mat = bpy.data.materials.get(name)
+    if mat is not None:
+        return mat, False
+    mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:               # (materials have nodes from 5.0; use_nodes goes in 6.0)
+        mat.use_nodes = True
+    return mat, True
+
+
 def bake_material():
     """The bake's mesh material: its colour attribute ("Col") as the base colour, so the colours
     show in Material Preview and renders (made once, shared by every bake)."""
-    mat = bpy.data.materials.get(BAKE_MATERIAL)
-    if mat is not None:
+    mat, made = _material(BAKE_MATERIAL)
+    if not made:
         return mat
-    mat = bpy.data.materials.new(BAKE_MATERIAL)
-    if mat.node_tree is None:               # (materials have nodes from 5.0; use_nodes goes in 6.0)
-        mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
     attr = nodes.new("ShaderNodeAttribute")
@@ -116,12 +124,9 @@ def bake_material():
 def volume_material():
     """The baked volume's material: solid (density 1) where the level set "surface" is negative,
     coloured by the "Cd" grid: without it a level set renders as nothing (no density grid)."""
-    mat = bpy.data.materials.get(VOLUME_MATERIAL)
-    if mat is not None:
+    mat, made = _material(VOLUME_MATERIAL)
+    if not made:
         return mat
-    mat = bpy.data.materials.new(VOLUME_MATERIAL)
-    if mat.node_tree is None:               # (materials have nodes from 5.0; use_nodes goes in 6.0)
-        mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     for n in list(nodes):
         if n.type != "OUTPUT_MATERIAL":

@@ -319,6 +319,14 @@ def texture(st: ViewState):
     return tex
 
 
+class DrawnFrame:
+    """A frame to draw without a viewport's loop (what draw_frame reads of a ViewState): the offscreen
+    checks and the docs' picture."""
+
+    def __init__(self, colour, depth):
+        self.colour, self.depth, self.serial_drawn, self.uploaded = colour, depth, (0, 1), None
+
+
 def draw_frame(st: ViewState) -> None:
     import gpu
     shader, batch = _shader()

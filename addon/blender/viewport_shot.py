@@ -42,10 +42,6 @@ def _view(size):
     return view, window
 
 
-class _Drawn:
-    def __init__(self, colour, depth):
-        self.colour, self.depth, self.serial_drawn, self.uploaded = colour, depth, (0, 1), None
-
 
 def make(out, size=(960, 540)) -> Path:
     import bpy  # noqa: F401  (gpu and mathutils come with it)
@@ -78,7 +74,7 @@ def make(out, size=(960, 540)) -> Path:
     t.join()
     frame = done["frame"]
     gpu.init()
-    drawn = _Drawn(frame.rgba, window_depth(frame.depth, dm).astype(np.float32))
+    drawn = viewport.DrawnFrame(frame.rgba, window_depth(frame.depth, dm).astype(np.float32))
     off = gpu.types.GPUOffScreen(w, h)
     try:
         with off.bind():

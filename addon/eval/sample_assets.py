@@ -40,12 +40,8 @@ def ico_sphere(radius: float = 0.5, subdivisions: int = 3):
 
 
 def write_ply(path: Path, v: np.ndarray, f: np.ndarray) -> Path:
-    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(v)}\nproperty float x\nproperty float y\n"
-            f"property float z\nelement face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n")
-    faces = np.zeros(len(f), dtype=[("n", "u1"), ("i", "<i4", 3)])
-    faces["n"], faces["i"] = 3, f
-    path.write_bytes(head.encode() + np.asarray(v, "<f4").tobytes() + faces.tobytes())
-    return path
+    from ..core.grids import write_mesh_ply
+    return write_mesh_ply(path, v, f)
 
 
 def rock(radius: float = 0.6, subdivisions: int = 4):

@@ -11,10 +11,6 @@ import sys
 import numpy as np
 
 
-class _Drawn:
-    def __init__(self, colour, depth):
-        self.colour, self.depth, self.serial_drawn, self.uploaded = colour, depth, (0, 1), None
-
 
 def main() -> None:
     import bpy  # noqa: F401
@@ -51,7 +47,7 @@ def main() -> None:
                 flat.bind()
                 flat.uniform_float("color", (0.5, 0.5, 0.5, 1.0))
                 quad.draw(flat)
-            viewport.draw_frame(_Drawn(colour, depth))
+            viewport.draw_frame(viewport.DrawnFrame(colour, depth))
             pixels = np.array(fb.read_color(0, 0, w, h, 4, 0, "FLOAT").to_list(), np.float32).reshape(h, w, 4)
     finally:
         off.free()

@@ -20,29 +20,8 @@ def _openvdb_or_skip():
 
 
 def _ico_sphere(radius=1.0, subdivisions=4):
-    """A closed triangle mesh of a sphere (an icosahedron, subdivided and pushed out)."""
-    t = (1 + 5 ** 0.5) / 2
-    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t),
-         (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4), (11, 10, 2),
-         (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5), (2, 4, 11),
-         (6, 2, 10), (8, 6, 7), (9, 8, 1)]
-    verts = [np.array(p, float) / np.linalg.norm(p) for p in v]
-    for _ in range(subdivisions):
-        mid, nf = {}, []
-
-        def m(a, b):
-            key = (min(a, b), max(a, b))
-            if key not in mid:
-                p = verts[a] + verts[b]
-                verts.append(p / np.linalg.norm(p))
-                mid[key] = len(verts) - 1
-            return mid[key]
-        for a, b, c in f:
-            ab, bc, ca = m(a, b), m(b, c), m(c, a)
-            nf += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-        f = nf
-    return np.array(verts) * radius, np.array(f)
+    from addon.eval.sample_assets import ico_sphere
+    return ico_sphere(radius, subdivisions)
 
 
 def _near_surface(r, n=4000, spread=0.12, seed=0):
