@@ -435,14 +435,7 @@ class _Generator:
                 # RAY_CELLS_AFTER iterations (the renderer's define), the cells' lists after that
                 # (gRayCells): two loops, one of them empty
                 rng = f"gRootT[{j}]" if root else f"rangeT(D({texel}))"
-                lines.append(f"{pad}    ivec2 r = {rng};")
-                lines.append(f"{pad}    r.y = gRayCells ? 0 : r.y;")
-                lines.append(f"{pad}    ITERS(r.y + 1);")
-                lines.append(f"{pad}    int k = r.x;")
-                lines.append(f"{pad}    int e = r.x + r.y;")
-                lines.append(f"{pad}    if (k < e) do {{")
-                lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
-                lines.append(f"{pad}    }} while (++k < e);")
+                self._range_loop(lines, pad, rng, acc, fold, call, point, "    r.y = gRayCells ? 0 : r.y;")
                 lines.append(f"{pad}}}")
                 lines.append(f"{pad}{{")
             if listable in ("C", "B"):
@@ -462,14 +455,21 @@ class _Generator:
                     rng = f"gRoot{'T' if listable == 'T' else 'G'}[{j}]"
                 else:
                     rng = f"rangeT(D({texel}))" if listable == "T" else f"ivec2(D({texel}).xy)"
-                lines.append(f"{pad}    ivec2 r = {rng};")
-                lines.append(f"{pad}    ITERS(r.y + 1);")
-                lines.append(f"{pad}    int k = r.x;")
-                lines.append(f"{pad}    int e = r.x + r.y;")
-                lines.append(f"{pad}    if (k < e) do {{")
-                lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
-                lines.append(f"{pad}    }} while (++k < e);")
+                self._range_loop(lines, pad, rng, acc, fold, call, point)
             lines.append(f"{pad}}}")
+
+    @staticmethod
+    def _range_loop(lines, pad, rng, acc, fold, call, point, adjust: str = ""):
+        """A loop over a range's members (a tile's, or all of them); `adjust` may empty it first."""
+        lines.append(f"{pad}    ivec2 r = {rng};")
+        if adjust:
+            lines.append(f"{pad}{adjust}")
+        lines.append(f"{pad}    ITERS(r.y + 1);")
+        lines.append(f"{pad}    int k = r.x;")
+        lines.append(f"{pad}    int e = r.x + r.y;")
+        lines.append(f"{pad}    if (k < e) do {{")
+        lines.append(f"{pad}        {acc} = {fold(acc, f'{call}({point}, LIST(k))')};")
+        lines.append(f"{pad}    }} while (++k < e);")
 
     @staticmethod
     def _min(value: str):
