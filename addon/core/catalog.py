@@ -45,6 +45,9 @@ class Param:
     unit: str = ""                 # "m", "rad", "rad/m", "" (count or ratio)
     description: str = ""
     label: str = ""                # the name shown in the interface (default: from the name)
+    # a sampled kind's value that chooses its grid (a mesh's resolution, an open mesh's shell): read
+    # where the grid is built, not by the GLSL, so not packed
+    grid: bool = False
 
     @property
     def display_name(self) -> str:
@@ -217,7 +220,7 @@ class NodeKind:
     @property
     def packed_params(self) -> tuple[Param, ...]:
         """What the data holds per node: the numeric parameters, then the derived values."""
-        return tuple(p for p in self.params if p.size) + self.derived
+        return tuple(p for p in self.params if p.size and not p.grid) + self.derived
 
     def param(self, name: str) -> Param:
         for p in self.params:

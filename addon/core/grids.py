@@ -147,22 +147,61 @@ def read_level_set(path, grid_name: str = "surface") -> DistanceGrid:
 
 
 def from_mesh(vertices: np.ndarray, triangles: np.ndarray, resolution: int, half_width: float = 3.0,
-              where: str = "mesh") -> DistanceGrid:
-    """A closed triangle mesh as a DistanceGrid, `resolution` voxels along its longest side, by
-    OpenVDB's mesh to level set (its sign tolerates self-intersections and degenerate faces)."""
+              where: str = "mesh", shell: float = 0.0, builder: str | None = None) -> DistanceGrid:
+    """A triangle mesh as a DistanceGrid, `resolution` voxels along its longest side, a band of
+    `half_width` voxels. Its inside is the six-ray winding vote of core/meshsdf.py (a closed mesh
+    with small holes or self-intersections keeps it); an open mesh, which encloses nothing, is a
+    shell `shell` thick (two voxels where 0). The unsigned distances come from OpenVDB's mesh to
+    level set where its Python module is (3-9x faster: docs/grid_costs.md), from the numpy builder
+    otherwise (Blender 4.2's Python has no OpenVDB); `builder` ("openvdb", "numpy") forces one."""
+    from . import meshsdf
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    use = builder or ("openvdb" if openvdb_available() else "numpy")
+    magnitude = None
+    if use == "openvdb":
+        def magnitude(origin, voxel, shape, half):
+            return _openvdb_unsigned(v, t, origin, voxel, shape, half)
+    elif use != "numpy":
+        raise ValueError(f"unknown mesh builder {use!r}")
+    ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
+    voxel = ext / max(int(resolution), 2) if ext > 0 else 1.0
+    shell = float(shell) if shell > 0 else 2.0 * voxel
+    half = float(half_width) + 0.5 * shell / voxel      # the shell's half thickness, then the band
+    if ext > 0:
+        _check_size(tuple(int(x) for x in np.ceil((v.max(axis=0) - v.min(axis=0)) / voxel) + 2 * np.ceil(half) + 3),
+                    where)
+    values, origin, voxel, band, enclosed = meshsdf.mesh_distance(v, t, resolution, half, where, magnitude)
+    if not enclosed:                                     # open: a shell around the surface
+        values = values - 0.5 * shell
+        band = band - 0.5 * shell
+        values = np.minimum(values, band)
+    values = beyond_the_band(values.astype(np.float32), band, voxel)
+    return DistanceGrid(values, origin.astype(np.float64), float(voxel), float(band))
+
+
+def openvdb_available() -> bool:
     from .vdb import openvdb
-    v = np.asarray(vertices, dtype=np.float32).reshape(-1, 3)
-    t = np.asarray(triangles, dtype=np.uint32).reshape(-1, 3)
-    if not len(v) or not len(t):
-        raise SDFError(f"{where}: the mesh has no faces")
-    ext = float(np.max(v.max(axis=0) - v.min(axis=0)))
-    if not ext > 0.0:
-        raise SDFError(f"{where}: the mesh is a single point")
+    try:
+        openvdb()
+    except SDFError:
+        return False
+    return True
+
+
+def _openvdb_unsigned(v, t, origin, voxel, shape, half) -> np.ndarray:
+    """OpenVDB's mesh to level set on the grid (origin, voxel, shape): |values| (its sign, from a
+    flood fill of the outside, is not used: one hole lets the flood in)."""
+    from .vdb import openvdb
     vdb = openvdb()
-    h = ext / max(int(resolution), 2)
-    grid = vdb.FloatGrid.createLevelSetFromPolygons(v, triangles=t, transform=vdb.createLinearTransform(h),
-                                                      halfWidth=float(half_width))
-    return from_vdb_grid(grid, where)
+    matrix = [[voxel, 0, 0, 0], [0, voxel, 0, 0], [0, 0, voxel, 0],
+              [float(origin[0]), float(origin[1]), float(origin[2]), 1.0]]
+    xf = vdb.createLinearTransform(matrix)
+    grid = vdb.FloatGrid.createLevelSetFromPolygons(v.astype(np.float32), triangles=t.astype(np.uint32),
+                                                      transform=xf, halfWidth=float(half))
+    out = np.full(shape, float(half) * voxel, dtype=np.float32)
+    grid.copyToArray(out, ijk=(0, 0, 0))
+    return np.abs(out)
 
 
 # ---- files, cached ---------------------------------------------------------------------------
@@ -221,7 +260,7 @@ def remembered_mesh(file: str):
     return _MEMORY.get(file)
 
 
-def mesh_grid(file: str, resolution: int, reach: float = 0.0) -> DistanceGrid:
+def mesh_grid(file: str, resolution: int, reach: float = 0.0, shell: float = 0.0) -> DistanceGrid:
     """A mesh node's grid from a PLY or OBJ file, or a mesh held in memory (remember_mesh), built once
     per file version, resolution and band: its band reaches `reach` (the widest blend or rounding
     above it) beyond the surface, and at least 3 voxels."""
@@ -243,8 +282,8 @@ def mesh_grid(file: str, resolution: int, reach: float = 0.0) -> DistanceGrid:
     half = int(min(MAX_HALF_WIDTH, max(3, math.ceil(reach / max(voxel, 1e-12)) + 2)))
 
     def make():
-        return from_mesh(v, f, resolution, half_width=float(half), where=file)
-    return _cached((*key, int(resolution), half), make)
+        return from_mesh(v, f, resolution, half_width=float(half), where=file, shell=shell)
+    return _cached((*key, int(resolution), half, float(shell)), make)
 
 
 _MESHES: dict[tuple, tuple] = {}

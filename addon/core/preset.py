@@ -650,12 +650,28 @@ def dumps(scene: Scene) -> str:
     return json.dumps(to_dict(scene), indent=2) + "\n"
 
 
-def _meshes_beside(scene: Scene, path: Path) -> Scene:
-    """Mesh nodes whose geometry is held in memory (a Blender object's) get it written as a PLY beside
-    the preset, named after the preset and the node, and refer to it relative to the preset."""
+def _relative_to(file: str, folder: Path) -> str:
+    """A node's file as a preset names it: relative to the preset's folder where the file lies in it,
+    below it, or beside it (under the folder's parent: `../assets/rock.ply`), so that the folder moves
+    to a farm whole; absolute otherwise (a file elsewhere on this machine, another drive)."""
+    path = Path(file)
+    if not path.is_absolute():
+        return file
+    folder = folder.resolve()
+    try:
+        path.relative_to(folder.parent)
+        return Path(os.path.relpath(path, folder)).as_posix()
+    except ValueError:
+        return file
+
+
+def _paths_beside(scene: Scene, path: Path) -> Scene:
+    """The files the nodes read, as the preset at `path` names them: mesh nodes whose geometry is held
+    in memory (a Blender object's) get it written as a PLY beside the preset, named after the preset
+    and the node; every file is named relative to the preset where it lies near it (_relative_to)."""
     import dataclasses
 
-    from . import grids
+    from . import catalog, grids
     from .scene import Node
 
     def fix(node: Node) -> Node:
@@ -667,6 +683,10 @@ def _meshes_beside(scene: Scene, path: Path) -> Scene:
             ply = path.with_name(f"{path.stem}_{safe}.ply")
             grids.write_mesh_ply(ply, *held)
             params["file"] = ply.name
+        else:
+            for prm in catalog.get(node.kind).params:
+                if prm.unit == "path" and isinstance(params.get(prm.name), str):
+                    params[prm.name] = _relative_to(params[prm.name], path.parent)
         if kids == node.children and params == dict(node.params):
             return node
         return dataclasses.replace(node, params=tuple((k, params[k]) for k, _ in node.params), children=kids)
@@ -676,7 +696,7 @@ def _meshes_beside(scene: Scene, path: Path) -> Scene:
 def save(scene: Scene, path: str | os.PathLike) -> Path:
     """Write the preset, once it is known to load again: a scene holding a value the loader
     refuses (a NaN from Blender, a name Blender cut) is not saved, with the loader's line."""
-    scene = _meshes_beside(scene, Path(path))
+    scene = _paths_beside(scene, Path(path))
     text = dumps(scene)
     try:
         loads(text, str(path))

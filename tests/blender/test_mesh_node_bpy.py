@@ -8,15 +8,6 @@ import numpy as np
 import pytest
 
 
-def _vdb_or_skip():
-    from addon.core.errors import SDFError
-    from addon.core.vdb import openvdb
-    try:
-        openvdb()
-    except SDFError as e:
-        pytest.skip(str(e))
-
-
 def _sphere_mesh(bpy, radius=0.7):
     bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, segments=48, ring_count=24, location=(5, 5, 5))
     src = bpy.context.active_object
@@ -25,7 +16,6 @@ def _sphere_mesh(bpy, radius=0.7):
 
 
 def test_a_mesh_node_samples_a_blender_mesh_object_placed_by_its_empty(bpy_mod, fresh, renderer, tmp_path):
-    _vdb_or_skip()
     bpy = bpy_mod
     from addon.blender.extract import SceneReader, extract_scene
     from addon.core import flatten
@@ -44,7 +34,8 @@ def test_a_mesh_node_samples_a_blender_mesh_object_placed_by_its_empty(bpy_mod, 
     # the sphere's geometry in its own coordinates (radius 0.7), where the empty is (0, 0, 1)
     pts = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.69], [0.0, 0.0, 1.9]])
     d = renderer.evaluate(model, pts).astype(np.float64) * np.sqrt(3.0)
-    assert d[0] < -0.05 and abs(d[1]) < 0.03 and d[2] > 0.1
+    # (0.2 above it, beyond the band and the grid's box, the field is a bound: the way to the box)
+    assert d[0] < -0.05 and abs(d[1]) < 0.03 and 0.05 < d[2] <= 0.2
     assert fn.grid is not None
     # an edit of the mesh object reaches the node through the live reader
     reader = SceneReader("viewport")
@@ -66,3 +57,17 @@ def test_a_mesh_node_samples_a_blender_mesh_object_placed_by_its_empty(bpy_mod, 
     from tests.helpers import run_main
     code, _, err = run_main("render", "--preset", out, "--no-blender", "--size", "48x27", "--out", tmp_path / "r.exr")
     assert code == 0, err
+
+
+def test_blenders_own_mesh_to_sdf_node_is_measured_beside_the_builders_where_it_exists(bpy_mod, fresh):
+    """The builder was chosen from measurements (docs/grid_costs.md): Blender's Mesh to SDF Grid node
+    (4.5+) is timed in the same run, and leaves nothing behind in the file."""
+    from addon.blender.grid_node import mesh_to_sdf_node_ms
+    from addon.eval import grid_costs
+    before = (len(bpy_mod.data.objects), len(bpy_mod.data.meshes), len(bpy_mod.data.node_groups))
+    rows = mesh_to_sdf_node_ms(grid_costs._meshes(), (16,))
+    if bpy_mod.app.version >= (4, 5, 0):
+        assert {r["mesh"] for r in rows} == {"rock", "sphere"} and all(r["ms"] > 0 for r in rows)
+    else:
+        assert rows == []
+    assert (len(bpy_mod.data.objects), len(bpy_mod.data.meshes), len(bpy_mod.data.node_groups)) == before

@@ -75,9 +75,11 @@ def test_entry_is_complete(kind):
     if not kind.exact:
         assert kind.weakness, "a bound says where it is weak"
     for p in kind.params:
-        # (a sampled kind's file and grid name choose its grid, whose derived values the GLSL reads)
+        # (a sampled kind's file, grid name, resolution and shell choose its grid, whose derived values
+        # the GLSL reads: not packed)
         assert p.name in kind.glsl or kind.category == catalog.COMBINE and p.name == "k" or \
-            kind.grid is not None and p.size == 0 or kind.grid is not None and p.name == "resolution"
+            kind.grid is not None and (p.size == 0 or p.grid)
+        assert not p.grid or kind.grid is not None and p not in kind.packed_params
     for p in kind.derived:
         assert p.name in kind.glsl
         assert p.validate(p.default, "default") == (tuple(p.default) if p.is_vector else p.default)

@@ -32,7 +32,6 @@ def _near_surface(r, n=4000, spread=0.12, seed=0):
 
 
 def test_a_mesh_sphere_is_the_spheres_distance_within_half_a_voxel():
-    _openvdb_or_skip()
     v, f = _ico_sphere(1.0)
     g = grids.from_mesh(v, f, resolution=64)
     assert g.voxel == pytest.approx(2.0 / 64, rel=1e-3)
@@ -43,7 +42,6 @@ def test_a_mesh_sphere_is_the_spheres_distance_within_half_a_voxel():
 
 
 def test_outside_its_box_the_grid_is_a_bound_on_the_distance():
-    _openvdb_or_skip()
     v, f = _ico_sphere(1.0)
     g = grids.from_mesh(v, f, resolution=32)
     rng = np.random.default_rng(3)

@@ -1,14 +1,7 @@
 """eval/grid_costs.py, the measurement behind docs/grid_costs.md, runs and reports."""
-import pytest
 
 
 def test_the_grid_cost_measurement_runs():
-    from addon.core.errors import SDFError
-    from addon.core.vdb import openvdb
-    try:
-        openvdb()
-    except SDFError as e:
-        pytest.skip(str(e))
     from addon.eval import grid_costs
     rows = grid_costs.measure(resolutions=(16, 24))
     assert {r["mesh"] for r in rows} == {"rock", "sphere"} and all(r["MiB"] > 0 and r["build_ms"] > 0 for r in rows)
@@ -16,4 +9,6 @@ def test_the_grid_cost_measurement_runs():
     assert by[("rock", 24)]["MiB"] > by[("rock", 16)]["MiB"]
     frames = grid_costs.frame_costs(size=(48, 27), resolutions=(24,))
     assert frames[0]["missed"] < 0.05
-    assert "| rock | 5120 | 16 |" in grid_costs.report(rows, frames)
+    text = grid_costs.report(rows, frames, [{"mesh": "rock", "resolution": 16, "ms": 12.0, "blender": "5.0.1"}])
+    assert "| rock | 5120 | 16 |" in text and {r["builder"] for r in rows} >= {"numpy"}
+    assert "| 12 ms |" in text.splitlines()[2]      # Blender's node's column, where bpy measured it

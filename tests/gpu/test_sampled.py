@@ -25,7 +25,6 @@ def _vdb_or_skip():
 
 @pytest.fixture(scope="module")
 def ball_ply(tmp_path_factory):
-    _vdb_or_skip()
     from addon.eval.sample_assets import ico_sphere, write_ply
     v, f = ico_sphere(0.8, 4)
     return write_ply(tmp_path_factory.mktemp("mesh") / "ball.ply", v, f)
@@ -129,3 +128,33 @@ def test_a_preset_names_its_mesh_relative_to_itself_through_both_paths(tmp_path,
     (tmp_path / "gone.json").write_text(json.dumps(preset))
     code, _, err = run_main("render", "--preset", tmp_path / "gone.json", "--no-blender", "--out", tmp_path / "g.exr")
     assert code == 2 and "gone.ply: no such file" in err and err.count("\n") == 1
+
+
+def test_a_saved_preset_names_its_files_relative_to_itself_where_they_lie_near_it(tmp_path, ball_ply):
+    """Loading resolves a node's file against the preset's folder; saving names it relative again
+    (in the folder, below it, or beside it), so the folder moves to a farm whole. A file elsewhere
+    stays absolute."""
+    import json
+    import shutil
+    from addon.core import preset
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "assets").mkdir()
+    shutil.copy(ball_ply, tmp_path / "assets" / "rock.ply")
+    shutil.copy(ball_ply, tmp_path / "scenes" / "near.ply")
+    doc = {"format": "sdf-preview-preset", "version": 1, "name": "Rocks", "camera": {"location": [0, -5, 1]},
+           "objects": [{"name": "Rock", "kind": "mesh", "params": {"file": "../assets/rock.ply", "resolution": 16}},
+                       {"name": "Near", "kind": "mesh", "params": {"file": "near.ply", "resolution": 16}},
+                       {"name": "Far", "kind": "mesh", "params": {"file": str(ball_ply), "resolution": 16}}]}
+    src = tmp_path / "scenes" / "rocks.json"
+    src.write_text(json.dumps(doc))
+    scene = preset.load(src)
+    assert {n.param_dict["file"] for n in scene.objects} >= {str((tmp_path / "assets" / "rock.ply").resolve())}
+    out = preset.save(scene, tmp_path / "scenes" / "again.json")
+    files = {o["name"]: o["params"]["file"] for o in json.loads(out.read_text())["objects"]}
+    assert files["Rock"] == "../assets/rock.ply" and files["Near"] == "near.ply"
+    assert files["Far"] == str(ball_ply)            # (pytest's folder for the module: not near the preset)
+    # the folder moved elsewhere still renders: the files came with it
+    moved = shutil.copytree(tmp_path, tmp_path.parent / (tmp_path.name + "_moved"))
+    back = preset.load(moved / "scenes" / "again.json")
+    assert next(n for n in back.objects if n.name == "Rock").param_dict["file"] == \
+        str((moved / "assets" / "rock.ply").resolve())

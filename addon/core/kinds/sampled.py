@@ -52,8 +52,12 @@ _sampled("vdb", "OpenVDB Level Set", "A float level set from a .vdb file (a bake
           Param("grid", "str", "surface", description="the level set's grid name")],
          lambda a, reach=0.0: grids.vdb_grid(a["file"], a["grid"]))
 
-_sampled("mesh", "Mesh", "A closed triangle mesh from a PLY or OBJ file as a narrow-band distance grid (its "
-         "sign tolerates self-intersections and small holes), in the node's frame.",
+_sampled("mesh", "Mesh", "A triangle mesh from a PLY or OBJ file as a narrow-band distance grid, in the node's "
+         "frame. Its inside is where most of six axis rays from a point leave the mesh a net number of times, so "
+         "small holes and self-intersections keep it; an open mesh (a sheet, which encloses nothing) is a shell "
+         "'Shell' thick.",
          [Param("file", "str", str(ASSETS / "pebble.ply"), unit="path", description="the .ply or .obj file"),
-          Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side")],
-         lambda a, reach=0.0: grids.mesh_grid(a["file"], a["resolution"], reach), takes_mesh_object=True)
+          Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side", grid=True),
+          Param("shell", "float", 0.0, 0.0, 1e3, "m", "an open mesh's thickness (0: two voxels)", grid=True)],
+         lambda a, reach=0.0: grids.mesh_grid(a["file"], a["resolution"], reach, a.get("shell", 0.0)),
+         takes_mesh_object=True)
