@@ -142,6 +142,11 @@ def mesh_source(obj):
     return src
 
 
+def text_source(obj):
+    """The text block a custom node reads its code from in place of its file, or None."""
+    return getattr(obj.sdf, "text_block", None) if catalog.get(obj.sdf.kind).custom is not None else None
+
+
 def evaluated_mesh(src):
     """A geometry object's evaluated mesh (modifiers applied) in its own coordinates, as triangles."""
     dg = bpy.context.evaluated_depsgraph_get()
@@ -168,6 +173,10 @@ def _params(obj) -> tuple:
         if not len(t):
             raise PresetError(f"object '{obj.name}': its mesh object '{src.name}' has no faces")
         values["file"] = grids.remember_mesh(src.name, v, t)
+    text = text_source(obj)
+    if text is not None:
+        from ..core import customglsl
+        values["file"] = customglsl.remember_code(text.name, text.as_string())
     out = []
     for p in spec.params:
         v = p.validate(values[p.name], f"object '{obj.name}'")     # the kind's own range, NaN refused
@@ -246,6 +255,8 @@ class SceneReader:
         self._shown: frozenset[str] = frozenset()     # the SDF objects shown, last read
         self._instance_sources: set[str] = set()    # instancers and the objects of their collections
         self._mesh_users: dict[str, set[str]] = {}   # a mesh object -> the mesh nodes that sample it
+        self._text_users: dict[str, set[str]] = {}   # a text block -> the custom nodes that read it
+        self._text_versions: dict[str, int] = {}     # and the hash of its code when last read
         self._instance_roots: tuple[Node, ...] = ()
         self._scene_ptr = None
         self._count = -1
@@ -258,6 +269,20 @@ class SceneReader:
         self.last_read = "full"                     # "full" or the count of objects re-read
 
     # ---- the tree ----
+
+    def mesh_users(self, meshes) -> set[str]:
+        """The mesh nodes that sample these mesh objects (by name)."""
+        return {u for m in meshes for u in self._mesh_users.get(m, ())}
+
+    def text_edits(self) -> set[str]:
+        """The custom nodes whose text block's code changed since it was last read (a text edit
+        sends no depsgraph update: the preview's timer asks)."""
+        out: set[str] = set()
+        for name, users in self._text_users.items():
+            text = bpy.data.texts.get(name)
+            if text is None or hash(text.as_string()) != self._text_versions.get(name):
+                out |= users
+        return out
 
     def read_nodes(self, scene, changed=None) -> tuple[Node, ...]:
         if changed is None or not self._update(scene, changed):
@@ -272,14 +297,17 @@ class SceneReader:
         self._scene_ptr, self._count = scene.as_pointer(), len(scene.objects)
         self._structure, self._leaves, self._nodes = {}, {}, {}
         entries: dict[str | None, list] = {}
-        self._mesh_users = {}
+        self._mesh_users, self._text_users, self._text_versions = {}, {}, {}
         for o in objs:
             parent = _effective_parent(o, members)
-            src = mesh_source(o)
+            src, text = mesh_source(o), text_source(o)
             self._structure[o.name] = (o.sdf.kind, parent.name if parent else None, o.sdf.order,
-                                       src.name if src is not None else None)
+                                       src.name if src is not None else None, text.name if text is not None else None)
             if src is not None:
                 self._mesh_users.setdefault(src.name, set()).add(o.name)
+            if text is not None:
+                self._text_users.setdefault(text.name, set()).add(o.name)
+                self._text_versions[text.name] = hash(text.as_string())
             self._leaves[o.name] = _leaf(o, parent)
             entries.setdefault(parent.name if parent else None, []).append(o)
         self._children = {k: [o.name for o in sorted(v, key=operand_key)]
@@ -367,10 +395,12 @@ class SceneReader:
             if parent is not None and (parent.name not in self._structure or
                                        catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
                 parent = None
-            src = mesh_source(obj)
-            if (obj.sdf.kind, parent.name if parent else None, obj.sdf.order,
-                    src.name if src is not None else None) != self._structure[name]:
+            src, text = mesh_source(obj), text_source(obj)
+            if (obj.sdf.kind, parent.name if parent else None, obj.sdf.order, src.name if src is not None else None,
+                    text.name if text is not None else None) != self._structure[name]:
                 return False
+            if text is not None:
+                self._text_versions[text.name] = hash(text.as_string())
             self._leaves[name] = _leaf(obj, parent)
             dirty.add(name)
         if dirty:

@@ -122,6 +122,36 @@ class SDF_OT_move_operand(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class SDF_OT_custom_defaults(bpy.types.Operator):
+    """Set the active Custom GLSL node's values to the defaults its code gives (the comment after each
+    parameter: 'float radius /* 0.5 */'); values without one become 0"""
+    bl_idname = "sdf.custom_defaults"
+    bl_label = "Use the Code's Defaults"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return _editable_scene(context) and obj is not None and obj.type == "EMPTY" and \
+            obj.sdf.kind != "NONE" and catalog.get(obj.sdf.kind).custom is not None
+
+    def execute(self, context):
+        from ..core import customglsl
+        from .extract import text_source
+        from .properties import param_group_name, set_param_values
+        obj = context.active_object
+        spec = catalog.get(obj.sdf.kind)
+        text = text_source(obj)
+        try:
+            fn = customglsl.parse(text.as_string(), text.name) if text is not None else \
+                customglsl.function_of(getattr(obj.sdf, param_group_name(spec.name)).file)
+        except SDFError as e:
+            return _cancel(self, e)
+        values = {p.name: p.default for p in spec.params if p.name in customglsl.FLOAT_SLOTS + customglsl.VECTOR_SLOTS}
+        set_param_values(obj, {**values, **dict(fn.defaults)})
+        return {"FINISHED"}
+
+
 class _PresetOptions:
     """What a preset replaces: the options of both Load Preset operators, in their redo panel."""
 
@@ -512,7 +542,7 @@ class SDF_OT_load_bundled_preset(_PresetOptions, bpy.types.Operator):
         return _attempt(self, lambda: preset.resolve(self.preset), lambda path: _load_preset(self, context, path))
 
 
-CLASSES = (SDF_OT_add_primitive, SDF_OT_move_operand, SDF_OT_load_preset, SDF_OT_save_preset,
+CLASSES = (SDF_OT_add_primitive, SDF_OT_move_operand, SDF_OT_custom_defaults, SDF_OT_load_preset, SDF_OT_save_preset,
            SDF_OT_preview_toggle, SDF_OT_viewport_preview_toggle, SDF_OT_preview_refresh, SDF_OT_export_render,
            SDF_OT_render_frames,
            SDF_OT_load_bundled_preset)

@@ -294,6 +294,9 @@ def render_pass(renderer, job):
     """One pass of the preview: the job's edit at one sample per pixel, at its place in the grid of the
     panel's samples; refinement passes reuse the pre-pass of the first."""
     model, settings, size = job.payload[:3]       # (a viewport's payload also holds its depth map)
+    from ..core.grids import publish_grids
+    if publish_grids():                            # grids of edited meshes built meanwhile: the nodes,
+        renderer.forget_scene()                    # the same values, flatten again to take them in
     side = max(1, int(round(job.passes ** 0.5)))
     t0 = time.perf_counter()
     frame = renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
@@ -346,8 +349,10 @@ class LivePreview:
         from ..core.preview_loop import PreviewLoop
         from .extract import SceneReader
         from .viewport import _lanes_for
+        from ..core.grids import background_builds
         self.ensure_worker()
         self.reader = SceneReader("viewport")
+        background_builds(True)                    # an edited mesh's grid: built aside, the last one shown
         # (a lane of the GL thread: the 3D viewports' previews share it)
         self.loop = PreviewLoop(_lanes_for(self.worker).lane("image"), capture=self.capture, show=self._show,
                                 passes=lambda: int(bpy.context.scene.sdf_preview.spp), report=self._report)
@@ -355,15 +360,16 @@ class LivePreview:
         self.pending = None
         self.edit()
 
-    def edit(self, names=None) -> None:
-        """Something the preview shows changed: `names` of the objects, or None (read everything)."""
+    def edit(self, names=None, redraw: bool = False) -> None:
+        """Something the preview shows changed: `names` of the objects, or None (read everything);
+        `redraw`: render even if they read the same (a mesh's grid built aside: PreviewLoop.edit)."""
         if not self.running or self.loop is None:
             return
         if names is None or self.pending is None:
             self.pending = None
         else:
             self.pending |= set(names)
-        self.loop.edit(self.clock())
+        self.loop.edit(self.clock(), redraw)
 
     def capture(self):
         """Main thread: what the next frame renders (core/preview_loop.py calls it on submit)."""
@@ -393,6 +399,13 @@ class LivePreview:
             scene = bpy.context.scene
             if scene is not None and scene.as_pointer() != self.scene_ptr:
                 self.edit(None)            # another scene in the window: show that one
+            elif self.reader is not None:
+                from ..core.grids import grids_ready
+                typed, rebuilt = self.reader.text_edits(), self.reader.mesh_users(grids_ready())
+                if typed:
+                    self.edit(typed)       # a custom node's text block was edited
+                if rebuilt:
+                    self.edit(rebuilt, redraw=True)   # an edited mesh's new grid was built aside
             self.loop.tick(self.clock())
             if self.compiling != self.compiling_shown:   # the panel says "Compiling" while it lasts
                 self.compiling_shown = self.compiling
@@ -414,9 +427,11 @@ class LivePreview:
         _set_error(bpy.context.scene, message)
 
     def stop(self, wait: bool = True) -> None:
+        from ..core.grids import background_builds
         self.running = False
         self.loop = None
         self.reader = None
+        background_builds(False)
         from . import viewport
         if viewport._lanes is not None:
             viewport._lanes.drop("image")     # a frame in flight is not the next start's

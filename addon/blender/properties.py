@@ -118,6 +118,9 @@ _object_annotations = {
         name="Mesh Object", type=bpy.types.Object,
         description="A Mesh node's geometry: this object's, evaluated (modifiers applied), in its own "
                     "coordinates, placed by the node's empty; empty: the node's file"),
+    "text_block": PointerProperty(
+        name="Text", type=bpy.types.Text,
+        description="A Custom GLSL node's code: this text block's ('float sdf(vec3 p, ...)'); empty: the node's file"),
     "checker_size": FloatProperty(name="Checker Size", default=0.0, min=0.0, max=1e4, soft_max=SOFT_LENGTH,
                                   subtype="DISTANCE", unit="LENGTH",
                                   description="Size of a checker square in the node's local space; 0 turns it off"),

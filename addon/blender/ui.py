@@ -59,37 +59,66 @@ class OBJECT_PT_sdf_node(bpy.types.Panel):
         col = layout.column()
         if spec.takes_mesh_object:
             col.prop(obj.sdf, "mesh_object")         # in place of the file, when set
-        for p in spec.params:
-            col.prop(group, p.name)
-        label = "exact distance" if spec.exact else f"bound: {spec.weakness}"
-        layout.label(text=label, icon="INFO")
-        if spec.category == catalog.PRIMITIVE:
-            box = layout.box()
-            box.label(text="Material")
-            box.prop(obj.sdf, "color")
-            box.prop(obj.sdf, "roughness")
-            box.prop(obj.sdf, "checker_size")
-            if obj.sdf.checker_size > 0:
-                box.prop(obj.sdf, "checker_color")
+        if spec.custom is not None:
+            col.prop(obj.sdf, "text_block")          # in place of the file, when set
+            _draw_custom(col, obj, spec, group)
         else:
-            box = layout.box()
-            box.label(text=f"Operands ({len(obj.children)})" + (": the first minus the others" if spec.cuts else ""))
-            row = box.row()
-            row.template_list(SDF_UL_operands.bl_idname, "", bpy.data, "objects", context.window_manager,
-                              "sdf_operand_index", rows=5)
-            buttons = row.column(align=True)
-            chosen = _chosen_operand(context, obj)
-            for direction, icon in (("UP", "TRIA_UP"), ("DOWN", "TRIA_DOWN")):
-                sub = buttons.row()
-                sub.enabled = chosen is not None
-                op = sub.operator("sdf.move_operand", text="", icon=icon)
-                op.direction, op.name = direction, chosen.name if chosen is not None else ""
+            for p in spec.params:
+                col.prop(group, p.name)
+        _draw_node_rest(layout, context, obj, spec)
+
+
+def _draw_node_rest(layout, context, obj, spec) -> None:
+    """The node panel below the values: what kind of field it is, the material or the operands."""
+    label = "exact distance" if spec.exact else f"bound: {spec.weakness}"
+    layout.label(text=label, icon="INFO")
+    if spec.category == catalog.PRIMITIVE:
+        box = layout.box()
+        box.label(text="Material")
+        box.prop(obj.sdf, "color")
+        box.prop(obj.sdf, "roughness")
+        box.prop(obj.sdf, "checker_size")
+        if obj.sdf.checker_size > 0:
+            box.prop(obj.sdf, "checker_color")
+    else:
+        box = layout.box()
+        box.label(text=f"Operands ({len(obj.children)})" + (": the first minus the others" if spec.cuts else ""))
+        row = box.row()
+        row.template_list(SDF_UL_operands.bl_idname, "", bpy.data, "objects", context.window_manager,
+                          "sdf_operand_index", rows=5)
+        buttons = row.column(align=True)
+        chosen = _chosen_operand(context, obj)
+        for direction, icon in (("UP", "TRIA_UP"), ("DOWN", "TRIA_DOWN")):
+            sub = buttons.row()
+            sub.enabled = chosen is not None
+            op = sub.operator("sdf.move_operand", text="", icon=icon)
+            op.direction, op.name = direction, chosen.name if chosen is not None else ""
 
 
 def operand_order(parent) -> list:
     """An operator's operands in the order they are listed (Operand Order, then name)."""
     from .extract import operand_key
     return sorted(parent.children, key=operand_key)
+
+
+def _draw_custom(col, obj, spec, group) -> None:
+    """A custom node's values under its function's own names (the unused slots hidden); a code that
+    does not parse says why in place of them."""
+    from .extract import text_source
+    from ..core import customglsl
+    for p in spec.params:
+        if p.name in ("file", "lipschitz", "extent"):
+            col.prop(group, p.name)
+    text = text_source(obj)
+    try:
+        fn = customglsl.parse(text.as_string(), text.name) if text is not None else \
+            customglsl.function_of(group.file)
+    except Exception as e:                    # (SDFError: the line that says what to fix)
+        draw_error(col, bpy.context, str(e))
+        return
+    for name, slot in fn.aliases.items():
+        col.prop(group, slot, text=name.replace("_", " ").title())
+    col.operator("sdf.custom_defaults")
 
 
 class SDF_UL_operands(bpy.types.UIList):

@@ -45,9 +45,10 @@ class Param:
     unit: str = ""                 # "m", "rad", "rad/m", "" (count or ratio)
     description: str = ""
     label: str = ""                # the name shown in the interface (default: from the name)
-    # a sampled kind's value that chooses its grid (a mesh's resolution, an open mesh's shell): read
-    # where the grid is built, not by the GLSL, so not packed
-    grid: bool = False
+    # whether the GLSL reads it (packed in the node's data); False: a value read in Python only, as a
+    # sampled kind's that choose its grid (a mesh's resolution, an open mesh's shell) or a custom
+    # kind's Lipschitz bound (the step factor) and box (the bounds)
+    packed: bool = True
 
     @property
     def display_name(self) -> str:
@@ -207,6 +208,9 @@ class NodeKind:
     # In Blender, the node may name a mesh object whose evaluated geometry (in its own coordinates,
     # placed by the node's empty) is what it samples, in place of its file.
     takes_mesh_object: bool = False
+    # The custom GLSL kind: params -> its parsed function (core/customglsl.CustomFunction), whose
+    # parameters name the node's value slots (a preset names them so) and give their defaults.
+    custom: Callable[[dict], Any] | None = None
     # Whether the node's field is continuous (it then stays 1-Lipschitz with its step factor). A
     # terrain returns a cheap bound above its highest peak, a warp the distance to its cylinder outside
     # it: both jump. The soft shadows' estimate guards against a field that grows faster than its
@@ -220,13 +224,19 @@ class NodeKind:
     @property
     def packed_params(self) -> tuple[Param, ...]:
         """What the data holds per node: the numeric parameters, then the derived values."""
-        return tuple(p for p in self.params if p.size and not p.grid) + self.derived
+        return tuple(p for p in self.params if p.size and p.packed) + self.derived
 
     def param(self, name: str) -> Param:
         for p in self.params:
             if p.name == name:
                 return p
         raise KeyError(name)
+
+    @property
+    def has_twin(self) -> bool:
+        """Whether `reference` is the numpy twin of the kind's GLSL (a custom node's code runs only in
+        GLSL: its reference is its box's distance)."""
+        return self.custom is None
 
     @property
     def cuts(self) -> bool:
@@ -239,16 +249,37 @@ class NodeKind:
     def validate_params(self, params: dict, where: str) -> dict[str, Any]:
         if not isinstance(params, dict):
             raise PresetError(f"{where}: 'params' must be an object, got {params!r}")
+        fn = self.custom_function(params, where)
+        if fn is not None:                       # the function's names for its value slots
+            params = {fn.aliases.get(k, k): v for k, v in params.items()}
         unknown = sorted(set(params) - set(self.param_names))
         if unknown:
             raise PresetError(
                 f"{where}: unknown parameter {unknown[0]!r} for kind '{self.name}' "
                 f"(known: {', '.join(self.param_names) or 'none'})")
         out = self.defaults()
+        if fn is not None:
+            out.update(dict(fn.defaults))
         for p in self.params:
             if p.name in params:
                 out[p.name] = p.validate(params[p.name], where)
         return out
+
+    def custom_function(self, params: dict, where: str = ""):
+        """A custom kind's parsed function for these params (None for other kinds), or one
+        PresetError naming `where`."""
+        if self.custom is None:
+            return None
+        file = params.get("file", self.param("file").default)
+        if not isinstance(file, str) or not file.strip():
+            return None                          # (the file's own check says what is wrong)
+        from .errors import SDFError
+        try:
+            return self.custom({"file": file})
+        except PresetError:
+            raise
+        except SDFError as e:
+            raise PresetError(f"{where}: {e}" if where else str(e)) from None
 
     def own_tightness(self, params: dict, operand_aabb: tuple | None = None) -> float:
         if self.tightness is None:
@@ -280,7 +311,7 @@ def _ensure_loaded():
     global _loaded
     if not _loaded:
         _loaded = True
-        from .kinds import operators, primitives, procedural, sampled  # noqa: F401  (registers the kinds)
+        from .kinds import operators, primitives, procedural, sampled, custom  # noqa: F401  (registers the kinds)
 
 
 def get(name: str, where: str = "") -> NodeKind:

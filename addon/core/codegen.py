@@ -434,6 +434,7 @@ class GeneratedScene:
     cull: CullPlan | None = None
     cull_base: int = 0                   # first texel of the slots' boxes (after the lights)
     loop_iterations: int = 0             # at most this many loop iterations per map() evaluation
+    virtual: dict = field(default_factory=dict)   # generated files the program includes (custom code)
 
     instanced = False
 
@@ -501,7 +502,10 @@ def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] 
     continuous = not bounds and all(fn.spec.continuous and not any(fn.reach) for fn in flat.nodes)
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": light_base, "LIGHT_TEXELS": LIGHT_TEXELS,
                "CULL_SLOTS": len(cull.slots), "FIELD_CONTINUOUS": int(continuous), **structure_defines(scene)}
+    virtual = custom_files(flat)
     h = hashlib.sha1(includes.encode())
+    for name in sorted(virtual):
+        h.update(virtual[name].encode())
     for v in (*MAP_VARIANTS, "cull"):
         h.update(functions[v].encode())
     h.update(repr(sorted(defines.items())).encode())
@@ -509,7 +513,13 @@ def generate(scene: Scene, bounds: bool = False, general_frames: frozenset[str] 
     return GeneratedScene(flat=flat, functions=functions, defines=defines, topology=h.hexdigest()[:16],
                           includes=includes, light_base=light_base, texels=texels, kinds_used=kinds_used,
                           preload=preload, cull=cull, cull_base=cull_base,
-                          loop_iterations=loop_iterations(flat))
+                          loop_iterations=loop_iterations(flat), virtual=virtual)
+
+
+def custom_files(flat: FlatScene) -> dict[str, str]:
+    """The shader loader's files for the scene's custom functions (none without one)."""
+    from .customglsl import virtual_files
+    return virtual_files(flat.custom) if flat.custom else {}
 
 
 def loop_iterations(flat: FlatScene) -> int:

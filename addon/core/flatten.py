@@ -85,6 +85,8 @@ class FlatNode:
     grid: object = None                   # sampled kinds: the core.grids.DistanceGrid they sample
     blend_reach: float = 0.0              # how far outside its surface the operators above read its field
     atlas_offset: tuple = (0, 0, 0)       # and its first texel in the scene's atlas
+    custom: object = None                 # a custom kind's parsed function (core.customglsl)
+    custom_index: int = 0                 # and its index among the scene's distinct functions
 
     @property
     def param_values(self) -> dict:
@@ -282,6 +284,7 @@ class FlatScene:
     groups: dict[int, Group] = field(default_factory=dict)   # first member's index -> group
     instanced: bool = False               # laid out for an instanced program (flatten's `instanced`)
     atlas: object = None                  # the sampled kinds' grids in one texture (core.grids.Atlas)
+    custom: tuple = ()                    # the distinct custom functions, in their index order
 
     @property
     def live_roots(self) -> list[FlatNode]:
@@ -318,6 +321,7 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     flat = FlatScene(roots=roots, nodes=nodes, data_texels=0, bound=union_bounds([r.bound for r in live]),
                      instanced=instanced)
     _plan_atlas(flat)
+    _plan_custom(flat)
     if not instanced:
         layout(flat)
     return flat
@@ -345,6 +349,21 @@ def _plan_atlas(flat: FlatScene) -> None:
         fn.atlas_offset = where[id(fn.grid)]
         fn.params = {**fn.params, **derived_values(fn.grid, fn.atlas_offset)}
     flat.atlas = atlas
+
+
+def _plan_custom(flat: FlatScene) -> None:
+    """The scene's distinct custom functions (by their code), each compiled once; every custom node's
+    derived index says which is its own."""
+    distinct: dict[str, object] = {}
+    for fn in flat.nodes:
+        if fn.custom is not None:
+            distinct.setdefault(fn.custom.digest, fn.custom)
+    order = {d: i for i, d in enumerate(distinct)}
+    for fn in flat.nodes:
+        if fn.custom is not None:
+            fn.custom_index = order[fn.custom.digest]
+            fn.params = {**fn.params, "custom_id": float(fn.custom_index)}
+    flat.custom = tuple(distinct.values())
 
 
 def _frame(fn: FlatNode, frame_inv: np.ndarray, reshaped: frozenset[str] = frozenset()) -> np.ndarray:
@@ -520,6 +539,9 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.grid = fn.spec.grid(fn.node.param_dict, reach)
         # (grid_reach is not packed: the numpy reference and the bound build the same grid with it)
         fn.params = {**fn.node.param_dict, **derived_values(fn.grid, fn.atlas_offset), "grid_reach": reach}
+    if fn.spec.custom is not None:
+        fn.custom = fn.spec.custom(fn.node.param_dict)
+        fn.params = {**fn.node.param_dict, "custom_id": float(fn.custom_index)}
     a = fn.param_values
     if fn.spec.has_space:
         # (a kind traced as another reads its full frame from the start: a stretched sphere is
@@ -610,9 +632,10 @@ def shape(fn: FlatNode, instanced: bool = False) -> tuple:
     instanced program reads frames, reaches and bounds as data; only a node that empties (or comes
     back) changes which contexts it is a member of."""
     grid = id(fn.grid) if fn.grid is not None else None      # a new grid: the atlas is laid out again
+    code = fn.custom.digest if fn.custom is not None else None  # new code: compiled again
     if instanced:
-        return (fn.is_empty, fn.spec.name, grid)
-    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None, fn.spec.name, grid)
+        return (fn.is_empty, fn.spec.name, grid, code)
+    return (fn.translation_only, fn.checker, fn.is_empty, fn.reach, fn.bound is None, fn.spec.name, grid, code)
 
 
 def refresh(flat: FlatScene, objects: tuple[Node, ...], general_frames: frozenset[str] = frozenset(),

@@ -166,16 +166,18 @@ def from_mesh(vertices: np.ndarray, triangles: np.ndarray, resolution: int, half
         raise ValueError(f"unknown mesh builder {use!r}")
     ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
     voxel = ext / max(int(resolution), 2) if ext > 0 else 1.0
-    shell = float(shell) if shell > 0 else 2.0 * voxel
-    half = float(half_width) + 0.5 * shell / voxel      # the shell's half thickness, then the band
-    if ext > 0:
-        _check_size(tuple(int(x) for x in np.ceil((v.max(axis=0) - v.min(axis=0)) / voxel) + 2 * np.ceil(half) + 3),
-                    where)
-    values, origin, voxel, band, enclosed = meshsdf.mesh_distance(v, t, resolution, half, where, magnitude)
+
+    def build(half: float):
+        if ext > 0:
+            _check_size(tuple(int(x) for x in np.ceil((v.max(axis=0) - v.min(axis=0)) / voxel) + 2 * np.ceil(half)
+                              + 3), where)
+        return meshsdf.mesh_distance(v, t, resolution, half, where, magnitude)
+    values, origin, voxel, band, enclosed = build(float(half_width))
     if not enclosed:                                     # open: a shell around the surface
-        values = values - 0.5 * shell
+        shell = float(shell) if shell > 0 else 2.0 * voxel
+        values, origin, voxel, band, _ = build(float(half_width) + 0.5 * shell / voxel)
         band = band - 0.5 * shell
-        values = np.minimum(values, band)
+        values = np.minimum(values - 0.5 * shell, band)
     values = beyond_the_band(values.astype(np.float32), band, voxel)
     return DistanceGrid(values, origin.astype(np.float64), float(voxel), float(band))
 
@@ -277,13 +279,120 @@ def mesh_grid(file: str, resolution: int, reach: float = 0.0, shell: float = 0.0
             raise SDFError(f"{path}: no such file (a mesh node reads a .ply or .obj mesh)")
         v, f = _cached_mesh(path)
         key = ("mesh", _file_key(path))
+    if not np.isfinite(v).all():
+        raise SDFError(f"{file}: the mesh has vertices that are not finite numbers")
     ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 1.0
     voxel = ext / max(int(resolution), 2)
     half = int(min(MAX_HALF_WIDTH, max(3, math.ceil(reach / max(voxel, 1e-12)) + 2)))
 
     def make():
         return from_mesh(v, f, resolution, half_width=float(half), where=file, shell=shell)
-    return _cached((*key, int(resolution), half, float(shell)), make)
+    full = (*key, int(resolution), half, float(shell))
+    if key[0] == "memory":
+        label = (file.split(":")[1], int(resolution), half, float(shell))
+        return _BACKGROUND.grid(full, label, make)
+    return _cached(full, make)
+
+
+class _BackgroundBuilds:
+    """Grids of edited meshes built on a thread of their own while the last grid of the same mesh
+    stays in use (the live preview turns it on: a drag elsewhere keeps its frame rate while a
+    256-voxel rock rebuilds for seconds). ready() names the meshes whose grid was built, for the
+    main thread to read their nodes again; a finished grid is taken in by publish(), which the GL
+    thread calls before it reads a scene, so one frame never mixes two grids of a mesh (the nodes
+    then get the new grid, and nothing compiles).
+    Off (the command line, tests, bakes): every grid is built when it is asked for."""
+
+    def __init__(self):
+        import threading
+        self.enabled = False
+        self._lock = threading.Lock()
+        self._latest: dict[tuple, tuple] = {}     # (mesh name, resolution, band, shell) -> (key, grid)
+        self._building: dict[tuple, object] = {}  # key -> Future
+        self._finished: list[tuple] = []          # (key, label, grid or exception) not yet published
+        self._ready: set[str] = set()             # mesh names whose new grid was published
+        self._pool = None
+
+    def grid(self, key: tuple, label: tuple, make) -> DistanceGrid:
+        g = _CACHE.get(key)
+        if g is not None:
+            self._latest[label] = (key, g)
+            return g
+        last = self._latest.get(label)
+        if not self.enabled or last is None:
+            g = _cached(key, make)                 # a first grid: nothing to show meanwhile
+            self._latest[label] = (key, g)
+            return g
+        with self._lock:
+            failed = [x for x in self._finished if x[0] == key and isinstance(x[2], BaseException)]
+            if failed:
+                self._finished.remove(failed[0])
+                raise failed[0][2]
+            if key not in self._building:
+                if self._pool is None:
+                    from concurrent.futures import ThreadPoolExecutor
+                    self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sdf-grid")
+                self._building[key] = self._pool.submit(self._build, key, label, make)
+        return last[1]                              # the last grid stays until the new one is in
+
+    def _build(self, key, label, make):
+        try:
+            result = make()
+        except BaseException as e:                 # (reported where the grid is next asked for)
+            result = e
+        with self._lock:
+            self._building.pop(key, None)
+            self._finished.append((key, label, result))
+            self._ready.add(label[0])
+
+    def publish(self) -> int:
+        """Take in the grids finished since the last call; how many."""
+        with self._lock:
+            done = [x for x in self._finished if not isinstance(x[2], BaseException)]
+            self._finished = [x for x in self._finished if isinstance(x[2], BaseException)]
+        for key, label, g in done:
+            if len(_CACHE) >= MAX_CACHED:
+                _CACHE.pop(next(iter(_CACHE)))
+            _CACHE[key] = g
+            self._latest[label] = (key, g)
+        return len(done)
+
+    def ready(self) -> set[str]:
+        """The meshes (by name) whose new grid was built (or failed) since the last call: read their
+        nodes again; the frame that does publishes the grid first."""
+        with self._lock:
+            out, self._ready = self._ready, set()
+        return out
+
+    def busy(self) -> bool:
+        with self._lock:
+            return bool(self._building)
+
+    def wait(self, timeout: float = 600.0) -> None:
+        """Until every build under way has finished (tests, and stopping the preview)."""
+        import time
+        deadline = time.monotonic() + timeout
+        while self.busy() and time.monotonic() < deadline:
+            time.sleep(0.005)
+
+
+_BACKGROUND = _BackgroundBuilds()
+
+
+def background_builds(on: bool) -> None:
+    """Build the grids of edited meshes in the background (the live preview), or when asked (off)."""
+    _BACKGROUND.enabled = bool(on)       # (off: a build under way finishes and comes in at the next
+                                         # publish; a grid asked for before then is built on the spot)
+
+
+def publish_grids() -> int:
+    """The GL thread, before it reads a scene: take in the grids built in the background."""
+    return _BACKGROUND.publish()
+
+
+def grids_ready() -> set[str]:
+    """The names of the meshes whose new grid was built since the last call (read their nodes again)."""
+    return _BACKGROUND.ready()
 
 
 _MESHES: dict[tuple, tuple] = {}

@@ -659,6 +659,7 @@ class InstancedScene:
     cull: None = None
     instanced: bool = True
     kinds_used: tuple[str, ...] = field(default=())
+    virtual: dict = field(default_factory=dict)   # generated files the program includes (custom code)
 
     @property
     def shape_set(self) -> ShapeSet:
@@ -693,6 +694,14 @@ def generate(scene: Scene, compiled: ShapeSet | None = None, flat: FlatScene | N
     defines = {**LAYOUT, "DATA_WIDTH": DATA_WIDTH, "LIGHT_BASE": 0, "LIGHT_TEXELS": LIGHT_TEXELS, "CULL_SLOTS": 0,
                "INSTANCED": 1, "ROOT_BASE": lay.root_base, "FIELD_CONTINUOUS": 0, **structure_defines(scene)}
     kinds = tuple(sorted({d.kind for d in asg.shapes.defs}))
-    return InstancedScene(flat=flat, assignment=asg, layout=lay, defines=defines,
-                          topology=topology(asg.shapes, defines), includes=includes,
-                          kinds_used=kinds)
+    topo = topology(asg.shapes, defines)
+    virtual = {}
+    from .customglsl import LIB, virtual_files
+    if LIB in libs:                     # the shapes have a custom kind: its code is part of the program
+        virtual = virtual_files(flat.custom)
+        h = hashlib.sha1(topo.encode())
+        for name in sorted(virtual):
+            h.update(virtual[name].encode())
+        topo = h.hexdigest()[:16]
+    return InstancedScene(flat=flat, assignment=asg, layout=lay, defines=defines, topology=topo,
+                          includes=includes, kinds_used=kinds, virtual=virtual)

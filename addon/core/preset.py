@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from . import animation, catalog
+from . import animation, catalog, customglsl
 from .errors import PresetError
 from .fileio import atomic_write_text
 from .mathutil import decompose_trs
@@ -462,12 +462,16 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
             spec = catalog.get(v.string(o["kind"], f"{where}.kind"))
         except PresetError as e:
             v.fail(f"{where}.kind", str(e))
+        raw = o.get("params", {})
+        if isinstance(raw, dict):             # a file a node reads: relative to the preset's folder
+            raw = {k: (_resolve_path(x, v.source) if k in _path_params(spec) and isinstance(x, str) and x.strip()
+                       else x) for k, x in raw.items()}
         try:
-            params = spec.validate_params(o.get("params", {}), f"{where}.params")
+            params = spec.validate_params(raw, f"{where}.params")
         except PresetError as e:
             raise PresetError(f"{v.source}: {e}") from None
         for p in spec.params:
-            if p.unit == "path":              # a file a node reads: relative to the preset's folder
+            if p.unit == "path" and p.name not in raw:       # (a default is absolute already)
                 params[p.name] = _resolve_path(params[p.name], v.source)
         transform = Transform(
             location=v.vec(o.get("location", [0, 0, 0]), f"{where}.location"),
@@ -534,6 +538,13 @@ def _clean(x):
     return x
 
 
+_CUSTOM_SLOTS = set(customglsl.FLOAT_SLOTS + customglsl.VECTOR_SLOTS)
+
+
+def _path_params(spec) -> set[str]:
+    return {p.name for p in spec.params if p.unit == "path"}
+
+
 def _resolve_path(value: str, source: str) -> str:
     """A path in a preset, relative to the preset's folder (to the working folder for a preset that
     is not a file)."""
@@ -541,10 +552,13 @@ def _resolve_path(value: str, source: str) -> str:
     if path.is_absolute():
         return str(path)
     src = Path(source)
-    return str((src.parent / path).resolve()) if src.is_file() else str(path.resolve())
+    # (a preset about to be written, as save checks it, is a path too: its folder exists)
+    near = src.is_file() or (src.suffix.lower() == ".json" and src.parent.is_dir())
+    return str((src.parent / path).resolve()) if near else str(path.resolve())
 
 
-def to_dict(scene: Scene) -> dict:
+def to_dict(scene: Scene, folder: Path | None = None) -> dict:
+    """The preset's JSON object; `folder`: where it will lie (its nodes' relative files are there)."""
     cam = scene.camera
     camera = {"location": list(cam.location), "rotation_euler": list(cam.rotation_euler), "type": cam.type,
               "lens": cam.lens, "ortho_scale": cam.ortho_scale, "sensor_width": cam.sensor_width,
@@ -584,6 +598,15 @@ def to_dict(scene: Scene) -> dict:
             o["parent"] = parent
         if spec.params:
             o["params"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in node.params}
+            file = o["params"].get("file")
+            if isinstance(file, str) and folder is not None and not Path(file).is_absolute() and \
+                    not file.startswith(customglsl.MEMORY):
+                file = str(folder / file)
+            fn = spec.custom_function({**o["params"], "file": file}) if spec.custom is not None else None
+            if fn is not None:                # a custom node's values under its function's names
+                slots = {slot: name for name, slot in fn.aliases.items()}
+                o["params"] = {slots.get(k, k): x for k, x in o["params"].items()
+                               if k in slots or k not in _CUSTOM_SLOTS}
         o.update({"location": list(loc), "rotation_euler": list(rot), "scale": list(scale)})
         if spec.category == catalog.PRIMITIVE:
             m = node.material
@@ -646,8 +669,8 @@ def check_transform(values: dict, where: str) -> None:
             v.num(float(x), f"matrix[{i}]")
 
 
-def dumps(scene: Scene) -> str:
-    return json.dumps(to_dict(scene), indent=2) + "\n"
+def dumps(scene: Scene, folder: Path | None = None) -> str:
+    return json.dumps(to_dict(scene, folder), indent=2) + "\n"
 
 
 def _relative_to(file: str, folder: Path) -> str:
@@ -667,8 +690,9 @@ def _relative_to(file: str, folder: Path) -> str:
 
 def _paths_beside(scene: Scene, path: Path) -> Scene:
     """The files the nodes read, as the preset at `path` names them: mesh nodes whose geometry is held
-    in memory (a Blender object's) get it written as a PLY beside the preset, named after the preset
-    and the node; every file is named relative to the preset where it lies near it (_relative_to)."""
+    in memory (a Blender object's) get it written as a PLY beside the preset, custom nodes whose code
+    is (a text block's) as a .glsl, each named after the preset and the node; every file is named
+    relative to the preset where it lies near it (_relative_to)."""
     import dataclasses
 
     from . import catalog, grids
@@ -677,12 +701,18 @@ def _paths_beside(scene: Scene, path: Path) -> Scene:
     def fix(node: Node) -> Node:
         kids = tuple(fix(c) for c in node.children)
         params = dict(node.params)
-        held = grids.remembered_mesh(params["file"]) if isinstance(params.get("file"), str) else None
+        file = params.get("file") if isinstance(params.get("file"), str) else ""
+        held = grids.remembered_mesh(file)
+        code = customglsl.remembered_code(file)
+        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in node.name)
         if held is not None:
-            safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in node.name)
             ply = path.with_name(f"{path.stem}_{safe}.ply")
             grids.write_mesh_ply(ply, *held)
             params["file"] = ply.name
+        elif code is not None:                # a text block's code: a .glsl beside the preset
+            glsl = path.with_name(f"{path.stem}_{safe}.glsl")
+            atomic_write_text(glsl, code)
+            params["file"] = glsl.name
         else:
             for prm in catalog.get(node.kind).params:
                 if prm.unit == "path" and isinstance(params.get(prm.name), str):
@@ -697,7 +727,7 @@ def save(scene: Scene, path: str | os.PathLike) -> Path:
     """Write the preset, once it is known to load again: a scene holding a value the loader
     refuses (a NaN from Blender, a name Blender cut) is not saved, with the loader's line."""
     scene = _paths_beside(scene, Path(path))
-    text = dumps(scene)
+    text = dumps(scene, Path(path).parent)
     try:
         loads(text, str(path))
     except PresetError as e:

@@ -86,9 +86,13 @@ class PreviewLoop:
         self._shown_ok = False          # the last image was written (show did not raise)
         self._given_up = -1             # an edit whose frame failed: tried again only after the next edit
 
-    def edit(self, now: float) -> None:
+    def edit(self, now: float, redraw: bool = False) -> None:
+        """A new edit. `redraw`: something changed that the capture does not show (a mesh's grid built
+        aside, which the same scene model samples): render it even where the capture is the same."""
         self.serial += 1
         self.edits.append(now)
+        if redraw:
+            self._payload, self._payload_serial = None, -1
 
     def tick(self, now: float) -> None:
         for job, result in self.worker.poll():

@@ -225,7 +225,8 @@ class Renderer:
         from .shaders import active_source
         defines = {**self._defines(p, settings, gen), "DATA_WIDTH_LOG2": DATA_WIDTH.bit_length() - 1}
         src = build_source(p.fragment, defines,
-                           virtual={"generated/map.glsl": gen.source(p.map_variants, *self._ray_modes(p, settings, gen))},
+                           virtual={"generated/map.glsl": gen.source(p.map_variants, *self._ray_modes(p, settings, gen)),
+                                    **gen.virtual},
                            aliases=p.aliases(settings))
         return active_source(src, defines)
 
@@ -274,7 +275,7 @@ class Renderer:
         if prog is not None:
             return prog
         defines.setdefault("DATA_WIDTH_LOG2", DATA_WIDTH.bit_length() - 1)
-        virtual = {"generated/map.glsl": gen.source(p.map_variants, *self._ray_modes(p, settings, gen))}
+        virtual = {"generated/map.glsl": gen.source(p.map_variants, *self._ray_modes(p, settings, gen)), **gen.virtual}
         vert = build_source("passes/fullscreen.vert", defines)
         frag = build_source(p.fragment, defines, virtual=virtual, aliases=aliases)
         t0 = time.perf_counter()

@@ -43,6 +43,8 @@ class ShaderSource:
 
 
 def _display_name(name: str) -> str:
+    if name.startswith("custom:"):            # a custom node's code: the file (or text block) it came from
+        return name[len("custom:"):]
     return name if name.startswith("generated/") else f"shaders/{name}"
 
 

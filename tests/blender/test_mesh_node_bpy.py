@@ -71,3 +71,70 @@ def test_blenders_own_mesh_to_sdf_node_is_measured_beside_the_builders_where_it_
     else:
         assert rows == []
     assert (len(bpy_mod.data.objects), len(bpy_mod.data.meshes), len(bpy_mod.data.node_groups)) == before
+
+
+def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothing(bpy_mod, fresh):
+    """The real GL thread: an edit of the mesh object is a frame with its last grid at once (the new
+    grid builds on a thread of its own), then the new grid's frame; no program compiles."""
+    import time
+    import types
+
+    from addon.blender import preview
+    from addon.core import grids
+    bpy = bpy_mod
+    src = _sphere_mesh(bpy, radius=0.5)
+    bpy.ops.sdf.add_primitive(kind="mesh", location=(0, 0, 0))
+    node = bpy.context.active_object
+    node.sdf.mesh_object = src
+    node.sdf.params_mesh.resolution = 32
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0, -4, 0), (1.5708, 0, 0)
+    scene.camera = cam
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    scene.collection.objects.link(sun)
+    sun.rotation_euler = (0.6, 0.0, 0.4)
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 48, 27, 100
+    scene.sdf_preview.resolution_percentage, scene.sdf_preview.spp = 100, "1"
+    bpy.context.view_layer.update()
+    live = preview.LivePreview()
+    saved, preview.live = preview.live, live
+
+    def run_until(pred, timeout=180):
+        deadline = time.time() + timeout
+        while not pred() and time.time() < deadline:
+            live.tick()
+            time.sleep(0.01)
+        assert pred(), live.error
+
+    def covered():
+        st = preview.last_stats()
+        img = bpy.data.images[preview.IMAGE_NAME]
+        px = np.empty(img.size[0] * img.size[1] * 4, np.float32)
+        img.pixels.foreach_get(px)
+        return st, px.reshape(-1, 4)
+    try:
+        live.start()
+        run_until(lambda: live.loop.shown is not None and live.loop.shown.serial == live.loop.serial)
+        st0, px0 = covered()
+        co = np.empty(len(src.data.vertices) * 3, np.float32)
+        src.data.vertices.foreach_get("co", co)
+        src.data.vertices.foreach_set("co", co * 1.6)          # the sculpt grows
+        src.data.update()
+        bpy.context.view_layer.update()
+        preview.on_depsgraph_update(scene, types.SimpleNamespace(updates=[types.SimpleNamespace(id=src)]))
+        run_until(lambda: live.loop.shown.serial == live.loop.serial)
+        st1, px1 = covered()
+        assert np.array_equal(px1, px0), "the first frame after the edit shows the last grid"
+        run_until(lambda: not grids._BACKGROUND.busy() and live.loop.shown.serial == live.loop.serial and
+                  not np.array_equal(covered()[1], px0))
+        st2, px2 = covered()
+        assert st2["program_compiles"] == st0["program_compiles"], "a mesh edit compiled a program"
+        # the grown sculpt covers more of the frame than the first (its background is the world's)
+        background = px0[0]
+        assert (np.abs(px2 - background).max(axis=1) > 1e-3).sum() > 1.5 * (np.abs(px0 - background).max(axis=1) > 1e-3).sum()
+        assert not live.error
+    finally:
+        live.stop()
+        preview.live = saved

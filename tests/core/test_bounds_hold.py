@@ -18,7 +18,8 @@ from addon.core.flatten import flatten
 from addon.core.scene import Scene, make_node
 
 SEED = 12
-BOUNDED = [k.name for k in catalog.kinds("primitive") if k.name not in ("plane", "terrain")]
+# (kinds with a numpy twin: a custom node's code runs only in GLSL)
+BOUNDED = [k.name for k in catalog.kinds("primitive") if k.name not in ("plane", "terrain") and k.has_twin]
 WIDENING = ("round", "onion", "smooth_union", "smooth_subtraction", "intersection", "smooth_intersection")
 WRAPS = ("none", "twist", "bend", "squash", "bounds")
 

@@ -69,17 +69,22 @@ def test_entry_is_complete(kind):
     assert kind.label and kind.description
     assert callable(kind.reference)
     fn = re.match(r"(\w+)\(", kind.glsl).group(1)
-    lib = (SHADERS / kind.lib).read_text()
+    if kind.lib.startswith("generated/"):         # (a custom kind's: written for the scene's functions)
+        from addon.core import customglsl
+        lib = customglsl.virtual_files([customglsl.function_of(kind.param("file").default)])[kind.lib]
+    else:
+        lib = (SHADERS / kind.lib).read_text()
     assert re.search(rf"\b(float|vec3)\s+{fn}\s*\(", lib), f"{fn} not defined in shaders/{kind.lib}"
     assert isinstance(kind.exact, bool)
     if not kind.exact:
         assert kind.weakness, "a bound says where it is weak"
     for p in kind.params:
         # (a sampled kind's file, grid name, resolution and shell choose its grid, whose derived values
-        # the GLSL reads: not packed)
+        # the GLSL reads; a custom kind's file is its code, its Lipschitz bound and box are read in
+        # Python: not packed)
         assert p.name in kind.glsl or kind.category == catalog.COMBINE and p.name == "k" or \
-            kind.grid is not None and (p.size == 0 or p.grid)
-        assert not p.grid or kind.grid is not None and p not in kind.packed_params
+            (kind.grid is not None or kind.custom is not None) and (p.size == 0 or not p.packed)
+        assert p.packed or (kind.grid is not None or kind.custom is not None) and p not in kind.packed_params
     for p in kind.derived:
         assert p.name in kind.glsl
         assert p.validate(p.default, "default") == (tuple(p.default) if p.is_vector else p.default)

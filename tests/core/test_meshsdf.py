@@ -158,3 +158,32 @@ def test_without_openvdb_a_mesh_node_still_builds_with_numpy(monkeypatch):
     assert g.sample(np.zeros((1, 3)))[0] < 0
     pts = ico_sphere(1.0, 2)[0] * np.array([[1.05], [0.95]] * 81)[:162]
     assert np.abs(g.sample(pts) - (np.linalg.norm(pts, axis=1) - 1.0)).max() < 0.5 * g.voxel + 0.01
+
+
+def test_an_edited_meshs_grid_is_built_aside_while_its_last_grid_stays():
+    """The live preview's mode: the first grid of a mesh is built when asked for; an edit's new grid
+    on a thread of its own, the last one answering meanwhile; a finished build names the mesh to read
+    again, and is taken in only by publish (the GL thread, before it reads a scene)."""
+    v, f = ico_sphere(1.0, 3)
+    grids.background_builds(True)
+    try:
+        first = grids.mesh_grid(grids.remember_mesh("Rock", v, f), 24)
+        edited = grids.remember_mesh("Rock", v * 1.5, f)
+        assert grids.mesh_grid(edited, 24) is first              # the last grid stays ...
+        grids._BACKGROUND.wait()
+        assert grids.grids_ready() == {"Rock"} and grids.grids_ready() == set()      # read it again ...
+        assert grids.mesh_grid(edited, 24) is first              # ... the last grid until it is published
+        assert grids.publish_grids() == 1
+        new = grids.mesh_grid(edited, 24)
+        probe = np.array([[0.0, 0.0, 1.25]])                     # inside the edited ball, outside the first
+        assert new is not first and new.sample(probe)[0] < 0 < first.sample(probe)[0]
+        # a build that fails says so where the grid is next asked for
+        broken = grids.remember_mesh("Rock", v * 2.0, np.concatenate([f, [[0, 1, len(v) + 7]]]))
+        assert grids.mesh_grid(broken, 24) is new
+        grids._BACKGROUND.wait()
+        with pytest.raises(SDFError, match="names vertex"):
+            grids.mesh_grid(broken, 24)
+    finally:
+        grids.background_builds(False)
+    # off: built when asked for
+    assert grids.mesh_grid(grids.remember_mesh("Rock", v * 0.5, f), 24).sample(np.array([[0.0, 0.0, 0.75]]))[0] > 0

@@ -68,6 +68,8 @@ def test_any_text_loads_or_fails_cleanly(text):
 
 
 def _param_value(p, draw):
+    if p.size == 0:
+        return p.default              # (a file the node reads: its default)
     lo = p.min if p.min is not None else -1e3
     hi = p.max if p.max is not None else 1e3
     if p.type == "bool":

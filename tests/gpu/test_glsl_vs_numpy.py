@@ -37,7 +37,7 @@ def scene_for(kind: catalog.NodeKind) -> Scene:
     return Scene(objects=(node,))
 
 
-@pytest.mark.parametrize("kind", catalog.kinds(), ids=lambda k: k.name)
+@pytest.mark.parametrize("kind", [k for k in catalog.kinds() if k.has_twin], ids=lambda k: k.name)
 def test_glsl_equals_numpy(renderer, kind):
     scene = scene_for(kind)
     pts = np.random.default_rng(11).uniform(-2.5, 2.5, (N_POINTS, 3))
@@ -80,8 +80,8 @@ def test_thousand_primitives_in_one_scene(renderer):
 
 
 @pytest.mark.parametrize("end", ["min", "max"])
-@pytest.mark.parametrize("kind", [k for k in catalog.kinds(catalog.PRIMITIVE) if k.name != "terrain"],
-                         ids=lambda k: k.name)
+@pytest.mark.parametrize("kind", [k for k in catalog.kinds(catalog.PRIMITIVE)
+                                  if k.name != "terrain" and k.has_twin], ids=lambda k: k.name)
 def test_glsl_equals_numpy_at_the_ends_of_the_ranges(renderer, kind, end):
     """Parameters at their minimum (zero sizes) and maximum (scaled down to a metre): no overflow,
     no phantom surface, the same field in both languages."""

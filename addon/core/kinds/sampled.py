@@ -57,7 +57,7 @@ _sampled("mesh", "Mesh", "A triangle mesh from a PLY or OBJ file as a narrow-ban
          "small holes and self-intersections keep it; an open mesh (a sheet, which encloses nothing) is a shell "
          "'Shell' thick.",
          [Param("file", "str", str(ASSETS / "pebble.ply"), unit="path", description="the .ply or .obj file"),
-          Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side", grid=True),
-          Param("shell", "float", 0.0, 0.0, 1e3, "m", "an open mesh's thickness (0: two voxels)", grid=True)],
+          Param("resolution", "int", 96, 8, 256, "", "voxels along the mesh's longest side", packed=False),
+          Param("shell", "float", 0.0, 0.0, 1e3, "m", "an open mesh's thickness (0: two voxels)", packed=False)],
          lambda a, reach=0.0: grids.mesh_grid(a["file"], a["resolution"], reach, a.get("shell", 0.0)),
          takes_mesh_object=True)
