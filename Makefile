@@ -48,6 +48,7 @@ bench: venv
 	  --repeats 3 --warmup 0 --overwrite --out docs/bench-480
 	$(PY) -m addon bench --tables-from docs/bench/results.json docs/bench-spp4/results.json \
 	  docs/bench-480/results.json --out docs/bench --readme README.md docs/benchmark.md
+	$(PY) -m addon bench --grids --out docs/grid_costs.md
 
 stress: venv
 	$(PY) -m addon stress --out out/stress

@@ -468,6 +468,8 @@ def cmd_latency(args) -> int:
 def cmd_bench(args) -> int:
     if args.scaling:
         return cmd_bench_scaling(args)
+    if args.grids:
+        return cmd_bench_grids(args)
     args.size = args.size or (960, 540)
     from .eval import bench
     out = Path(args.out)
@@ -547,6 +549,18 @@ def _earlier_rows(args, results: Path) -> list[dict]:
         raise UsageError(f"--out: {results} holds {n} row{'s' * (n != 1)} of an earlier run; pass --resume to go "
                          f"on from them, or --overwrite to start again")
     return list(rows)
+
+
+def cmd_bench_grids(args) -> int:
+    """The sampled kinds' costs (eval/grid_costs.py): the page and its results.json beside it."""
+    from .eval import grid_costs
+    out = Path(args.out)
+    if out.suffix != ".md":
+        raise UsageError(f"--out {out}: --grids writes a page: give a .md file (docs/grid_costs.md)")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise UsageError(f"--out {out}: the folder {out.parent} does not exist")
+    grid_costs.run(out, "python -m addon " + shlex.join(args.argv))
+    return 0
 
 
 def cmd_bench_scaling(args) -> int:
@@ -709,6 +723,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--counts", nargs="+", type=int, metavar="N", help="--scaling: object counts (default 25 100 400 1600 6400)")
     b.add_argument("--threshold", action="store_true",
                    help="--scaling: also the small scenes that decide where an instanced program starts to pay")
+    b.add_argument("--grids", action="store_true",
+                   help="the sampled kinds' costs instead: a mesh grid's build time (OpenVDB, numpy, Blender's own "
+                        "node where bpy has it) and memory per resolution, and a mesh frame against the analytic "
+                        "sphere's; --out is the page to write (docs/grid_costs.md)")
     b.set_defaults(func=cmd_bench, command_line=None)
 
     pr = sub.add_parser("profile", help="where a frame's time goes: the full pass with parts left out, side by side")

@@ -51,3 +51,26 @@ class DrivenWorker:
 
     def render(self, job):
         raise NotImplementedError
+
+
+def run_live_until(live, pred, timeout=180.0):
+    """Tick a LivePreview on the real GL thread until `pred()` holds (the timer does not run while a
+    test blocks); fails with the preview's last error if it never does."""
+    import time
+    deadline = time.time() + timeout
+    while not pred() and time.time() < deadline:
+        live.tick()
+        time.sleep(0.01)
+    assert pred(), live.error
+
+
+def render_through_both_paths(preset_file, folder):
+    """`python -m addon render --preset FILE` with and without Blender: the two depth channels."""
+    from addon.core.imagefile import read_image
+    outs = []
+    for extra in (["--no-blender"], []):
+        out = folder / f"both_{len(outs)}.exr"
+        code, _, err = run_main("render", "--preset", preset_file, "--out", out, *extra)
+        assert code == 0, err
+        outs.append(read_image(out)["Z"])
+    return outs

@@ -102,11 +102,7 @@ def unsigned_distance(vertices: np.ndarray, triangles: np.ndarray, origin: np.nd
     sy, sz = np.repeat(span[:, 1], counts), np.repeat(span[:, 2], counts)
     ijk = np.stack([local // (sy * sz), (local // sz) % sy, local % sz], axis=1) + np.repeat(lo, counts, axis=0)
     d = _nearest_pairs(ijk, tri, v, t, origin, voxel)
-    flat = np.ravel_multi_index(ijk.T, shape)
-    order = np.lexsort((d, flat))
-    first = order[np.r_[True, flat[order][1:] != flat[order][:-1]]]
-    dist.flat[flat[first]] = d[first]
-    closest.flat[flat[first]] = tri[first]
+    _keep_nearest(np.ravel_multi_index(ijk.T, shape), d, tri, dist, closest)
     # outward: the neighbours of a node whose triangle changed are offered it (a node next to the
     # known ones takes the nearest of their triangles, a known one keeps its own when nearer), until
     # no node within the band (and a voxel) changes
@@ -130,35 +126,42 @@ def _dilate(mask: np.ndarray) -> np.ndarray:
     return out
 
 
+_FACES = np.array([(-1, 0, 0), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)])
+
+
 def _relax(nodes: np.ndarray, dist: np.ndarray, closest: np.ndarray, v, t, origin, voxel) -> np.ndarray:
     """Offer each node the closest triangles of its six neighbours (and keep its own when nearer);
     the mask of the nodes whose distance fell."""
     shape = dist.shape
     cand_nodes, cand_tris = [], []
-    for axis in range(3):
-        for step in (-1, 1):
-            nb = nodes.copy()
-            nb[:, axis] += step
-            ok = (nb[:, axis] >= 0) & (nb[:, axis] < shape[axis])
-            tri = np.full(len(nodes), -1, dtype=np.int64)
-            tri[ok] = closest[tuple(nb[ok].T)]
-            keep = tri >= 0
-            cand_nodes.append(nodes[keep])
-            cand_tris.append(tri[keep])
+    for step in _FACES:
+        nb = nodes + step
+        ok = ((nb >= 0) & (nb < np.array(shape))).all(axis=1)
+        tri = np.full(len(nodes), -1, dtype=np.int64)
+        tri[ok] = closest[tuple(nb[ok].T)]
+        keep = tri >= 0
+        cand_nodes.append(nodes[keep])
+        cand_tris.append(tri[keep])
     cn, ct = np.concatenate(cand_nodes), np.concatenate(cand_tris)
     changed = np.zeros(shape, dtype=bool)
     if not len(cn):
         return changed
     d = _nearest_pairs(cn, ct, v, t, origin, voxel)
     flat = np.ravel_multi_index(cn.T, shape)
+    before = dist.flat[flat]
+    _keep_nearest(flat, d, ct, dist, closest)
+    changed.flat[flat[dist.flat[flat] < before - 1e-12 * voxel]] = True
+    return changed
+
+
+def _keep_nearest(flat: np.ndarray, d: np.ndarray, tri: np.ndarray, dist: np.ndarray, closest: np.ndarray) -> None:
+    """Each node (flat index) keeps the nearest of its candidate triangles and its own."""
     order = np.lexsort((d, flat))
     first = order[np.r_[True, flat[order][1:] != flat[order][:-1]]]
-    f, dn, tn = flat[first], d[first], ct[first]
-    better = dn < dist.flat[f] - 1e-12 * voxel
-    dist.flat[f[better]] = dn[better]
-    closest.flat[f[better]] = tn[better]
-    changed.flat[f[better]] = True
-    return changed
+    f = flat[first]
+    nearer = d[first] < dist.flat[f]
+    dist.flat[f[nearer]] = d[first][nearer]
+    closest.flat[f[nearer]] = tri[first][nearer]
 
 
 def _axis_windings(v: np.ndarray, t: np.ndarray, origin: np.ndarray, voxel: float, shape: tuple):

@@ -4,7 +4,7 @@ each builder (OpenVDB's mesh to level set for the distances, or the numpy builde
 the six-ray winding sign and the fill beyond the band either way), with Blender's own Mesh to SDF
 Grid node (4.5+) beside them where bpy has it; and a frame of each against the analytic sphere's.
 
-    python -m addon.eval.grid_costs [--out docs/grid_costs.md]
+    python -m addon bench --grids --out docs/grid_costs.md   (make bench runs it)
 """
 from __future__ import annotations
 
@@ -36,8 +36,13 @@ def measure(resolutions=RESOLUTIONS, numpy_up_to=NUMPY_UP_TO) -> list[dict]:
                 t0 = time.perf_counter()
                 g = grids.from_mesh(v, f, res, builder=builder)
                 ms = (time.perf_counter() - t0) * 1e3
-                rows.append({"mesh": name, "triangles": int(len(f)), "resolution": res, "builder": builder,
-                             "nodes": list(g.shape), "MiB": g.values.nbytes / 2 ** 20, "build_ms": ms})
+                row = {"mesh": name, "triangles": int(len(f)), "resolution": res, "builder": builder,
+                       "nodes": list(g.shape), "MiB": g.values.nbytes / 2 ** 20, "build_ms": ms}
+                if builder == "openvdb":         # its distances alone, as Blender's node makes them
+                    t0 = time.perf_counter()
+                    grids._openvdb_unsigned(v, f, g.origin, g.voxel, g.shape, g.band / g.voxel)
+                    row["distances_ms"] = (time.perf_counter() - t0) * 1e3
+                rows.append(row)
     return rows
 
 
@@ -77,8 +82,9 @@ def frame_costs(size=(320, 180), resolutions=(48, 96, 192)) -> list[dict]:
 def report(rows, frames, node_rows=()) -> str:
     node = {(x["mesh"], x["resolution"]): x["ms"] for x in node_rows}
     by = {(x["mesh"], x["resolution"], x["builder"]): x["build_ms"] for x in rows}
-    lines = ["| mesh | triangles | resolution | nodes | memory | build: OpenVDB | build: numpy | Blender's node "
-             "(no read-back) |", "|---|---|---|---|---|---|---|---|"]
+    dist = {(x["mesh"], x["resolution"]): x["distances_ms"] for x in rows if "distances_ms" in x}
+    lines = ["| mesh | triangles | resolution | nodes | memory | build: OpenVDB | of which its distances | "
+             "build: numpy | Blender's node (distances, no read-back) |", "|---|---|---|---|---|---|---|---|---|"]
     seen = set()
     for x in rows:
         key = (x["mesh"], x["resolution"])
@@ -88,8 +94,9 @@ def report(rows, frames, node_rows=()) -> str:
         n = "x".join(str(v) for v in x["nodes"])
         cells = [f"{by[(*key, b)]:.0f} ms" if (*key, b) in by else "-" for b in ("openvdb", "numpy")]
         nd = f"{node[key]:.0f} ms" if key in node else "-"
+        dd = f"{dist[key]:.0f} ms" if key in dist else "-"
         lines.append(f"| {x['mesh']} | {x['triangles']} | {x['resolution']} | {n} | {x['MiB']:.1f} MiB | "
-                     f"{cells[0]} | {cells[1]} | {nd} |")
+                     f"{cells[0]} | {dd} | {cells[1]} | {nd} |")
     lines += ["", "| resolution | frame: mesh / analytic sphere (llvmpipe, warm) | evaluations per pixel: mesh / "
               "sphere | surface pixels missed |", "|---|---|---|---|"]
     for x in frames:
@@ -98,20 +105,39 @@ def report(rows, frames, node_rows=()) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path)
-    a = ap.parse_args()
+def run(out: Path, command: str) -> str:
+    """Measure everything, in one process, and write the page `out` and results.json beside it."""
     import importlib.util
+    import json
+
+    from ..core.fileio import atomic_write_text
     node_rows = []
     if importlib.util.find_spec("bpy") is not None:      # (the Blender side measures Blender's own node)
         from ..blender.grid_node import mesh_to_sdf_node_ms
         node_rows = mesh_to_sdf_node_ms(_meshes(), RESOLUTIONS)
-    text = report(measure(), frame_costs(), node_rows)
+    rows, frames = measure(), frame_costs()
+    text = report(rows, frames, node_rows)
+    atomic_write_text(out.with_name(out.stem + "_results.json"),
+                      json.dumps({"command": command, "builds": rows, "frames": frames, "blender_node": node_rows},
+                                 indent=1) + "\n")
+    atomic_write_text(out, f"# Sampled kinds: what a grid costs (issue 26)\n\n`{command}`, 2 CPU cores (frames on "
+                      f"llvmpipe, 320x180). A node holds its distances as float32 in the atlas texture. Each build "
+                      f"includes the six-ray winding sign and the fill beyond the band.\n\n{NOTES}\n\n{text}\n")
     print(text)
-    if a.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(a.out, f"# Sampled kinds: what a grid costs (issue 26)\n\n`python -m addon.eval.grid_costs "
-                          f"--out {a.out}`, 2 CPU cores (frames on llvmpipe, 320x180). A node holds its distances as "
-                          f"float32 in the atlas texture. Each build includes the six-ray winding sign and the fill "
-                          f"beyond the band.\n\n{text}\n")
+    return text
+
+
+NOTES = ("The builder is chosen from these: OpenVDB's mesh to level set gives the distances where its Python "
+         "module is (Blender itself, the bpy 4.5+ wheels), the numpy builder (core/meshsdf.py) where it is not "
+         "(the bpy 4.2 wheel); both take the sign from the six-ray winding vote, and every grid is filled beyond "
+         "its band (a SciPy distance transform where SciPy is). Blender's own Mesh to SDF Grid node makes the "
+         "distances alone at about the speed of OpenVDB's module (the same library), but its grid cannot be read "
+         "back as numpy without sampling it (0.5-1.4 s for 64-128 voxels in issue 26's measurement) and its sign "
+         "is the flood fill that one hole defeats, so it is not used.")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("docs/grid_costs.md"))
+    a = ap.parse_args()
+    run(a.out, f"python -m addon.eval.grid_costs --out {a.out}")

@@ -55,9 +55,9 @@ def test_a_text_blocks_code_is_the_nodes_and_its_values_have_their_names(bpy_mod
     from addon.blender.extract import extract_scene
     node, text = _custom_node(bpy)
     group = node.sdf.params_glsl
-    assert tuple(group.v0) == pytest.approx((0.8, 0.6, 0.5))     # (the default file's: the box frame's size)
+    assert (group.f0, group.f1) == pytest.approx((0.8, 8.0))    # (the default file's: the gyroid ball's)
     assert bpy.ops.sdf.custom_defaults() == {"FINISHED"}          # the text's own defaults
-    assert group.f0 == pytest.approx(0.6) and tuple(group.v0) == (0.0, 0.0, 0.0)
+    assert group.f0 == pytest.approx(0.6) and group.f1 == 0.0 and tuple(group.v0) == (0.0, 0.0, 0.0)
     group.f0 = 0.5
     bpy.context.view_layer.update()
     model = extract_scene(bpy.context.scene)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from addon.gpu.frame import FrameStats
-from tests.helpers import Clock, DrivenWorker
+from tests.helpers import Clock, DrivenWorker, run_live_until
 
 ROOT = Path(__file__).resolve().parents[2]
 FRAME_TIME = 0.1         # the stand-in worker's time per frame (driven clock), unless a test sets one
@@ -126,8 +126,6 @@ def test_the_live_preview_on_the_gl_thread_refines_and_never_compiles_for_a_move
     """The real worker thread (its own EGL context): a first frame, refinement to 4 samples reusing
     the pre-pass, then a move through the handler re-reads one object, re-packs its data, compiles
     nothing and never changes the image's size."""
-    import time
-
     from addon.blender import preview
     scene = _load(bpy_mod, size=(48, 27))
     scene.sdf_preview.spp = "4"
@@ -136,12 +134,8 @@ def test_the_live_preview_on_the_gl_thread_refines_and_never_compiles_for_a_move
     try:
         live.start()
 
-        def run_until(pred, timeout=180):
-            deadline = time.time() + timeout
-            while not pred() and time.time() < deadline:
-                live.tick()
-                time.sleep(0.01)
-            assert pred(), live.error
+        def run_until(pred):
+            run_live_until(live, pred)
 
         def samples():
             st = preview.last_stats()

@@ -76,11 +76,11 @@ def test_blenders_own_mesh_to_sdf_node_is_measured_beside_the_builders_where_it_
 def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothing(bpy_mod, fresh):
     """The real GL thread: an edit of the mesh object is a frame with its last grid at once (the new
     grid builds on a thread of its own), then the new grid's frame; no program compiles."""
-    import time
     import types
 
     from addon.blender import preview
     from addon.core import grids
+    from tests.helpers import run_live_until
     bpy = bpy_mod
     src = _sphere_mesh(bpy, radius=0.5)
     bpy.ops.sdf.add_primitive(kind="mesh", location=(0, 0, 0))
@@ -101,12 +101,8 @@ def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothi
     live = preview.LivePreview()
     saved, preview.live = preview.live, live
 
-    def run_until(pred, timeout=180):
-        deadline = time.time() + timeout
-        while not pred() and time.time() < deadline:
-            live.tick()
-            time.sleep(0.01)
-        assert pred(), live.error
+    def run_until(pred):
+        run_live_until(live, pred)
 
     def covered():
         st = preview.last_stats()

@@ -120,7 +120,7 @@ def test_a_comment_mentioning_a_forbidden_word_is_harmless(tmp_path):
 
 def test_a_preset_names_the_values_and_renders_through_both_paths(tmp_path, ball_file):
     from addon.core import preset
-    from tests.helpers import run_main
+    from tests.helpers import render_through_both_paths, run_main
     doc = {"format": "sdf-preview-preset", "version": 1, "name": "Custom",
            "camera": {"location": [0, -5, 1.5], "rotation_euler": [1.35, 0, 0]}, "render": {"resolution": [48, 27]},
            "objects": [{"name": "Ball", "kind": "glsl", "params": {"file": "ball.glsl", "radius": 0.8,
@@ -132,14 +132,7 @@ def test_a_preset_names_the_values_and_renders_through_both_paths(tmp_path, ball
     saved = json.loads(preset.save(scene, tmp_path / "again.json").read_text())["objects"][0]["params"]
     assert saved == {"file": "ball.glsl", "lipschitz": 1.0, "extent": [1.5, 1.5, 1.5], "radius": pytest.approx(0.8),
                      "centre": [0.0, 0.0, 0.0]}      # (the function's names; its unused slots left out)
-    outs = []
-    for extra in (["--no-blender"], []):
-        out = tmp_path / f"r{len(outs)}.exr"
-        code, _, err = run_main("render", "--preset", tmp_path / "again.json", "--out", out, *extra)
-        assert code == 0, err
-        outs.append(out)
-    from addon.core.imagefile import read_image
-    a, b = (read_image(p)["Z"] for p in outs)
+    a, b = render_through_both_paths(tmp_path / "again.json", tmp_path)
     assert (a < 1e9).mean() > 0.2 and np.array_equal(a < 1e9, b < 1e9)
     # a compile error on the command line: one line naming the file and line, exit 2
     (tmp_path / "ball.glsl").write_text(BALL.replace("- radius;", "- radius"))

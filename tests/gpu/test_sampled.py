@@ -106,7 +106,7 @@ def test_a_baked_vdb_read_back_by_a_vdb_node_is_the_same_surface(renderer, tmp_p
 def test_a_preset_names_its_mesh_relative_to_itself_through_both_paths(tmp_path, ball_ply):
     import json
     import shutil
-    from tests.helpers import run_main
+    from tests.helpers import render_through_both_paths, run_main
     shutil.copy(ball_ply, tmp_path / "rock.ply")
     preset = {"format": "sdf-preview-preset", "version": 1, "name": "Rock",
               "camera": {"location": [0, -5, 1.5], "rotation_euler": [1.35, 0, 0]},
@@ -114,14 +114,7 @@ def test_a_preset_names_its_mesh_relative_to_itself_through_both_paths(tmp_path,
               "objects": [{"name": "Rock", "kind": "mesh", "params": {"file": "rock.ply", "resolution": 32},
                            "location": [0, 0, 1]}, {"name": "Ground", "kind": "plane"}]}
     (tmp_path / "rock.json").write_text(json.dumps(preset))
-    outs = []
-    for extra in (["--no-blender"], []):
-        out = tmp_path / f"r{len(outs)}.exr"
-        code, _, err = run_main("render", "--preset", tmp_path / "rock.json", "--out", out, *extra)
-        assert code == 0, err
-        outs.append(out)
-    from addon.core.imagefile import read_image
-    a, b = (read_image(p)["Z"] for p in outs)
+    a, b = render_through_both_paths(tmp_path / "rock.json", tmp_path)
     assert (a < 1e9).mean() > 0.2 and np.array_equal(a < 1e9, b < 1e9)
     # a missing file is one line naming it
     preset["objects"][0]["params"]["file"] = "gone.ply"
@@ -158,3 +151,38 @@ def test_a_saved_preset_names_its_files_relative_to_itself_where_they_lie_near_i
     back = preset.load(moved / "scenes" / "again.json")
     assert next(n for n in back.objects if n.name == "Rock").param_dict["file"] == \
         str((moved / "assets" / "rock.ply").resolve())
+
+
+def test_a_smooth_union_of_a_mesh_and_a_box_against_the_brute_force_blend_of_their_distances(renderer, ball_ply):
+    """Against the truth, not the grid's twin: the mesh's distance by brute force (every triangle; the
+    inside behind every face's plane, the mesh being a convex ball) smooth-unioned with the box's.
+    Where the blend does not act the surface is the truth's within half a voxel; in the fillet within
+    three quarters of one: the blend reads the grid's field times its step factor 1/sqrt(3), as it
+    reads every kind's field times its own, which reshapes the fillet a little (measured: 0.55 voxel
+    at k = 0.3, where the blend of the step-scaled distances is the GLSL's within 4e-4 m)."""
+    from addon.core import grids, meshsdf
+    from addon.core.kinds.operators import op_smooth_union
+    v, f = grids.read_mesh(ball_ply)
+    k, res = 0.3, 48
+    rock = make_node("rock", "mesh", {"file": str(ball_ply), "resolution": res}, location=(0, 0, 1))
+    block = make_node("block", "box", {"size": (1.0, 1.0, 1.0)}, location=(0.8, 0, 0.8))
+    scene = Scene(objects=(make_node("blend", "smooth_union", {"k": k}, children=[rock, block]),))
+    pts = np.random.default_rng(8).uniform((-1.2, -1.2, -0.2), (1.6, 1.2, 2.2), (3000, 3))
+    q = pts - (0, 0, 1)                                  # (in the rock's frame)
+    dm = np.array([meshsdf.point_triangle_distance(np.repeat(x[None], len(f), 0), v[f[:, 0]], v[f[:, 1]],
+                                                   v[f[:, 2]]).min() for x in q])
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n *= np.sign(np.einsum("ij,ij->i", n, v[f[:, 0]]))[:, None]           # outward (the ball is convex)
+    inside = (q @ n.T - np.einsum("ij,ij->i", n, v[f[:, 0]])).max(axis=1) < 0
+    dm = np.where(inside, -dm, dm)
+    bq = np.abs(pts - (0.8, 0, 0.8)) - 0.5
+    db = np.linalg.norm(np.maximum(bq, 0), axis=1) + np.minimum(bq.max(axis=1), 0)
+    truth = op_smooth_union(dm, db, k)
+    voxel = float(np.max(v.max(axis=0) - v.min(axis=0))) / res
+    gl = renderer.evaluate(scene, pts).astype(np.float64)
+    wrong = np.sign(gl) != np.sign(truth)               # points the two surfaces put on different sides
+    fillet = (np.abs(dm - db) < k) | (np.abs(dm / np.sqrt(3.0) - db) < k)     # the truth's, the GLSL's
+    assert (np.abs(truth) < 2 * voxel).sum() > 100
+    assert np.abs(truth[wrong & ~fillet]).max(initial=0) < 0.5 * voxel
+    assert np.abs(truth[wrong & fillet]).max(initial=0) < 0.75 * voxel

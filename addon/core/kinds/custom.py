@@ -11,8 +11,8 @@ from pathlib import Path
 from .. import customglsl
 from ..catalog import PRIMITIVE, NodeKind, Param, register
 
-# the default: the edges of a box, an exact distance (presets/assets/box_frame.glsl)
-EXAMPLE = Path(__file__).resolve().parents[3] / "presets" / "assets" / "box_frame.glsl"
+# the default: a ball of gyroid lattice, 1-Lipschitz (presets/assets/gyroid_ball.glsl)
+EXAMPLE = Path(__file__).resolve().parents[3] / "presets" / "assets" / "gyroid_ball.glsl"
 VALUE_LIMIT = 1e6                 # a value slot's range, either way
 SLOTS = tuple(Param(s, "float", 0.0, -VALUE_LIMIT, VALUE_LIMIT, description="a float value of the function "
                     "(named by it)") for s in customglsl.FLOAT_SLOTS) + \
