@@ -10,7 +10,7 @@ VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml)
 WHEEL_PLATFORMS := --platform manylinux_2_28_x86_64 --platform manylinux2014_x86_64 --platform manylinux_2_17_x86_64
 PIP_WHEELS = $(PY) -m pip download --quiet --no-deps --only-binary=:all: --implementation cp -d wheels -r requirements-extension.txt
 
-.PHONY: venv demo test test-random bench stress extension matrix matrix-venvs clean
+.PHONY: venv demo test test-fast test-random bench stress extension matrix matrix-venvs clean
 
 venv: $(STAMP)
 
@@ -25,6 +25,11 @@ demo: venv
 
 test: venv
 	$(PY) -m pytest
+
+# a quick tier (a minute or two): the core, the command line without Blender and the fuzz tests; the
+# GL-backed ones among them run on llvmpipe like the rest (make test runs everything)
+test-fast: venv
+	$(PY) -m pytest tests/core tests/cli tests/fuzz
 
 # the property tests with new random examples each run (failures are kept in .hypothesis/);
 # `make test` and CI run the same derandomised examples every time

@@ -553,13 +553,18 @@ def _earlier_rows(args, results: Path) -> list[dict]:
 
 def cmd_bench_grids(args) -> int:
     """The sampled kinds' costs (eval/grid_costs.py): the page and its results.json beside it."""
+    import importlib.util
+
     from .eval import grid_costs
     out = Path(args.out)
     if out.suffix != ".md":
         raise UsageError(f"--out {out}: --grids writes a page: give a .md file (docs/grid_costs.md)")
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise UsageError(f"--out {out}: the folder {out.parent} does not exist")
-    grid_costs.run(out, "python -m addon " + shlex.join(args.argv))
+    node = None
+    if importlib.util.find_spec("bpy") is not None:      # Blender's own node, timed beside the builders
+        from .blender.grid_node import mesh_to_sdf_node_ms as node
+    grid_costs.run(out, "python -m addon " + shlex.join(args.argv), node)
     return 0
 
 

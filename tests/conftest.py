@@ -20,6 +20,27 @@ settings.register_profile("deterministic", derandomize=True, database=None, prin
 settings.register_profile("random", derandomize=False, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
+# A test that cannot run for want of something the project installs (make venv: OpenVDB in the bpy
+# wheel, scikit-image, Node.js, openjd-cli) skips with a reason that starts "missing:". Where
+# SDF_TEST_STRICT=1 (CI: .ci/run) such a skip fails instead, so a dependency that went missing is
+# a red run, not a quiet one. Skips for what a Blender version cannot do (draw in background mode)
+# say so otherwise and stay skips. Every run lists its skips and their reasons (-rs, pytest.ini).
+MISSING = "missing:"
+STRICT = os.environ.get("SDF_TEST_STRICT") == "1"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if STRICT and report.skipped:
+        reason = str(report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr)
+        if reason.startswith("Skipped: "):
+            reason = reason[len("Skipped: "):]
+        if reason.startswith(MISSING):
+            report.outcome = "failed"
+            report.longrepr = f"{reason} (SDF_TEST_STRICT=1: a dependency the project installs is missing)"
+
 
 @pytest.fixture(scope="session")
 def renderer():

@@ -1,6 +1,6 @@
-"""Blender's own Mesh to SDF Grid node (geometry nodes, 4.5+) timed on the meshes the add-on's
-builders are measured on (eval/grid_costs.py, docs/grid_costs.md): the measurement behind the
-choice of builder (core/grids.from_mesh)."""
+"""Blender's own Mesh to SDF Grid node (geometry nodes; the bpy 4.2 wheel has it too), timed on the
+meshes the add-on's builders are measured on (eval/grid_costs.py, docs/grid_costs.md): the
+measurement behind the choice of builder (core/grids.from_mesh)."""
 from __future__ import annotations
 
 import time
@@ -10,10 +10,10 @@ import numpy as np
 
 
 def mesh_to_sdf_node_ms(meshes: dict, resolutions) -> list[dict]:
-    """Blender's Mesh to SDF Grid node (geometry nodes, 4.5+) on the same meshes: the time to evaluate
+    """Blender's Mesh to SDF Grid node (geometry nodes) on the same meshes: the time to evaluate
     it into a volume grid (warm, the second of two), without reading the grid back (the Python API
     has no numpy access to a grid's voxels: issue 26 measured 0.5-1.4 s with a read-back). [] where
-    this Blender has no such node (before 4.5).
+    this Blender has no such node.
 
     `meshes`: name -> (vertices, triangles), as eval/grid_costs.py measures them."""
     if not hasattr(bpy.types, "GeometryNodeMeshToSDFGrid"):

@@ -2,7 +2,7 @@
 resolution, for the rock asset (5,120 triangles, presets/assets/rock.ply) and an 81,920-triangle sphere, by
 each builder (OpenVDB's mesh to level set for the distances, or the numpy builder of core/meshsdf.py;
 the six-ray winding sign and the fill beyond the band either way), with Blender's own Mesh to SDF
-Grid node (4.5+) beside them where bpy has it; and a frame of each against the analytic sphere's.
+Grid node beside them where bpy has it; and a frame of each against the analytic sphere's.
 
     python -m addon bench --grids --out docs/grid_costs.md   (make bench runs it)
 """
@@ -105,16 +105,14 @@ def report(rows, frames, node_rows=()) -> str:
     return "\n".join(lines)
 
 
-def run(out: Path, command: str) -> str:
-    """Measure everything, in one process, and write the page `out` and results.json beside it."""
-    import importlib.util
+def run(out: Path, command: str, blender_node=None) -> str:
+    """Measure everything, in one process, and write the page `out` and results.json beside it;
+    `blender_node(meshes, resolutions)` times Blender's own node (the command line passes
+    blender/grid_node.py's where bpy is: eval never imports Blender)."""
     import json
 
     from ..core.fileio import atomic_write_text
-    node_rows = []
-    if importlib.util.find_spec("bpy") is not None:      # (the Blender side measures Blender's own node)
-        from ..blender.grid_node import mesh_to_sdf_node_ms
-        node_rows = mesh_to_sdf_node_ms(_meshes(), RESOLUTIONS)
+    node_rows = blender_node(_meshes(), RESOLUTIONS) if blender_node is not None else []
     rows, frames = measure(), frame_costs()
     text = report(rows, frames, node_rows)
     atomic_write_text(out.with_name(out.stem + "_results.json"),
@@ -140,4 +138,4 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs/grid_costs.md"))
     a = ap.parse_args()
-    run(a.out, f"python -m addon.eval.grid_costs --out {a.out}")
+    run(a.out, f"python -m addon.eval.grid_costs --out {a.out}")      # (without Blender's node: see bench --grids)

@@ -3,7 +3,7 @@ import pytest
 
 @pytest.fixture(scope="session")
 def bpy_mod():
-    bpy = pytest.importorskip("bpy")
+    bpy = pytest.importorskip("bpy", reason="missing: bpy (make venv installs the wheel)")
     from addon.blender import register, unregister
     register()
     yield bpy

@@ -26,7 +26,7 @@ def _has(module: str) -> bool:
 # scikit-image (the marching-cubes route; `make matrix` installs only what the extension bundles).
 NO_VDB = "this bpy build ships no OpenVDB Python module (the bpy 4.2 wheel)"
 needs_openvdb = pytest.mark.skipif(not _has("openvdb"), reason=NO_VDB)
-needs_skimage = pytest.mark.skipif(not _has("skimage"), reason="scikit-image is not installed here")
+needs_skimage = pytest.mark.skipif(not _has("skimage"), reason="missing: scikit-image (make venv installs it)")
 needs_a_mesher = pytest.mark.skipif(not (_has("skimage") or _has("openvdb")),
                                     reason=f"neither scikit-image nor OpenVDB: {NO_VDB}, no scikit-image")
 
@@ -154,7 +154,7 @@ def test_bake_mesh_without_scikit_image_goes_through_blender(tmp_path):
 def test_bake_mesh_method_blender_with_scikit_image_present(fresh, bpy_mod):
     from tests.blender import volmesh_check as vc
     bpy = bpy_mod
-    pytest.importorskip("skimage")
+    pytest.importorskip("skimage", reason="missing: scikit-image (make venv installs it)")
     vc.sphere_scene(bpy)
     before = sorted(o.name for o in bpy.data.objects)
     meshes_before = len(bpy.data.meshes)

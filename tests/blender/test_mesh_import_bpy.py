@@ -24,7 +24,7 @@ def _skimage():
     return importlib.util.find_spec("skimage") is not None
 
 
-@pytest.mark.skipif(not _skimage(), reason="scikit-image is not installed here")
+@pytest.mark.skipif(not _skimage(), reason="missing: scikit-image (make venv installs it)")
 @pytest.mark.parametrize("ext, importer", [(".obj", "obj_import"), (".ply", "ply_import")])
 def test_an_exported_mesh_imports_in_place_upright_and_in_its_colours(fresh, bpy_mod, tmp_path, renderer, ext,
                                                                       importer):

@@ -16,7 +16,7 @@ def _openvdb_or_skip():
     try:
         return openvdb()
     except SDFError as e:
-        pytest.skip(str(e))
+        pytest.skip(f"missing: {e}")
 
 
 def _ico_sphere(radius=1.0, subdivisions=4):

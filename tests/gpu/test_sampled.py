@@ -20,7 +20,7 @@ def _vdb_or_skip():
     try:
         openvdb()
     except SDFError as e:
-        pytest.skip(str(e))
+        pytest.skip(f"missing: {e}")
 
 
 @pytest.fixture(scope="module")
