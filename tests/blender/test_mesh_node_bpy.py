@@ -73,9 +73,11 @@ def test_blenders_own_mesh_to_sdf_node_is_measured_beside_the_builders_where_it_
     assert (len(bpy_mod.data.objects), len(bpy_mod.data.meshes), len(bpy_mod.data.node_groups)) == before
 
 
-def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothing(bpy_mod, fresh):
+def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothing(bpy_mod, fresh, monkeypatch):
     """The real GL thread: an edit of the mesh object is a frame with its last grid at once (the new
-    grid builds on a thread of its own), then the new grid's frame; no program compiles."""
+    grid builds on a thread of its own, held here until the test lets it finish, so the frames in
+    between are the last grid's whatever the timing), then the new grid's frame; nothing compiles."""
+    import threading
     import types
 
     from addon.blender import preview
@@ -110,6 +112,13 @@ def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothi
         px = np.empty(img.size[0] * img.size[1] * 4, np.float32)
         img.pixels.foreach_get(px)
         return st, px.reshape(-1, 4)
+    gate = threading.Event()
+    build = grids._BACKGROUND._build
+
+    def held(*args):
+        gate.wait(120)
+        return build(*args)
+    monkeypatch.setattr(grids._BACKGROUND, "_build", held)
     try:
         live.start()
         run_until(lambda: live.loop.shown is not None and live.loop.shown.serial == live.loop.serial)
@@ -122,15 +131,19 @@ def test_the_live_preview_rebuilds_an_edited_meshs_grid_aside_and_compiles_nothi
         preview.on_depsgraph_update(scene, types.SimpleNamespace(updates=[types.SimpleNamespace(id=src)]))
         run_until(lambda: live.loop.shown.serial == live.loop.serial)
         st1, px1 = covered()
-        assert np.array_equal(px1, px0), "the first frame after the edit shows the last grid"
+        assert grids._BACKGROUND.busy(), "the new grid is being built aside"
+        assert np.array_equal(px1, px0), "the frames while it builds show the last grid"
+        gate.set()
         run_until(lambda: not grids._BACKGROUND.busy() and live.loop.shown.serial == live.loop.serial and
                   not np.array_equal(covered()[1], px0))
         st2, px2 = covered()
         assert st2["program_compiles"] == st0["program_compiles"], "a mesh edit compiled a program"
         # the grown sculpt covers more of the frame than the first (its background is the world's)
         background = px0[0]
-        assert (np.abs(px2 - background).max(axis=1) > 1e-3).sum() > 1.5 * (np.abs(px0 - background).max(axis=1) > 1e-3).sum()
+        lit = lambda px: (np.abs(px - background).max(axis=1) > 1e-3).sum()      # noqa: E731
+        assert lit(px2) > 1.5 * lit(px0)
         assert not live.error
     finally:
+        gate.set()
         live.stop()
         preview.live = saved
