@@ -152,7 +152,7 @@ def from_mesh(vertices: np.ndarray, triangles: np.ndarray, resolution: int, half
     `half_width` voxels. Its inside is the six-ray winding vote of core/meshsdf.py (a closed mesh
     with small holes or self-intersections keeps it); an open mesh, which encloses nothing, is a
     shell `shell` thick (two voxels where 0). The unsigned distances come from OpenVDB's mesh to
-    level set where its Python module is (3-9x faster: docs/grid_costs.md), from the numpy builder
+    level set where its Python module is (12x faster at 96 voxels: docs/grid_costs.md), from the numpy builder
     otherwise (Blender 4.2's Python has no OpenVDB); `builder` ("openvdb", "numpy") forces one."""
     from . import meshsdf
     v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
