@@ -11,7 +11,9 @@
 // geometry would not give.
 
 // Sphere-trace the exact field from the head start to a quarter of the low-res footprint:
-// the surface point the texel's shadow rays leave from.
+// the surface point the texel's shadow rays leave from (in at most CONVERGE_LOW_MAX_STEPS: the head
+// start is within a few low-res footprints of it).
+#define CONVERGE_LOW_MAX_STEPS 64
 float convergeLow(Ray r, float t, float side, inout float steps) {
     int i = 0;
     do {                        // (tested at the end of the body: see trace/sphere.glsl)
@@ -20,7 +22,7 @@ float convergeLow(Ray r, float t, float side, inout float steps) {
         if (d < 0.25 * float(uLowFactor) * footprint(r, t) || t >= r.tmax) break;
         t += d;
         ITERS(1);
-    } while (++i < 64 && ITERS_LEFT());
+    } while (++i < CONVERGE_LOW_MAX_STEPS && ITERS_LEFT());
     return min(t, r.tmax);
 }
 

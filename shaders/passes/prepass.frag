@@ -52,6 +52,12 @@ layout(location = 6) out vec4 outShadow4;
 layout(location = 7) out vec4 outShadow5;
 #endif
 
+// a texel whose inflated ray escaped gives its pixels this fraction of the far distance as their head
+// start (not a proof that nothing is there: the full pass looks over the last tenth)
+#define ESCAPED_HEAD_START 0.9
+// the evaluations counted for a converged texel's shadow origin: calcNormal's four and the residual's one
+#define NORMAL_AND_RESIDUAL_EVALS 5.0
+
 void main() {
     vec2 texel = floor(gl_FragCoord.xy);
 #if LISTS_TILES
@@ -80,7 +86,7 @@ void main() {
                   : (uEarlyEpsFootprint > 0.0) ? uEarlyEpsFootprint * lowFootprint(r, t) : uEarlyEps;
         if (d < eps) { escaped = false; break; }
         t += d;
-        if (t >= r.tmax) { t = 0.9 * r.tmax; break; }     // not a proof: let the full pass look
+        if (t >= r.tmax) { t = ESCAPED_HEAD_START * r.tmax; break; }     // not a proof: let the full pass look
         ITERS(1);
     } while (++i < uPreMaxSteps && ITERS_LEFT());
     gCapped = gCapped || !ITERS_LEFT();
@@ -104,7 +110,7 @@ void main() {
         slope = clamp(slope, 0.05, 1.0);
         float eps = 0.05 * lowFp;
         float lift = (abs(map(p)) + 2.0 * eps) / slope;
-        steps += 5.0;       // the normal's four evaluations and the residual's one
+        steps += NORMAL_AND_RESIDUAL_EVALS;
         vec3 o = p + n * lift;
         liftOut = lift;
         int i = 0;

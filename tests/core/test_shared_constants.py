@@ -103,3 +103,16 @@ def test_the_light_field_lists_name_lights_fields():
     names = {f.name for f in fields(Light)}
     assert tuple(LIGHT_FIELDS) == LIGHT_TYPES
     assert all(set(LIGHT_COMMON + f) <= names for f in LIGHT_FIELDS.values())
+
+
+def test_the_prepass_shadow_ladder_has_a_rung_per_light_it_may_trace():
+    """prepass.frag writes its shadow outputs out by hand (a location must be a literal) and lowres.glsl
+    spells PER_PREPASS_SHADOW_LIGHT's ladder out: both must stop at MAX_PREPASS_SHADOW_LIGHTS, or a
+    light beyond the last rung would be traced and never written (issue 27, item 7)."""
+    from addon.gpu.methods import SHADOW_TARGETS
+    frag = (SHADER_DIR / "passes" / "prepass.frag").read_text()
+    outs = re.findall(r"#if PREPASS_SHADOW_LIGHTS > (\d+)\s*\nlayout\(location = (\d+)\) out vec4 outShadow(\d+);", frag)
+    assert [(int(a), int(b), int(c)) for a, b, c in outs] == [(k, k + 2, k) for k in range(MAX_PREPASS_SHADOW_LIGHTS)]
+    rungs = [int(n) for n in re.findall(r"#define SHADOW_LIGHTS_(\d+)\(X\)", (SHADER_DIR / "lib" / "lowres.glsl").read_text())]
+    assert rungs == list(range(MAX_PREPASS_SHADOW_LIGHTS + 1))
+    assert SHADOW_TARGETS == MAX_PREPASS_SHADOW_LIGHTS
