@@ -37,6 +37,13 @@ class LightType(IntEnum):
     AREA = 3
 
 
+class HeadStartMode(IntEnum):
+    """How the skipping pre-pass finds its head starts (TraceSettings.head_start; the HEAD_START_MODE
+    define of shaders/passes/prepass.frag): the paper's inflated fields, or the conservative cone."""
+    PAPER = 0
+    CONSERVATIVE = 1
+
+
 class TraceStatus(IntEnum):
     """How a primary trace ended (the Trace struct of shaders/lib/common.glsl); frames report the
     STEP_LIMIT samples per pixel (Frame.step_limit)."""
@@ -64,4 +71,5 @@ def glsl_defines() -> dict[str, str]:
            "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS, "SDF_ITER_BUDGET": ITER_BUDGET}
     out.update({f"SDF_LIGHT_{t.name}": t for t in LightType})
     out.update({f"SDF_TRACE_{s.name}": s for s in TraceStatus})
+    out.update({f"SDF_HEAD_START_{m.name}": m for m in HeadStartMode})
     return {k: glsl_literal(v) for k, v in out.items()}

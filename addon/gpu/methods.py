@@ -10,7 +10,7 @@ from __future__ import annotations
 from ..core import reference
 from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
-from ..core.constants import CONE_MARGIN, MAX_PREPASS_SHADOW_LIGHTS, PIXEL_HALF_DIAGONAL
+from ..core.constants import CONE_MARGIN, MAX_PREPASS_SHADOW_LIGHTS, PIXEL_HALF_DIAGONAL, HeadStartMode
 from ..core.errors import RenderError
 from .passes import Counter, FrameInfo, Method, Output, Pass
 from .settings import TraceSettings
@@ -72,7 +72,7 @@ def _low(s: TraceSettings) -> int:
 
 
 def _prepass_defines(s: TraceSettings, d: dict) -> dict:
-    return {"HEAD_START_MODE": 0 if s.head_start == "paper" else 1,
+    return {"HEAD_START_MODE": int(HeadStartMode[s.head_start.upper()]),
             "EARLY_TERMINATION": int(s.early_termination),
             "PREPASS_SHADOW_LIGHTS": prepass_shadow_lights(s, d)}
 

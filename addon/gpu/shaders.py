@@ -96,8 +96,13 @@ def build_source(entry: str, defines: dict[str, object] | None = None,
 _DIRECTIVE = re.compile(r"^\s*#\s*(if|ifdef|ifndef|elif|else|endif)\b(.*)$")
 
 
+_SHARED_INTS = {k: int(v) for k, v in SHARED_DEFINES.items() if v.lstrip("-").isdigit()}
+
+
 def _eval_condition(expr: str, defines: dict) -> bool:
-    """A GLSL preprocessor condition over integer defines: defined(), !, &&, ||, comparisons."""
+    """A GLSL preprocessor condition over integer defines (the pass's, then the shared ones every
+    source starts with: SDF_HEAD_START_PAPER, ...): defined(), !, &&, ||, comparisons."""
+    defines = {**_SHARED_INTS, **defines}
     expr = re.sub(r"defined\s*\(\s*(\w+)\s*\)", lambda m: "1" if m.group(1) in defines else "0", expr)
     expr = re.sub(r"\b[A-Za-z_]\w*\b", lambda m: str(int(defines.get(m.group(0), 0))), expr)
     expr = expr.replace("&&", " and ").replace("||", " or ").replace("!=", " __ne__ ")

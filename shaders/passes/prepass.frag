@@ -1,10 +1,10 @@
 // The low-resolution pre-pass of the Skipping Spheres method: one ray per texel of
 // 1/uLowFactor of the resolution per axis, through the texel's centre.
 //
-// HEAD_START_MODE 0 (the paper): trace mapPre(), where every primitive is inflated about
+// HEAD_START_MODE SDF_HEAD_START_PAPER: trace mapPre(), where every primitive is inflated about
 // its own origin (deflated where the camera is inside it, the other way round for
 // subtracted shapes), and stop early, at uEarlyEps scene units (or uEarlyEpsFootprint
-// low-resolution footprints) from a surface. HEAD_START_MODE 1 (conservative): march a
+// low-resolution footprints) from a surface. SDF_HEAD_START_CONSERVATIVE: march a
 // cone that holds every full-resolution ray of the texel through the exact field, and
 // stop where it touches a surface: for a field that never exceeds the distance, no ray of
 // the texel can pass a surface before the head start.
@@ -74,7 +74,7 @@ void main() {
     float side = 1.0;
     float steps = 0.0;
     bool escaped = true;
-#if HEAD_START_MODE == 0
+#if HEAD_START_MODE == SDF_HEAD_START_PAPER
     int i = 0;
     side = 0.0;
     do {                        // (tested at the end of the body: see trace/sphere.glsl)

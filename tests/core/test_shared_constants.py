@@ -11,7 +11,7 @@ import pytest
 
 from addon.core import codegen, constants
 from addon.core.constants import (CONE_MARGIN, FAR, ITER_BUDGET, MAX_PREPASS_SHADOW_LIGHTS, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL,
-                                  LightType, TraceStatus)
+                                  HeadStartMode, LightType, TraceStatus)
 from addon.core.scene import Scene
 from addon.gpu.shaders import SHADER_DIR, build_source
 
@@ -63,7 +63,8 @@ def test_every_source_starts_with_the_shared_values():
                 "SDF_PIXEL_HALF_DIAGONAL": PIXEL_HALF_DIAGONAL, "SDF_CONE_MARGIN": CONE_MARGIN,
                 "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS, "SDF_ITER_BUDGET": ITER_BUDGET,
                 **{f"SDF_LIGHT_{t.name}": int(t) for t in LightType},
-                **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus}}
+                **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus},
+                **{f"SDF_HEAD_START_{m.name}": int(m) for m in HeadStartMode}}
     for entry in ("passes/fullscreen.vert", "passes/probe.frag"):
         got = _defines(build_source(entry, {"CHECKER": 0}, virtual={"generated/map.glsl": ""}).text)
         assert got.keys() == expected.keys()
@@ -116,3 +117,16 @@ def test_the_prepass_shadow_ladder_has_a_rung_per_light_it_may_trace():
     rungs = [int(n) for n in re.findall(r"#define SHADOW_LIGHTS_(\d+)\(X\)", (SHADER_DIR / "lib" / "lowres.glsl").read_text())]
     assert rungs == list(range(MAX_PREPASS_SHADOW_LIGHTS + 1))
     assert SHADOW_TARGETS == MAX_PREPASS_SHADOW_LIGHTS
+
+
+def test_the_head_start_modes_are_one_enum_in_both_languages():
+    """TraceSettings' head start names are HeadStartMode's, the pass defines its value, and the
+    pre-pass tests the shared #define, not a bare number (issue 27, item 7)."""
+    from addon.gpu import methods
+    from addon.gpu.settings import HEAD_START_MODES, TraceSettings
+    assert set(HEAD_START_MODES) == {m.name.lower() for m in HeadStartMode}
+    for m in HeadStartMode:
+        assert methods._prepass_defines(TraceSettings(head_start=m.name.lower()), {})["HEAD_START_MODE"] == int(m)
+        assert constants.glsl_defines()[f"SDF_HEAD_START_{m.name}"] == str(int(m))
+    frag = (SHADER_DIR / "passes" / "prepass.frag").read_text()
+    assert "#if HEAD_START_MODE == SDF_HEAD_START_PAPER" in frag and not re.search(r"HEAD_START_MODE\s*==\s*\d", frag)
