@@ -26,7 +26,7 @@ demo: venv
 test: venv
 	$(PY) -m pytest
 
-# a quick tier (a minute or two): the core, the command line without Blender and the fuzz tests; the
+# a quick tier (about 500 tests, 40 s on 2 cores): the core, the command line without Blender and the fuzz tests; the
 # GL-backed ones among them run on llvmpipe like the rest (make test runs everything)
 test-fast: venv
 	$(PY) -m pytest tests/core tests/cli tests/fuzz

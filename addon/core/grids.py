@@ -403,94 +403,9 @@ def _cached_mesh(path: Path):
     if key not in _MESHES:
         if len(_MESHES) >= MAX_CACHED:
             _MESHES.pop(next(iter(_MESHES)))
+        from .meshfile import read_mesh
         _MESHES[key] = read_mesh(path)
     return _MESHES[key]
-
-
-def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (N, 3) and triangles (M, 3) of an OBJ or a PLY (ASCII or binary little-endian, as the
-    add-on and most tools write them); polygons are fanned into triangles."""
-    path = Path(path)
-    ext = path.suffix.lower()
-    try:
-        if ext == ".obj":
-            return _read_obj(path)
-        if ext == ".ply":
-            return _read_ply(path)
-    except (ValueError, IndexError, UnicodeDecodeError) as e:
-        raise SDFError(f"{path}: not a readable {ext[1:].upper()} mesh ({e})") from None
-    raise SDFError(f"{path}: a mesh node reads .ply or .obj, not '{path.suffix}'")
-
-
-def _fan(polys) -> np.ndarray:
-    tris = [(p[0], p[i], p[i + 1]) for p in polys for i in range(1, len(p) - 1)]
-    return np.array(tris, dtype=np.int64).reshape(-1, 3)
-
-
-def _read_obj(path: Path):
-    verts, polys = [], []
-    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
-        parts = line.split()
-        if not parts:
-            continue
-        if parts[0] == "v":
-            verts.append([float(x) for x in parts[1:4]])
-        elif parts[0] == "f":
-            idx = [int(t.split("/")[0]) for t in parts[1:]]
-            polys.append([i - 1 if i > 0 else len(verts) + i for i in idx])
-    return np.array(verts, dtype=np.float64).reshape(-1, 3), _fan(polys)
-
-
-_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
-              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
-
-
-def _read_ply(path: Path):
-    data = path.read_bytes()
-    end = data.index(b"end_header") + len(b"end_header")
-    end = data.index(b"\n", end) + 1
-    header = data[:end].decode("ascii").splitlines()
-    fmt = next(line.split()[1] for line in header if line.startswith("format"))
-    elements, cur = [], None
-    for line in header:
-        w = line.split()
-        if w and w[0] == "element":
-            cur = (w[1], int(w[2]), [])
-            elements.append(cur)
-        elif w and w[0] == "property" and cur is not None:
-            cur[2].append(w[1:])
-    verts, polys = None, []
-    if fmt == "ascii":
-        lines = iter(data[end:].decode("ascii").split("\n"))
-        for name, count, props in elements:
-            rows = [next(lines).split() for _ in range(count)]
-            if name == "vertex":
-                names = [p[-1] for p in props]
-                ix = [names.index(c) for c in ("x", "y", "z")]
-                verts = np.array([[float(r[i]) for i in ix] for r in rows], dtype=np.float64)
-            elif name == "face":
-                polys = [[int(v) for v in r[1:1 + int(r[0])]] for r in rows]
-        return verts.reshape(-1, 3), _fan(polys)
-    if fmt != "binary_little_endian":
-        raise ValueError(f"PLY format {fmt} (only ascii and binary_little_endian are read)")
-    off = end
-    for name, count, props in elements:
-        if name == "face" or any(p[0] == "list" for p in props):
-            (_l, ctype, itype, _n), = [p for p in props if p[0] == "list"]
-            ct, it = np.dtype("<" + _PLY_TYPES[ctype]), np.dtype("<" + _PLY_TYPES[itype])
-            for _ in range(count):
-                n = int(np.frombuffer(data, ct, 1, off)[0])
-                off += ct.itemsize
-                polys.append(np.frombuffer(data, it, n, off).astype(np.int64).tolist())
-                off += n * it.itemsize
-            continue
-        dt = np.dtype([(p[-1], "<" + _PLY_TYPES[p[0]]) for p in props])
-        arr = np.frombuffer(data, dt, count, off)
-        off += count * dt.itemsize
-        if name == "vertex":
-            verts = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64)
-    return verts.reshape(-1, 3), _fan(polys)
 
 
 # ---- the scene's atlas: every grid in one 3D texture --------------------------------------------
@@ -532,16 +447,3 @@ def derived_values(g: DistanceGrid, offset=(0, 0, 0)) -> dict:
     place in the atlas and voxel."""
     return {"grid_origin": tuple(float(v) for v in g.origin), "grid_nodes": tuple(float(v) for v in g.shape),
             "grid_atlas": tuple(float(v) for v in offset), "grid_voxel": float(g.voxel)}
-
-
-def write_mesh_ply(path, vertices: np.ndarray, triangles: np.ndarray) -> Path:
-    """A triangle mesh as a binary PLY (what a mesh node held in memory is saved as beside a preset),
-    written whole or not at all."""
-    from .fileio import atomic_write_bytes
-    v = np.asarray(vertices, dtype="<f4").reshape(-1, 3)
-    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(v)}\nproperty float x\nproperty float y\n"
-            f"property float z\nelement face {len(t)}\nproperty list uchar int vertex_indices\nend_header\n")
-    faces = np.zeros(len(t), dtype=[("n", "u1"), ("i", "<i4", 3)])
-    faces["n"], faces["i"] = 3, t
-    return atomic_write_bytes(Path(path), head.encode() + v.tobytes() + faces.tobytes())

@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from .bounds import Aabb, transform_aabb, union_bounds
 from .errors import SDFError
-from .fileio import atomic_write_bytes
 from .flatten import FlatNode, flatten
 from .scene import Scene
 
@@ -30,7 +28,6 @@ MARGIN = 0.025              # of the largest side, added on every side of the bo
 BAND_VOXELS = 3.0           # narrow-band half width (OpenVDB's LEVEL_SET_HALF_WIDTH)
 CHUNK_BRICKS = 8            # bricks per side of a marching-cubes chunk
 FEATURE_COS = math.cos(math.radians(35.0))   # a vertex whose neighbours' normals turn more is on a crease
-MESH_FORMATS = (".ply", ".obj")
 
 Field = Callable[[np.ndarray], np.ndarray]
 Progress = Callable[[float], None]
@@ -383,76 +380,3 @@ def boundary_edge_count(faces: np.ndarray) -> int:
 def mesh_volume(verts: np.ndarray, faces: np.ndarray) -> float:
     a, b, c = verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
-
-
-def _srgb(colors: np.ndarray) -> np.ndarray:
-    """Linear rgb -> sRGB-encoded 0..1."""
-    c = np.clip(np.asarray(colors, np.float64), 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-
-
-def _colour_bytes(colors: np.ndarray) -> np.ndarray:
-    """Linear rgb -> sRGB-encoded 8-bit, as viewers show vertex colours."""
-    return np.round(_srgb(colors) * 255).astype(np.uint8)
-
-
-def ply_bytes(mesh: Mesh) -> bytes:
-    """Binary PLY, Blender's axes (Z up, as its PLY importer reads by default), vertex colours as
-    sRGB-encoded 8-bit (what the PLY importer's default, "sRGB", and viewers expect)."""
-    v = np.asarray(mesh.vertices, np.float32)
-    header = ("ply\nformat binary_little_endian 1.0\ncomment Fast SDF Preview bake: Z up, "
-              "vertex colours sRGB-encoded 8-bit\n"
-              f"element vertex {len(v)}\nproperty float x\nproperty float y\nproperty float z\n"
-              "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-              f"element face {len(mesh.faces)}\nproperty list uchar int vertex_indices\nend_header\n")
-    vt = np.dtype([("p", "<f4", 3), ("c", "u1", 3)])
-    va = np.empty(len(v), vt)
-    va["p"], va["c"] = v, _colour_bytes(mesh.colors)
-    ft = np.dtype([("n", "u1"), ("i", "<i4", 3)])
-    fa = np.empty(len(mesh.faces), ft)
-    fa["n"], fa["i"] = 3, mesh.faces
-    return header.encode("ascii") + va.tobytes() + fa.tobytes()
-
-
-def obj_axes(vertices: np.ndarray) -> np.ndarray:
-    """Blender's Z-up coordinates to OBJ's Y-up, -Z-forward convention (what Blender's OBJ importer
-    and most tools read by default): (x, y, z) -> (x, z, -y)."""
-    v = np.asarray(vertices, np.float64)
-    return np.stack([v[:, 0], v[:, 2], -v[:, 1]], axis=1)
-
-
-def obj_text(mesh: Mesh) -> str:
-    """OBJ, Y up (see obj_axes), with the common `v x y z r g b` extension; the colours sRGB-encoded
-    0..1, as Blender's OBJ importer and exporter read and write them."""
-    lines = ["# Fast SDF Preview bake: Y up, -Z forward; v x y z r g b with sRGB-encoded colours (0..1)"]
-    srgb = _srgb(mesh.colors)
-    vc = np.concatenate([obj_axes(mesh.vertices), srgb], axis=1)
-    lines += [f"v {a:.7g} {b:.7g} {c:.7g} {r:.5g} {g:.5g} {bl:.5g}" for a, b, c, r, g, bl in vc.tolist()]
-    lines += [f"f {a} {b} {c}" for a, b, c in (mesh.faces + 1).tolist()]
-    return "\n".join(lines) + "\n"
-
-
-def write_mesh(path, mesh: Mesh) -> Path:
-    path = Path(path)
-    ext = path.suffix.lower()
-    if ext == ".ply":
-        return atomic_write_bytes(path, ply_bytes(mesh))
-    if ext == ".obj":
-        return atomic_write_bytes(path, obj_text(mesh).encode("ascii"))
-    raise BakeError(f"{path}: unsupported mesh format '{path.suffix}'; use .ply or .obj")
-
-
-def read_ply(path) -> Mesh:
-    """Read back what ply_bytes writes (tests, the Blender importer)."""
-    raw = Path(path).read_bytes()
-    end = raw.index(b"end_header\n") + len(b"end_header\n")
-    head = raw[:end].decode("ascii").split("\n")
-    nv = int(next(l for l in head if l.startswith("element vertex")).split()[-1])
-    nf = int(next(l for l in head if l.startswith("element face")).split()[-1])
-    vt = np.dtype([("p", "<f4", 3), ("c", "u1", 3)])
-    ft = np.dtype([("n", "u1"), ("i", "<i4", 3)])
-    va = np.frombuffer(raw, vt, nv, end)
-    fa = np.frombuffer(raw, ft, nf, end + nv * vt.itemsize)
-    assert (fa["n"] == 3).all()
-    return Mesh(va["p"].astype(np.float64), fa["i"].astype(np.int64), va["c"].astype(np.float64) / 255.0)
-

@@ -695,7 +695,7 @@ def _paths_beside(scene: Scene, path: Path) -> Scene:
     relative to the preset where it lies near it (_relative_to)."""
     import dataclasses
 
-    from . import catalog, grids
+    from . import catalog, grids, meshfile
     from .scene import Node
 
     def fix(node: Node) -> Node:
@@ -707,7 +707,7 @@ def _paths_beside(scene: Scene, path: Path) -> Scene:
         safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in node.name)
         if held is not None:
             ply = path.with_name(f"{path.stem}_{safe}.ply")
-            grids.write_mesh_ply(ply, *held)
+            meshfile.write_mesh_ply(ply, *held)
             params["file"] = ply.name
         elif code is not None:                # a text block's code: a .glsl beside the preset
             glsl = path.with_name(f"{path.stem}_{safe}.glsl")

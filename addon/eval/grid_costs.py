@@ -19,9 +19,9 @@ NUMPY_UP_TO = 128            # the numpy builder (Blender 4.2's) is measured up 
 
 
 def _meshes():
-    from ..core import grids
+    from ..core.meshfile import read_mesh
     from .sample_assets import ASSETS, ico_sphere
-    return {"rock": grids.read_mesh(ASSETS / "rock.ply"), "sphere": ico_sphere(0.5, 6)}
+    return {"rock": read_mesh(ASSETS / "rock.ply"), "sphere": ico_sphere(0.5, 6)}
 
 
 def measure(resolutions=RESOLUTIONS, numpy_up_to=NUMPY_UP_TO) -> list[dict]:

@@ -40,7 +40,7 @@ def ico_sphere(radius: float = 0.5, subdivisions: int = 3):
 
 
 def write_ply(path: Path, v: np.ndarray, f: np.ndarray) -> Path:
-    from ..core.grids import write_mesh_ply
+    from ..core.meshfile import write_mesh_ply
     return write_mesh_ply(path, v, f)
 
 

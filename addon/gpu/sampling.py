@@ -9,7 +9,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..core import meshing
+from ..core import meshfile, meshing
 from ..core.meshing import BRICK, Band, BakeCancelled, BakeError, Grid, Mesh
 from ..core.scene import Scene
 
@@ -156,7 +156,7 @@ def bake_to_file(scene: Scene, resolution: int, out, renderer=None, progress=lam
     from ..core import vdb
     out = Path(out)
     ext = out.suffix.lower()
-    if ext not in meshing.MESH_FORMATS + (".vdb",):
+    if ext not in meshfile.MESH_FORMATS + (".vdb",):
         raise BakeError(f"{out}: unsupported format '{out.suffix}'; use .ply, .obj or .vdb")
     if ext == ".vdb":
         vdb.openvdb()                      # before the work: a missing module is one line now
@@ -166,6 +166,6 @@ def bake_to_file(scene: Scene, resolution: int, out, renderer=None, progress=lam
     else:
         bake = bake_mesh(scene, resolution, renderer, progress, cancelled)
         t = time.perf_counter()
-        meshing.write_mesh(out, bake.mesh)
+        meshfile.write_mesh(out, bake.mesh)
     bake.stats["write_s"] = time.perf_counter() - t
     return bake

@@ -9,11 +9,15 @@ from addon.core.flatten import flatten
 from addon.core.scene import Scene, make_node
 
 # kinds whose field can lie further below the true distance than their bound's box does: step
-# factors (twist, bend, flutes), the ellipsoid's estimate, and intersections (max of the operands'
-# distances, while their bound is the overlap of the operands' boxes)
-UNDERESTIMATING = {"ellipsoid", "twist", "bend", "flutes", "intersection", "smooth_intersection"}
-# every bounded primitive (plane and terrain are unbounded: see the test below)
-safe_kinds = st.sampled_from([k.name for k in catalog.kinds("primitive") if k.name not in ("plane", "terrain")])
+# factors (twist, bend, flutes; a sampled grid's 1/sqrt(3), whose field outside its box is the way
+# to the box times it), the ellipsoid's estimate, and intersections (max of the operands' distances,
+# while their bound is the overlap of the operands' boxes)
+UNDERESTIMATING = {"ellipsoid", "twist", "bend", "flutes", "intersection", "smooth_intersection"} | \
+    {k.name for k in catalog.kinds("primitive") if k.grid is not None}
+# every bounded primitive with a numpy twin (plane and terrain are unbounded: see the test below; a
+# custom node's code runs only in GLSL)
+safe_kinds = st.sampled_from([k.name for k in catalog.kinds("primitive")
+                              if k.name not in ("plane", "terrain") and k.has_twin])
 
 
 @st.composite

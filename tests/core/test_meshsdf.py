@@ -5,10 +5,12 @@ OpenVDB's own flood fill loses it), with self-intersections and with its faces t
 open mesh is a shell of the chosen thickness."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from addon.core import grids, meshsdf
+from addon.core import grids, meshfile, meshsdf
 from addon.core.errors import SDFError
 from addon.eval.sample_assets import ico_sphere
 
@@ -64,7 +66,7 @@ def test_a_mesh_sphere_and_box_are_the_analytic_distances_within_half_a_voxel(bu
 
 
 def test_the_numpy_builder_is_the_brute_force_distance_in_the_band():
-    v, f = grids.read_mesh(grids.Path(__file__).resolve().parents[2] / "presets" / "assets" / "rock.ply")
+    v, f = meshfile.read_mesh(Path(__file__).resolve().parents[2] / "presets" / "assets" / "rock.ply")
     ext = float(np.max(v.max(axis=0) - v.min(axis=0)))
     h = ext / 40
     origin = v.min(axis=0) - 4 * h

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from addon.core import meshing
+from addon.core import meshfile, meshing
 from addon.core.scene import Material, Scene, make_node
 from addon.gpu.sampling import bake_mesh, bake_volume
 
@@ -144,11 +144,11 @@ def test_vertex_colours_follow_the_nearest_primitive(renderer):
 
 def test_mesh_files_round_trip(tmp_path, baked):
     mesh = baked("sphere", 64).mesh
-    meshing.write_mesh(tmp_path / "s.ply", mesh)
-    back = meshing.read_ply(tmp_path / "s.ply")
+    meshfile.write_mesh(tmp_path / "s.ply", mesh)
+    back = meshfile.read_ply(tmp_path / "s.ply")
     assert np.abs(back.vertices - mesh.vertices).max() < 1e-5
     assert (back.faces == mesh.faces).all()
-    meshing.write_mesh(tmp_path / "s.obj", mesh)
+    meshfile.write_mesh(tmp_path / "s.obj", mesh)
     lines = (tmp_path / "s.obj").read_text().splitlines()
     v = [l for l in lines if l.startswith("v ")]
     f = [l for l in lines if l.startswith("f ")]
@@ -250,7 +250,7 @@ def test_mesh_command_writes_a_coloured_ply(tmp_path):
     from tests.helpers import run_main
     code, out, err = run_main("mesh", "--preset", "primitives", "--resolution", "24", "--out", tmp_path / "p.ply")
     assert code == 0, err
-    back = meshing.read_ply(tmp_path / "p.ply")
+    back = meshfile.read_ply(tmp_path / "p.ply")
     assert len(back.faces) > 100 and meshing.boundary_edge_count(back.faces) == 0
     assert len(np.unique(back.colors, axis=0)) > 3          # the presets' materials, not one colour
 

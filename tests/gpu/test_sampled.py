@@ -160,9 +160,9 @@ def test_a_smooth_union_of_a_mesh_and_a_box_against_the_brute_force_blend_of_the
     three quarters of one: the blend reads the grid's field times its step factor 1/sqrt(3), as it
     reads every kind's field times its own, which reshapes the fillet a little (measured: 0.55 voxel
     at k = 0.3, where the blend of the step-scaled distances is the GLSL's within 4e-4 m)."""
-    from addon.core import grids, meshsdf
+    from addon.core import meshfile, meshsdf
     from addon.core.kinds.operators import op_smooth_union
-    v, f = grids.read_mesh(ball_ply)
+    v, f = meshfile.read_mesh(ball_ply)
     k, res = 0.3, 48
     rock = make_node("rock", "mesh", {"file": str(ball_ply), "resolution": res}, location=(0, 0, 1))
     block = make_node("block", "box", {"size": (1.0, 1.0, 1.0)}, location=(0.8, 0, 0.8))
