@@ -257,6 +257,11 @@ def remember_mesh(label: str, vertices: np.ndarray, triangles: np.ndarray) -> st
     return key
 
 
+def memory_label(file: str) -> str:
+    """The object's name in a `memory:LABEL:HASH` name (a name may hold colons itself)."""
+    return file[len(MEMORY):].rsplit(":", 1)[0]
+
+
 def remembered_mesh(file: str):
     """The mesh a `memory:` name holds, or None."""
     return _MEMORY.get(file)
@@ -269,7 +274,7 @@ def mesh_grid(file: str, resolution: int, reach: float = 0.0, shell: float = 0.0
     if file.startswith(MEMORY):
         held = _MEMORY.get(file)
         if held is None:
-            raise SDFError(f"mesh '{file.split(':')[1]}': its geometry is not in memory any more; read the "
+            raise SDFError(f"mesh '{memory_label(file)}': its geometry is not in memory any more; read the "
                            f"scene again")
         v, f = held
         key = ("memory", file)
@@ -289,7 +294,7 @@ def mesh_grid(file: str, resolution: int, reach: float = 0.0, shell: float = 0.0
         return from_mesh(v, f, resolution, half_width=float(half), where=file, shell=shell)
     full = (*key, int(resolution), half, float(shell))
     if key[0] == "memory":
-        label = (file.split(":")[1], int(resolution), half, float(shell))
+        label = (memory_label(file), int(resolution), half, float(shell))
         return _BACKGROUND.grid(full, label, make)
     return _cached(full, make)
 

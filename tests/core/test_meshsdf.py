@@ -169,18 +169,18 @@ def test_an_edited_meshs_grid_is_built_aside_while_its_last_grid_stays():
     v, f = ico_sphere(1.0, 3)
     grids.background_builds(True)
     try:
-        first = grids.mesh_grid(grids.remember_mesh("Rock", v, f), 24)
-        edited = grids.remember_mesh("Rock", v * 1.5, f)
+        first = grids.mesh_grid(grids.remember_mesh("Rock: big", v, f), 24)       # (a colon in a name)
+        edited = grids.remember_mesh("Rock: big", v * 1.5, f)
         assert grids.mesh_grid(edited, 24) is first              # the last grid stays ...
         grids._BACKGROUND.wait()
-        assert grids.grids_ready() == {"Rock"} and grids.grids_ready() == set()      # read it again ...
+        assert grids.grids_ready() == {"Rock: big"} and grids.grids_ready() == set()      # read it again ...
         assert grids.mesh_grid(edited, 24) is first              # ... the last grid until it is published
         assert grids.publish_grids() == 1
         new = grids.mesh_grid(edited, 24)
         probe = np.array([[0.0, 0.0, 1.25]])                     # inside the edited ball, outside the first
         assert new is not first and new.sample(probe)[0] < 0 < first.sample(probe)[0]
         # a build that fails says so where the grid is next asked for
-        broken = grids.remember_mesh("Rock", v * 2.0, np.concatenate([f, [[0, 1, len(v) + 7]]]))
+        broken = grids.remember_mesh("Rock: big", v * 2.0, np.concatenate([f, [[0, 1, len(v) + 7]]]))
         assert grids.mesh_grid(broken, 24) is new
         grids._BACKGROUND.wait()
         with pytest.raises(SDFError, match="names vertex"):
