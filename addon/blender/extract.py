@@ -147,6 +147,22 @@ def text_source(obj):
     return getattr(obj.sdf, "text_block", None) if catalog.get(obj.sdf.kind).custom is not None else None
 
 
+def custom_file(obj) -> str:
+    """A custom node's code as its `file` names it: its text block's, held in memory, or its file."""
+    from ..core import customglsl
+    from .properties import param_group_name
+    text = text_source(obj)
+    if text is not None:
+        return customglsl.remember_code(text.name, text.as_string())
+    return getattr(obj.sdf, param_group_name(obj.sdf.kind)).file
+
+
+def custom_function(obj):
+    """A custom node's parsed function (raises SDFError with the line to fix)."""
+    from ..core import customglsl
+    return customglsl.function_of(custom_file(obj))
+
+
 def evaluated_mesh(src):
     """A geometry object's evaluated mesh (modifiers applied) in its own coordinates, as triangles."""
     dg = bpy.context.evaluated_depsgraph_get()
@@ -173,10 +189,8 @@ def _params(obj) -> tuple:
         if not len(t):
             raise PresetError(f"object '{obj.name}': its mesh object '{src.name}' has no faces")
         values["file"] = grids.remember_mesh(src.name, v, t)
-    text = text_source(obj)
-    if text is not None:
-        from ..core import customglsl
-        values["file"] = customglsl.remember_code(text.name, text.as_string())
+    if text_source(obj) is not None:
+        values["file"] = custom_file(obj)
     out = []
     for p in spec.params:
         v = p.validate(values[p.name], f"object '{obj.name}'")     # the kind's own range, NaN refused

@@ -137,14 +137,12 @@ class SDF_OT_custom_defaults(bpy.types.Operator):
 
     def execute(self, context):
         from ..core import customglsl
-        from .extract import text_source
-        from .properties import param_group_name, set_param_values
+        from .extract import custom_function
+        from .properties import set_param_values
         obj = context.active_object
         spec = catalog.get(obj.sdf.kind)
-        text = text_source(obj)
         try:
-            fn = customglsl.parse(text.as_string(), text.name) if text is not None else \
-                customglsl.function_of(getattr(obj.sdf, param_group_name(spec.name)).file)
+            fn = custom_function(obj)
         except SDFError as e:
             return _cancel(self, e)
         values = {p.name: p.default for p in spec.params if p.name in customglsl.FLOAT_SLOTS + customglsl.VECTOR_SLOTS}

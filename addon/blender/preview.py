@@ -295,8 +295,7 @@ def render_pass(renderer, job):
     panel's samples; refinement passes reuse the pre-pass of the first."""
     model, settings, size = job.payload[:3]       # (a viewport's payload also holds its depth map)
     from ..core.grids import publish_grids
-    if publish_grids():                            # grids of edited meshes built meanwhile: the nodes,
-        renderer.forget_scene()                    # the same values, flatten again to take them in
+    publish_grids()                                # (grids of edited meshes built meanwhile: next read)
     side = max(1, int(round(job.passes ** 0.5)))
     t0 = time.perf_counter()
     frame = renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,

@@ -104,15 +104,13 @@ def operand_order(parent) -> list:
 def _draw_custom(col, obj, spec, group) -> None:
     """A custom node's values under its function's own names (the unused slots hidden); a code that
     does not parse says why in place of them."""
-    from .extract import text_source
     from ..core import customglsl
+    from .extract import custom_function
     for p in spec.params:
-        if p.name in ("file", "lipschitz", "extent"):
+        if p.name in customglsl.RESERVED:        # (the node's own: its file, bound and box)
             col.prop(group, p.name)
-    text = text_source(obj)
     try:
-        fn = customglsl.parse(text.as_string(), text.name) if text is not None else \
-            customglsl.function_of(group.file)
+        fn = custom_function(obj)
     except Exception as e:                    # (SDFError: the line that says what to fix)
         draw_error(col, bpy.context, str(e))
         return

@@ -20,13 +20,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SDFError
+from .held import MEMORY, Bounded, file_version, memory_label, memory_name
 
 MAX_FLOATS = 8
 MAX_VECTORS = 4
 FLOAT_SLOTS = tuple(f"f{i}" for i in range(MAX_FLOATS))
 VECTOR_SLOTS = tuple(f"v{i}" for i in range(MAX_VECTORS))
 MAX_SOURCE = 64 * 1024            # characters
-MEMORY = "memory:"                # a node's file naming code held in memory (a Blender text block's)
 VIRTUAL = "custom:"               # the shader loader's name for a custom node's code
 
 _SIGNATURE = re.compile(r"\bfloat\s+sdf\s*\(([^)]*)\)\s*\{")
@@ -152,18 +152,16 @@ RESERVED = ("file", "lipschitz", "extent")     # the node's own parameters
 
 # ---- sources: files (cached per version) and code held in memory ---------------------------------
 
-_MEMORY: dict[str, str] = {}
-_FILES: dict[tuple, CustomFunction] = {}
+_MEMORY = Bounded(64)             # memory name -> code: Blender text blocks'
+_FILES = Bounded(64)              # file version -> CustomFunction
 
 
 def remember_code(label: str, text: str) -> str:
     """Code held in memory (a Blender text block's) under a name for a node's `file`:
     `memory:LABEL:HASH`, so an edit is a new name and the same code the same name."""
-    key = f"{MEMORY}{label}:{hashlib.sha1(text.encode()).hexdigest()[:16]}"
+    key = memory_name(label, text.encode())
     if key not in _MEMORY:
-        if len(_MEMORY) >= 64:
-            _MEMORY.pop(next(iter(_MEMORY)))
-        _MEMORY[key] = text
+        _MEMORY.put(key, text)
     return key
 
 
@@ -175,26 +173,20 @@ def function_of(file: str) -> CustomFunction:
     """The parsed function a node's file names (a .glsl file or code held in memory)."""
     if file.startswith(MEMORY):
         text = _MEMORY.get(file)
-        label = file[len(MEMORY):].rsplit(":", 1)[0]
+        label = memory_label(file)
         if text is None:
             raise SDFError(f"text '{label}': its code is not in memory any more; read the scene again")
         return parse(text, label)
     path = Path(file)
     if not path.is_file():
         raise SDFError(f"{path}: no such file (a custom node reads a .glsl file with 'float sdf(vec3 p, ...)')")
-    st = path.stat()
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    fn = _FILES.get(key)
-    if fn is None:
+    def read():
         try:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as e:
             raise SDFError(f"{path}: not readable as UTF-8 text ({e})") from None
-        fn = parse(text, str(path))
-        if len(_FILES) >= 64:
-            _FILES.pop(next(iter(_FILES)))
-        _FILES[key] = fn
-    return fn
+        return parse(text, str(path))
+    return _FILES.get_or_make(file_version(path), read)
 
 
 LIB = "generated/custom.glsl"     # the custom kind's lib: the scene's functions and their dispatcher

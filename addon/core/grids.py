@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SDFError
+from .held import MEMORY, Bounded, file_version, memory_label, memory_name
 
 LIPSCHITZ = math.sqrt(3.0)
 MAX_NODES = 272 ** 3          # a grid's dense block at most (80 MiB of float32): 256 voxels and its band
@@ -208,23 +209,12 @@ def _openvdb_unsigned(v, t, origin, voxel, shape, half) -> np.ndarray:
 
 # ---- files, cached ---------------------------------------------------------------------------
 
-_CACHE: dict[tuple, DistanceGrid] = {}
 MAX_CACHED = 16
-
-
-def _file_key(path: Path) -> tuple:
-    st = path.stat()
-    return (str(path.resolve()), st.st_mtime_ns, st.st_size)
+_CACHE = Bounded(MAX_CACHED)        # (kind, file version or memory name, ...) -> DistanceGrid
 
 
 def _cached(key, make) -> DistanceGrid:
-    g = _CACHE.get(key)
-    if g is None:
-        g = make()
-        if len(_CACHE) >= MAX_CACHED:
-            _CACHE.pop(next(iter(_CACHE)))
-        _CACHE[key] = g
-    return g
+    return _CACHE.get_or_make(key, make)
 
 
 def vdb_grid(file: str, grid: str = "surface") -> DistanceGrid:
@@ -232,34 +222,25 @@ def vdb_grid(file: str, grid: str = "surface") -> DistanceGrid:
     path = Path(file)
     if not path.is_file():
         raise SDFError(f"{path}: no such file (a vdb node reads a .vdb level set)")
-    return _cached(("vdb", _file_key(path), grid), lambda: read_level_set(path, grid))
+    return _cached(("vdb", file_version(path), grid), lambda: read_level_set(path, grid))
 
 
 MAX_HALF_WIDTH = 32          # voxels: the widest band a blend radius may ask of a mesh's grid
 
 
-MEMORY = "memory:"           # a mesh node's file that names a mesh held in memory (a Blender object's)
-_MEMORY: dict[str, tuple] = {}
+_MEMORY = Bounded(4 * MAX_CACHED)   # memory name -> (vertices, triangles): Blender objects' meshes
 
 
 def remember_mesh(label: str, vertices: np.ndarray, triangles: np.ndarray) -> str:
     """A mesh held in memory (Blender's evaluated mesh of an object) under a name for a mesh node's
     `file`: `memory:LABEL:HASH`, the hash of its data, so that an edit of the mesh is a new name
     (a new grid) and the same mesh is the same name (the same grid)."""
-    import hashlib
     v = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
     t = np.ascontiguousarray(triangles, dtype=np.int64).reshape(-1, 3)
-    key = f"{MEMORY}{label}:{hashlib.sha1(v.tobytes() + t.tobytes()).hexdigest()[:16]}"
+    key = memory_name(label, v.tobytes() + t.tobytes())
     if key not in _MEMORY:
-        if len(_MEMORY) >= 4 * MAX_CACHED:
-            _MEMORY.pop(next(iter(_MEMORY)))
-        _MEMORY[key] = (v, t)
+        _MEMORY.put(key, (v, t))
     return key
-
-
-def memory_label(file: str) -> str:
-    """The object's name in a `memory:LABEL:HASH` name (a name may hold colons itself)."""
-    return file[len(MEMORY):].rsplit(":", 1)[0]
 
 
 def remembered_mesh(file: str):
@@ -283,7 +264,7 @@ def mesh_grid(file: str, resolution: int, reach: float = 0.0, shell: float = 0.0
         if not path.is_file():
             raise SDFError(f"{path}: no such file (a mesh node reads a .ply or .obj mesh)")
         v, f = _cached_mesh(path)
-        key = ("mesh", _file_key(path))
+        key = ("mesh", file_version(path))
     if not np.isfinite(v).all():
         raise SDFError(f"{file}: the mesh has vertices that are not finite numbers")
     ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 1.0
@@ -356,10 +337,7 @@ class _BackgroundBuilds:
             done = [x for x in self._finished if not isinstance(x[2], BaseException)]
             self._finished = [x for x in self._finished if isinstance(x[2], BaseException)]
         for key, label, g in done:
-            if len(_CACHE) >= MAX_CACHED:
-                _CACHE.pop(next(iter(_CACHE)))
-            _CACHE[key] = g
-            self._latest[label] = (key, g)
+            self._latest[label] = (key, _CACHE.put(key, g))
         return len(done)
 
     def ready(self) -> set[str]:
@@ -400,17 +378,12 @@ def grids_ready() -> set[str]:
     return _BACKGROUND.ready()
 
 
-_MESHES: dict[tuple, tuple] = {}
+_MESHES = Bounded(MAX_CACHED)       # file version -> (vertices, triangles)
 
 
 def _cached_mesh(path: Path):
-    key = _file_key(path)
-    if key not in _MESHES:
-        if len(_MESHES) >= MAX_CACHED:
-            _MESHES.pop(next(iter(_MESHES)))
-        from .meshfile import read_mesh
-        _MESHES[key] = read_mesh(path)
-    return _MESHES[key]
+    from .meshfile import read_mesh
+    return _MESHES.get_or_make(file_version(path), lambda: read_mesh(path))
 
 
 # ---- the scene's atlas: every grid in one 3D texture --------------------------------------------

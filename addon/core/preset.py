@@ -17,6 +17,7 @@ import numpy as np
 from . import animation, catalog, customglsl
 from .errors import PresetError
 from .fileio import atomic_write_text
+from .held import MEMORY
 from .mathutil import decompose_trs
 from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, Camera, Light, Material, Node, RenderSettings,
                     Scene, Transform, World, f32)
@@ -600,7 +601,7 @@ def to_dict(scene: Scene, folder: Path | None = None) -> dict:
             o["params"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in node.params}
             file = o["params"].get("file")
             if isinstance(file, str) and folder is not None and not Path(file).is_absolute() and \
-                    not file.startswith(customglsl.MEMORY):
+                    not file.startswith(MEMORY):
                 file = str(folder / file)
             fn = spec.custom_function({**o["params"], "file": file}) if spec.custom is not None else None
             if fn is not None:                # a custom node's values under its function's names
