@@ -186,3 +186,53 @@ def test_a_smooth_union_of_a_mesh_and_a_box_against_the_brute_force_blend_of_the
     assert (np.abs(truth) < 2 * voxel).sum() > 100
     assert np.abs(truth[wrong & ~fillet]).max(initial=0) < 0.5 * voxel
     assert np.abs(truth[wrong & fillet]).max(initial=0) < 0.75 * voxel
+
+
+@pytest.mark.parametrize("layout", ["written", "instanced"])
+def test_a_mesh_under_a_repetition_in_a_colour_blend_with_culling_and_bounds(renderer, ball_ply, layout):
+    """A mesh is a primitive like any other to the operators around it: repeated by a domain operator,
+    smooth-unioned with a box whose colour blends into its own, its field the reference's under the
+    repetition, and culling and bounds in map() changing nothing in the picture."""
+    from addon.core.scene import Camera, Light, Material
+    from addon.eval.metrics import compare_frames
+    red, blue = Material(color=(0.9, 0.1, 0.1)), Material(color=(0.1, 0.1, 0.9))
+    blend = make_node("blend", "smooth_union", {"k": 0.4}, children=[
+        make_node("rock", "mesh", {"file": str(ball_ply), "resolution": 32}, material=red),
+        make_node("block", "box", {"size": (0.9, 0.9, 0.9)}, location=(0.7, 0, 0), material=blue)])
+    rep = make_node("rep", "repeat", {"spacing": (3.0, 0.0, 0.0), "count": (3, 0, 0)}, location=(0, 0, 1),
+                    children=[blend])
+    scene = Scene(objects=(rep, make_node("ground", "plane")), lights=(Light(type="SUN"),),
+                  camera=Camera(location=(0.0, -9.0, 4.0), rotation_euler=(1.2, 0.0, 0.0), lens=35.0))
+    pts = np.random.default_rng(9).uniform((-5, -1.5, -0.2), (5, 1.5, 2.2), (3000, 3))
+    np.testing.assert_allclose(renderer.evaluate(scene, pts, settings=TraceSettings(layout=layout)).astype(np.float64),
+                               reference.evaluate(scene, pts), atol=2e-5)
+    plain = renderer.render(scene, TraceSettings(layout=layout), size=(96, 54))
+    rgb = plain.rgba[..., :3][plain.depth < 1e9]
+    # where the blend mixes them, a surface is neither the rock's red nor the box's blue
+    assert ((rgb[:, 0] > 0.05) & (rgb[:, 2] > 0.05) & (np.abs(rgb[:, 0] - rgb[:, 2]) < 0.5 * rgb.max())).any()
+    if layout == "written":
+        for extra in ({"cull": True}, {"bounds": True}):
+            other = renderer.render(scene, TraceSettings(layout=layout, **extra), size=(96, 54))
+            m = compare_frames(plain, other)     # (as tests/gpu/test_culling.py holds the paper scenes)
+            assert np.array_equal(other.hit, plain.hit) and m["psnr"] >= 35, (extra, m)
+
+
+def test_a_meshs_band_reaches_as_far_as_the_blend_above_it_reads(ball_ply):
+    """The band holds distances as far out as a smooth blend (or a rounding) above the mesh reads its
+    field: its half width grows with k, at least 3 voxels and at most 32."""
+    from addon.core.flatten import flatten
+    from addon.core.grids import MAX_HALF_WIDTH
+
+    def grid(k, res=32, scale=1.0):
+        rock = make_node("rock", "mesh", {"file": str(ball_ply), "resolution": res}, scale=(scale,) * 3)
+        tree = make_node("blend", "smooth_union", {"k": k}, children=[rock, make_node("b", "sphere", {"radius": 0.2})])
+        return next(fn for fn in flatten(Scene(objects=(tree,))).nodes if fn.grid is not None).grid
+    alone = grid(0.0)
+    assert alone.band == pytest.approx(3 * alone.voxel)
+    for k in (0.2, 0.5):
+        g = grid(k)
+        assert g.band >= k and g.band <= k + 3 * g.voxel
+    # a scaled mesh reads its field in its own units: the band reaches k / scale there
+    assert grid(0.3, scale=2.0).band >= 0.15
+    wide = grid(5.0)
+    assert wide.band == pytest.approx(MAX_HALF_WIDTH * wide.voxel)
