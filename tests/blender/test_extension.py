@@ -93,7 +93,7 @@ def test_one_zip_per_platform_with_its_wheels_and_only_what_the_extension_import
         others = [w for w in wheels if PLATFORMS[plat] not in w]
         assert not others, f"{plat}: wheels of other platforms {others}"
         assert "blender_manifest.toml" in names and "__init__.py" in names
-        assert not any(n.startswith(("tests/", ".venv", "out/", "docs/", "dist/", "farm/")) for n in names)
+        assert not any(n.startswith(("tests/", ".venv", "out/", "docs/", "dist/", "farm/", "tools/")) for n in names)
         assert not any(n.startswith("addon/") and n.endswith("__main__.py") for n in names), "the CLI stays out"
         assert {n for n in names if n.startswith("addon/eval/")} == {
             "addon/eval/__init__.py", "addon/eval/metrics.py", "addon/eval/converged.py"}
