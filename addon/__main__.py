@@ -14,9 +14,10 @@ import sys
 from pathlib import Path
 
 from .core.errors import SceneError, SDFError
+from .gpu import methods
 
 EXIT_USAGE = 2
-DEFAULT_METHOD = "skipping"
+DEFAULT_METHOD = methods.DEFAULT
 
 
 class _Parser(argparse.ArgumentParser):
@@ -677,7 +678,7 @@ def build_parser() -> argparse.ArgumentParser:
     pv = sub.add_parser("preview", help="the add-on's preview image, made by its operators in headless Blender")
     pv.add_argument("--preset", required=True)
     pv.add_argument("--size", type=_size)
-    pv.add_argument("--method", default=DEFAULT_METHOD, choices=("sphere", "skipping", "enhanced", "relaxed", "ipr"))
+    pv.add_argument("--method", default=DEFAULT_METHOD, choices=methods.offered())
     pv.add_argument("--out", required=True, help="a .png file")
     pv.set_defaults(func=cmd_preview)
 

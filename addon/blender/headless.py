@@ -7,6 +7,7 @@ import bpy
 
 from ..core import preset
 from ..core.scene import Scene
+from ..gpu import methods
 from . import register
 from .build import build_scene
 from .extract import extract_scene
@@ -116,7 +117,7 @@ def save_blend(path) -> None:
                  verify=verify_blend, create=False)
 
 
-def operator_preview(name_or_path, out, size=None, method: str = "skipping") -> dict:
+def operator_preview(name_or_path, out, size=None, method: str = methods.DEFAULT) -> dict:
     """Through the add-on's operators, as a user would: sdf.load_preset, then sdf.preview_toggle;
     the "SDF Preview" image is written to `out` (PNG). Returns the frame's stats."""
     import json

@@ -12,7 +12,8 @@ from bpy.props import (BoolProperty, BoolVectorProperty, EnumProperty, FloatProp
 
 from ..core import catalog
 from ..core.catalog import Param
-from ..gpu.settings import HEAD_START_MODES, METHODS, TraceSettings
+from ..gpu import methods
+from ..gpu.settings import HEAD_START_MODES, TraceSettings
 
 INT_MAX = 2 ** 31 - 1
 
@@ -137,15 +138,8 @@ _MODE_LABELS = {"conservative": ("Conservative", "Cone test: a head start never 
                 "paper": ("Paper", "The paper's head start: inflated SDFs and a large epsilon (can miss thin "
                                    "features)")}
 _MODE_ITEMS = [(m, *_MODE_LABELS[m]) for m in HEAD_START_MODES]
-METHOD_LABELS = {
-    "sphere": ("Sphere Tracing", "Plain sphere tracing (Hart 1996): the reference"),
-    "enhanced": ("Enhanced", "Over-relaxed sphere tracing (Keinert et al. 2014)"),
-    "relaxed": ("Auto-Relaxed", "Auto-relaxed sphere tracing (Bán and Valasek 2023)"),
-    "ipr": ("Inverted Pyramid", "Inverted pyramid rendering (Polychronakis et al. 2023)"),
-    "skipping": ("Skipping Spheres", "A low-resolution pre-pass gives every ray a head start (the paper); "
-                                     "the fastest here"),
-}
-_METHOD_ITEMS = [(m, *METHOD_LABELS.get(m, (m.title(), ""))) for m in METHODS]
+_METHOD_ITEMS = [(e.name, e.label, e.description[:1].upper() + e.description[1:])
+                 for e in methods.CATALOG if e.offered]
 
 
 def _trace_property(setting: str, label: str, **ui):
@@ -174,7 +168,7 @@ PANEL_SETTINGS = {"lowres_factor": "lowres_factor", "scale_factor": "scale_facto
 
 
 class SDFSceneSettings(bpy.types.PropertyGroup):
-    method: EnumProperty(name="Method", default="skipping", description="How the preview traces its rays",
+    method: EnumProperty(name="Method", default=methods.DEFAULT, description="How the preview traces its rays",
                          items=_METHOD_ITEMS)
     lowres_factor: _trace_property("lowres_factor", "Low-res Factor")
     scale_factor: _trace_property("scale_factor", "SDF Scale", soft_max=1.1, precision=4)

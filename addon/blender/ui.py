@@ -222,14 +222,25 @@ def draw_viewport_toggle(layout, context) -> None:
 ARTIST_SETTINGS = ("spp", "render_spp", "shadows", "ambient_occlusion", "fog_density", "resolution_percentage")
 
 
+#: the Advanced sub-panel's tracer rows, in order; a method-specific one shows only while the method
+#: reads it with the panel's values (gpu/methods.CATALOG: a head start's knobs for skipping, the
+#: inflation and early epsilon only in its paper mode)
+TRACER_ROWS = ("head_start_mode", "lowres_factor", "scale_factor", "early_eps", "cull", "bounds")
+
+
 def advanced_settings(s) -> list[str]:
-    """The Advanced sub-panel's settings for the current method (a head start's knobs only for it)."""
-    out = ["method"]
-    if s.method == "skipping":
-        out += ["head_start_mode", "lowres_factor"]
-        if s.head_start_mode == "paper":
-            out += ["scale_factor", "early_eps"]
-    return out + ["cull", "bounds"]
+    """The Advanced sub-panel's settings for the current method."""
+    from dataclasses import replace
+
+    from ..gpu import methods
+    from ..gpu.settings import method_defaults
+    from .properties import PANEL_SETTINGS
+    method = methods.entry(s.method)
+    reads = method.reads_for(replace(method_defaults(s.method),
+                                     **{setting: getattr(s, prop) for prop, setting in PANEL_SETTINGS.items()}))
+    specific = {n for e in methods.CATALOG for n in e.reads}
+    return ["method"] + [prop for prop in TRACER_ROWS
+                         if PANEL_SETTINGS[prop] not in specific or PANEL_SETTINGS[prop] in reads]
 
 
 def trouble_lines(stats: dict) -> list[str]:

@@ -22,6 +22,7 @@ from ..core import preset
 from ..core.constants import FAR
 from ..core.errors import SDFError
 from ..core.fileio import atomic_write_bytes, atomic_write_text
+from ..gpu import methods
 from ..gpu.renderer import Renderer, program_compiles
 from ..gpu.settings import TraceSettings, ground_truth, method_defaults
 from . import gpu_model, metrics
@@ -44,8 +45,8 @@ class Config:
 
 
 def method_config(name: str) -> Config:
-    if name == "sphere":
-        return Config("sphere", ground_truth(), note="ground truth")
+    if methods.entry(name).role is methods.Role.GROUND_TRUTH:
+        return Config(name, ground_truth(), note="ground truth")
     return Config(name, method_defaults(name))
 
 
@@ -250,7 +251,8 @@ def run(configs: list[Config], scenes=PAPER_SCENES, size=(960, 540), spps=(1,), 
 
                 def inputs_for(i, firsts, cfgs=cfgs, scene=scene):
                     # the oracle starts from the ground truth's depth: sphere's first frame, job 0
-                    return oracle_inputs(scene, firsts[0]) if cfgs[i].method == "oracle" else None
+                    external = methods.get(cfgs[i].method, cfgs[i].settings).external_inputs
+                    return oracle_inputs(scene, firsts[0]) if external else None
                 timed = timed_renders(renderer, scene, [(c.settings, None) for c in cfgs], size, repeats, warmup,
                                       inputs_for=inputs_for)
                 ref = timed[0]

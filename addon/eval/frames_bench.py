@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..gpu import methods
+
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "tests" / "fixtures" / "animation" / "moving_ball.json"
 
@@ -83,7 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--chunks", nargs="+", type=int, default=[1, 2, 4, 12])
     ap.add_argument("--size", default="960x540")
-    ap.add_argument("--method", default="skipping")
+    ap.add_argument("--method", default=methods.DEFAULT)
     ap.add_argument("--out", help="write the page here (.md)")
     ap.add_argument("--readme", nargs="+", default=[], help="also rewrite the frames section of these pages")
     args = ap.parse_args(argv)

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from ..core.fileio import atomic_write
+from ..gpu import methods
 
-METHOD_COLOURS = {"sphere": "#444444", "enhanced": "#1f77b4", "relaxed": "#2ca02c", "ipr": "#9467bd",
-                  "skipping": "#d62728", "oracle": "#ff7f0e"}
+METHOD_COLOURS = {e.name: e.colour for e in methods.CATALOG}
 
 
 def _plt():
@@ -66,7 +66,7 @@ def time_vs_error(rows: list[dict], path: Path, spp: int = 1, shadows: bool = Fa
                     ax.annotate(r["label"], (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
             gt = next((r for r in sel if r["label"] == "sphere"), None)
             if gt is not None:
-                ax.axvline(gt[xkey], color=METHOD_COLOURS["sphere"], ls=":", lw=1)
+                ax.axvline(gt[xkey], color=METHOD_COLOURS[methods.GROUND_TRUTH], ls=":", lw=1)
                 ax.annotate("sphere", (gt[xkey], ax.get_ylim()[1]), fontsize=7, rotation=90, va="top")
             front = pareto(pts)
             if front:

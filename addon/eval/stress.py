@@ -19,12 +19,14 @@ import numpy as np
 from ..core import catalog
 from ..core.fileio import atomic_write_text
 from ..core.scene import Camera, Light, Material, RenderSettings, Scene, World, make_node
+from ..gpu import methods
 from ..gpu.renderer import Renderer
 from ..gpu.settings import ground_truth
 from . import metrics
 from .report import markdown_table
 
-STRESS_METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping", "skipping:cull=true")
+# every method a user may choose, and the shipped one with culling
+STRESS_METHODS = (*methods.offered(), f"{methods.DEFAULT}:cull=true")
 
 
 def _method_settings(label: str):

@@ -1,5 +1,11 @@
 """The tracing methods as graphs of passes: a method differs in its passes, not in a copy of the renderer.
 
+Every method is one `MethodEntry` of `CATALOG` (at the end): its name, label and tooltip, its
+colour in the plots, its role (the ground truth, the shipped method, a published baseline, or a
+benchmark instrument), the settings it reads, and the builder of its pass graph. Everything else
+is derived from it: the settings' choices (gpu/settings.py), the command line's --method, Blender's
+method menu and the Advanced panel, the plots' colours, the stress suite's methods.
+
 - sphere: sphere tracing from the camera, the ground truth.
 - skipping: the paper's method. A low-resolution pre-pass gives every full-resolution ray
   (and shadow ray) a head start, through inflated SDFs with early termination (mode
@@ -7,24 +13,35 @@
 """
 from __future__ import annotations
 
+import enum
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
+
 from ..core import reference
 from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
 from ..core.constants import CONE_MARGIN, MAX_PREPASS_SHADOW_LIGHTS, PIXEL_HALF_DIAGONAL, HeadStartMode
 from ..core.errors import RenderError
 from .passes import Counter, FrameInfo, Method, Output, Pass
-from .settings import TraceSettings
+
+if TYPE_CHECKING:          # settings.py takes its method names from CATALOG: no import at run time
+    from .settings import TraceSettings
 
 SHADOW_TARGETS = MAX_PREPASS_SHADOW_LIGHTS     # the pre-pass's shadow outputs: one per light it traces
 
 
-def _trace_uniforms(s: TraceSettings) -> dict:
-    return {"uHitEps": s.hit_eps, "uMaxSteps": s.max_steps, "uHitEpsShade": max(s.hit_eps, 0.05),
-            "uRelaxB": s.relax_b, "uOmegaMax": s.omega_max,
-            "uOmega": s.omega}
-
-
 TRACE_FILES = {"sphere": "trace/sphere.glsl", "relaxed": "trace/relaxed.glsl", "enhanced": "trace/enhanced.glsl"}
+#: what each full-pass tracer reads of the settings beyond the hit threshold and the step limit
+_TRACE_UNIFORMS = {
+    "trace/sphere.glsl": lambda s: {},
+    "trace/relaxed.glsl": lambda s: {"uRelaxB": s.relax_b, "uOmegaMax": s.omega_max},
+    "trace/enhanced.glsl": lambda s: {"uOmega": s.omega},
+}
+
+
+def _trace_uniforms(s: TraceSettings, trace: str) -> dict:
+    return {"uHitEps": s.hit_eps, "uMaxSteps": s.max_steps, "uHitEpsShade": max(s.hit_eps, 0.05),
+            **_TRACE_UNIFORMS[trace](s)}
 
 
 def prepass_shadow_lights(s: TraceSettings, scene_defines: dict) -> int:
@@ -55,7 +72,7 @@ def main_pass(trace="trace/sphere.glsl", start: str = "start/camera.glsl", input
                               "SHADOW_COUNT": s.shadow_count,
                               **defines(s, d)},
         aliases=lambda s: {"trace/method.glsl": trace_of(s), "start/method.glsl": start},
-        uniforms=lambda s, info: {**_trace_uniforms(s), **uniforms(s, info)},
+        uniforms=lambda s, info: {**_trace_uniforms(s, trace_of(s)), **uniforms(s, info)},
         input_filter=lambda s, name: (s.cull if name == "cull_mask" else input_filter(s, name)),
         tiles=True,
     )
@@ -72,9 +89,10 @@ def _low(s: TraceSettings) -> int:
 
 
 def _prepass_defines(s: TraceSettings, d: dict) -> dict:
-    return {"HEAD_START_MODE": int(HeadStartMode[s.head_start.upper()]),
-            "EARLY_TERMINATION": int(s.early_termination),
-            "PREPASS_SHADOW_LIGHTS": prepass_shadow_lights(s, d)}
+    mode = HeadStartMode[s.head_start.upper()]
+    return {"HEAD_START_MODE": int(mode), "PREPASS_SHADOW_LIGHTS": prepass_shadow_lights(s, d),
+            # only the paper's mode terminates early (prepass.frag reads it under its #if)
+            **({"EARLY_TERMINATION": int(s.early_termination)} if mode is HeadStartMode.PAPER else {})}
 
 
 def _lowres_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
@@ -85,9 +103,11 @@ def _prepass_uniforms(s: TraceSettings, info: FrameInfo) -> dict:
     # the cone holds every full-resolution ray of the texel: its half angle reaches the
     # texel's corners (half a diagonal of f pixels), with a margin to spare
     half_diagonal = s.lowres_factor * info.pixel_size * PIXEL_HALF_DIAGONAL * CONE_MARGIN
-    return {**_lowres_uniforms(s, info), "uPreMaxSteps": s.prepass_max_steps, "uEarlyEps": s.early_eps,
-            "uEarlyEpsFootprint": s.early_eps_footprint, "uConeTan": half_diagonal, "uConeRadius": half_diagonal,
-            "uConeEps": s.cone_eps, "uHitEps": s.hit_eps}
+    if HeadStartMode[s.head_start.upper()] is HeadStartMode.PAPER:
+        mode = {"uEarlyEps": s.early_eps, "uEarlyEpsFootprint": s.early_eps_footprint}
+    else:
+        mode = {"uConeTan": half_diagonal, "uConeRadius": half_diagonal, "uConeEps": s.cone_eps}
+    return {**_lowres_uniforms(s, info), "uPreMaxSteps": s.prepass_max_steps, "uHitEps": s.hit_eps, **mode}
 
 
 def inflation(scene, gen, s: TraceSettings) -> dict[int, float]:
@@ -127,7 +147,7 @@ def _skipping() -> Method:
                      inputs=("head_start", *(f"shadow_start_{i}" for i in range(SHADOW_TARGETS))),
                      defines=lambda s, d: {"VALIDATE_START": int(s.validate_start),
                                            "PREPASS_SHADOW_LIGHTS": prepass_shadow_lights(s, d)},
-                     uniforms=_lowres_uniforms)
+                     uniforms=lambda s, info: {**_lowres_uniforms(s, info), "uShadowCutoff": float(s.shadow_cutoff)})
     return Method("skipping", (cull_pass(), prepass, main),
                   "low-res pre-pass head start (inflated SDFs + early termination, or a cone test), then "
                   "sphere tracing at full resolution",
@@ -201,18 +221,102 @@ def _skipping_without_prepass() -> Method:
                   "skipping without its pre-pass").check()
 
 
-_BUILDERS = {"sphere": _sphere, "skipping": _skipping, "enhanced": _enhanced, "relaxed": _relaxed,
-             "ipr": _ipr, "oracle": _oracle}
+def _skipping_for(settings: TraceSettings | None) -> Method:
+    return _skipping_without_prepass() if settings is not None and not settings.prepass else _skipping()
+
+
+# ---- the catalog ----------------------------------------------------------------------
+
+class Role(enum.Enum):
+    """What a method is to the project."""
+    GROUND_TRUTH = "the ground truth"       # every method's error is measured against its image
+    SHIPPED = "shipped"                     # the preview's default
+    BASELINE = "baseline"                   # a published method, written at its best to compare with
+    INSTRUMENT = "benchmark only"           # a measuring device of the benchmark: not offered to users
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """One tracing method, described once."""
+    name: str
+    label: str                         # Blender's menu
+    description: str                   # the tooltip and the command line's help
+    colour: str                        # the benchmark's plots
+    role: Role
+    # the settings only this method (or a few) reads, beyond those every method reads (the step
+    # limits, thresholds, shadows, culling, layout): the Advanced panel shows these, and
+    # tests/gpu/test_method_catalog.py checks its pass graph reads them and no other method's
+    reads: tuple[str, ...]
+    build: Callable[["TraceSettings | None"], Method]
+    # the reads a setting's value switches on: (setting, value, reads); a head start's paper mode
+    # reads the inflation and the early epsilon, the conservative one the cone's
+    reads_when: tuple[tuple[str, str, tuple[str, ...]], ...] = ()
+
+    @property
+    def offered(self) -> bool:
+        return self.role is not Role.INSTRUMENT
+
+    def reads_for(self, settings) -> tuple[str, ...]:
+        """The settings this method reads with these values (the Advanced panel's rows)."""
+        out = [n for n in self.reads if not any(n in r for _, _, r in self.reads_when)]
+        for name, value, reads in self.reads_when:
+            if getattr(settings, name) == value:
+                out += [n for n in reads if n not in out]
+        return tuple(out)
+
+
+CATALOG: tuple[MethodEntry, ...] = (
+    MethodEntry("sphere", "Sphere Tracing", "plain sphere tracing (Hart 1996) from the camera: the ground truth",
+                "#444444", Role.GROUND_TRUTH, (), lambda s: _sphere()),
+    MethodEntry("enhanced", "Enhanced", "over-relaxed sphere tracing (Keinert et al. 2014)",
+                "#1f77b4", Role.BASELINE, ("omega",), lambda s: _enhanced()),
+    MethodEntry("relaxed", "Auto-Relaxed", "auto-relaxed sphere tracing (Bán and Valasek 2023)",
+                "#2ca02c", Role.BASELINE, ("relax_b", "omega_max"), lambda s: _relaxed()),
+    MethodEntry("ipr", "Inverted Pyramid", "inverted pyramid rendering (Polychronakis et al. 2023)",
+                "#9467bd", Role.BASELINE, ("ipr_levels", "cone_eps", "prepass_max_steps", "validate_start"),
+                lambda s: _ipr()),
+    MethodEntry("skipping", "Skipping Spheres", "a low-resolution pre-pass gives every ray a head start (the paper); "
+                "the fastest here",
+                "#d62728", Role.SHIPPED,
+                ("prepass", "full_trace", "relax_b", "omega_max", "lowres_factor", "head_start", "scaling",
+                 "scale_factor", "early_termination", "early_eps", "early_eps_footprint", "cone_eps",
+                 "validate_start", "prepass_max_steps", "shadow_prepass", "shadow_cutoff"),
+                _skipping_for,
+                reads_when=(("head_start", "paper", ("scaling", "scale_factor", "early_termination", "early_eps",
+                                                     "early_eps_footprint")),
+                            ("head_start", "conservative", ("cone_eps",)),
+                            ("full_trace", "relaxed", ("relax_b", "omega_max")))),
+    MethodEntry("oracle", "Oracle", "rays start just before the ground-truth hit: the floor for any head start",
+                "#ff7f0e", Role.INSTRUMENT, ("oracle_margin", "validate_start"), lambda s: _oracle()),
+)
+_ENTRIES = {e.name: e for e in CATALOG}
+
+
+def entry(name: str) -> MethodEntry:
+    try:
+        return _ENTRIES[name]
+    except KeyError:
+        raise RenderError(f"unknown method '{name}' (available: {', '.join(offered())})") from None
+
+
+def offered() -> tuple[str, ...]:
+    """The methods a user may choose, in the catalog's order."""
+    return tuple(e.name for e in CATALOG if e.offered)
+
+
+def of_role(role: Role) -> tuple[str, ...]:
+    return tuple(e.name for e in CATALOG if e.role is role)
+
+
+GROUND_TRUTH = of_role(Role.GROUND_TRUTH)[0]
+DEFAULT = of_role(Role.SHIPPED)[0]
 
 
 def get(name: str, settings: TraceSettings | None = None) -> Method:
-    if name == "skipping" and settings is not None and not settings.prepass:
-        return _skipping_without_prepass()
-    try:
-        return _BUILDERS[name]()
-    except KeyError:
-        raise RenderError(f"unknown method '{name}' (available: {', '.join(sorted(_BUILDERS))})") from None
+    """The method's pass graph for these settings."""
+    return entry(name).build(settings)
 
 
 def available() -> list[str]:
-    return sorted(_BUILDERS)
+    """Every method the renderer runs, instruments included (the benchmark's --methods)."""
+    return sorted(_ENTRIES)

@@ -8,10 +8,12 @@ graph is checked when built: every input must be written by an earlier pass.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from ..core.errors import RenderError
-from .settings import TraceSettings
+
+if TYPE_CHECKING:          # the settings name the methods (methods.CATALOG): no import at run time
+    from .settings import TraceSettings
 
 
 @dataclass(frozen=True)

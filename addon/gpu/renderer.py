@@ -532,7 +532,6 @@ class Renderer:
             "uShadowMaxSteps": int(s.shadow_max_steps),
             "uShadowTMax": shadow_tmax,
             "uShadowHardnessMax": float(s.shadow_hardness_max),
-            "uShadowCutoff": float(s.shadow_cutoff),
             "uAODistance": float(s.ao_distance),
             "uSppSide": {1: 1, 4: 2, 16: 4}.get(scene.render.spp, 1),
             "uZero": 0,

@@ -6,9 +6,10 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from ..core.errors import RenderError
+from . import methods as _methods
 
-METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping")
-BENCH_ONLY_METHODS = ("oracle",)
+METHODS = _methods.offered()                                          # in the catalog's order
+BENCH_ONLY_METHODS = _methods.of_role(_methods.Role.INSTRUMENT)
 HEAD_START_MODES = ("conservative", "paper")
 FULL_TRACES = ("relaxed", "sphere")
 LAYOUTS = ("auto", "written", "instanced")
@@ -48,7 +49,7 @@ def setting(default, help: str, **spec):
 class TraceSettings:
     """The tracer's settings; the defaults are the ground truth's (sphere tracing) and the shipped
     method's alike."""
-    method: str = setting("sphere", "tracing method; sphere is the ground truth",
+    method: str = setting(_methods.GROUND_TRUTH, f"tracing method; {_methods.GROUND_TRUTH} is the ground truth",
                           choices=METHODS + BENCH_ONLY_METHODS, noun="method")
     # grazing rays converge linearly, so the limit is high: no ray of the paper's scenes reaches 1024
     max_steps: int = setting(4096, "primary-ray step limit", lo=1, hi=1_000_000, cli="main")
@@ -167,7 +168,7 @@ def method_defaults(method: str) -> TraceSettings:
 def ground_truth() -> TraceSettings:
     """Plain sphere tracing with the class defaults: what every method's image is compared with at
     the same sample count (the converged image, below, is what the error is measured against)."""
-    return TraceSettings(method="sphere")
+    return TraceSettings(method=_methods.GROUND_TRUTH)
 
 
 CONVERGED_SPP = 16
@@ -176,4 +177,4 @@ CONVERGED_SPP = 16
 def converged() -> TraceSettings:
     """The converged image every method's error is measured against (with CONVERGED_SPP samples per
     pixel): sphere tracing to a hit threshold of 0.01 of the footprint, 4096 steps, 1024 shadow steps."""
-    return TraceSettings(method="sphere", max_steps=4096, hit_eps=0.01, shadow_max_steps=1024)
+    return TraceSettings(method=_methods.GROUND_TRUTH, max_steps=4096, hit_eps=0.01, shadow_max_steps=1024)
