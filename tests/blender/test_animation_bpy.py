@@ -451,7 +451,7 @@ def test_the_render_frames_dialog_offers_the_methods_as_a_list(bpy_mod, fresh, t
     assert rna.type == "ENUM"
     from addon.blender.operators import _method_choices
     ids = [i[0] for i in _method_choices()]
-    from addon.blender.properties import METHODS
+    from addon.gpu.settings import METHODS
     assert ids[0] == "PANEL" and set(METHODS) <= set(ids) and set(ids) - {"PANEL"} <= set(methods.available())
     out = tmp_path / "c" / "f_####.json"
     assert bpy_mod.ops.sdf.render_frames(filepath=str(tmp_path / "c" / "f_####.exr"), frames="2",
