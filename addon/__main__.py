@@ -95,7 +95,7 @@ def _add_trace_options(ap: argparse.ArgumentParser) -> None:
         else:
             unit = f" {spec.unit}" if spec.unit else ""
             num = lambda v: str(int(v)) if float(v).is_integer() and abs(v) < 1e7 else f"{v:g}"  # noqa: E731
-            rng = f", {num(spec.lo)} to {num(spec.hi)}" if spec.lo is not None and spec.hi is not None else ""
+            rng = f", {num(spec.min)} to {num(spec.max)}" if spec.min is not None and spec.max is not None else ""
             groups[spec.cli].add_argument(flag, dest=name, type=kind, choices=spec.choices or None,
                                           help=f"{spec.help} (default {default}{unit}{rng})")
 

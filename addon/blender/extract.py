@@ -193,7 +193,7 @@ def _params(obj) -> tuple:
         values["file"] = custom_file(obj)
     out = []
     for p in spec.params:
-        v = p.validate(values[p.name], f"object '{obj.name}'")     # the kind's own range, NaN refused
+        v = p.validate(values[p.name], f"object '{obj.name}': '{p.name}'")     # the kind's own range, NaN refused
         if p.type in ("float",):
             v = f32(v)
         elif p.type == "vec3":

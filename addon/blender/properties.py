@@ -153,7 +153,7 @@ def _trace_property(setting: str, label: str, **ui):
         return BoolProperty(**kw)
     if kind is str:
         return EnumProperty(**kw)
-    kw.update(min=spec.lo, max=spec.hi)
+    kw.update(min=spec.min, max=spec.max)
     if kind is int:
         return IntProperty(**kw)
     if spec.unit == "m":

@@ -11,9 +11,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from .errors import PresetError
-
-#: the largest float32: a finite float64 above it becomes inf in the renderer
-FLOAT32_MAX = 3.4028234663852886e38
+from .fields import FLOAT32_MAX, MAX_TEXT, Field  # noqa: F401  (named by the kinds and presets)
 
 PRIMITIVE = "primitive"     # a leaf shape in its own local space
 COMBINE = "combine"         # n-ary: union, subtraction, intersection and smooth forms
@@ -25,94 +23,10 @@ CATEGORIES = (PRIMITIVE, COMBINE, DOMAIN, MODIFIER)
 MEMBERS = "members"         # each one a part of a union: union, smooth union, the copies of a repetition
 CUTTERS = "cutters"         # the operands after the first cut it away: subtraction, smooth subtraction
 
-# (a "str" parameter names a resource, a file: it is not packed; unit "path" is a file path, relative
-# to the preset's folder in a preset)
-_FLOAT_SIZES = {"float": 1, "int": 1, "bool": 1, "vec3": 3, "ivec3": 3, "bvec3": 3, "str": 0}
-_BASE_TYPES = {"float": "float", "vec3": "float", "int": "int", "ivec3": "int", "bool": "bool", "bvec3": "bool",
-               "str": "str"}
-MAX_TEXT = 4096
-
-
-@dataclass(frozen=True)
-class Param:
-    """One parameter of a node kind: its type, default, valid range and unit."""
-
-    name: str
-    type: str                      # float, int, bool, vec3, ivec3, bvec3
-    default: Any
-    min: float | None = None
-    max: float | None = None
-    unit: str = ""                 # "m", "rad", "rad/m", "" (count or ratio)
-    description: str = ""
-    label: str = ""                # the name shown in the interface (default: from the name)
-    # whether the GLSL reads it (packed in the node's data); False: a value read in Python only, as a
-    # sampled kind's that choose its grid (a mesh's resolution, an open mesh's shell) or a custom
-    # kind's Lipschitz bound (the step factor) and box (the bounds)
-    packed: bool = True
-
-    @property
-    def display_name(self) -> str:
-        return self.label or self.name.replace("_", " ").title()
-
-    def __post_init__(self):
-        if self.type not in _FLOAT_SIZES:
-            raise ValueError(f"unknown parameter type {self.type!r}")
-
-    @property
-    def size(self) -> int:
-        return _FLOAT_SIZES[self.type]
-
-    @property
-    def is_vector(self) -> bool:
-        return self.size == 3
-
-    def validate(self, value: Any, where: str) -> Any:
-        """Return the value normalised (tuple for vectors), or raise PresetError naming `where`."""
-        if self.is_vector:
-            if not isinstance(value, (list, tuple)) or len(value) != 3:
-                raise PresetError(f"{where}: '{self.name}' must be a list of 3 numbers, got {value!r}")
-            return tuple(self._scalar(v, f"{where}: '{self.name}'") for v in value)
-        return self._scalar(value, f"{where}: '{self.name}'")
-
-    def _scalar(self, v: Any, where: str):
-        base = _BASE_TYPES[self.type]
-        if base == "str":
-            if not isinstance(v, str) or not v.strip():
-                raise PresetError(f"{where} must be a non-empty string, got {v!r}")
-            if len(v) > MAX_TEXT or any(ord(c) < 32 for c in v):
-                raise PresetError(f"{where} must be at most {MAX_TEXT} characters with no control characters")
-            return v
-        if base == "bool":
-            if not isinstance(v, bool):
-                raise PresetError(f"{where} must be true or false, got {v!r}")
-            return v
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise PresetError(f"{where} must be a number, got {v!r}")
-        if not math.isfinite(v):
-            raise PresetError(f"{where} must be finite, got {v!r}")
-        if base == "int":
-            if float(v) != int(v):
-                raise PresetError(f"{where} must be a whole number, got {v!r}")
-            v = int(v)
-        else:
-            v = float(v)
-            if abs(v) > FLOAT32_MAX:
-                raise PresetError(f"{where} is {v!r}, too large for the renderer's 32-bit floats")
-        if self.min is not None and v < self.min:
-            raise PresetError(f"{where} is {v!r}, below its minimum {self.min!r}{self._unit()}")
-        if self.max is not None and v > self.max:
-            raise PresetError(f"{where} is {v!r}, above its maximum {self.max!r}{self._unit()}")
-        return v
-
-    def _unit(self) -> str:
-        return f" {self.unit}" if self.unit else ""
-
-    def as_floats(self, value: Any) -> list[float]:
-        if self.size == 0:
-            return []
-        if self.is_vector:
-            return [float(v) for v in value]
-        return [float(value)]
+# a kind's parameter is a field like every other value a user sets (core/fields.py); a "str"
+# parameter names a resource, a file: it is not packed (unit "path": a file path, relative to the
+# preset's folder in a preset)
+Param = Field
 
 
 @dataclass(frozen=True)
@@ -262,7 +176,7 @@ class NodeKind:
             out.update(dict(fn.defaults))
         for p in self.params:
             if p.name in params:
-                out[p.name] = p.validate(params[p.name], where)
+                out[p.name] = p.validate(params[p.name], f"{where}: '{p.name}'")
         return out
 
     def custom_function(self, params: dict, where: str = ""):

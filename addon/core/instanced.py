@@ -440,7 +440,7 @@ class _Generator:
                 lines.append(f"{pad}{{")
             if listable in ("C", "B"):
                 # a cell's entries come sorted by the lower bound of their field: none after the first
-                # whose bound is not below the minimum so far can lower it (an exact min context)
+                # whose bound is not below its minimum so far can lower it (an exact min context)
                 lines.append(f"{pad}    int stride;")
                 lines.append(f"{pad}    ivec2 r = range{'CB' if listable == 'B' else 'C'}(D({texel}), lex, stride);")
                 lines.append(f"{pad}    ITERS(r.y + 1);")

@@ -19,8 +19,8 @@ from .errors import PresetError
 from .fileio import atomic_write_text
 from .held import MEMORY
 from .mathutil import decompose_trs
-from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, Camera, Light, Material, Node, RenderSettings,
-                    Scene, Transform, World, f32)
+from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, MAX_RESOLUTION, SPP_CHOICES, Camera,  # noqa: F401
+                    Light, Material, Node, RenderSettings, Scene, Transform, World, _f32_value, f32)
 
 FORMAT = "sdf-preview-preset"
 VERSION = 1
@@ -38,19 +38,6 @@ _LIGHT_KEYS = {t: {"type", "name", "animation", *LIGHT_COMMON, *fields, *(("loca
 _OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent", "animation"}
 _CHANNEL_KEYS = {"keys", "interpolation"}
 _MATERIAL_KEYS = {"color", "roughness", "checker_color", "checker_size"}
-_AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
-# value ranges, shared by a property and its animation channel
-_CAMERA_RANGES = {"lens": (1.0, 5000.0), "ortho_scale": (1e-6, 1e6), "sensor_width": (1.0, 100.0),
-                  "sensor_height": (1.0, 100.0), "shift_x": (-10.0, 10.0), "shift_y": (-10.0, 10.0),
-                  "clip_start": (1e-6, 1e6), "clip_end": (1e-6, 1e8)}
-_LIGHT_RANGES = {"energy": (0.0, 1e9), "angle": (0.0, math.pi), "radius": (0.0, 1e4),
-                 "spot_size": (math.radians(1.0), math.pi), "spot_blend": (0.0, 1.0),
-                 "size": (0.0, 1e4), "size_y": (0.0, 1e4)}
-_LIGHT_COLOR = {"lo": 0.0, "hi": 1e4}
-_UNIT = {"lo": 0.0, "hi": 1.0}                 # material colours and roughness
-_SCALE = {"lo": -1e6, "hi": 1e6}
-SPP_CHOICES = (1, 4, 16)
-MAX_RESOLUTION = 16384
 #: the largest float32: a finite float64 above it becomes inf in the renderer
 FLOAT32_MAX = catalog.FLOAT32_MAX
 #: bytes of UTF-8 an object or light name may have: Blender 4.2 keeps 63 (5.0: 255); more are cut
@@ -160,10 +147,23 @@ class _V:
             self.fail(where, f"is {_short(value)}, too large for the renderer's 32-bit floats (at most "
                              f"{FLOAT32_MAX:.4g} in size); write a smaller number")
         if lo is not None and not value >= lo:
-            self.fail(where, f"is {_short(value)}, below the minimum {lo!r}")
+            self.fail(where, f"is {_short(value)}, below its minimum {lo!r}")
         if hi is not None and not value <= hi:
-            self.fail(where, f"is {_short(value)}, above the maximum {hi!r}")
+            self.fail(where, f"is {_short(value)}, above its maximum {hi!r}")
         return value if integer else f32(value)
+
+    def field(self, fd, value, where):
+        """A described value (core/fields.py), rounded to float32 as the scene stores it."""
+        try:
+            return _f32_value(fd.validate(value, where))
+        except PresetError as e:
+            raise PresetError(f"{self.source}: {e}") from None
+
+    def record(self, cls, raw: dict, where: str, keys=None) -> dict:
+        """The described fields of a record (camera, render, world, light, material) that `raw`
+        gives, validated: keyword arguments for `cls`."""
+        return {name: self.field(fd, raw[name], f"{where}.{name}") for name, fd in cls.FIELDS.items()
+                if name in raw and (keys is None or name in keys)}
 
     def vec(self, value, where, n=3, lo=None, hi=None):
         if not isinstance(value, (list, tuple)) or len(value) != n:
@@ -255,24 +255,26 @@ def from_dict(data: Any, source: str = "<preset>") -> Scene:
 def _scene_tracks(v: _V, data: dict, lights, objects) -> tuple:
     tracks: list = []
     cam = data["camera"]
-    placement = {"location": lambda x, w: v.vec(x, w), "rotation_euler": lambda x, w: v.vec(x, w)}
+
+    def channel(fd):
+        return lambda x, w: v.field(fd, x, w)
+    placement = {name: channel(Transform.FIELDS[name]) for name in ("location", "rotation_euler")}
     if "animation" in cam:
         tracks += _tracks(v, cam["animation"], "camera.animation", "camera", "", {
-            **placement, "lens": lambda x, w: v.num(x, w, *_CAMERA_RANGES["lens"])})
+            **placement, "lens": channel(Camera.FIELDS["lens"])})
     for i, (raw, li) in enumerate(zip(data.get("lights", []), lights)):
         if "animation" in raw:
             tracks += _tracks(v, raw["animation"], f"lights[{i}].animation", "light", li.name, {
-                **placement, "color": lambda x, w: v.vec(x, w, **_LIGHT_COLOR),
-                "energy": lambda x, w: v.num(x, w, *_LIGHT_RANGES["energy"])})
+                **placement, "color": channel(Light.FIELDS["color"]), "energy": channel(Light.FIELDS["energy"])})
     nodes = {n.name: n for root in objects for n in root.walk()}
     for i, raw in enumerate(data["objects"]):
         if "animation" not in raw:
             continue
         node = nodes[raw["name"]]
         spec = node.spec
-        channels = {**placement, "scale": lambda x, w: v.vec(x, w, **_SCALE),
-                    "material.color": lambda x, w: v.vec(x, w, **_UNIT),
-                    "material.roughness": lambda x, w: v.num(x, w, **_UNIT)}
+        channels = {**placement, "scale": channel(Transform.FIELDS["scale"]),
+                    "material.color": channel(Material.FIELDS["color"]),
+                    "material.roughness": channel(Material.FIELDS["roughness"])}
         for path in animation.channels("object", spec.name):
             if path.startswith("params."):
                 channels[path] = (lambda name: lambda x, w: _param_value(spec, name, x, w))(path[7:])
@@ -320,20 +322,7 @@ def _tracks(v: _V, raw, where: str, target: str, name: str, channels: dict) -> l
 
 def _camera(v: _V, raw) -> Camera:
     v.obj(raw, "camera", _CAMERA_KEYS)
-    c = Camera()
-    kw = {}
-    if "location" in raw:
-        kw["location"] = v.vec(raw["location"], "camera.location")
-    if "rotation_euler" in raw:
-        kw["rotation_euler"] = v.vec(raw["rotation_euler"], "camera.rotation_euler")
-    if "type" in raw:
-        kw["type"] = v.string(raw["type"], "camera.type", ("PERSP", "ORTHO"))
-    if "sensor_fit" in raw:
-        kw["sensor_fit"] = v.string(raw["sensor_fit"], "camera.sensor_fit", ("AUTO", "HORIZONTAL", "VERTICAL"))
-    for key, (lo, hi) in _CAMERA_RANGES.items():
-        if key in raw:
-            kw[key] = v.num(raw[key], f"camera.{key}", lo, hi)
-    cam = Camera(**{**c.__dict__, **kw})
+    cam = Camera(**v.record(Camera, raw, "camera"))
     if cam.clip_end <= cam.clip_start:
         v.fail("camera.clip_end", f"is {cam.clip_end}, must be greater than clip_start {cam.clip_start}")
     return cam
@@ -341,30 +330,7 @@ def _camera(v: _V, raw) -> Camera:
 
 def _render(v: _V, raw) -> RenderSettings:
     v.obj(raw, "render", _RENDER_KEYS)
-    kw = {}
-    if "resolution" in raw:
-        res = raw["resolution"]
-        if not isinstance(res, (list, tuple)) or len(res) != 2:
-            v.fail("render.resolution", f"must be [width, height], got {_short(res)}")
-        kw["resolution"] = tuple(v.num(x, f"render.resolution[{i}]", 1, MAX_RESOLUTION, integer=True)
-                                 for i, x in enumerate(res))
-    if "resolution_percentage" in raw:
-        kw["resolution_percentage"] = v.num(raw["resolution_percentage"], "render.resolution_percentage",
-                                            1, 1000, integer=True)
-    if "spp" in raw:
-        spp = v.num(raw["spp"], "render.spp", 1, 16, integer=True)
-        if spp not in SPP_CHOICES:
-            v.fail("render.spp", f"is {spp}, expected one of 1, 4, 16")
-        kw["spp"] = spp
-    for key in ("shadows", "ambient_occlusion"):
-        if key in raw:
-            kw[key] = v.boolean(raw[key], f"render.{key}")
-    if "fog_density" in raw:
-        kw["fog_density"] = v.num(raw["fog_density"], "render.fog_density", 0.0, 100.0)
-    for key in ("frame_start", "frame_end"):
-        if key in raw:
-            kw[key] = v.num(raw[key], f"render.{key}", -1048574, 1048574, integer=True)
-    r = RenderSettings(**kw)
+    r = RenderSettings(**v.record(RenderSettings, raw, "render"))
     if r.frame_end < r.frame_start:
         v.fail("render.frame_end", f"is {r.frame_end}, before frame_start {r.frame_start}")
     return r
@@ -372,12 +338,7 @@ def _render(v: _V, raw) -> RenderSettings:
 
 def _world(v: _V, raw) -> World:
     v.obj(raw, "world", _WORLD_KEYS)
-    kw = {}
-    if "color" in raw:
-        kw["color"] = v.vec(raw["color"], "world.color", lo=0.0, hi=1e4)
-    if "strength" in raw:
-        kw["strength"] = v.num(raw["strength"], "world.strength", 0.0, 1e4)
-    return World(**kw)
+    return World(**v.record(World, raw, "world"))
 
 
 def _unique_light_names(v: _V, lights_raw, lights, objects) -> tuple:
@@ -412,38 +373,17 @@ def _light(v: _V, raw, i: int) -> Light:
         v.fail(where, f"must be an object, got {_short(raw)}")
     if "type" not in raw:
         v.fail(where, "missing key 'type'")
-    ltype = v.string(raw["type"], f"{where}.type", LIGHT_TYPES)
+    ltype = v.field(Light.FIELDS["type"], raw["type"], f"{where}.type")
     v.obj(raw, f"{where} ({ltype})", _LIGHT_KEYS[ltype])
-    kw: dict[str, Any] = {"type": ltype, "name": raw.get("name", f"{ltype.title()}{i}")}
+    kw: dict[str, Any] = {"name": raw.get("name", f"{ltype.title()}{i}")}
     if "name" in raw:
         v.name(raw["name"], f"{where}.name")
-    for key in ("location", "rotation_euler"):
-        if key in raw:
-            kw[key] = v.vec(raw[key], f"{where}.{key}")
-    if "color" in raw:
-        kw["color"] = v.vec(raw["color"], f"{where}.color", **_LIGHT_COLOR)
-    for key, (lo, hi) in _LIGHT_RANGES.items():
-        if key in raw:
-            kw[key] = v.num(raw[key], f"{where}.{key}", lo, hi)
-    if "shape" in raw:
-        kw["shape"] = v.string(raw["shape"], f"{where}.shape", _AREA_SHAPES)
-    if "cast_shadows" in raw:
-        kw["cast_shadows"] = v.boolean(raw["cast_shadows"], f"{where}.cast_shadows")
-    return Light(**kw)
+    return Light(**kw, **v.record(Light, raw, where))
 
 
 def _material(v: _V, raw, where) -> Material:
     v.obj(raw, where, _MATERIAL_KEYS)
-    kw = {}
-    if "color" in raw:
-        kw["color"] = v.vec(raw["color"], f"{where}.color", **_UNIT)
-    if "checker_color" in raw:
-        kw["checker_color"] = v.vec(raw["checker_color"], f"{where}.checker_color", **_UNIT)
-    if "roughness" in raw:
-        kw["roughness"] = v.num(raw["roughness"], f"{where}.roughness", **_UNIT)
-    if "checker_size" in raw:
-        kw["checker_size"] = v.num(raw["checker_size"], f"{where}.checker_size", 0.0, 1e4)
-    return Material(**kw)
+    return Material(**v.record(Material, raw, where))
 
 
 def _objects(v: _V, raw) -> tuple[Node, ...]:
@@ -475,9 +415,10 @@ def _objects(v: _V, raw) -> tuple[Node, ...]:
             if p.unit == "path" and p.name not in raw:       # (a default is absolute already)
                 params[p.name] = _resolve_path(params[p.name], v.source)
         transform = Transform(
-            location=v.vec(o.get("location", [0, 0, 0]), f"{where}.location"),
-            rotation_euler=v.vec(o.get("rotation_euler", [0, 0, 0]), f"{where}.rotation_euler"),
-            scale=v.vec(o.get("scale", [1, 1, 1]), f"{where}.scale", **_SCALE))
+            location=v.field(Transform.FIELDS["location"], o.get("location", [0, 0, 0]), f"{where}.location"),
+            rotation_euler=v.field(Transform.FIELDS["rotation_euler"], o.get("rotation_euler", [0, 0, 0]),
+                                   f"{where}.rotation_euler"),
+            scale=v.field(Transform.FIELDS["scale"], o.get("scale", [1, 1, 1]), f"{where}.scale"))
         material = _material(v, o.get("material", {}), f"{where}.material")
         parent = o.get("parent")
         if parent is not None:
@@ -664,7 +605,7 @@ def check_transform(values: dict, where: str) -> None:
     v = _V(where)
     for key in ("location", "rotation_euler", "scale"):
         if key in values:
-            v.vec(list(values[key]), key, **(_SCALE if key == "scale" else {}))
+            v.field(Transform.FIELDS[key], list(values[key]), key)
     if "matrix" in values:
         for i, x in enumerate(np.asarray(values["matrix"], dtype=np.float64).ravel()):
             v.num(float(x), f"matrix[{i}]")

@@ -12,8 +12,11 @@ from typing import Any, Iterator
 
 import numpy as np
 
+import math
+
 from . import catalog
 from .constants import LightType
+from .fields import Applies, described, value
 from .mathutil import trs_matrix
 
 Vec3 = tuple[float, float, float]
@@ -60,11 +63,16 @@ class _Float32Fields:
                 object.__setattr__(self, name, r)
 
 
+#: the largest scale a transform may have on an axis (and its negative the smallest)
+MAX_SCALE = 1e6
+
+
+@described
 @dataclass(frozen=True)
 class Transform(_Float32Fields):
-    location: Vec3 = (0.0, 0.0, 0.0)
-    rotation_euler: Vec3 = (0.0, 0.0, 0.0)
-    scale: Vec3 = (1.0, 1.0, 1.0)
+    location: Vec3 = value((0.0, 0.0, 0.0), "position relative to the parent", unit="m")
+    rotation_euler: Vec3 = value((0.0, 0.0, 0.0), "rotation, Euler XYZ", unit="rad")
+    scale: Vec3 = value((1.0, 1.0, 1.0), "scale per axis", min=-MAX_SCALE, max=MAX_SCALE)
     # Set only when the transform cannot be written as location/rotation/scale (a
     # sheared child of a rotated, non-uniformly scaled parent in Blender): row-major 4x4.
     matrix_override: tuple[float, ...] | None = None
@@ -74,12 +82,15 @@ class Transform(_Float32Fields):
         return _matrix(self.location, self.rotation_euler, self.scale, self.matrix_override)
 
 
+@described
 @dataclass(frozen=True)
 class Material(_Float32Fields):
-    color: Vec3 = (0.8, 0.8, 0.8)
-    roughness: float = 0.5
-    checker_color: Vec3 = (0.1, 0.1, 0.1)
-    checker_size: float = 0.0      # metres per checker square in the node's local space; 0: off
+    color: Vec3 = value((0.8, 0.8, 0.8), "base colour, linear", min=0.0, max=1.0, label="Color")
+    roughness: float = value(0.5, "0 is a sharp highlight, 1 a matte surface", min=0.0, max=1.0)
+    checker_color: Vec3 = value((0.1, 0.1, 0.1), "the checker's second colour", min=0.0, max=1.0,
+                                label="Checker Color")
+    checker_size: float = value(0.0, "checker squares of this size in the object's own space; 0 turns it off",
+                                min=0.0, max=1e4, unit="m")
 
     @property
     def has_checker(self) -> bool:
@@ -134,20 +145,26 @@ def make_node(name: str, kind: str, params: dict | None = None, *, location=(0, 
                 material=material or Material(), children=tuple(children))
 
 
+_PERSP, _ORTHO = Applies("type", ("PERSP",)), Applies("type", ("ORTHO",))
+
+
+@described
 @dataclass(frozen=True)
 class Camera(_Float32Fields):
-    location: Vec3 = (0.0, -6.0, 1.0)
-    rotation_euler: Vec3 = (1.4, 0.0, 0.0)
-    type: str = "PERSP"            # PERSP or ORTHO
-    lens: float = 50.0             # mm
-    ortho_scale: float = 6.0       # metres across the fitted axis
-    sensor_width: float = 36.0     # mm
-    sensor_height: float = 24.0    # mm
-    sensor_fit: str = "AUTO"       # AUTO, HORIZONTAL, VERTICAL
-    shift_x: float = 0.0
-    shift_y: float = 0.0
-    clip_start: float = 0.1
-    clip_end: float = 100.0
+    location: Vec3 = value((0.0, -6.0, 1.0), "the camera's position", unit="m")
+    rotation_euler: Vec3 = value((1.4, 0.0, 0.0), "the camera's rotation, Euler XYZ (it looks down its -Z)",
+                                 unit="rad")
+    type: str = value("PERSP", "perspective or orthographic", choices=("PERSP", "ORTHO"))
+    lens: float = value(50.0, "focal length", min=1.0, max=5000.0, unit="mm", applies=_PERSP)
+    ortho_scale: float = value(6.0, "the view's width across the fitted axis", min=1e-6, max=1e6, unit="m",
+                               applies=_ORTHO)
+    sensor_width: float = value(36.0, "sensor width", min=1.0, max=100.0, unit="mm")
+    sensor_height: float = value(24.0, "sensor height", min=1.0, max=100.0, unit="mm")
+    sensor_fit: str = value("AUTO", "which sensor side the frame fits", choices=("AUTO", "HORIZONTAL", "VERTICAL"))
+    shift_x: float = value(0.0, "horizontal lens shift, in frame widths", min=-10.0, max=10.0)
+    shift_y: float = value(0.0, "vertical lens shift, in frame widths", min=-10.0, max=10.0)
+    clip_start: float = value(0.1, "nearest distance traced", min=1e-6, max=1e6, unit="m")
+    clip_end: float = value(100.0, "farthest distance traced", min=1e-6, max=1e8, unit="m")
     matrix_override: tuple[float, ...] | None = None
     # a 3D viewport's own projection (core/viewcam.py): the frame's extent (xmin, xmax, ymin, ymax)
     # on the plane at unit distance (PERSP) or in metres (ORTHO), in place of lens, sensor and shift
@@ -171,22 +188,35 @@ LIGHT_FIELDS = {
 }
 
 
+def _light_types(name: str) -> Applies | None:
+    """The light types a field is read for (LIGHT_FIELDS), or None for every type."""
+    types = tuple(t for t, names in LIGHT_FIELDS.items() if name in names)
+    return None if name in LIGHT_COMMON or len(types) == len(LIGHT_FIELDS) else Applies("type", types)
+
+
+@described
 @dataclass(frozen=True)
 class Light(_Float32Fields):
-    type: str = "SUN"
+    type: str = value("SUN", "the kind of light", choices=LIGHT_TYPES)
     name: str = "Light"
-    location: Vec3 = (0.0, 0.0, 5.0)
-    rotation_euler: Vec3 = (0.0, 0.0, 0.0)
-    color: Vec3 = (1.0, 1.0, 1.0)
-    energy: float = 3.0            # SUN: W/m^2 (Blender's strength); others: watts
-    angle: float = 0.05            # SUN: angular diameter, radians
-    radius: float = 0.1            # POINT, SPOT: soft size, metres
-    spot_size: float = 0.785398    # SPOT: full cone angle, radians
-    spot_blend: float = 0.15       # SPOT
-    size: float = 1.0              # AREA: side (or diameter), metres
-    size_y: float = 1.0            # AREA with RECTANGLE or ELLIPSE shape
-    shape: str = "SQUARE"          # AREA: SQUARE, RECTANGLE, DISK, ELLIPSE
-    cast_shadows: bool = True
+    location: Vec3 = value((0.0, 0.0, 5.0), "the light's position", unit="m", applies=_light_types("location"))
+    rotation_euler: Vec3 = value((0.0, 0.0, 0.0), "the light's rotation (it points down its -Z)", unit="rad",
+                                 applies=_light_types("rotation_euler"))
+    color: Vec3 = value((1.0, 1.0, 1.0), "colour, linear", min=0.0, max=1e4)
+    energy: float = value(3.0, "a sun's strength in W/m^2, the others' power in watts", min=0.0, max=1e9)
+    angle: float = value(0.05, "the sun's angular diameter", min=0.0, max=math.pi, unit="rad",
+                         applies=_light_types("angle"))
+    radius: float = value(0.1, "soft size", min=0.0, max=1e4, unit="m", applies=_light_types("radius"))
+    spot_size: float = value(0.785398, "the spot's full cone angle", min=math.radians(1.0), max=math.pi, unit="rad",
+                             applies=_light_types("spot_size"))
+    spot_blend: float = value(0.15, "the spot's soft edge", min=0.0, max=1.0, applies=_light_types("spot_blend"))
+    size: float = value(1.0, "the area's side (or diameter)", min=0.0, max=1e4, unit="m",
+                        applies=_light_types("size"))
+    size_y: float = value(1.0, "the area's other side, for a rectangle or an ellipse", min=0.0, max=1e4, unit="m",
+                          applies=_light_types("size_y"))
+    shape: str = value("SQUARE", "the area's shape", choices=("SQUARE", "RECTANGLE", "DISK", "ELLIPSE"),
+                       applies=_light_types("shape"))
+    cast_shadows: bool = value(True, "whether the light casts shadows")
     matrix_override: tuple[float, ...] | None = None
     _exact_fields = ("matrix_override",)
 
@@ -199,22 +229,35 @@ class Light(_Float32Fields):
         return d / max(np.linalg.norm(d), 1e-30)
 
 
+@described
 @dataclass(frozen=True)
 class World(_Float32Fields):
-    color: Vec3 = (0.05, 0.05, 0.05)   # background and sky light, linear
-    strength: float = 1.0
+    color: Vec3 = value((0.05, 0.05, 0.05), "background and sky light, linear", min=0.0, max=1e4)
+    strength: float = value(1.0, "the background's brightness", min=0.0, max=1e4)
 
 
+#: the sample counts per pixel a frame may take: a square grid of 1, 2x2 or 4x4
+SPP_CHOICES = (1, 4, 16)
+#: pixels a frame may have on a side
+MAX_RESOLUTION = 16384
+#: the frames a scene's range may reach (Blender's limit)
+MAX_FRAME = 1048574
+
+
+@described
 @dataclass(frozen=True)
 class RenderSettings(_Float32Fields):
-    resolution: tuple[int, int] = (640, 360)
-    resolution_percentage: int = 100
-    spp: int = 1                       # samples per pixel: 1, 4 or 16
-    shadows: bool = True
-    ambient_occlusion: bool = False
-    fog_density: float = 0.0           # 1/m; 0 disables fog
-    frame_start: int = 1               # the scene's frame range (Blender's defaults)
-    frame_end: int = 250
+    resolution: tuple[int, int] = value((640, 360), "width and height in pixels", min=1, max=MAX_RESOLUTION)
+    resolution_percentage: int = value(100, "the frame's size relative to the resolution", min=1, max=1000,
+                                       unit="%")
+    spp: int = value(1, "samples per pixel (a square grid in each pixel)", choices=SPP_CHOICES, cli="main",
+                     label="Samples")
+    shadows: bool = value(True, "soft shadows from every light that casts them", cli="main")
+    ambient_occlusion: bool = value(False, "darken creases and contact points", cli="main")
+    fog_density: float = value(0.0, "exponential fog per metre; 0 turns it off", min=0.0, max=100.0, unit="1/m",
+                               cli="main")
+    frame_start: int = value(1, "the scene's first frame", min=-MAX_FRAME, max=MAX_FRAME)
+    frame_end: int = value(250, "the scene's last frame", min=-MAX_FRAME, max=MAX_FRAME)
 
     @property
     def size(self) -> tuple[int, int]:

@@ -1,11 +1,10 @@
 """Tracer settings: one typed dataclass for every method's parameters, validated once."""
 from __future__ import annotations
 
-import math
-
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 
 from ..core.errors import RenderError
+from ..core.fields import Field, described, value
 from . import methods as _methods
 
 METHODS = _methods.offered()                                          # in the catalog's order
@@ -26,31 +25,20 @@ INSTANCED_MAX_DEPTH = 6
 LISTS = ("both", "tiles", "cells", "none")
 
 
-@dataclass(frozen=True)
-class Spec:
-    """How one tracer setting may be set: its valid range or choices, what it means (the help
-    shown by the command line and Blender's tooltip), its unit, and where it is offered. Every
-    consumer derives from it: validation, the command line (addon/__main__.py), the benchmark's
-    SETTING=VALUE overrides (eval/bench.py), Blender's panel properties (blender/properties.py)."""
-    help: str
-    lo: float | None = None
-    hi: float | None = None
-    choices: tuple[str, ...] = ()
-    noun: str = ""                   # for a choice: what the value names ("unknown <noun> 'x'")
-    unit: str = ""                   # "m" for scene units
-    cli: str = ""                    # offered on the command line: "" no, "main", or the group "skipping"
+def setting(default, help: str, lo=None, hi=None, **kw):
+    """A tracer setting: its default and its description (core/fields.py), from which validation,
+    the command line (addon/__main__.py), the benchmark's SETTING=VALUE overrides (eval/bench.py) and
+    Blender's panel properties (blender/properties.py) derive."""
+    return value(default, help, min=lo, max=hi, **kw)
 
 
-def setting(default, help: str, **spec):
-    return field(default=default, metadata={"spec": Spec(help, **spec)})
-
-
+@described
 @dataclass(frozen=True)
 class TraceSettings:
     """The tracer's settings; the defaults are the ground truth's (sphere tracing) and the shipped
     method's alike."""
     method: str = setting(_methods.GROUND_TRUTH, f"tracing method; {_methods.GROUND_TRUTH} is the ground truth",
-                          choices=METHODS + BENCH_ONLY_METHODS, noun="method")
+                          choices=METHODS + BENCH_ONLY_METHODS, hidden=BENCH_ONLY_METHODS, noun="method")
     # grazing rays converge linearly, so the limit is high: no ray of the paper's scenes reaches 1024
     max_steps: int = setting(4096, "primary-ray step limit", lo=1, hi=1_000_000, cli="main")
     hit_eps: float = setting(0.05, "hit threshold as a fraction of the pixel footprint", lo=1e-6, hi=100.0,
@@ -116,16 +104,8 @@ class TraceSettings:
                                    lo=0.0, hi=0.5)
 
     def validated(self) -> "TraceSettings":
-        for f in fields(self):
-            spec, v = f.metadata["spec"], getattr(self, f.name)
-            if spec.choices and v not in spec.choices:
-                shown = METHODS if f.name == "method" else spec.choices     # the oracle is the benchmark's own
-                raise RenderError(f"unknown {spec.noun} '{v}' (choose from {', '.join(shown)})")
-            if isinstance(v, float) and not math.isfinite(v):
-                raise RenderError(f"setting {f.name} = {v!r} must be a finite number")
-            # written so that NaN fails too: `not lo <= v` is true for NaN, `v < lo` is not
-            if (spec.lo is not None and not spec.lo <= v) or (spec.hi is not None and not v <= spec.hi):
-                raise RenderError(f"setting {f.name} = {v!r} is out of range [{spec.lo}, {spec.hi}]")
+        for name, fd in self.FIELDS.items():
+            fd.validate(getattr(self, name), f"setting {name}", RenderError)
         return self
 
     def with_(self, **changes) -> "TraceSettings":
@@ -138,26 +118,18 @@ class TraceSettings:
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
 
-    @staticmethod
-    def spec(name: str) -> Spec:
-        return _FIELDS[name].metadata["spec"]
+    @classmethod
+    def spec(cls, name: str) -> Field:
+        return cls.FIELDS[name]
 
-    @staticmethod
-    def type_of(name: str) -> type:
-        return {"bool": bool, "int": int, "float": float, "str": str}[_FIELDS[name].type]
+    @classmethod
+    def type_of(cls, name: str) -> type:
+        return {"bool": bool, "int": int, "float": float, "str": str}[cls.FIELDS[name].base]
 
     @classmethod
     def parse(cls, name: str, raw: str):
         """A setting's value from text (the benchmark's SETTING=VALUE): raises ValueError."""
-        t = cls.type_of(name)
-        if t is bool:
-            if raw.lower() not in ("true", "false", "1", "0", "on", "off"):
-                raise ValueError(raw)
-            return raw.lower() in ("true", "1", "on")
-        return t(raw)
-
-
-_FIELDS = {f.name: f for f in fields(TraceSettings)}
+        return cls.FIELDS[name].parse(raw)
 
 
 def method_defaults(method: str) -> TraceSettings:

@@ -13,8 +13,8 @@ def test_each_panel_property_has_its_settings_range_default_and_help(bpy_mod):
         default = getattr(TraceSettings(), setting)
         assert rna.default == pytest.approx(default) if not isinstance(default, str) else rna.default == default
         assert rna.description.lower().startswith(spec.help[:30].lower()), prop
-        if spec.lo is not None:
-            assert (rna.hard_min, rna.hard_max) == pytest.approx((spec.lo, spec.hi)), prop
+        if spec.min is not None:
+            assert (rna.hard_min, rna.hard_max) == pytest.approx((spec.min, spec.max)), prop
         if spec.choices:
             assert [i.identifier for i in rna.enum_items] == list(spec.choices), prop
 
@@ -28,7 +28,7 @@ def test_the_preview_reads_every_panel_property_into_its_setting(bpy_mod, fresh)
     assert (s.lowres_factor, s.head_start, s.cull, s.bounds) == (8, "paper", True, True)
     assert (s.scale_factor, s.early_eps) == pytest.approx((1.02, 0.1))
     p.early_eps = 1e9                                     # clamped to the setting's maximum
-    assert p.early_eps == pytest.approx(TraceSettings.spec("early_eps").hi)
+    assert p.early_eps == pytest.approx(TraceSettings.spec("early_eps").max)
 
 
 def test_the_panel_puts_what_an_artist_sets_first_and_the_tracer_in_advanced(bpy_mod, fresh):

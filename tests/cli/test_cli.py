@@ -78,8 +78,8 @@ def test_bad_preset_through_blender_is_one_line_too(cli, tmp_path):
     (["--out", "/no/such/folder/x.png"], "does not exist"),
     (["--stats", "/no/such/folder/s.json"], "does not exist"),
     (["--preset", "no_such_preset"], "preset 'no_such_preset' not found"),
-    (["--max-steps", "0"], "max_steps = 0 is out of range"),
-    (["--lowres-factor", "9"], "lowres_factor = 9 is out of range"),
+    (["--max-steps", "0"], "max_steps is 0, below its minimum 1"),
+    (["--lowres-factor", "9"], "lowres_factor is 9, above its maximum 8"),
     (["--head-start", "magic"], "invalid choice: 'magic'"),
 ])
 def test_bad_arguments_exit_2_one_line(tmp_path, args, fragment):

@@ -1,5 +1,7 @@
 """Each tracer setting is described once (gpu/settings.py Spec): the command line, the benchmark's
 overrides and validation all take its range, choices and help from there."""
+import re
+
 import pytest
 
 from addon.core.errors import RenderError, SDFError
@@ -7,19 +9,20 @@ from addon.eval.bench import parse_config
 from addon.gpu.settings import TraceSettings
 from tests.helpers import run_main
 
-RANGED = [n for n in TraceSettings.field_names() if TraceSettings.spec(n).lo is not None]
+RANGED = [n for n in TraceSettings.field_names() if TraceSettings.spec(n).min is not None]
 
 
 @pytest.mark.parametrize("name", RANGED)
 def test_validation_takes_each_range_from_the_description(name):
     spec, kind = TraceSettings.spec(name), TraceSettings.type_of(name)
-    ok = TraceSettings().with_(**{name: kind(spec.hi)})
-    assert getattr(ok, name) == kind(spec.hi)
-    step = 1 if kind is int else max(abs(spec.hi) * 1e-3, 1e-9)
-    with pytest.raises(RenderError, match=f"setting {name} = .* is out of range \\[{spec.lo}, {spec.hi}\\]"):
-        TraceSettings().with_(**{name: kind(spec.hi + step)})
-    with pytest.raises(RenderError, match="out of range"):
-        parse_config(f"skipping:{name}={kind(spec.lo - step)}")
+    ok = TraceSettings().with_(**{name: kind(spec.max)})
+    assert getattr(ok, name) == kind(spec.max)
+    step = 1 if kind is int else max(abs(spec.max) * 1e-3, 1e-9)
+    shown = str(spec.max) if isinstance(spec.max, int) else f"{spec.max:g}"
+    with pytest.raises(RenderError, match=f"setting {name} is .*, above its maximum {re.escape(shown)}"):
+        TraceSettings().with_(**{name: kind(spec.max + step)})
+    with pytest.raises(RenderError, match="below its minimum"):
+        parse_config(f"skipping:{name}={kind(spec.min - step)}")
 
 
 def test_the_command_line_offers_what_the_descriptions_say_with_their_help_and_range():
@@ -40,7 +43,7 @@ def test_a_setting_out_of_its_range_on_the_command_line_is_one_line_and_exit_cod
     code, _, err = run_main("render", "--preset", "primitives", "--no-blender", "--size", "32x18",
                             "--lowres-factor", "9", "--out", str(tmp_path / "x.png"))
     err = err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "lowres_factor = 9 is out of range [2, 8]" in err[0]
+    assert code == 2 and len(err) == 1 and "setting lowres_factor is 9, above its maximum 8" in err[0]
     assert not (tmp_path / "x.png").exists()
 
 

@@ -66,7 +66,7 @@ def test_bezier_keys_need_blender_and_say_so():
     (lambda r: r["objects"][1]["animation"]["location"].update(interpolation="EASE"), "expected one of CONSTANT"),
     (lambda r: r["objects"][1]["animation"]["params.radius"].update(keys=[[1, -1]]), "radius"),
     (lambda r: r["objects"][1]["animation"]["location"].update(ease=1), "unknown key 'ease'"),
-    (lambda r: r["camera"]["animation"]["lens"].update(keys=[[1, 0.5]]), "below the minimum"),
+    (lambda r: r["camera"]["animation"]["lens"].update(keys=[[1, 0.5]]), "below its minimum"),
     (lambda r: r["render"].update(frame_end=0), "before frame_start"),
     (lambda r: r["objects"][1].update(animation=[1]), "must be an object of channels"),
 ])

@@ -50,9 +50,9 @@ def _another(name: str, value):
     if isinstance(value, bool):
         return not value
     if isinstance(value, int):
-        return value + 1 if spec.hi is None or value + 1 <= spec.hi else value - 1
-    hi = spec.hi if spec.hi is not None else 2 * value + 1
-    return value + 0.25 * (hi - value) if hi > value else value - 0.25 * (value - (spec.lo or 0.0))
+        return value + 1 if spec.max is None or value + 1 <= spec.max else value - 1
+    hi = spec.max if spec.max is not None else 2 * value + 1
+    return value + 0.25 * (hi - value) if hi > value else value - 0.25 * (value - (spec.min or 0.0))
 
 
 # the states a method's reads switch between (a head start's two modes, the full pass's two tracers)

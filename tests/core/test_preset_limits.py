@@ -119,8 +119,8 @@ def test_the_deepest_tree_allowed_renders_and_meshes(tmp_path):
     (["--frames", "1-" + "9" * 5000, "--out", "{d}/f_####.png"], "has 5000 digits"),
     (["--size", "9" * 401 + "x10", "--out", "{d}/a.png"], "is outside 1x1 .. 16384x16384"),
     (["--size", "16384x16384", "--out", "{d}/a.png"], "render smaller"),
-    (["--hit-eps", "nan", "--out", "{d}/a.png"], "hit_eps = nan must be a finite number"),
-    (["--scale-factor", "nan", "--out", "{d}/a.png"], "scale_factor = nan must be a finite number"),
+    (["--hit-eps", "nan", "--out", "{d}/a.png"], "setting hit_eps must be finite, got nan"),
+    (["--scale-factor", "nan", "--out", "{d}/a.png"], "setting scale_factor must be finite, got nan"),
 ])
 def test_bad_numbers_on_the_command_line_are_one_line(tmp_path, args, fragment):
     code, _, err = run_main("render", "--preset", "primitives", "--no-blender", *[a.format(d=tmp_path) for a in args])
