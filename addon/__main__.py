@@ -152,12 +152,13 @@ def _scene_source(args) -> _Source:
         return _Source(lambda f: animation.pose(model, f), model.render.frame_start)
     try:
         from .blender import headless
+        from .blender.extract import read_scene
     except ImportError as e:
         raise UsageError(f"Blender's bpy module is not importable ({e}); run `make venv`, or pass --no-blender") from None
     scene = headless.open_scene(args.preset, trust_python=getattr(args, "enable_autoexec", False))
     if args.blend:
         headless.save_blend(args.blend)
-    return _Source(lambda f: headless.posed(scene, f), int(scene.frame_current), scene if is_blend else None)
+    return _Source(lambda f: read_scene(scene, frame=f), int(scene.frame_current), scene if is_blend else None)
 
 
 def _apply_overrides(scene, args):
@@ -173,7 +174,7 @@ def _frame_outputs(args) -> tuple[tuple[int, ...] | None, Path, Path | None]:
     """--frames, --out and --stats checked together: a range needs #### in --out (and in --stats, if
     given) and makes --out's folder if it is missing, as Blender's render output does; without
     --frames a #### in --out names the current frame."""
-    from .core.frames import FrameRangeError, has_frame_chars, parse_frames
+    from .core.frame_range import FrameRangeError, has_frame_chars, parse_frames
     frames = None
     if args.frames is not None:
         try:
@@ -205,7 +206,7 @@ def _make_folders(*paths) -> None:
 
 def cmd_render(args) -> int:
     from .core.fileio import atomic_write_text
-    from .core.frames import frame_path, has_frame_chars
+    from .core.frame_range import frame_path, has_frame_chars
     from .core.imagefile import write_frame
     from .gpu.renderer import Renderer
     from .gpu.sequence import render_sequence

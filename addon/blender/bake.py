@@ -8,13 +8,14 @@ import tempfile
 from pathlib import Path
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty
 from bpy_extras.io_utils import ExportHelper
 
 from ..core.errors import SDFError
-from .properties import BLEND_RELATIVE
-from .operators import _GLTask
-from .ui import _SidebarPanel
+from . import glthread
+from .glthread import GLTask
+from .operators import file_filter_property, file_path_property
+from .ui import SidebarPanel
 
 BAKE_NAME = "SDF Bake"
 COLOUR_ATTRIBUTE = "Col"
@@ -234,8 +235,8 @@ def clipped_note(stats) -> str:
 
 
 def _model(context):
-    from .preview import scene_model
-    return scene_model(context.scene)
+    from .extract import read_scene
+    return read_scene(context.scene, view=True)
 
 
 METHODS = (
@@ -247,7 +248,7 @@ METHODS = (
 )
 
 
-class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
+class SDF_OT_bake_mesh(GLTask, bpy.types.Operator):
     """Bake the SDF tree to a mesh object with vertex colours from the materials (marching cubes, or
     Blender's Volume to Mesh on the baked level set; vertices projected onto the surface, sharp edges
     kept); replaces the last bake"""
@@ -307,21 +308,21 @@ class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
         return self.wait_modal(context, gl_worker().run(run_volume), steps=PROGRESS_STEPS)
 
     def _background(self, context, model, blender):
-        from .preview import _renderer
         from ..gpu.sampling import bake_mesh, bake_to_file, surface_mesh
         try:
+            renderer = glthread.renderer()
             if not blender:
-                return self._done(context, bake_mesh(model, self.resolution, _renderer()).mesh)
+                return self._done(context, bake_mesh(model, self.resolution, renderer).mesh)
             path = temporary_vdb()
             try:
-                grid = bake_to_file(model, self.resolution, path, _renderer()).grid
+                grid = bake_to_file(model, self.resolution, path, renderer).grid
             except BaseException:
                 path.unlink(missing_ok=True)
                 raise
             data = blender_volume_to_mesh(context, path)
             try:
                 verts, tris = self._arrays(data, model)
-                mesh = surface_mesh(model, grid, verts, tris, _renderer(), snap_half_voxel=True)
+                mesh = surface_mesh(model, grid, verts, tris, renderer, snap_half_voxel=True)
             except BaseException:
                 bpy.data.meshes.remove(data)
                 raise
@@ -374,14 +375,6 @@ class SDF_OT_bake_mesh(_GLTask, bpy.types.Operator):
         task.progress = int(0.8 * PROGRESS_STEPS)
         return self.wait_modal_again(context, task)
 
-    def wait_modal_again(self, context, task):
-        """The next GL task of this operator, under its modal handler (already there)."""
-        wm = context.window_manager
-        self._task = task
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.progress_begin(0, self._steps)
-        return {"RUNNING_MODAL"}
-
     def _done_blender(self, context, data, mesh):
         import time
         data.vertices.foreach_set("co", mesh.vertices.astype("float32").ravel())
@@ -404,16 +397,16 @@ def _progress(task, lo: float, hi: float):
     return lambda f: setattr(task, "progress", int((lo + (hi - lo) * f) * PROGRESS_STEPS))
 
 
-class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
+class SDF_OT_bake_volume(GLTask, bpy.types.Operator, ExportHelper):
     """Bake the SDF tree to an OpenVDB level set (grid "surface", colours in "Cd") and load it as a
     Volume object, for Blender's own grid nodes, Cycles or any OpenVDB tool"""
     bl_idname = "sdf.bake_volume"
     bl_label = "Bake SDF to OpenVDB"
     bl_options = {"REGISTER", "UNDO"}
+    # (the file browser's settings, as each operator that takes a file declares them: Blender reads them per class)
     filename_ext = ".vdb"
-    filter_glob: StringProperty(default="*.vdb", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
-                              description="Where to write the .vdb")
+    filter_glob: file_filter_property("*.vdb")
+    filepath: file_path_property("Where to write the .vdb")
     resolution: IntProperty(name="Resolution", default=128, min=8, max=2048, soft_max=512,
                             description="Voxels across the scene's largest side")
     load: BoolProperty(name="Load as Volume", default=True, description="Add a Volume object that reads the file")
@@ -438,9 +431,8 @@ class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
             return {"CANCELLED"}
         self._path = path
         if bpy.app.background:
-            from .preview import _renderer
             try:
-                bake = bake_to_file(model, self.resolution, path, _renderer())
+                bake = bake_to_file(model, self.resolution, path, glthread.renderer())
             except SDFError as e:
                 self.report({"ERROR"}, str(e))
                 return {"CANCELLED"}
@@ -468,7 +460,7 @@ class SDF_OT_bake_volume(_GLTask, bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
-class VIEW3D_PT_sdf_bake(_SidebarPanel, bpy.types.Panel):
+class VIEW3D_PT_sdf_bake(SidebarPanel, bpy.types.Panel):
     """Under the N-panel's SDF Preview: bake to a mesh or an OpenVDB level set."""
     bl_idname = "VIEW3D_PT_sdf_bake"
     bl_label = "Bake"

@@ -5,11 +5,9 @@ import bpy
 
 from ..core import catalog
 from ..core.errors import SDFError
-from ..core.scene import LIGHT_COMMON, LIGHT_FIELDS, Node, Scene
+from ..core.scene import Node, Scene
+from .names import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
 from .properties import set_param_values
-
-PRESET_NAME_KEY = "sdf_preset_name"     # scene custom property: the preset a scene was built from
-ORDER_KEY = "sdf_order"                 # light custom property: its position in the preset
 
 
 def _collection(name: str, scene) -> bpy.types.Collection:
@@ -156,15 +154,6 @@ def _build_camera(model: Scene, scene, coll):
     return obj
 
 
-# Light fields that Blender's light data names otherwise (the others have Blender's names)
-BPY_LIGHT_PROPS = {"radius": "shadow_soft_size", "cast_shadows": "use_shadow"}
-
-
-def light_data_fields(ltype: str) -> tuple[str, ...]:
-    """The Light fields a light of this type keeps in Blender's light data (the placement is the object's)."""
-    return tuple(f for f in LIGHT_COMMON + LIGHT_FIELDS[ltype] if f not in ("location", "rotation_euler"))
-
-
 def _build_light(li, coll):
     light = bpy.data.lights.new(li.name, li.type)
     for key in light_data_fields(li.type):
@@ -175,17 +164,6 @@ def _build_light(li, coll):
     obj.rotation_euler = li.rotation_euler
     coll.objects.link(obj)
     return obj
-
-
-def world_background(world):
-    """The Background node of a world's node tree, if it has one."""
-    tree = getattr(world, "node_tree", None)
-    if tree is None:
-        return None
-    for node in tree.nodes:
-        if node.bl_idname == "ShaderNodeBackground":
-            return node
-    return None
 
 
 def ensure_world_nodes(world):

@@ -1,4 +1,7 @@
 """Blender data -> scene model: SDF empties, lights, the camera (or the viewport's view), the world.
+The one room that reads the scene: `read_scene` for every reader (the interface's exports and
+bakes, headless mode, a frame range, Save Preset), `SceneReader` for the live previews, which
+read again only what an edit changed.
 
 Transforms are read as Blender stores them: an object parented without a parent-inverse
 (as presets build them) gives its location, rotation and scale directly, so a preset
@@ -21,9 +24,8 @@ from ..core.preset import MAX_DEPTH, too_deep, check_light, check_material, chec
 from ..core.errors import PresetError
 from ..core.mathutil import affine_inverse, decompose_trs, trs_matrix
 from ..core.scene import (Camera, Light, Material, Node, RenderSettings, Scene, Transform, World, f32, f32v)
-from .build import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
+from .names import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
 from .properties import param_values
-
 
 
 def operand_key(obj) -> tuple:
@@ -231,10 +233,6 @@ def _effective_parent(obj, members: set[str]):
                                catalog.get(parent.sdf.kind).category == catalog.PRIMITIVE):
         return None
     return parent
-
-
-def extract_nodes(scene, purpose: str = RENDER) -> tuple[Node, ...]:
-    return SceneReader(purpose).read_nodes(scene)
 
 
 def _leaf(obj, parent) -> tuple:
@@ -499,6 +497,52 @@ def _render(scene) -> RenderSettings:
                           frame_end=int(scene.frame_end))
 
 
-def extract_scene(scene=None, view_matrix=None, purpose: str = RENDER) -> Scene:
-    """The whole scene, read afresh: what a render shows, or (VIEWPORT) what the viewport does."""
-    return SceneReader(purpose).read(scene, view_matrix=view_matrix)
+def viewport_view_matrix():
+    """The first 3D viewport's view matrix (the camera when the scene has none), in the interface;
+    None in background mode, which has no windows."""
+    wm = bpy.context.window_manager
+    for window in getattr(wm, "windows", []):
+        for area in window.screen.areas:
+            if area.type == "VIEW_3D":
+                rv3d = area.spaces.active.region_3d
+                return [list(row) for row in rv3d.view_matrix]
+    return None
+
+
+def read_scene(scene=None, purpose: str = RENDER, frame: int | None = None, view: bool = False) -> Scene:
+    """The scene model, read afresh (default: the context scene). `purpose`: what a render shows
+    (RENDER: exports, bakes, frame ranges, presets) or what the viewport does (VIEWPORT: the
+    preview). `frame`: the scene posed at that frame first (Blender evaluates its animation,
+    drivers included); a driver Blender could not evaluate is then an error, as rendering on would
+    show a pose the file does not have. `view`: a scene without a camera is seen from the first 3D
+    viewport's view (in the interface: what the user looks at), else from the default camera
+    (what a preset holds)."""
+    scene = scene or bpy.context.scene
+    if frame is not None:
+        scene.frame_set(int(frame))
+    matrix = viewport_view_matrix() if view and scene.camera is None and not bpy.app.background else None
+    model = SceneReader(purpose).read(scene, view_matrix=matrix)
+    if frame is not None:
+        check_drivers(scene)
+    return model
+
+
+def check_drivers(scene) -> None:
+    """Raise PresetError for a driver on what the scene model reads that Blender could not evaluate
+    (an error in its expression, or Python an untrusted file may not run)."""
+    seen, todo = set(), [*sdf_objects(scene), scene.camera, scene.world,
+                         *(o for o in scene.objects if o.type == "LIGHT")]
+    while todo:
+        idb = todo.pop()
+        if idb is None or idb.as_pointer() in seen:
+            continue
+        seen.add(idb.as_pointer())
+        todo += [getattr(idb, "parent", None), getattr(idb, "data", None)]
+        ad = getattr(idb, "animation_data", None)
+        for fc in (ad.drivers if ad is not None else ()):
+            if not fc.driver.is_valid:
+                where = f"{bpy.data.filepath or scene.name}"
+                raise PresetError(
+                    f"{where}: the driver on '{idb.name}' {fc.data_path}[{fc.array_index}] cannot be evaluated: an "
+                    f"error in its expression, or Python that Blender runs only for a trusted file; pass "
+                    f"--enable-autoexec (Blender's -y) if you trust the file, or fix the driver")

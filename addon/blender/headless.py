@@ -1,4 +1,5 @@
-"""Headless Blender (`blender -b` or the bpy module): fresh scenes, presets in, scene models out."""
+"""Headless Blender (`blender -b` or the bpy module): fresh scenes, presets and .blend files in
+(the scene model is then read by extract.read_scene, as everywhere), .blend files out."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,7 +10,7 @@ from ..core import preset
 from ..core.scene import Scene
 from . import register
 from .build import build_scene
-from .extract import extract_scene
+from .extract import read_scene
 
 
 def fresh_scene():
@@ -23,8 +24,8 @@ def fresh_scene():
 
 
 def load_preset(name_or_path) -> Scene:
-    """preset -> empties in a fresh scene -> extracted scene model (the path `render` takes)."""
-    return extract_scene(open_scene(name_or_path))
+    """preset -> empties in a fresh scene -> the scene model read from them (the path `render` takes)."""
+    return read_scene(open_scene(name_or_path))
 
 
 def is_blend(name_or_path) -> bool:
@@ -55,38 +56,6 @@ def open_scene(name_or_path, trust_python: bool = False):
         raise PresetError(f"{path}: Blender cannot open it: {reason}") from None
     register()
     return bpy.context.scene
-
-
-def posed(scene, frame: int | None = None) -> Scene:
-    """The scene model at `frame` (None: the current frame): Blender evaluates the animation,
-    drivers included, then the scene is read. A driver Blender could not evaluate is an error
-    (rendering on would show a pose the file does not have)."""
-    if frame is not None:
-        scene.frame_set(int(frame))
-    model = extract_scene(scene)
-    _check_drivers(scene)
-    return model
-
-
-def _check_drivers(scene) -> None:
-    from ..core.errors import PresetError
-    from .extract import sdf_objects
-    seen, todo = set(), [*sdf_objects(scene), scene.camera, scene.world,
-                         *(o for o in scene.objects if o.type == "LIGHT")]
-    while todo:
-        idb = todo.pop()
-        if idb is None or idb.as_pointer() in seen:
-            continue
-        seen.add(idb.as_pointer())
-        todo += [getattr(idb, "parent", None), getattr(idb, "data", None)]
-        ad = getattr(idb, "animation_data", None)
-        for fc in (ad.drivers if ad is not None else ()):
-            if not fc.driver.is_valid:
-                where = f"{bpy.data.filepath or scene.name}"
-                raise PresetError(
-                    f"{where}: the driver on '{idb.name}' {fc.data_path}[{fc.array_index}] cannot be evaluated: an "
-                    f"error in its expression, or Python that Blender runs only for a trusted file; pass "
-                    f"--enable-autoexec (Blender's -y) if you trust the file, or fix the driver")
 
 
 def verify_blend(path) -> None:
@@ -149,5 +118,5 @@ def bake_preset(name_or_path, out, resolution: int = 256) -> dict:
     """`blender -b --python-expr` or the bpy module: preset -> empties -> extraction -> bake to .ply,
     .obj or .vdb (the `mesh` command's work, through Blender). Returns the bake's stats."""
     from ..gpu.sampling import bake_to_file
-    from .preview import _renderer
-    return bake_to_file(load_preset(name_or_path), resolution, out, _renderer()).stats
+    from . import glthread
+    return bake_to_file(load_preset(name_or_path), resolution, out, glthread.renderer()).stats

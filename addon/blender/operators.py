@@ -1,8 +1,8 @@
 """Operators of the contract (sdf.*). Heavy modules are imported inside execute.
 
-In the interface every GL call runs on the preview's GL thread (blender/preview.py): the
-refresh while the preview is off and the export are queued there and waited for modally (a
-progress bar, Esc cancels the export); in background mode (`blender -b`, the bpy module) they
+In the interface every GL call runs on the GL thread (blender/glthread.py): the refresh while
+the preview is off and the export are queued there and waited for modally (GLTask: a progress
+bar, Esc cancels the export); in background mode (`blender -b`, the bpy module) they
 run at once on the calling thread, which has no Blender GL context to disturb.
 """
 from __future__ import annotations
@@ -16,6 +16,7 @@ from bpy_extras.object_utils import AddObjectHelper, add_object_align_init
 
 from ..core import catalog
 from ..core.errors import SDFError
+from .glthread import GLTask
 from .properties import BLEND_RELATIVE
 
 
@@ -44,6 +45,16 @@ def _attempt(op, action, then) -> set:
     except SDFError as e:
         return _cancel(op, e)
     return then(result)
+
+
+def file_path_property(description: str):
+    """A file browser's path (ImportHelper's, ExportHelper's): `//` stays relative to the .blend."""
+    return StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path", description=description)
+
+
+def file_filter_property(glob: str):
+    """A file browser's filter: which files it lists (`*.json`, `*.exr;*.png`)."""
+    return StringProperty(default=glob, options={"HIDDEN"})
 
 
 class _NeedsScene:
@@ -199,9 +210,8 @@ class SDF_OT_load_preset(_PresetOptions, bpy.types.Operator, ImportHelper):
     bl_label = "Load SDF Preset"
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".json"
-    filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
-                              description="The preset to load")
+    filter_glob: file_filter_property("*.json")
+    filepath: file_path_property("The preset to load")
 
     def execute(self, context):
         return _load_preset(self, context, self.filepath)
@@ -212,19 +222,18 @@ class SDF_OT_save_preset(_NeedsScene, bpy.types.Operator, ExportHelper):
     bl_idname = "sdf.save_preset"
     bl_label = "Save SDF Preset"
     filename_ext = ".json"
-    filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
-                              description="Where to write the preset")
+    filter_glob: file_filter_property("*.json")
+    filepath: file_path_property("Where to write the preset")
 
     def execute(self, context):
         import dataclasses
 
         from ..core import preset
         from .animation import read_animation
-        from .extract import extract_scene
+        from .extract import read_scene
 
         def save():
-            model = extract_scene(context.scene)
+            model = read_scene(context.scene)      # (no camera: the default one, not the viewport's view)
             tracks, notes = read_animation(context.scene, model)
             model = dataclasses.replace(model, animation=tracks)
             preset.save(model, bpy.path.abspath(self.filepath))
@@ -250,41 +259,6 @@ def _render_now(op, scene):
     """Background mode: render at once on this thread and report the frame."""
     from . import preview
     return _attempt(op, lambda: preview.render_now(scene), lambda stats: _report_frame(op, stats))
-
-
-class _GLTask:
-    """Waits modally for a task on the GL thread: a progress bar while it runs, Esc to cancel (where
-    the task can stop between steps); the interface stays live meanwhile."""
-
-    _task = None
-    _timer = None
-    _steps = 1
-
-    def wait_modal(self, context, task, steps: int = 1):
-        self._task, self._steps = task, steps
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.modal_handler_add(self)
-        wm.progress_begin(0, steps)
-        return {"RUNNING_MODAL"}
-
-    def modal(self, context, event):
-        task = self._task
-        if event.type == "ESC" and event.value == "PRESS":
-            task.cancelled.set()
-            return {"RUNNING_MODAL"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        wm = context.window_manager
-        wm.progress_update(min(task.progress, self._steps))
-        if not task.done.is_set():
-            return {"RUNNING_MODAL"}
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        return self.finished(context, task)
-
-    def finished(self, context, task):
-        raise NotImplementedError
 
 
 class SDF_OT_preview_toggle(_NeedsScene, bpy.types.Operator):
@@ -336,7 +310,7 @@ class SDF_OT_viewport_preview_toggle(_NeedsScene, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class SDF_OT_preview_refresh(_NeedsScene, _GLTask, bpy.types.Operator):
+class SDF_OT_preview_refresh(_NeedsScene, GLTask, bpy.types.Operator):
     """Render the SDF preview again now"""
     bl_idname = "sdf.preview_refresh"
     bl_label = "Refresh SDF Preview"
@@ -355,9 +329,9 @@ class SDF_OT_preview_refresh(_NeedsScene, _GLTask, bpy.types.Operator):
     def finished(self, context, task):
         from . import preview
         if task.error is not None:
-            preview._set_error(context.scene, str(task.error))
+            preview.set_error(context.scene, str(task.error))
             return _cancel(self, task.error)
-        preview._set_error(context.scene, "")
+        preview.set_error(context.scene, "")
         preview.show_frame(task.result)
         return _report_frame(self, task.result.stats)
 
@@ -365,15 +339,14 @@ class SDF_OT_preview_refresh(_NeedsScene, _GLTask, bpy.types.Operator):
 FORMATS = {"OPEN_EXR": ".exr", "PNG": ".png"}
 
 
-class SDF_OT_export_render(_NeedsScene, _GLTask, bpy.types.Operator, ExportHelper):
+class SDF_OT_export_render(_NeedsScene, GLTask, bpy.types.Operator, ExportHelper):
     """Render the SDF scene with the preview's settings and write EXR (R G B A Z steps) or PNG; with
     Compare, also the ground truth, a FLIP error map and a metrics JSON beside it"""
     bl_idname = "sdf.export_render"
     bl_label = "Export SDF Render"
     filename_ext = ".exr"
-    filter_glob: StringProperty(default="*.exr;*.png", options={"HIDDEN"})
-    filepath: StringProperty(subtype="FILE_PATH", options=BLEND_RELATIVE, name="File Path",
-                              description="Where to write the render")
+    filter_glob: file_filter_property("*.exr;*.png")
+    filepath: file_path_property("Where to write the render")
     file_format: EnumProperty(
         name="File Format", default="OPEN_EXR", description="What to write; the file name's extension follows",
         items=[("OPEN_EXR", "OpenEXR", "Linear half-float R G B A, with Z and the steps per pixel"),
@@ -475,14 +448,15 @@ class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):
         return "" if self.method_choice in ("", "PANEL") else self.method_choice
 
     def execute(self, context):
-        from . import export, preview
+        from . import glthread, preview, render_frames
         method = self.chosen_method()
 
         def job():
-            return export.FrameRange(context.scene, self.filepath, self.frames, method, self.spp, self.overwrite)
+            return render_frames.FrameRange(context.scene, self.filepath, self.frames, method, self.spp,
+                                            self.overwrite)
         if bpy.app.background:
-            return _attempt(self, lambda: job().run(preview._renderer()), self._report_done)
-        return _attempt(self, job, lambda j: self._start(context, export.FrameRangeTask(j, preview.gl_worker())))
+            return _attempt(self, lambda: job().run(glthread.renderer()), self._report_done)
+        return _attempt(self, job, lambda j: self._start(context, render_frames.FrameRangeTask(j, preview.gl_worker())))
 
     def _report_done(self, seq):
         self.report({"INFO"}, seq.summary()[:1].upper() + seq.summary()[1:])

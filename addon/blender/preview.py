@@ -5,9 +5,9 @@ core/preview_loop.py: whenever the worker thread (which owns the GL context: an 
 context made current on Blender's main thread would not give Blender its own back) is idle
 and something changed, the scene is read on the main thread and handed to it, so a drag
 shows a frame each time one is done; while nothing changes, more samples accumulate into
-the same image. Exports and one-off refreshes run on that thread too. In background mode
-(`blender -b`, the bpy module) there is no GL context to protect and timers do not run
-while a script blocks, so preview_toggle and preview_refresh render synchronously.
+the same image. Exports and one-off refreshes run on that thread too (blender/glthread.py). In
+background mode (`blender -b`, the bpy module) there is no GL context to protect and timers do
+not run while a script blocks, so preview_toggle and preview_refresh render synchronously.
 
 A failed render (a shader that does not compile, a bad value) is reported in the panel;
 the last good preview stays.
@@ -15,7 +15,6 @@ the last good preview stays.
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
 
@@ -23,9 +22,10 @@ import bpy
 import numpy as np
 
 from ..core.errors import SDFError
-from ..core.scene import Scene
 from ..gpu.settings import TraceSettings, method_defaults
-from .extract import extract_scene
+from . import glthread
+from .extract import VIEWPORT, SceneReader, read_scene, viewport_view_matrix
+from .glthread import Task, Worker
 from .properties import PANEL_SETTINGS
 
 IMAGE_NAME = "SDF Preview"
@@ -49,24 +49,6 @@ def preview_size(scene) -> tuple[int, int]:
     r = scene.render
     pct = r.resolution_percentage * scene.sdf_preview.resolution_percentage / 100.0
     return max(1, int(r.resolution_x * pct / 100.0)), max(1, int(r.resolution_y * pct / 100.0))
-
-
-def viewport_view_matrix():
-    """The first 3D viewport's view matrix (the camera when the scene has none), in the interface."""
-    wm = bpy.context.window_manager
-    for window in getattr(wm, "windows", []):
-        for area in window.screen.areas:
-            if area.type == "VIEW_3D":
-                rv3d = area.spaces.active.region_3d
-                return [list(row) for row in rv3d.view_matrix]
-    return None
-
-
-def scene_model(scene, purpose: str = "render") -> Scene:
-    """The scene as a render shows it (exports, bakes), or as the viewport does ("viewport": the
-    preview)."""
-    view = viewport_view_matrix() if scene.camera is None and not bpy.app.background else None
-    return extract_scene(scene, view_matrix=view, purpose=purpose)
 
 
 # ---- the image --------------------------------------------------------------------------
@@ -151,23 +133,12 @@ def show_in_image_editor(context) -> bool:
 
 # ---- synchronous rendering (background mode) -------------------------------------------
 
-_sync_renderer = None
-
-
-def _renderer():
-    global _sync_renderer
-    if _sync_renderer is None:
-        from ..gpu.renderer import Renderer
-        _sync_renderer = Renderer()
-    return _sync_renderer
-
-
 def render_now(scene) -> dict:
     """Render the preview on this thread (background mode) and show it. Returns the stats."""
     settings = trace_settings(scene)
     try:
-        model = scene_model(scene, "viewport")  # a value Blender let through (a NaN) is refused here
-        frame = _renderer().render(model, settings, size=preview_size(scene))
+        model = read_scene(scene, VIEWPORT, view=True)  # a value Blender let through (a NaN) is refused here
+        frame = glthread.renderer().render(model, settings, size=preview_size(scene))
     except SDFError as e:
         scene.sdf_preview.last_error = str(e)
         raise
@@ -176,133 +147,7 @@ def render_now(scene) -> dict:
     return frame.stats
 
 
-def release_sync_renderer():
-    global _sync_renderer
-    if _sync_renderer is not None:
-        _sync_renderer.release()
-        _sync_renderer = None
-
-
 # ---- the live preview (interface) ------------------------------------------------------
-
-class Task:
-    """Work for the GL thread that the caller waits on (an export, a one-off refresh)."""
-
-    def __init__(self, fn):
-        self.fn = fn
-        self.done = threading.Event()
-        self.result = None
-        self.error: BaseException | None = None
-        self.cancelled = threading.Event()
-        self.progress = 0
-        self.thread = ""                 # the thread it ran on (the GL thread's name)
-
-
-class Worker:
-    """The thread that owns a GL context and does every GL call the interface makes: the preview's
-    frames (core/preview_loop.py's worker: idle, submit, poll) and tasks (export, refresh), so
-    Blender's own GL context on the main thread is never touched."""
-
-    THREAD_NAME = "sdf-preview-gl"
-
-    def __init__(self, device_index: int = 0):
-        self.requests: queue.Queue = queue.Queue()
-        self.results: queue.Queue = queue.Queue()
-        self._busy = False
-        self.device = ""
-        self.renderer = None                    # the GL thread's (read on the main thread: its compiling state)
-        self.device_index = device_index        # read on the main thread: bpy is not thread-safe
-        self.started = threading.Event()
-        self.thread = threading.Thread(target=self._run, name=self.THREAD_NAME, daemon=True)
-        self.thread.start()
-
-    @property
-    def idle(self) -> bool:
-        return not self._busy and self.requests.empty()
-
-    def submit(self, job) -> None:
-        self._busy = True
-        self.requests.put(job)
-
-    def run(self, fn) -> Task:
-        """Run fn(renderer, task) on the GL thread; the returned task says when it is done."""
-        task = Task(fn)
-        self.requests.put(task)
-        return task
-
-    def poll(self) -> list:
-        out = []
-        try:
-            while True:
-                out.append(self.results.get_nowait())
-        except queue.Empty:
-            pass
-        return out
-
-    @property
-    def compiling(self) -> str:
-        """The pass the GL thread compiles now, or "" (a plain attribute read: safe from the main thread)."""
-        r = self.renderer
-        return r.compiling if r is not None else ""
-
-    def stop(self, wait: bool = True) -> None:
-        """End the GL thread after what it is doing; `wait=False` (Stop Preview in the interface)
-        returns at once and lets a frame in flight finish on its own (its result is dropped)."""
-        self.requests.put(None)
-        if wait:
-            self.thread.join(timeout=10.0)
-
-    def _run(self):
-        from ..gpu.renderer import Renderer
-        try:
-            renderer = Renderer(device_index=self.device_index)
-            self.device = renderer.device
-            self.renderer = renderer
-        except BaseException as e:       # no GL: every request fails with the reason
-            renderer, failure = None, e
-        self.started.set()
-        try:
-            while True:
-                req = self.requests.get()
-                if req is None:
-                    break
-                if isinstance(req, Task):
-                    req.thread = threading.current_thread().name
-                    try:
-                        if renderer is None:
-                            raise failure
-                        req.result = req.fn(renderer, req)
-                    except BaseException as e:
-                        req.error = e
-                    finally:
-                        req.done.set()
-                    continue
-                try:
-                    if renderer is None:
-                        raise failure
-                    self.results.put((req, render_pass(renderer, req)))
-                except Exception as e:   # a failed frame (or a bug) is reported; the thread goes on
-                    self.results.put((req, e if isinstance(e, SDFError) else RuntimeError(f"{type(e).__name__}: {e}")))
-                finally:
-                    self._busy = False
-        finally:
-            if renderer is not None:
-                renderer.release()
-
-
-def render_pass(renderer, job):
-    """One pass of the preview: the job's edit at one sample per pixel, at its place in the grid of the
-    panel's samples; refinement passes reuse the pre-pass of the first."""
-    model, settings, size = job.payload[:3]       # (a viewport's payload also holds its depth map)
-    from ..core.grids import publish_grids
-    publish_grids()                                # (grids of edited meshes built meanwhile: next read)
-    side = max(1, int(round(job.passes ** 0.5)))
-    t0 = time.perf_counter()
-    frame = renderer.render(model.with_render(spp=1), settings, size=size, sample_center=job.sample_center,
-                            filter_side=side, reuse_passes=job.pass_index > 0)
-    frame.stats.call_ms = round((time.perf_counter() - t0) * 1e3, 3)    # with read-back and stats
-    return frame
-
 
 class LivePreview:
     """The interface's live preview: the loop of core/preview_loop.py driven by a timer, a worker
@@ -346,7 +191,6 @@ class LivePreview:
 
     def start(self) -> None:
         from ..core.preview_loop import PreviewLoop
-        from .extract import SceneReader
         from .viewport import _lanes_for
         from ..core.grids import background_builds
         self.ensure_worker()
@@ -381,7 +225,6 @@ class LivePreview:
         try:
             model = self.reader.read(scene, changed, view_matrix=view)
         except Exception:
-            from .extract import SceneReader
             self.reader = SceneReader("viewport")    # read everything next time
             self.pending = None
             raise
@@ -423,7 +266,7 @@ class LivePreview:
 
     def _report(self, message: str) -> None:
         self.error = message
-        _set_error(bpy.context.scene, message)
+        set_error(bpy.context.scene, message)
 
     def stop(self, wait: bool = True) -> None:
         from ..core.grids import background_builds
@@ -458,7 +301,8 @@ def _redraw_panels() -> None:
                 area.tag_redraw()
 
 
-def _set_error(scene, message: str) -> None:
+def set_error(scene, message: str) -> None:
+    """The error the panels show for the scene ("" clears it)."""
     try:
         if scene is not None and scene.sdf_preview.last_error != message:
             scene.sdf_preview.last_error = message
@@ -512,7 +356,7 @@ def refresh_task(scene) -> Task:
 
 
 def capture_once(scene):
-    return scene_model(scene, "viewport"), trace_settings(scene), preview_size(scene)
+    return read_scene(scene, VIEWPORT, view=True), trace_settings(scene), preview_size(scene)
 
 
 # ---- handlers ---------------------------------------------------------------------------
@@ -539,7 +383,6 @@ def on_depsgraph_update(scene, depsgraph):
     if other:
         # settings, world, camera data, or what is shown (H, a collection's eye or exclusion): the
         # reader checks which objects are shown, and reads the tree from its cache if they are the same
-        from .extract import SceneReader
         names.add(SceneReader.SHOWN)
     if not names:
         return
@@ -601,7 +444,7 @@ def on_load_post(*_args):
     set_background_live(False)
     _ranges_rendering = 0            # a range that was rendering in the interface ended with the file
     for scene in bpy.data.scenes:
-        _set_error(scene, "")
+        set_error(scene, "")
 
 
 @bpy.app.handlers.persistent
@@ -633,4 +476,4 @@ def unregister_handlers():
     from . import viewport
     viewport.turn_all_off(wait=True)
     stop_live()
-    release_sync_renderer()
+    glthread.release_renderer()

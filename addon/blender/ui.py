@@ -300,14 +300,15 @@ class VIEW3D_MT_sdf_presets(bpy.types.Menu):
         layout.operator("sdf.load_preset", text="From File...", icon="FILEBROWSER")
 
 
-class _SidebarPanel:
-    """The SDF tab of a sidebar (the 3D view's N-panel, the Image Editor's): one label and tab for both."""
+class SidebarPanel:
+    """The SDF tab of a sidebar (the 3D view's N-panel, the Image Editor's): one label and tab for
+    every panel in it (a sub-panel, bake.py's among them, names its own label)."""
     bl_label = "SDF Preview"
     bl_region_type = "UI"
     bl_category = "SDF"
 
 
-class VIEW3D_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
+class VIEW3D_PT_sdf_preview(SidebarPanel, bpy.types.Panel):
     """The N-panel: preview toggle, method and settings, the last frame's stats, presets and export."""
     bl_idname = "VIEW3D_PT_sdf_preview"
     bl_space_type = "VIEW_3D"
@@ -330,13 +331,11 @@ class VIEW3D_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
         layout.operator("sdf.render_frames", icon="RENDER_ANIMATION")
 
 
-class VIEW3D_PT_sdf_preview_advanced(bpy.types.Panel):
+class VIEW3D_PT_sdf_preview_advanced(SidebarPanel, bpy.types.Panel):
     """The tracer's method and its knobs (the paper's and this add-on's), collapsed at first."""
     bl_idname = "VIEW3D_PT_sdf_preview_advanced"
     bl_label = "Advanced"
     bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "SDF"
     bl_parent_id = "VIEW3D_PT_sdf_preview"
     bl_options = {"DEFAULT_CLOSED"}
 
@@ -348,7 +347,7 @@ class VIEW3D_PT_sdf_preview_advanced(bpy.types.Panel):
             col.prop(s, prop)
 
 
-class IMAGE_PT_sdf_preview(_SidebarPanel, bpy.types.Panel):
+class IMAGE_PT_sdf_preview(SidebarPanel, bpy.types.Panel):
     """The Image Editor's sidebar, when it shows the preview: its state, errors and the toggle."""
     bl_idname = "IMAGE_PT_sdf_preview"
     bl_space_type = "IMAGE_EDITOR"

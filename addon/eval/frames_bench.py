@@ -37,7 +37,7 @@ def run_task(chunk: str, size: str, method: str, out: Path, blender: bool) -> di
     wall = time.perf_counter() - t
     if p.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed: {p.stderr.strip().splitlines()[-1]}")
-    from ..core.frames import parse_frames
+    from ..core.frame_range import parse_frames
     stats = [json.loads((out / f"frame_{f:04d}.json").read_text()) for f in parse_frames(chunk)]
     loop = re.search(r"rendered \d+ frames? .* in ([0-9.]+) s", p.stdout)
     if loop is None:

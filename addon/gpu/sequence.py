@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..core.fileio import atomic_write_text, host_name, owner_gone, remove_stale_temporaries
-from ..core.frames import format_frames, frame_path
+from ..core.frame_range import format_frames, frame_path
 from ..core.imagefile import write_frame
 
 

@@ -110,7 +110,7 @@ def test_property_ranges_refuse_invalid_values(bpy_mod, fresh):
 
 @pytest.mark.parametrize("ltype", ["SUN", "POINT", "SPOT", "AREA"])
 def test_extraction_of_each_light_type(bpy_mod, fresh, ltype):
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     light = bpy_mod.data.lights.new("L", ltype)
     light.energy, light.color, light.use_shadow = 123.0, (0.5, 0.25, 1.0), ltype != "AREA"
     if ltype == "SUN":
@@ -124,7 +124,7 @@ def test_extraction_of_each_light_type(bpy_mod, fresh, ltype):
     obj = bpy_mod.data.objects.new("L", light)
     bpy_mod.context.scene.collection.objects.link(obj)
     obj.location, obj.rotation_euler = (1, 2, 3), (0.1, 0.2, 0.3)
-    (li,) = extract_scene(bpy_mod.context.scene).lights
+    (li,) = read_scene(bpy_mod.context.scene).lights
     assert li.type == ltype and li.energy == pytest.approx(123.0) and li.color == pytest.approx((0.5, 0.25, 1.0))
     assert li.location == pytest.approx((1, 2, 3)) and li.rotation_euler == pytest.approx((0.1, 0.2, 0.3))
     assert li.cast_shadows == (ltype != "AREA")
@@ -140,7 +140,7 @@ def test_extraction_of_each_light_type(bpy_mod, fresh, ltype):
 
 @pytest.mark.parametrize("ctype", ["PERSP", "ORTHO"])
 def test_extraction_of_both_camera_types_and_world(bpy_mod, fresh, ctype):
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     cam = bpy_mod.data.cameras.new("C")
     cam.type, cam.lens, cam.ortho_scale, cam.sensor_fit = ctype, 35.0, 7.0, "VERTICAL"
     cam.shift_x, cam.clip_start, cam.clip_end = 0.1, 0.5, 50.0
@@ -153,7 +153,7 @@ def test_extraction_of_both_camera_types_and_world(bpy_mod, fresh, ctype):
     from addon.blender.build import ensure_world_nodes
     ensure_world_nodes(world).inputs["Color"].default_value = (0.1, 0.2, 0.3, 1.0)
     ensure_world_nodes(world).inputs["Strength"].default_value = 2.0
-    model = extract_scene(bpy_mod.context.scene)
+    model = read_scene(bpy_mod.context.scene)
     c = model.camera
     assert c.type == ctype and c.lens == pytest.approx(35.0) and c.ortho_scale == pytest.approx(7.0)
     assert c.sensor_fit == "VERTICAL" and c.shift_x == pytest.approx(0.1)
@@ -216,20 +216,20 @@ def test_panel_settings_drive_the_render(bpy_mod, fresh):
     assert ts["cull"] is True and ts["bounds"] is True
     assert ts["scale_factor"] == pytest.approx(1.02) and ts["early_eps"] == pytest.approx(0.1)
     assert st["spp"] == 4 and st["steps"]["shadow"] == 0
-    from addon.blender.preview import scene_model
-    model = scene_model(bpy_mod.context.scene)
+    from addon.blender.extract import read_scene
+    model = read_scene(bpy_mod.context.scene, view=True)
     assert model.render.ambient_occlusion and model.render.fog_density == pytest.approx(0.05)
     assert st["topology"] != base["topology"]          # AO and fog are compiled in, shadows out
 
 
 def test_no_camera_uses_the_viewport_view(bpy_mod, fresh):
     """Without a scene camera the 3D viewport's view is the camera (its view matrix, inverted)."""
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import SceneReader
     from addon.core.camera import camera_frame
     bpy_mod.context.scene.camera = None
     view = np.eye(4)
     view[:3, 3] = (0.0, 0.0, -10.0)                     # the viewport 10 m back along +Z, looking down
-    model = extract_scene(bpy_mod.context.scene, view_matrix=view.tolist())
+    model = SceneReader().read(bpy_mod.context.scene, view_matrix=view.tolist())
     frame = np.asarray(camera_frame(model.camera), dtype=np.float64)
     assert np.allclose(frame[:3, 3], (0.0, 0.0, 10.0))
     assert np.allclose(frame[:3, 2], (0.0, 0.0, 1.0))    # looking down its local -Z, onto the origin
@@ -303,9 +303,9 @@ def test_preview_resolution_percentage(bpy_mod, fresh):
 
 def _break_the_shader(monkeypatch):
     """The next frame compiles a map() with an undeclared name (a new topology, no cache hit)."""
-    from addon.blender import preview
+    from addon.blender import glthread, preview
     from addon.core import codegen
-    preview._renderer().forget_scene()       # generate the code again even where the structure is the same
+    glthread.renderer().forget_scene()       # generate the code again even where the structure is the same
     real = codegen.generate
 
     def broken(scene, **kw):
@@ -373,7 +373,7 @@ def test_export_render_with_comparison(bpy_mod, fresh, tmp_path):
 
 
 def test_500_preview_refreshes_leave_gl_objects_and_memory_flat(bpy_mod, fresh):
-    from addon.blender import preview
+    from addon.blender import glthread, preview
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
     _small(bpy_mod, 8, 6)
     sphere = bpy_mod.data.objects["Sphere"]
@@ -384,12 +384,12 @@ def test_500_preview_refreshes_leave_gl_objects_and_memory_flat(bpy_mod, fresh):
     for i in range(50):
         sphere.location.x = 0.01 * i
         bpy_mod.ops.sdf.preview_refresh()
-    objects, before = preview._renderer().gl_object_count(), rss()
+    objects, before = glthread.renderer().gl_object_count(), rss()
     compiles = _stats(bpy_mod)["program_compiles"]
     for i in range(500):
         sphere.location.x = 0.01 * (i % 50)
         bpy_mod.ops.sdf.preview_refresh()
-    assert preview._renderer().gl_object_count() == objects
+    assert glthread.renderer().gl_object_count() == objects
     assert _stats(bpy_mod)["program_compiles"] == compiles
     assert rss() - before < 16 * 1024, "more than 16 MiB grew over 500 refreshes"
 

@@ -235,12 +235,12 @@ def test_render_frames_operator_reports_bad_input_and_writes_nothing(bpy_mod, fr
 
 
 def test_the_interfaces_range_renders_frame_by_frame_on_the_gl_thread_and_stops_on_esc(bpy_mod, fresh, tmp_path):
-    """What the operator's timer does in the interface (export.FrameRangeTask): each frame posed on
+    """What the operator's timer does in the interface (render_frames.FrameRangeTask): each frame posed on
     the main thread, rendered and written on the GL thread, the same files as the background path;
     Esc (stop) ends the range after the frame in hand; the scene's frame is put back."""
     import time
 
-    from addon.blender import export, preview
+    from addon.blender import glthread, preview, render_frames
     from addon.blender.build import build_scene
     from addon.core import preset
     scene = bpy_mod.context.scene
@@ -261,15 +261,16 @@ def test_the_interfaces_range_renders_frame_by_frame_on_the_gl_thread_and_stops_
             assert time.monotonic() < deadline
             time.sleep(0.002)
 
-    run = export.FrameRangeTask(export.FrameRange(scene, str(tmp_path / "ui" / "f_####.exr"), "1-6"), preview.gl_worker())
-    assert drive(run) == {preview.Worker.THREAD_NAME}
+    run = render_frames.FrameRangeTask(render_frames.FrameRange(scene, str(tmp_path / "ui" / "f_####.exr"), "1-6"),
+                                       preview.gl_worker())
+    assert drive(run) == {glthread.Worker.THREAD_NAME}
     assert run.done == [1, 2, 3, 4, 5, 6] and run.error is None and run.summary() == "Rendered 6 frames (1-6)"
     for f in range(1, 7):
         _same_image(tmp_path / "ui" / f"f_{f:04d}.exr", tmp_path / "bg" / f"f_{f:04d}.exr")
     assert scene.frame_current == 2
 
-    stopped = export.FrameRangeTask(export.FrameRange(scene, str(tmp_path / "esc" / "f_####.exr"), "1-6"),
-                                    preview.gl_worker())
+    stopped = render_frames.FrameRangeTask(render_frames.FrameRange(scene, str(tmp_path / "esc" / "f_####.exr"),
+                                                                    "1-6"), preview.gl_worker())
     drive(stopped, stop_after=1)
     written = sorted(p.name for p in (tmp_path / "esc").glob("*.exr"))
     assert written == [f"f_{f:04d}.exr" for f in stopped.done] and 1 <= len(written) <= 2
@@ -312,12 +313,12 @@ def test_saving_an_animated_scene_keeps_its_keys_and_says_what_a_preset_cannot_h
     assert [fx.evaluate(t) for t in np.arange(0, 22, 0.5)] == pytest.approx(want, abs=1e-6)
     # what was not saved is said
     from addon.blender.animation import read_animation
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     scene = fresh_scene()
     build_scene(preset.load("primitives"), scene)
     s = bpy_mod.data.objects["Sphere"]
     s.driver_add("sdf.params_sphere.radius").driver.expression = "1 + frame * 0.01"
-    _, notes = read_animation(scene, extract_scene(scene))
+    _, notes = read_animation(scene, read_scene(scene))
     assert notes == ["Sphere: the driver on sdf.params_sphere.radius is not saved (a preset holds keys, not drivers)"]
 
 
@@ -326,7 +327,7 @@ def test_a_range_rendering_in_the_interface_does_not_feed_its_frames_to_the_live
     double the GL work); the frame put back at the end is one."""
     import time
 
-    from addon.blender import export, preview
+    from addon.blender import glthread, preview, render_frames
     from addon.blender.build import build_scene
     from addon.core import preset
     scene = bpy_mod.context.scene
@@ -334,12 +335,12 @@ def test_a_range_rendering_in_the_interface_does_not_feed_its_frames_to_the_live
     clock = Clock()
     live = preview.LivePreview(worker_factory=lambda: StandInWorker(clock), clock=clock)
     saved, preview.live = preview.live, live
-    gl = preview.Worker()
+    gl = glthread.Worker()
     try:
         live.start()
         scene.frame_set(2)
         before = live.loop.serial
-        run = export.FrameRangeTask(export.FrameRange(scene, str(tmp_path / "f_####.exr"), "3-6"), gl)
+        run = render_frames.FrameRangeTask(render_frames.FrameRange(scene, str(tmp_path / "f_####.exr"), "3-6"), gl)
         deadline = time.monotonic() + 120
         while not run.step():
             assert live.loop.serial == before, "a frame of the range reached the preview"
@@ -357,7 +358,7 @@ def test_a_range_rendering_in_the_interface_does_not_feed_its_frames_to_the_live
 
 @pytest.mark.parametrize("pattern", ["frame_####", "f_##", "f_#", "a##_b###"])
 def test_frame_names_are_blenders_own(bpy_mod, fresh, pattern):
-    from addon.core.frames import frame_path
+    from addon.core.frame_range import frame_path
     r = bpy_mod.context.scene.render
     r.image_settings.file_format = "PNG"
     r.filepath = "//" + pattern
@@ -417,7 +418,7 @@ def test_saving_says_what_moves_an_object_besides_its_own_channels(bpy_mod, fres
     parent the object is not read relative to (a plain empty with a parent inverse), a constraint."""
     from addon.blender.animation import read_animation
     from addon.blender.build import build_scene
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     from addon.core import preset
     scene = bpy_mod.context.scene
     build_scene(preset.load("primitives"), scene)
@@ -432,7 +433,7 @@ def test_saving_says_what_moves_an_object_besides_its_own_channels(bpy_mod, fres
     sphere.matrix_parent_inverse = rig.matrix_world.inverted() @ __import__("mathutils").Matrix.Translation((0, 0, 1))
     torus = next(o for o in scene.objects if o.name.startswith("Torus"))
     torus.constraints.new("COPY_LOCATION").target = rig
-    tracks, notes = read_animation(scene, extract_scene(scene))
+    tracks, notes = read_animation(scene, read_scene(scene))
     assert tracks == ()
     text = " | ".join(notes)
     assert f"{box.name}: the keys on rotation_quaternion are not saved" in text

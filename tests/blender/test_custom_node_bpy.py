@@ -52,7 +52,7 @@ def _custom_node(bpy, code=BALL):
 def test_a_text_blocks_code_is_the_nodes_and_its_values_have_their_names(bpy_mod, fresh, renderer):
     bpy = bpy_mod
     from addon.blender import ui
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     node, text = _custom_node(bpy)
     group = node.sdf.params_glsl
     assert (group.f0, group.f1) == pytest.approx((0.8, 8.0))    # (the default file's: the gyroid ball's)
@@ -60,7 +60,7 @@ def test_a_text_blocks_code_is_the_nodes_and_its_values_have_their_names(bpy_mod
     assert group.f0 == pytest.approx(0.6) and group.f1 == 0.0 and tuple(group.v0) == (0.0, 0.0, 0.0)
     group.f0 = 0.5
     bpy.context.view_layer.update()
-    model = extract_scene(bpy.context.scene)
+    model = read_scene(bpy.context.scene)
     (n,) = [o for o in model.objects if o.name == node.name]
     assert n.param_dict["file"].startswith("memory:ball.glsl:") and n.param_dict["f0"] == pytest.approx(0.5)
     d = renderer.evaluate(model, np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]))

@@ -126,7 +126,7 @@ def test_the_live_preview_on_the_gl_thread_refines_and_never_compiles_for_a_move
     """The real worker thread (its own EGL context): a first frame, refinement to 4 samples reusing
     the pre-pass, then a move through the handler re-reads one object, re-packs its data, compiles
     nothing and never changes the image's size."""
-    from addon.blender import preview
+    from addon.blender import glthread, preview
     scene = _load(bpy_mod, size=(48, 27))
     scene.sdf_preview.spp = "4"
     live = preview.LivePreview()
@@ -142,7 +142,7 @@ def test_the_live_preview_on_the_gl_thread_refines_and_never_compiles_for_a_move
             return st.get("accumulated_samples", 0) if st else 0
         run_until(lambda: samples() == 4)
         first = preview.last_stats()
-        assert first["device"] == live.worker.device and live.worker.thread.name == preview.Worker.THREAD_NAME
+        assert first["device"] == live.worker.device and live.worker.thread.name == glthread.Worker.THREAD_NAME
         assert first["pass_ms"].get("prepass", 0.0) == 0.0, "refinement passes reuse the pre-pass"
         sphere = bpy_mod.data.objects["Sphere"]
         sphere.location.z += 0.3
@@ -167,18 +167,18 @@ def _egl_current_context():
 def test_export_and_refresh_run_on_the_gl_thread(bpy_mod, fresh, tmp_path):
     """What the interface's operators queue: the render and the export on the GL thread, the
     calling thread's current GL context (Blender's, in the interface) left as it was."""
-    from addon.blender import export, preview
+    from addon.blender import export, glthread, preview
     scene = _load(bpy_mod)
     before = _egl_current_context()
     try:
         task = preview.refresh_task(scene)
         assert task.done.wait(180) and task.error is None, task.error
-        assert task.thread == preview.Worker.THREAD_NAME != threading.current_thread().name
+        assert task.thread == glthread.Worker.THREAD_NAME != threading.current_thread().name
         assert task.result.width == 32 and task.result.stats.method == "skipping"
         target = tmp_path / "frame.png"
         task = export.export_task(scene, str(target), compare=True)
         assert task.done.wait(300) and task.error is None, task.error
-        assert task.thread == preview.Worker.THREAD_NAME and task.progress == 4
+        assert task.thread == glthread.Worker.THREAD_NAME and task.progress == 4
         assert {p.name for p in tmp_path.iterdir()} >= {"frame.png", "frame_sphere.png", "frame_flip.png",
                                                         "frame_metrics.json"}
         # Esc: a cancelled export stops between its steps and says what it wrote
@@ -234,7 +234,7 @@ def test_save_and_reopen_with_the_preview_on_leaves_it_off_and_consistent(bpy_mo
     try:
         worker = _start_stand_in(preview, clock)
         assert preview.is_live() and bpy_mod.app.timers.is_registered(preview._timer)
-        preview._set_error(bpy_mod.context.scene, "an old error")
+        preview.set_error(bpy_mod.context.scene, "an old error")
         path = tmp_path / "with_preview.blend"
         bpy_mod.ops.wm.save_as_mainfile(filepath=str(path))
         bpy_mod.ops.wm.open_mainfile(filepath=str(path))
@@ -345,13 +345,13 @@ def test_an_exception_in_the_timer_is_reported_and_the_timer_goes_on(bpy_mod, fr
 @pytest.mark.parametrize("with_world", [False, True])
 def test_the_world_keeps_the_presets_strength(bpy_mod, fresh, tmp_path, with_world):
     """On 4.2 and 4.5 `worlds.new` has no node tree: the preset's strength must still hold."""
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     from addon.core import preset
     scene = bpy_mod.context.scene
     scene.world = bpy_mod.data.worlds.new("Bare") if with_world else None
     bpy_mod.ops.sdf.load_preset(filepath=str(ROOT / "presets" / "primitives.json"))
     want = preset.load("primitives").world
-    got = extract_scene(scene).world
+    got = read_scene(scene).world
     assert got.strength == pytest.approx(want.strength) and got.color == pytest.approx(want.color)
     out = tmp_path / "saved.json"
     bpy_mod.ops.sdf.save_preset(filepath=str(out))
@@ -460,8 +460,8 @@ def test_stop_preview_does_not_wait_for_a_frame_in_flight(bpy_mod):
     thread ends on its own once the frame is done."""
     import threading as th
 
-    from addon.blender import preview
-    worker = preview.Worker(0)
+    from addon.blender import glthread, preview
+    worker = glthread.Worker(0)
     release = th.Event()
     busy = worker.run(lambda renderer, task: release.wait(60))
     worker.stop(wait=False)

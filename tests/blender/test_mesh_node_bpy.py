@@ -17,7 +17,7 @@ def _sphere_mesh(bpy, radius=0.7):
 
 def test_a_mesh_node_samples_a_blender_mesh_object_placed_by_its_empty(bpy_mod, fresh, renderer, tmp_path):
     bpy = bpy_mod
-    from addon.blender.extract import SceneReader, extract_scene
+    from addon.blender.extract import SceneReader, read_scene
     from addon.core import flatten
     src = _sphere_mesh(bpy)
     mod = src.modifiers.new("Subdivide", "SUBSURF")       # evaluated: the modifier applies
@@ -27,7 +27,7 @@ def test_a_mesh_node_samples_a_blender_mesh_object_placed_by_its_empty(bpy_mod, 
     node.sdf.mesh_object = src
     getattr(node.sdf, "params_mesh").resolution = 48
     bpy.context.view_layer.update()
-    model = extract_scene(bpy.context.scene)
+    model = read_scene(bpy.context.scene)
     (root,) = [n for n in model.objects if n.name == node.name]
     assert root.param_dict["file"].startswith("memory:Sculpt:")
     fn = flatten.flatten(model).nodes[0]

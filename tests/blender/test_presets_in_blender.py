@@ -40,9 +40,9 @@ def every_kind_scene() -> Scene:
 
 def _roundtrip(bpy, model):
     from addon.blender.build import build_scene
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     build_scene(model, bpy.context.scene)
-    return extract_scene(bpy.context.scene)
+    return read_scene(bpy.context.scene)
 
 
 @pytest.mark.parametrize("name", [p.stem for p in sorted(preset.PRESET_DIR.glob("*.json"))])

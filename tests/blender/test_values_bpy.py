@@ -31,7 +31,7 @@ def _spoil(bpy, what, twist, box, sun):
     elif what == "world strength":
         from addon.blender.build import ensure_world_nodes
         ensure_world_nodes(bpy.context.scene.world)
-        from addon.blender.build import world_background
+        from addon.blender.names import world_background
         world_background(bpy.context.scene.world).inputs["Strength"].default_value = math.nan
     elif what == "sun energy":
         sun.data.energy = math.inf
@@ -47,12 +47,12 @@ CASES = [("twist rate", "object 'Twist"), ("colour", "object 'Box"), ("world str
 def test_a_value_blender_lets_through_is_refused_with_one_line(fresh, bpy_mod, tmp_path, what, where):
     bpy = bpy_mod
     from addon.blender import preview
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     twist, box, sun = _scene(bpy)
-    extract_scene(bpy.context.scene)                      # fine as built
+    read_scene(bpy.context.scene)                      # fine as built
     _spoil(bpy, what, twist, box, sun)
     with pytest.raises(SDFError) as e:
-        extract_scene(bpy.context.scene)
+        read_scene(bpy.context.scene)
     msg = str(e.value)
     assert "\n" not in msg and where in msg, msg
     with pytest.raises(SDFError):
@@ -82,7 +82,7 @@ def test_the_last_good_preview_stays(fresh, bpy_mod):
 
 def test_operators_nested_too_deep_are_one_line(fresh, bpy_mod):
     bpy = bpy_mod
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     from addon.core.preset import MAX_DEPTH
     parent = None
     for i in range(MAX_DEPTH + 1):
@@ -93,11 +93,11 @@ def test_operators_nested_too_deep_are_one_line(fresh, bpy_mod):
     bpy.ops.sdf.add_primitive(kind="sphere", location=(0, 0, 0))
     bpy.context.active_object.parent = parent
     with pytest.raises(SDFError, match=f"nested under {MAX_DEPTH + 1} SDF operators"):
-        extract_scene(bpy.context.scene)
+        read_scene(bpy.context.scene)
     leaf = bpy.context.active_object
     leaf.parent = parent.parent                            # one level less: it is read
     bpy.data.objects.remove(parent)
-    assert extract_scene(bpy.context.scene).node_count == MAX_DEPTH + 1
+    assert read_scene(bpy.context.scene).node_count == MAX_DEPTH + 1
 
 
 def test_a_stretch_beyond_what_renders_right_is_refused_in_the_preview(fresh, bpy_mod):

@@ -22,7 +22,7 @@ class RendererWorker(DrivenWorker):
         self.renderer = renderer
 
     def render(self, job):
-        from addon.blender.preview import render_pass
+        from addon.blender.glthread import render_pass
         return render_pass(self.renderer, job)
 
 

@@ -24,9 +24,9 @@ def _names(model):
 
 
 def _read(bpy, purpose):
-    from addon.blender.extract import extract_scene
+    from addon.blender.extract import read_scene
     bpy.context.view_layer.update()
-    return extract_scene(bpy.context.scene, purpose=purpose)
+    return read_scene(bpy.context.scene, purpose=purpose)
 
 
 def _world_location(model, name):

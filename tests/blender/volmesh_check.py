@@ -34,9 +34,9 @@ def temporary_leftovers(bpy) -> list[str]:
 
 def measure(bpy, resolution: int) -> dict:
     """The last bake's mesh against the analytic sphere: errors in voxels of the bake's grid."""
-    from addon.blender.preview import scene_model
+    from addon.blender.extract import read_scene
     from addon.core import meshing
-    voxel = meshing.grid_for(scene_model(bpy.context.scene), resolution).voxel
+    voxel = meshing.grid_for(read_scene(bpy.context.scene, view=True), resolution).voxel
     obj = next(o for o in bpy.data.objects if o.get("sdf_bake"))
     me = obj.data
     co = np.empty(3 * len(me.vertices), np.float32)

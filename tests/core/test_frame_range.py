@@ -1,9 +1,9 @@
-"""Frame ranges and Blender's #### naming (core/frames.py)."""
+"""Frame ranges and Blender's #### naming (core/frame_range.py)."""
 from pathlib import Path
 
 import pytest
 
-from addon.core.frames import FrameRangeError, format_frames, frame_path, has_frame_chars, parse_frames
+from addon.core.frame_range import FrameRangeError, format_frames, frame_path, has_frame_chars, parse_frames
 
 
 @pytest.mark.parametrize("text, frames", [
