@@ -88,12 +88,12 @@ def test_add_into_the_selected_operator_keeps_order(bpy_mod, fresh):
     hole = bpy_mod.context.active_object
     assert base.parent == op and hole.parent == op
     assert (base.sdf.order, hole.sdf.order) == (0, 1)
-    from addon.blender.extract import extract_nodes
-    (node,) = extract_nodes(bpy_mod.context.scene)
+    from addon.blender.extract import read_scene
+    (node,) = read_scene(bpy_mod.context.scene).objects
     assert [c.kind for c in node.children] == ["box", "sphere"]
     # reorder: the sphere becomes the base of the cut
     assert bpy_mod.ops.sdf.move_operand(direction="UP", name=hole.name) == {"FINISHED"}
-    (node,) = extract_nodes(bpy_mod.context.scene)
+    (node,) = read_scene(bpy_mod.context.scene).objects
     assert [c.kind for c in node.children] == ["sphere", "box"]
     with pytest.raises(RuntimeError, match="must be an operand of an SDF operator"):
         bpy_mod.ops.sdf.move_operand(direction="UP", name=op.name)

@@ -71,7 +71,7 @@ def test_every_kind_round_trips_and_builds_a_named_hierarchy(bpy_mod, fresh):
 def test_user_parenting_with_parent_inverse_is_resolved(bpy_mod, fresh):
     """Ctrl+P-style parenting (a parent inverse) still extracts the right local transform."""
     from addon.blender.build import new_sdf_empty
-    from addon.blender.extract import extract_nodes
+    from addon.blender.extract import read_scene
     coll = bpy_mod.context.scene.collection
     op = new_sdf_empty("Op", "union", collection=coll)
     op.location = (1.0, 2.0, 3.0)
@@ -82,7 +82,7 @@ def test_user_parenting_with_parent_inverse_is_resolved(bpy_mod, fresh):
     child.parent = op
     child.matrix_parent_inverse = op.matrix_world.inverted()
     bpy_mod.context.view_layer.update()
-    (node,) = extract_nodes(bpy_mod.context.scene)
+    (node,) = read_scene(bpy_mod.context.scene).objects
     kid = node.children[0]
     world = node.transform.matrix() @ kid.transform.matrix()
     assert np.allclose(world[:3, 3], (5.0, 0.0, 0.0), atol=1e-5)
