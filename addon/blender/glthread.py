@@ -155,6 +155,25 @@ def render_pass(renderer, job):
     return frame
 
 
+# the thread's lanes (core/preview_loop.Lanes): the Image Editor's preview has one, each 3D viewport
+# that draws the preview another; made again for a new thread
+_lanes = None
+
+
+def lanes_for(worker):
+    global _lanes
+    from ..core.preview_loop import Lanes
+    if _lanes is None or _lanes.worker is not worker:
+        _lanes = Lanes(worker)
+    return _lanes
+
+
+def drop_lane(name: str) -> None:
+    """A preview that stopped: its frame in flight is not the next start's."""
+    if _lanes is not None:
+        _lanes.drop(name)
+
+
 class GLTask:
     """An operator's wait for a task on the GL thread: modal, with a progress bar while it runs, Esc
     to cancel (where the task can stop between steps); the interface stays live meanwhile. The

@@ -191,13 +191,12 @@ class LivePreview:
 
     def start(self) -> None:
         from ..core.preview_loop import PreviewLoop
-        from .viewport import _lanes_for
         from ..core.grids import background_builds
         self.ensure_worker()
         self.reader = SceneReader("viewport")
         background_builds(True)                    # an edited mesh's grid: built aside, the last one shown
         # (a lane of the GL thread: the 3D viewports' previews share it)
-        self.loop = PreviewLoop(_lanes_for(self.worker).lane("image"), capture=self.capture, show=self._show,
+        self.loop = PreviewLoop(glthread.lanes_for(self.worker).lane("image"), capture=self.capture, show=self._show,
                                 passes=lambda: int(bpy.context.scene.sdf_preview.spp), report=self._report)
         self.running = True
         self.pending = None
@@ -275,8 +274,7 @@ class LivePreview:
         self.reader = None
         background_builds(False)
         from . import viewport
-        if viewport._lanes is not None:
-            viewport._lanes.drop("image")     # a frame in flight is not the next start's
+        glthread.drop_lane("image")           # a frame in flight is not the next start's
         if viewport.active():
             return                            # the 3D viewports' previews still use the GL thread
         self.release_worker(wait)

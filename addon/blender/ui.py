@@ -213,9 +213,9 @@ def draw_viewport_toggle(layout, context) -> None:
     on = viewport.is_on(space)
     layout.operator("sdf.viewport_preview_toggle", text="Stop Drawing in This Viewport" if on
                     else "Draw in This Viewport", icon="VIEW3D", depress=on)
-    st = viewport._views.get(space.as_pointer()) if on else None
-    if st is not None and st.error:
-        draw_error(layout, context, st.error)
+    message = viewport.last_error(space) if on else ""
+    if message:
+        draw_error(layout, context, message)
 
 
 # the N-panel's settings, in the order an artist reaches for them

@@ -114,7 +114,6 @@ class ViewState:
 
 _views: dict[int, ViewState] = {}
 _draw_handle = None
-_lanes = None
 _shader_cache = None
 
 
@@ -126,18 +125,17 @@ def is_on(space) -> bool:
     return space is not None and space.as_pointer() in _views
 
 
-def _lanes_for(worker):
-    global _lanes
-    from ..core.preview_loop import Lanes
-    if _lanes is None or _lanes.worker is not worker:
-        _lanes = Lanes(worker)
-    return _lanes
-
-
 def lanes():
     """The lanes of the preview's GL thread (the Image Editor's preview uses one too)."""
+    from .glthread import lanes_for
     from .preview import live
-    return _lanes_for(live.ensure_worker())
+    return lanes_for(live.ensure_worker())
+
+
+def last_error(space) -> str:
+    """What went wrong in this viewport's preview ("" when nothing did, or it is off)."""
+    st = _views.get(space.as_pointer()) if space is not None else None
+    return st.error if st is not None else ""
 
 
 def turn_on(space, clock=time.perf_counter) -> ViewState:
@@ -151,8 +149,9 @@ def turn_on(space, clock=time.perf_counter) -> ViewState:
 def turn_off(space) -> None:
     key = space.as_pointer()
     st = _views.pop(key, None)
-    if st is not None and _lanes is not None:
-        _lanes.drop(f"view {key}")
+    if st is not None:
+        from .glthread import drop_lane
+        drop_lane(f"view {key}")
     if not _views:
         _stop_running()
 
@@ -160,8 +159,8 @@ def turn_off(space) -> None:
 def turn_all_off(wait: bool = False) -> None:
     for key in list(_views):
         st = _views.pop(key)
-        if _lanes is not None:
-            _lanes.drop(f"view {st.key}")
+        from .glthread import drop_lane
+        drop_lane(f"view {st.key}")
     _stop_running(wait)
 
 
