@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from addon.core import preset  # noqa: E402
-from addon.eval.bench import parse_config  # noqa: E402
+from addon.studies.bench import parse_config  # noqa: E402
 from addon.gpu.renderer import Renderer  # noqa: E402
 
 SIZE = (96, 54)

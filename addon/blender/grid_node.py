@@ -1,5 +1,5 @@
 """Blender's own Mesh to SDF Grid node (geometry nodes; the bpy 4.2 wheel has it too), timed on the
-meshes the add-on's builders are measured on (eval/grid_costs.py, docs/grid_costs.md): the
+meshes the add-on's builders are measured on (studies/grid_costs.py, docs/grid_costs.md): the
 measurement behind the choice of builder (core/grids.from_mesh)."""
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def mesh_to_sdf_node_ms(meshes: dict, resolutions) -> list[dict]:
     has no numpy access to a grid's voxels: issue 26 measured 0.5-1.4 s with a read-back). [] where
     this Blender has no such node.
 
-    `meshes`: name -> (vertices, triangles), as eval/grid_costs.py measures them."""
+    `meshes`: name -> (vertices, triangles), as studies/grid_costs.py measures them."""
     if not hasattr(bpy.types, "GeometryNodeMeshToSDFGrid"):
         return []
     rows = []

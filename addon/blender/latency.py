@@ -1,17 +1,11 @@
 """Edit latency of the live preview, measured through the interface's own code in headless
-Blender (`python -m addon latency`; the scenes and the table are eval/latency.py's)."""
+Blender (`python -m addon latency`; the scenes and the table are studies/latency.py's)."""
 from __future__ import annotations
 
 import statistics
 import time
 
 from ..core.catalog import PRIMITIVE
-from ..eval.latency import GRID_NAME, grid_scene
-
-
-def _scene_model(name: str):
-    from ..core import preset
-    return grid_scene() if name == GRID_NAME else preset.load(name)
 
 
 def _moved_object(bpy, model):
@@ -21,10 +15,9 @@ def _moved_object(bpy, model):
     return bpy.data.objects[names[0]]
 
 
-def measure(scenes, size, spp: int, edits: int, grid_size=None, timeout_s: float = 900.0,
-            progress=print) -> list[dict]:
-    """`grid_size`: the frame size of the many-primitive scene (its frames take seconds on a CPU
-    driver; what it is measured for is the CPU time per edit, which the size does not change)."""
+def measure(scenes, spp: int, edits: int, timeout_s: float = 900.0, progress=print) -> list[dict]:
+    """`scenes`: (key, scene model, frame size) for each scene, made by the study
+    (studies/latency.py: the presets and its many-primitive scene, which it gives a smaller frame)."""
     import bpy
 
     from ..core import codegen
@@ -34,11 +27,9 @@ def measure(scenes, size, spp: int, edits: int, grid_size=None, timeout_s: float
     from .headless import fresh_scene
 
     rows = []
-    for name in scenes:
-        model = _scene_model(name)
+    for name, model, frame_size in scenes:
         scene = fresh_scene()
         build_scene(model, scene)
-        frame_size = grid_size if (name == GRID_NAME and grid_size) else size
         scene.render.resolution_x, scene.render.resolution_y = frame_size
         scene.render.resolution_percentage = 100
         scene.sdf_preview.resolution_percentage = 100

@@ -25,6 +25,9 @@ from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, Camera, Light, Mate
 FORMAT = "sdf-preview-preset"
 VERSION = 1
 PRESET_DIR = Path(__file__).resolve().parents[2] / "presets"
+# the paper's four scenes, in the order of its tables: what the benchmark, the gallery and the studies
+# render by default (presets/NAME.json each)
+PAPER_SCENES = ("primitives", "columns", "temple", "sponza")
 
 _TOP_KEYS = {"format", "version", "name", "description", "camera", "render", "world", "lights", "objects"}
 _CAMERA_KEYS = {"location", "rotation_euler", "type", "lens", "ortho_scale", "sensor_width",

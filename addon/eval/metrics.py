@@ -109,7 +109,7 @@ def missed_surface(ref_depth: np.ndarray, test_depth: np.ndarray, fraction: floa
     `ref_limited` (the ground truth's samples that ended at its step limit, Frame.step_limit) leaves
     out the pixels where the ground truth itself did not converge: at a grazing angle plain sphere
     tracing creeps towards a plane geometrically and stops at its step limit short of it (9 % short
-    on median on the horizon of eval/grazing_horizon.py's scene), so a method that gets closer to
+    on median on the horizon of studies/grazing_horizon.py's scene), so a method that gets closer to
     the plane there is not a miss."""
     _check_pair(ref_depth, test_depth, "missed-surface")
     ref_hit = ref_depth < NO_HIT

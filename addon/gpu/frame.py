@@ -72,7 +72,7 @@ class FrameStats:
     layout: str = "written"          # the program: written (every node in the code) or instanced
     shapes: int | None = None        # instanced: shapes the program holds code for
     lists: dict | None = None        # instanced: the region lists (build ms, entries, slots of tiles and cells)
-    gpu_model: dict | None = None    # the benchmark: what a GPU's warps pay (eval/gpu_model.py)
+    gpu_model: dict | None = None    # the benchmark: what a GPU's warps pay (studies/gpu_model.py)
     # set by whoever times or shows the frame after the render
     call_ms: float | None = None                 # the live preview: the call, with read-back and stats
     frame_ms_runs: list[float] | None = None     # the benchmark: each round's time (frame_ms is the fastest)

@@ -79,7 +79,7 @@ class Renderer:
         self.software = is_software(self.device)
         self.preload_nodes = self.software
         # the iterations after which an instanced program's primary rays leave their tile's lists for the
-        # cells' (core/constants.py; eval/grazing_horizon.py sets it out of reach to show the tile's alone)
+        # cells' (core/constants.py; studies/grazing_horizon.py sets it out of reach to show the tile's alone)
         self.ray_cells_after = RAY_CELLS_AFTER
         self._programs: dict[tuple, _Program] = {}
         self._data_tex = None
@@ -97,7 +97,7 @@ class Renderer:
         self._instanced_last = False            # the last frame's layout (auto: switch with hysteresis) ...
         self._instanced_scene = None            # ... while the same scene (by name) is edited
         self._instanced_ubo = True              # an instanced program's data in the uniform block
-        self.instanced_ubo_allowed = True       # (eval/micro.py measures the block against the texture)
+        self.instanced_ubo_allowed = True       # (studies/micro.py measures the block against the texture)
         self._lists_tex = None
         self._grids_tex = None                   # (atlas key, texture3d)
         self._table_tex: dict[str, object] = {}

@@ -30,7 +30,7 @@ class Spec:
     """How one tracer setting may be set: its valid range or choices, what it means (the help
     shown by the command line and Blender's tooltip), its unit, and where it is offered. Every
     consumer derives from it: validation, the command line (addon/__main__.py), the benchmark's
-    SETTING=VALUE overrides (eval/bench.py), Blender's panel properties (blender/properties.py)."""
+    SETTING=VALUE overrides (studies/bench.py), Blender's panel properties (blender/properties.py)."""
     help: str
     lo: float | None = None
     hi: float | None = None
@@ -74,9 +74,9 @@ class TraceSettings:
     lists: str = setting("both", "instanced programs: members evaluated from per-tile lists (primary rays), "
                                  "per-cell lists (shadows, occlusion, normals' neighbours), both, or none "
                                  "(every member everywhere)", choices=LISTS, noun="region lists", cli="main")
-    profile_cut: int = setting(0, "profiling only (eval/profile.py): parts of the full pass left out", lo=0, hi=15)
+    profile_cut: int = setting(0, "profiling only (studies/profile.py): parts of the full pass left out", lo=0, hi=15)
     count_primitives: bool = setting(False, "instrumented build: count primitive evaluations per pixel")
-    shadow_count: int = setting(0, "diagnostics only (eval/shadow_budget.py): which shadow steps count", lo=0, hi=3)
+    shadow_count: int = setting(0, "diagnostics only (studies/shadow_budget.py): which shadow steps count", lo=0, hi=3)
     relax_b: float = setting(0.3, "auto-relaxation: weight of the newest slope sample", lo=0.0, hi=1.0)
     omega_max: float = setting(1.99, "auto-relaxation: cap on the over-relaxation factor", lo=1.0, hi=2.0)
     full_trace: str = setting("relaxed", "how the full pass traces from the head start", choices=FULL_TRACES,

@@ -63,7 +63,7 @@ def test_blenders_own_mesh_to_sdf_node_is_measured_beside_the_builders_where_it_
     """The builder was chosen from measurements (docs/grid_costs.md): Blender's Mesh to SDF Grid node
     is timed in the same run, and leaves nothing behind in the file."""
     from addon.blender.grid_node import mesh_to_sdf_node_ms
-    from addon.eval import grid_costs
+    from addon.studies import grid_costs
     before = (len(bpy_mod.data.objects), len(bpy_mod.data.meshes), len(bpy_mod.data.node_groups))
     rows = mesh_to_sdf_node_ms(grid_costs._meshes(), (16,))
     if hasattr(bpy_mod.types, "GeometryNodeMeshToSDFGrid"):        # (every version tested has it)

@@ -4,7 +4,7 @@ import json
 import pytest
 
 from addon.core import catalog, preset
-from addon.eval.gallery import PAPER_SCENES, STEP_LIMIT_MAX_FRACTION, gallery
+from addon.studies.gallery import PAPER_SCENES, STEP_LIMIT_MAX_FRACTION, gallery
 
 SIZE = (96, 54)
 

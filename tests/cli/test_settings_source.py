@@ -3,7 +3,7 @@ overrides and validation all take its range, choices and help from there."""
 import pytest
 
 from addon.core.errors import RenderError, SDFError
-from addon.eval.bench import parse_config
+from addon.studies.bench import parse_config
 from addon.gpu.settings import TraceSettings
 from tests.helpers import run_main
 

@@ -106,7 +106,7 @@ def test_editing_an_absorbed_box_repacks_its_scaled_parameters():
 
 def test_a_sphere_scaled_unevenly_is_an_ellipsoid_and_stays_one():
     """Issue 24, item 8: a sphere scaled unevenly was traced with its field times the smallest factor,
-    a halo of false surface around its rim (4 % of the frame at 100:1, eval/scale_ratio.py); as an
+    a halo of false surface around its rim (4 % of the frame at 100:1, studies/scale_ratio.py); as an
     ellipsoid of those radii it is 0.4 %. Scaled evenly again it stays an ellipsoid while the
     renderer remembers it (`reshaped`: equal radii are the sphere's exact distance), so an animated
     or undone scale compiles nothing; a sphere that was never stretched stays a sphere, rotated too."""

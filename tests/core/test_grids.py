@@ -20,7 +20,7 @@ def _openvdb_or_skip():
 
 
 def _ico_sphere(radius=1.0, subdivisions=4):
-    from addon.eval.sample_assets import ico_sphere
+    from addon.studies.sample_assets import ico_sphere
     return ico_sphere(radius, subdivisions)
 
 

@@ -10,7 +10,7 @@ import pytest
 from addon.core import codegen, preset, reference
 from addon.core.incremental import SceneCache
 from addon.core.scene import Light, Material, Transform, make_node
-from addon.eval.latency import grid_scene
+from addon.studies.latency import grid_scene
 
 
 def _replace_node(nodes, name, fn):

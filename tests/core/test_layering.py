@@ -1,4 +1,5 @@
-"""The layering rule of DESIGN.md: core, gpu and eval never import Blender."""
+"""The layering rule of DESIGN.md: core, gpu and eval never import Blender; the studies sit above
+what ships, and nothing that ships imports them."""
 import ast
 from pathlib import Path
 
@@ -16,9 +17,9 @@ def _imports(path: Path):
             yield node.lineno, node.module.split(".")[0]
 
 
-def test_core_gpu_eval_never_import_blender():
+def test_core_gpu_eval_and_the_studies_never_import_blender():
     offenders = []
-    files = [f for pkg in ("core", "gpu", "eval") for f in (ROOT / pkg).rglob("*.py")]
+    files = [f for pkg in ("core", "gpu", "eval", "studies") for f in (ROOT / pkg).rglob("*.py")]
     assert len(files) > 10
     for f in files:
         for line, mod in _imports(f):
@@ -55,17 +56,31 @@ def _addon_imports(path: Path):
             yield node.lineno, node.module.split(".")[1]
 
 
-# the order of DESIGN.md: a package imports only those before it
-ORDER = ("core", "gpu", "eval", "blender")
+# the order of DESIGN.md: a package imports only those before it. commands (the shipped commands of
+# the command line) and studies (the benchmark and the measurements) sit above what the extension is
+ORDER = ("core", "gpu", "eval", "blender", "commands", "studies")
+PACKAGES = {p.name for p in ROOT.iterdir() if (p / "__init__.py").is_file()}
+
+
+def _allowed(f: Path) -> set[str]:
+    """What a module of the add-on may import: the packages below its own; a study itself (not its
+    command, studies/commands/) only core, gpu and eval, as the studies' modules measure what ships
+    and need neither Blender nor the command line."""
+    pkg = f.relative_to(ROOT).parts[0]
+    if pkg == "studies" and f.relative_to(ROOT).parts[1] != "commands":
+        return {"core", "gpu", "eval", "studies"}
+    return set(ORDER[:ORDER.index(pkg) + 1])
 
 
 def test_the_packages_import_only_those_below_them():
-    """core imports no other package, gpu only core, eval core and gpu; blender may use them all
-    (and the command line, addon/__main__.py, sits above everything)."""
+    """core imports no other package, gpu only core, eval core and gpu; blender may use them all;
+    the commands sit above them, the studies above everything: nothing that ships imports a study
+    (and the registry, addon/__main__.py, lists both)."""
+    assert PACKAGES == set(ORDER), "a new package of the add-on needs its place in ORDER"
     offenders = []
-    for i, pkg in enumerate(ORDER):
-        allowed = set(ORDER[:i + 1])
+    for pkg in ORDER:
         for f in (ROOT / pkg).rglob("*.py"):
+            allowed = _allowed(f)
             for line, target in _addon_imports(f):
                 if target in ORDER and target not in allowed:
                     offenders.append(f"{f.relative_to(ROOT.parent)}:{line}: {pkg} imports {target}")

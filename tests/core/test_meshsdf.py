@@ -12,7 +12,7 @@ import pytest
 
 from addon.core import grids, meshfile, meshsdf
 from addon.core.errors import SDFError
-from addon.eval.sample_assets import ico_sphere
+from addon.studies.sample_assets import ico_sphere
 
 
 def _builders():

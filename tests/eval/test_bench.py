@@ -99,7 +99,7 @@ def _rows(device, frame_ms=(40.0, 20.0)):
 @pytest.mark.parametrize("device, absolute", [("llvmpipe (LLVM 15.0.6, 256 bits)", False),
                                               ("NVIDIA H100 PCIe/PCIe/SSE2", True)])
 def test_a_cpu_renderers_times_are_ratios_and_a_gpus_are_milliseconds(device, absolute):
-    from addon.eval import tables
+    from addon.studies import tables
     assert tables.gpu_times(_rows(device)) is absolute
     headline = tables.headline(_rows(device), 1, ["sphere", "skipping"])
     row = headline.splitlines()[2]
@@ -200,7 +200,7 @@ def test_a_bad_scene_is_one_line_before_anything_renders(tmp_path):
 def test_frames_are_timed_in_rounds_and_report_their_fastest(bench_run, tmp_path):
     """Every row keeps its rounds and reports the fastest; a file timed in rounds whose rows still
     hold the median (an earlier version) is read back with its fastest round too."""
-    from addon.eval.bench import load_json, timing_note
+    from addon.studies.bench import load_json, timing_note
     out, _ = bench_run
     data = json.loads((out / "results.json").read_text())
     assert data["meta"]["rounds"] is True and data["meta"]["statistic"] == "fastest"
@@ -259,7 +259,7 @@ def test_a_resumed_runs_figures_hold_the_earlier_runs_methods(tmp_path):
     process's included (they are kept in OUT/figure-data)."""
     out = tmp_path / "b"
     assert _small_bench(out, methods=("sphere", "relaxed"))[0] == 0
-    from addon.eval import bench
+    from addon.studies import bench
     seen = []
     real = bench.FigureCollector.write
 

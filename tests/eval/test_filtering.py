@@ -1,7 +1,7 @@
 """The checker-filter measurement runs end to end on a tiny frame and writes its table."""
 import math
 
-from addon.eval import filtering
+from addon.studies import filtering
 
 
 def test_the_filter_measurement_writes_a_row_per_scene_and_sample_count(tmp_path):

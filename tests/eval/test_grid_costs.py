@@ -1,8 +1,8 @@
-"""eval/grid_costs.py, the measurement behind docs/grid_costs.md, runs and reports."""
+"""studies/grid_costs.py, the measurement behind docs/grid_costs.md, runs and reports."""
 
 
 def test_the_grid_cost_measurement_runs():
-    from addon.eval import grid_costs
+    from addon.studies import grid_costs
     rows = grid_costs.measure(resolutions=(16, 24))
     assert {r["mesh"] for r in rows} == {"rock", "sphere"} and all(r["MiB"] > 0 and r["build_ms"] > 0 for r in rows)
     by = {(r["mesh"], r["resolution"]): r for r in rows}

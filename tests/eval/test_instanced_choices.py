@@ -2,7 +2,7 @@
 import numpy as np
 
 from addon.core.scene import Scene, make_node
-from addon.eval import instanced_choices
+from addon.studies import instanced_choices
 
 
 def test_spheres_boxes_and_capsules_are_the_round_boxes_they_are_written_as(renderer):
@@ -26,7 +26,7 @@ def test_the_choices_table_lists_every_case():
 
 
 def test_the_list_cost_measurement_runs():
-    from addon.eval import list_costs
+    from addon.studies import list_costs
     (row,) = list_costs.measure(counts=(100,), size=(48, 27), moves=1)
     assert row["layout"] == "instanced" and row["build_cpu_ms"] > 0 and row["move_cpu_ms"] > 0
     assert "| 100 | instanced |" in list_costs.table([row])

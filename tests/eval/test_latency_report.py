@@ -1,6 +1,6 @@
 """The latency command's README line, from rows as blender/latency.py measures them (the measuring
 itself runs in Blender: `python -m addon latency`)."""
-from addon.eval import latency
+from addon.studies import latency
 
 
 def _row(scene, first, full, outside, rebuild, generated=False):

@@ -2,7 +2,7 @@
 asserted here: speed is measured in benchmarks, not in timed tests)."""
 import math
 
-from addon.eval import micro
+from addon.studies import micro
 
 
 def test_every_case_runs_and_the_table_lists_it():

@@ -4,7 +4,7 @@ from tests.helpers import run_main
 
 def test_profile_cuts_the_frame_part_by_part(renderer):
     from addon.core import preset
-    from addon.eval import profile
+    from addon.studies import profile
     from addon.gpu.settings import method_defaults
     scene = preset.load("primitives").with_render(shadows=False)
     rows = profile.profile(scene, method_defaults("skipping"), (48, 27), rounds=1, renderer=renderer)

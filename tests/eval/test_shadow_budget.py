@@ -2,7 +2,7 @@
 import numpy as np
 
 from addon.core import preset
-from addon.eval import shadow_budget
+from addon.studies import shadow_budget
 from addon.gpu.settings import method_defaults
 
 

@@ -1,5 +1,5 @@
 """The small-scenes measurement runs end to end (its times are for the docs page, not asserted)."""
-from addon.eval import small_scenes
+from addon.studies import small_scenes
 
 
 def test_the_small_scenes_table_lists_every_configuration_of_both_scenes():

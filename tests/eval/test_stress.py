@@ -2,7 +2,7 @@
 import dataclasses
 import json
 
-from addon.eval import stress
+from addon.studies import stress
 from tests.helpers import run_main
 
 
@@ -60,7 +60,7 @@ def test_the_readme_gets_one_line_and_the_docs_page_the_table(tmp_path):
 
 
 def test_the_warp_rate_measurement_runs():
-    from addon.eval import warp_rates
+    from addon.studies import warp_rates
     rows = warp_rates.measure(size=(32, 18), rates=(6,), kinds=("twist",))
     assert len(rows) == 1 and set(warp_rates.METHODS) <= set(rows[0])
     assert rows[0]["relaxed"] <= 0.05 and "| twist | 6 |" in warp_rates.table(rows)
@@ -71,7 +71,7 @@ def test_rays_below_a_grazing_horizon_finish_within_the_iteration_budget():
     rays just below the horizon walk ~160 pebbles at every step and reach the iteration budget, and
     sphere tracing stops short; leaving them for the cells' lists after RAY_CELLS_AFTER iterations,
     no pixel is capped and skipping adds no error over sphere against the converged image."""
-    from addon.eval import grazing_horizon
+    from addon.studies import grazing_horizon
     before, now = grazing_horizon.measure(size=(128, 72), spps=(1,), shadows=(False,))
     assert before["lists"] == "tile lists only" and before["sphere_capped"] > 0
     assert now["sphere_capped"] == 0 and now["skipping_capped"] == 0
@@ -89,9 +89,9 @@ def test_the_stress_suite_holds_the_grazing_pebbles(renderer):
 def test_the_scale_limit_is_where_the_methods_still_agree():
     """Issue 24, item 8: a ball squashed 1e8:1 was a dark quad with culling and an infinite plane
     without; at the limit (flatten.MAX_SCALE_RATIO, 100:1) every method draws the analytic disc, past
-    it they disagree (eval/scale_ratio.py renders past the limit to show it)."""
+    it they disagree (studies/scale_ratio.py renders past the limit to show it)."""
     from addon.core import flatten
-    from addon.eval import scale_ratio
+    from addon.studies import scale_ratio
     m = ("sphere", "skipping:cull=true")
     at, past = scale_ratio.measure(size=(160, 90), ratios=(flatten.MAX_SCALE_RATIO, 1e8), methods=m, kinds=("sphere",))
     assert max(at[x] for x in m) < 0.01 and abs(at[m[0]] - at[m[1]]) < 0.002
@@ -102,7 +102,7 @@ def test_the_scale_limit_is_where_the_methods_still_agree():
 def test_the_warp_limit_is_where_the_methods_still_agree():
     """At the largest rate the kinds allow on the measured box every method misses at most 0.2 % of
     sphere tracing's surface; at 100 rad/m (refused now) they missed up to 40 %."""
-    from addon.eval import warp_rates
+    from addon.studies import warp_rates
     rows = warp_rates.measure(size=(128, 72), rates=(15, 100))
     for r in rows:
         worst = max(r[m] for m in warp_rates.METHODS)

@@ -13,7 +13,7 @@ from addon.core import reference
 from addon.core.camera import pixel_rays
 from addon.core.flatten import flatten
 from addon.core.scene import Camera, Material, RenderSettings, Scene, make_node
-from addon.eval.bench import oracle_inputs
+from addon.studies.bench import oracle_inputs
 from addon.gpu.settings import ground_truth, method_defaults
 
 SIZE = (64, 40)
@@ -104,7 +104,7 @@ def test_near_clip_cutting_a_surface_gives_each_ray_its_own_side(renderer, metho
     its texel's: inheriting it made ipr report the clip plane as the surface on 2.5 % of a
     grazing frame (found by `python -m addon stress`)."""
     from addon.eval import metrics
-    from addon.eval.stress import grazing_plane
+    from addon.studies.stress import grazing_plane
     scene = grazing_plane()
     size = (128, 72)
     ref = renderer.render(scene, ground_truth().with_(max_steps=8192), size=size)

@@ -189,7 +189,7 @@ def _tile_lists_by_name(cache):
 def test_moves_update_the_lists_they_touch_as_a_fresh_build_would(renderer):
     """Ten moves, each rewriting only the tiles and cells the moved member touches: the tiles' lists
     are a fresh build's, the cells' field is exact below their reach and a bound elsewhere."""
-    from addon.eval import scaling_scenes
+    from addon.studies import scaling_scenes
     fresh_renderer = Renderer()
     try:
         s = method_defaults("skipping").with_(layout="instanced")
@@ -243,7 +243,7 @@ def test_auto_writes_a_deep_tree_whatever_its_size():
     exponentially with the depth (the stress case deep_tree, 145 nodes 72 levels deep, compiled for
     minutes and took gigabytes), so auto writes a scene whose operators nest deeper than
     INSTANCED_MAX_DEPTH."""
-    from addon.eval import stress
+    from addon.studies import stress
     from addon.gpu.settings import INSTANCED_FROM, INSTANCED_MAX_DEPTH
     r = Renderer()
     try:

@@ -25,7 +25,7 @@ def _vdb_or_skip():
 
 @pytest.fixture(scope="module")
 def ball_ply(tmp_path_factory):
-    from addon.eval.sample_assets import ico_sphere, write_ply
+    from addon.studies.sample_assets import ico_sphere, write_ply
     v, f = ico_sphere(0.8, 4)
     return write_ply(tmp_path_factory.mktemp("mesh") / "ball.ply", v, f)
 

@@ -166,7 +166,7 @@ def test_loops_of_several_kinds_under_one_parent_compile_and_match_the_reference
 
     from addon.core import codegen
     from addon.core.scene import make_node
-    from addon.eval.latency import grid_scene
+    from addon.studies.latency import grid_scene
     big = grid_scene(1200)
     kinds = [("sphere", {"radius": 0.2}), ("box", {}), ("torus", {})]
     small_kids = [make_node(f"S{i}", kinds[i % 3][0], kinds[i % 3][1], location=(i * 0.3 - 9, 1.0, 0.3))

@@ -421,7 +421,7 @@ _warp("twist", "Twist", "Twists the operands around the local Z axis.",
       # least the distance over that; outside the cylinder, see warp_tightness
       lambda rate, rho: 1.0 / _twist_lipschitz(rate, rho),
       # every method agrees with sphere tracing up to a rate times the operands' radius of about 7
-      # (slope 7.1), misses 0.1 to 0.6 % of the surface from 9 (eval/warp_rates.py)
+      # (slope 7.1), misses 0.1 to 0.6 % of the surface from 9 (studies/warp_rates.py)
       WARP_MAX_SLOPE["twist"])
 
 _warp("bend", "Bend", "Bends the local X axis towards +Z.",
@@ -429,7 +429,7 @@ _warp("bend", "Bend", "Bends the local X axis towards +Z.",
       "opBend({p}, {rate})", lambda p, rate: op_bend(p, rate), _bound_ball, "Y axis", _bend_cylinder, (0, 2, 1),
       _bend_lipschitz, _bend_inverse_contraction,
       # agreement up to a rate times the operands' radius of about 14 (slope 15), 0.2 to 1.3 % missed
-      # from 19 (eval/warp_rates.py)
+      # from 19 (studies/warp_rates.py)
       WARP_MAX_SLOPE["bend"])
 
 

@@ -1,7 +1,7 @@
 """Uneven scale (issue 24, item 8): how far an object's scale may be stretched on one axis before
 its field stops being one a sphere tracer can render.
 
-    python -m addon.eval.scale_ratio [--size 160x90] [--out docs/scale_ratio.md]
+    python -m addon.studies.scale_ratio [--size 160x90] [--out docs/scale_ratio.md]
 
 A frame whose axes are scaled unevenly (and whose kind cannot take the scale into its parameters,
 `catalog`'s absorb_scale) is evaluated as the local field times the frame's smallest singular
@@ -76,7 +76,7 @@ def analytic_depth(ratio: float, size) -> np.ndarray:
 
 
 def _disagree(ref_depth, depth) -> np.ndarray:
-    from .metrics import NO_HIT
+    from ..eval.metrics import NO_HIT
     rh, th = ref_depth < NO_HIT, depth < NO_HIT
     off = np.abs(depth.astype(np.float64) - ref_depth) > 0.01 * np.abs(ref_depth)
     return (rh != th) | (rh & th & off)
@@ -122,7 +122,7 @@ if __name__ == "__main__":
     print(text)
     if a.out:
         from ..core.fileio import atomic_write_text
-        atomic_write_text(a.out, f"# Uneven scale (issue 24, item 8)\n\n`python -m addon.eval.scale_ratio --size "
+        atomic_write_text(a.out, f"# Uneven scale (issue 24, item 8)\n\n`python -m addon.studies.scale_ratio --size "
                           f"{a.size} --out {a.out}`, llvmpipe: a ball of radius 0.8 squashed by the ratio along "
                           f"one axis, tilted over a ground plane. Per method, the pixels whose depth disagrees "
                           f"by more than 1 % with the analytic one (or one hits where the other does not), "

@@ -3,7 +3,7 @@ seen level from 25 cm above it), measured as the issue measured it, with an inst
 primary rays on their tile's lists alone (as before) and leaving them for the cells' lists after
 RAY_CELLS_AFTER iterations (as now).
 
-    python -m addon.eval.grazing_horizon [--size 480x270] [--out docs/grazing_horizon.md]
+    python -m addon.studies.grazing_horizon [--size 480x270] [--out docs/grazing_horizon.md]
 
 What failed was not the head start: just below the horizon a ray creeps towards the plane in
 thousands of steps, and with the tile's lists every step walks every pebble whose bound meets the
@@ -19,9 +19,7 @@ sphere at the same sample count, and a warm frame's CPU time (llvmpipe) of each.
 checks that scenes whose rays never reach RAY_CELLS_AFTER render the same image at the same cost."""
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -42,8 +40,8 @@ def measure(size=(480, 270), spps=(1, 4), shadows=(False, True)) -> list[dict]:
     from ..gpu.renderer import Renderer
     from ..gpu.settings import TraceSettings
     from . import stress
-    from .converged import against, render_converged
-    from .metrics import missed_surface
+    from ..eval.converged import against, render_converged
+    from ..eval.metrics import missed_surface
     rows = []
     r = Renderer()
     try:
@@ -115,17 +113,15 @@ def report(rows, elsewhere=()) -> str:
     return "\n".join(lines)
 
 
+def main(argv=None) -> int:
+    from . import page
+
+    def body(args, size):
+        return (f"llvmpipe (CPU times). The stress case sunk_spheres; *skipping adds* is sphere's PSNR against "
+                f"the converged image minus skipping's (negative: skipping is the nearer). {NOTE}\n\n"
+                f"{report(measure(size), cost_elsewhere())}\n")
+    return page.main("addon.studies.grazing_horizon", __doc__, "Grazing horizon (issue 24, item 7)", body, argv=argv)
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", default="480x270")
-    ap.add_argument("--out", type=Path, help="write the tables to this Markdown file")
-    a = ap.parse_args()
-    w, h = (int(v) for v in a.size.split("x"))
-    text = report(measure((w, h)), cost_elsewhere())
-    print(text)
-    if a.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(a.out, f"# Grazing horizon (issue 24, item 7)\n\n`python -m addon.eval.grazing_horizon "
-                          f"--size {a.size} --out {a.out}`, llvmpipe (CPU times). The stress case sunk_spheres; "
-                          f"*skipping adds* is sphere's PSNR against the converged image minus skipping's "
-                          f"(negative: skipping is the nearer). {NOTE}\n\n{text}\n")
+    raise SystemExit(main())

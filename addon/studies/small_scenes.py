@@ -7,7 +7,7 @@ off, and `skipping` without its pre-pass. What it showed decided `shadow_prepass
 llvmpipe the pre-pass's shadow rays made `skipping` slower than `sphere` with shadows on both,
 and without them it is faster.
 
-    python -m addon.eval.small_scenes --size 480x270 --out docs/small_scenes.md
+    python -m addon.studies.small_scenes --size 480x270 --out docs/small_scenes.md
 """
 from __future__ import annotations
 
@@ -93,5 +93,5 @@ if __name__ == "__main__":
     import sys
 
     from . import page
-    sys.exit(page.main("addon.eval.small_scenes", __doc__, "Small scenes: skipping against sphere", _body,
+    sys.exit(page.main("addon.studies.small_scenes", __doc__, "Small scenes: skipping against sphere", _body,
                        with_doc=True))

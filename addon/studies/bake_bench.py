@@ -1,7 +1,7 @@
 """Bake benchmark: time, peak memory and the share spent evaluating the field, per paper scene and
 resolution. Each bake runs in its own process, so its peak resident memory is its own.
 
-    python -m addon.eval.bake_bench --out docs/bake.md [--scenes ...] [--resolutions 256 512]
+    python -m addon.studies.bake_bench --out docs/bake.md [--scenes ...] [--resolutions 256 512]
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-SCENES = ["primitives", "columns", "temple", "sponza"]
+from ..core.preset import PAPER_SCENES
 
 
 def one(scene_name: str, resolution: int, fmt: str) -> dict:
@@ -55,8 +55,8 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m addon.eval.bake_bench")
-    ap.add_argument("--scenes", nargs="+", default=SCENES)
+    ap = argparse.ArgumentParser(prog="python -m addon.studies.bake_bench")
+    ap.add_argument("--scenes", nargs="+", default=list(PAPER_SCENES))
     ap.add_argument("--resolutions", nargs="+", type=int, default=[256, 512])
     ap.add_argument("--formats", nargs="+", default=[".ply"], choices=[".ply", ".obj", ".vdb"])
     ap.add_argument("--out", help="write the page here (.md)")
@@ -73,7 +73,7 @@ def main(argv=None) -> int:
         for fmt in args.formats:
             for name in args.scenes:
                 try:
-                    p = subprocess.run([sys.executable, "-m", "addon.eval.bake_bench", "--one", name, str(res), fmt],
+                    p = subprocess.run([sys.executable, "-m", "addon.studies.bake_bench", "--one", name, str(res), fmt],
                                        capture_output=True, text=True, env=env, timeout=args.timeout)
                     row = json.loads(p.stdout.strip().splitlines()[-1]) if p.returncode == 0 else \
                         {"scene": name, "resolution": res, "format": fmt, "error": p.stderr.strip().splitlines()[-1]}
@@ -83,19 +83,15 @@ def main(argv=None) -> int:
                 print(table([row]).splitlines()[-1], flush=True)
     text = table(rows)
     device = next((r["device"] for r in rows if "device" in r), "")
-    command = f"python -m addon.eval.bake_bench {' '.join(argv or sys.argv[1:])}"
-    page = (f"# Baking the paper scenes\n\n`{command}` "
-            f"[{device}, {os.cpu_count()} cores]\n\n"
-            "Each bake runs in its own process; the program is compiled before the clock starts. *total* is "
-            "sampling the narrow band coarse to fine, marching cubes, projection, sharpening, colours and "
-            "writing; *field* is the part spent evaluating the generated map()/mapMat() on the GPU (here "
-            "llvmpipe, on the CPU). Peak memory is the process's peak resident set. Scenes with a ground plane "
-            "are baked inside the box around their bounded parts plus 2.5 % (the plane becomes a slab).\n\n"
-            f"{text}\n")
-    from .page import publish
-    publish(page, text, "bake", args.out, args.readme, device, command)
-    print(page)
-    return 0
+    command = f"python -m addon.studies.bake_bench {' '.join(argv or sys.argv[1:])}"
+    from .page import publish_page
+    return publish_page("Baking the paper scenes",
+                        "Each bake runs in its own process; the program is compiled before the clock starts. *total* is "
+                        "sampling the narrow band coarse to fine, marching cubes, projection, sharpening, colours and "
+                        "writing; *field* is the part spent evaluating the generated map()/mapMat() on the GPU (here "
+                        "llvmpipe, on the CPU). Peak memory is the process's peak resident set. Scenes with a ground plane "
+                        "are baked inside the box around their bounded parts plus 2.5 % (the plane becomes a slab).",
+                        text, "bake", args.out, args.readme, device, command)
 
 
 if __name__ == "__main__":

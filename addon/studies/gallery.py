@@ -13,12 +13,12 @@ import numpy as np
 
 from ..core import preset
 from ..core.imagefile import write_png
+from ..core.preset import PAPER_SCENES
 from ..core.scene import Scene
 from ..gpu.renderer import Renderer
 from ..gpu.settings import ground_truth
 from .report import markdown_table, replace_section
 
-PAPER_SCENES = ("primitives", "columns", "temple", "sponza")
 STEP_LIMIT_MAX_FRACTION = 0.005
 
 

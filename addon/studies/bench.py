@@ -22,11 +22,11 @@ from ..core import preset
 from ..core.constants import FAR
 from ..core.errors import SDFError
 from ..core.fileio import atomic_write_bytes, atomic_write_text
+from ..core.preset import PAPER_SCENES
+from ..eval import metrics
 from ..gpu.renderer import Renderer, program_compiles
 from ..gpu.settings import TraceSettings, ground_truth, method_defaults
-from . import gpu_model, metrics
-
-PAPER_SCENES = ("primitives", "columns", "temple", "sponza")
+from . import gpu_model
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgb
     evaluations = st.steps.total
     conv = {}
     if converged_rgba is not None:
-        from .converged import against
+        from ..eval.converged import against
         c = against(converged_rgba, frame.rgba)
         conv = {"psnr_converged": None if math.isinf(c["psnr"]) else c["psnr"], "ssim_converged": c["ssim"],
                 "flip_converged": c["flip"]}
@@ -200,7 +200,7 @@ def _row(scene_name, scene, cfg: Config, frame, ref, spp, shadows, converged_rgb
         "step_limit_samples": st.step_limit_samples, "nan_pixels": st.nan_pixels,
         "primitive_per_pixel": st.primitive_evaluations.per_pixel if st.primitive_evaluations else None,
         "untraced_fraction": st.untraced_fraction, "bounds": st.bounds,
-        # what a GPU pays: per pixel, the evaluations and steps of each warp's slowest lane (eval/gpu_model.py)
+        # what a GPU pays: per pixel, the evaluations and steps of each warp's slowest lane (studies/gpu_model.py)
         "gpu_warp_evaluations_per_pixel": st.gpu_model["evaluations"]["warp_8x4"] if st.gpu_model else None,
         "gpu_warp_steps_per_pixel": st.gpu_model["steps"]["warp_8x4"] if st.gpu_model else None,
         "llvmpipe_group_evaluations_per_pixel": st.gpu_model["evaluations"]["llvmpipe_4x2"] if st.gpu_model else None,

@@ -2,7 +2,7 @@
 under a twist or a bend, 128x72, the share of `sphere`'s surface pixels each method misses (pixels
 where `sphere` stopped at its step limit left out), rendered past the limit the kinds set.
 
-    python -m addon.eval.warp_rates [--out docs/warp_rates.md]
+    python -m addon.studies.warp_rates [--out docs/warp_rates.md]
 
 A warp's slope over its operands grows with its rate times their distance from its axis: the
 measure is the same for a box half the size at twice the rate (checked: 0.5 and 2 times the box
@@ -13,9 +13,6 @@ while `relaxed`, which steps back when it overshoots, stays within 1.2 %. The ca
 `max_slope` (twist 7.5, bend 15.5) refuses a steeper warp by name, with the largest rate its
 operands allow."""
 from __future__ import annotations
-
-import argparse
-from pathlib import Path
 
 import numpy as np
 
@@ -29,7 +26,7 @@ def measure(size=(128, 72), rates=RATES, kinds=("twist", "bend"), scale: float =
     from ..gpu.renderer import Renderer
     from ..gpu.settings import TraceSettings
     from . import stress
-    from .metrics import missed_surface
+    from ..eval.metrics import missed_surface
     r = Renderer()
     rows = []
     flatten.WARP_SLOPE_CHECK = False               # render past the limit, to show what it guards
@@ -65,15 +62,16 @@ def table(rows) -> str:
     return "\n".join(lines)
 
 
+def main(argv=None) -> int:
+    from . import page
+
+    def body(args, size):
+        return (f"llvmpipe, {size[0]}x{size[1]}: a 0.6 x 0.6 x 1.6 m box under the warp; the share of sphere "
+                f"tracing's surface pixels each method misses, rendered past the limit (the rows marked refused "
+                f"are what the catalog's max_slope now refuses).\n\n{table(measure(size))}\n")
+    return page.main("addon.studies.warp_rates", __doc__, "Twist and bend rates (issue 24, item 8)", body, argv=argv,
+                     size="128x72")
+
+
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path)
-    a = ap.parse_args()
-    text = table(measure())
-    print(text)
-    if a.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(a.out, f"# Twist and bend rates (issue 24, item 8)\n\n`python -m addon.eval.warp_rates --out "
-                          f"{a.out}`, llvmpipe, 128x72: a 0.6 x 0.6 x 1.6 m box under the warp; the share of "
-                          f"sphere tracing's surface pixels each method misses, rendered past the limit (the "
-                          f"rows marked refused are what the catalog's max_slope now refuses).\n\n{text}\n")
+    raise SystemExit(main())

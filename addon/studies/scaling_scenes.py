@@ -1,4 +1,4 @@
-"""Scenes of any size for the scaling benchmark (eval/scaling.py) and its tests.
+"""Scenes of any size for the scaling benchmark (studies/scaling.py) and its tests.
 
 - `grid`: spheres, boxes, rounded boxes and tori in a square grid a metre apart, under one union,
   on a ground plane: the many-primitives case of the issue that asked for scale.

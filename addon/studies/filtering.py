@@ -4,20 +4,20 @@ Plain sphere tracing of the four paper scenes (shadows off, so only the patterns
 samples per pixel, each with the checker box-filtered over its sample's footprint, as shipped, and
 point-sampled (a filter width of almost nothing), both against the scene's converged image:
 
-    python -m addon.eval.filtering --size 480x270 --out docs/filtering.md
+    python -m addon.studies.filtering --size 480x270 --out docs/filtering.md
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-SCENES = ("primitives", "columns", "temple", "sponza")
+from ..core.preset import PAPER_SCENES as SCENES
 
 
 def measure(size=(480, 270), cache: Path | None = None, scenes=SCENES) -> list[dict]:
     from ..core import preset
     from ..gpu.renderer import Renderer
     from ..gpu.settings import ground_truth
-    from .converged import ConvergedCache, against
+    from ..eval.converged import ConvergedCache, against
     r = Renderer()
     conv_cache = ConvergedCache(cache)
     rows = []
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     def body(args, size):
         return (f"plain sphere tracing, shadows off, against the converged image of each frame\n\n"
                 f"{table(measure(size, Path(args.cache) if args.cache else None))}\n")
-    return page.main("addon.eval.filtering", __doc__, "The checker's footprint filter", body,
+    return page.main("addon.studies.filtering", __doc__, "The checker's footprint filter", body,
                      lambda ap: ap.add_argument("--cache", help="a converged-image cache folder "
                                                                "(e.g. docs/bench-480/converged)"), argv)
 

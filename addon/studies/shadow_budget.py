@@ -9,7 +9,7 @@ A ray whose texel proved nothing it can use traces all the way, as `sphere` does
 three kinds of evaluation separately (SHADOW_COUNT in shaders/lib/shadow.glsl), shadows on, one
 sample per pixel:
 
-    python -m addon.eval.shadow_budget --size 480x270 --lowres-factor 4 2 --out docs/shadow_budget.md
+    python -m addon.studies.shadow_budget --size 480x270 --lowres-factor 4 2 --out docs/shadow_budget.md
 
 The last column is what this pre-pass would save if everything but the own stretches cost nothing:
 if every evaluation after a skip, and every ray with nothing to skip, were free, the rays that
@@ -21,7 +21,8 @@ own shadow.
 """
 from __future__ import annotations
 
-SCENES = ("primitives", "columns", "temple", "sponza")
+from ..core.preset import PAPER_SCENES as SCENES
+
 PARTS = ((1, "own stretch before the skip"), (2, "after the skip"), (3, "rays with nothing to skip"))
 
 
@@ -68,7 +69,7 @@ def main(argv=None) -> int:
         return "shadow-ray evaluations per pixel, shadows on, 1 sample per pixel\n" + "".join(
             f"\n**Pre-pass at 1/{f} of the resolution**\n\n{table(measure(size, lowres_factor=f))}\n"
             for f in args.lowres_factor)
-    return page.main("addon.eval.shadow_budget", __doc__, "Where the shadow evaluations go", body,
+    return page.main("addon.studies.shadow_budget", __doc__, "Where the shadow evaluations go", body,
                      lambda ap: ap.add_argument("--lowres-factor", type=int, nargs="+", default=[4],
                                                 help="the pre-pass's resolution divisors to measure (one table "
                                                      "each)"), argv, with_doc=True)

@@ -8,7 +8,7 @@ fastest of the rounds (skipping, 480x270, shadows on):
   kinds would loop over one shape instead of four. It was not faster (what a frame pays on llvmpipe
   is each member's reads, not the loops of the shapes), so kinds keep their shapes.
 
-    python -m addon.eval.instanced_choices --out docs/instanced_choices.md
+    python -m addon.studies.instanced_choices --out docs/instanced_choices.md
 """
 from __future__ import annotations
 
@@ -90,5 +90,5 @@ if __name__ == "__main__":
     import sys
 
     from . import page
-    sys.exit(page.main("addon.eval.instanced_choices", __doc__, "Instanced programs: two choices measured", _body,
+    sys.exit(page.main("addon.studies.instanced_choices", __doc__, "Instanced programs: two choices measured", _body,
                        with_doc=True))

@@ -1,5 +1,5 @@
 """Edit latency of the live preview: the many-primitive scene and the table (the measuring itself
-is blender/latency.py: it drives the interface's own code in headless Blender).
+is blender/latency.py, given the scenes: it drives the interface's own code in headless Blender).
 
 For each scene: the preset built as empties, the live preview started on its GL thread (as
 Start Preview does), and once it has refined to the panel's samples, edits that move one empty
@@ -32,6 +32,15 @@ def grid_scene(count: int = 1200):
                       rotation_euler=(0, 0, 0.3 if i % 7 == 0 else 0.0)) for i in range(count)]
     base = preset.load("primitives")
     return dataclasses.replace(base, name=f"Grid {count}", objects=(make_node("Grid", "union", {}, children=kids),))
+
+
+def scenes(names, size, grid_size=None) -> list[tuple]:
+    """(key, scene model, frame size) for blender/latency.py's measure: each preset at `size`, the
+    many-primitive scene at `grid_size` (its frames take seconds on a CPU driver; what it is
+    measured for is the CPU time per edit, which the size does not change)."""
+    from ..core import preset
+    return [(name, grid_scene(), grid_size or size) if name == GRID_NAME else (name, preset.load(name), size)
+            for name in names]
 
 
 def table(rows) -> str:

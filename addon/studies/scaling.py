@@ -1,7 +1,7 @@
 """The scaling benchmark (`python -m addon bench --scaling`): what a frame and an edit cost against
 the number of objects, with and without region lists.
 
-For each layout of eval/scaling_scenes.py and object count, three programs side by side, each in a
+For each layout of studies/scaling_scenes.py and object count, three programs side by side, each in a
 renderer of its own (so that its first frame compiles, with Mesa's shader disk cache off):
 
 - `lists`: the instanced program (code per shape, objects as data) with its tile and cell lists;
@@ -11,7 +11,7 @@ renderer of its own (so that its first frame compiles, with Mesa's shader disk c
 Per method (`sphere`, the ground truth, and `skipping`, shipped): the warm frame (the fastest of
 the rounds, every program and method in turn), the first frame's cost over a warm one (the program's
 compile and the driver's build at its first draw), steps and evaluations per pixel, what a GPU's
-warps pay (eval/gpu_model.py), the first image after moving one object and after adding one of a
+warps pay (studies/gpu_model.py), the first image after moving one object and after adding one of a
 shape the scene has, the lists' build, and the error against the same scene's frame without lists.
 A row whose program stopped loops at the iteration budget (llvmpipe's loop cap) is marked invalid:
 its image is not the method's. Programs too slow to measure at a size (a first frame or a warm
@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import SDFError
+from ..eval import metrics
 from ..gpu.settings import TraceSettings, method_defaults
-from . import gpu_model, metrics, scaling_scenes
+from . import gpu_model, scaling_scenes
 
 COUNTS = (25, 100, 400, 1600, 6400)
 LAYOUTS = ("grid", "random")
@@ -247,7 +248,7 @@ def tables(rows: list[dict]) -> str:
                 body.append([n, m, col("frame_ms"), col("gpu_warp_evaluations_per_pixel", lambda v: f"{v:.0f}"),
                              col("steps_per_pixel", lambda v: f"{v:.1f}"), col("first_over_warm_ms"),
                              col("move_ms"), f"{adds} ({' / '.join(comp)})", err])
-        out.append(f"**{layout}** (`eval/scaling_scenes.py`), figures as lists / no lists / written:\n\n"
+        out.append(f"**{layout}** (`studies/scaling_scenes.py`), figures as lists / no lists / written:\n\n"
                    + markdown_table(head, body))
     notes = sorted({f"{r['layout']} {r['n']}: {r['program']} not measured: {r['reason']}" for r in rows
                     if not r.get("measured") and r.get("reason")})

@@ -50,7 +50,7 @@ def frame_costs(size=(320, 180), resolutions=(48, 96, 192)) -> list[dict]:
     """A mesh sphere's frame (skipping, warm) against the analytic sphere's, and its missed pixels."""
     from ..core.scene import Scene, make_node
     from ..gpu.renderer import Renderer
-    from .metrics import missed_surface
+    from ..eval.metrics import missed_surface
     from .sample_assets import ico_sphere, write_ply
     import tempfile
     rows = []
@@ -138,4 +138,4 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("docs/grid_costs.md"))
     a = ap.parse_args()
-    run(a.out, f"python -m addon.eval.grid_costs --out {a.out}")      # (without Blender's node: see bench --grids)
+    run(a.out, f"python -m addon.studies.grid_costs --out {a.out}")      # (without Blender's node: see bench --grids)

@@ -19,9 +19,9 @@ import numpy as np
 from ..core import catalog
 from ..core.fileio import atomic_write_text
 from ..core.scene import Camera, Light, Material, RenderSettings, Scene, World, make_node
+from ..eval import metrics
 from ..gpu.renderer import Renderer
 from ..gpu.settings import ground_truth
-from . import metrics
 from .report import markdown_table
 
 STRESS_METHODS = ("sphere", "enhanced", "relaxed", "ipr", "skipping", "skipping:cull=true")
@@ -207,7 +207,7 @@ def steep_warps():
 
 
 def warps_at_limit():
-    """Issue 24, item 8: a twist and a bend at rate 15 over eval/warp_rates.py's box, slopes 7.2 and
+    """Issue 24, item 8: a twist and a bend at rate 15 over studies/warp_rates.py's box, slopes 7.2 and
     15.1, just inside their kinds' max_slope (past it the methods missed up to 65 %)."""
     tw = make_node("twisted", "twist", {"rate": 15.0}, location=(-1, 0, 1), children=[
         make_node("t bar", "box", {"size": (0.6, 0.6, 1.6)})])
@@ -275,6 +275,7 @@ def smooth_rows():
     return _scene(rows + [make_node("ground", "plane")])
 
 
+# the cases, one line each: a table of data, alike in shape
 CASES = [
     Case("far_content", "content 2e4 to 9e4 m from the camera", far_content),
     Case("tiny_features", "features of 1e-4 m, 2 mm from the camera", tiny_features),
@@ -378,16 +379,6 @@ def summary(report: dict) -> str:
             + markdown_table(header, rows))
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser("stress", help="the numerical stress suite: every case with every method")
-    p.add_argument("--out", default="out/stress", help="folder for report.json and report.md")
-    p.add_argument("--cases", nargs="+", choices=[c.name for c in CASES], help="only these cases")
-    p.add_argument("--readme", nargs="+", metavar="PAGE",
-                   help="rewrite the stress sections these Markdown files hold (the README's summary line, the "
-                        "table in docs/benchmark.md)")
-    p.set_defaults(func=_cmd)
-
-
 def headline(report: dict, table_page, page, command: str) -> str:
     """One line for the README: how many cases passed, and where the table is."""
     from .report import link
@@ -397,23 +388,3 @@ def headline(report: dict, table_page, page, command: str) -> str:
     return (f"{len(report['cases']) - len(failed)} of {len(report['cases'])} cases passed at {w}x{h} on "
             f"{report['device']}, with {', '.join(report['methods'])}"
             + (f" (failed: {', '.join(failed)})" if failed else "") + f": [{where}]({where}). Made by `{command}`.")
-
-
-def _cmd(args) -> int:
-    import sys
-    from .report import replace_sections
-    for page in args.readme or ():
-        if not Path(page).is_file():
-            from ..core.errors import OutputError
-            raise OutputError(f"--readme {page}: no such file (give the README or a docs page with stress sections)")
-    from ..core.fileio import check_folder
-    check_folder(Path(args.out), "--out")       # a read-only disk is one line now, not after the cases ran
-    cases = [c for c in CASES if not args.cases or c.name in args.cases]
-    report = run(Path(args.out), cases, progress=lambda s: print(f"stress: {s} ...", file=sys.stderr))
-    print(summary(report))
-    if args.readme:
-        command = "python -m addon stress --out {} --readme {}".format(args.out, " ".join(args.readme))
-        replace_sections(args.readme, {
-            "stress": summary(report) + f"\n\nMade by `{command}`.",
-            "stress-summary": lambda page: headline(report, Path(args.out) / "report.md", page, command)})
-    return 0 if report["passed"] else 1

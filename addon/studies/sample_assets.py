@@ -2,7 +2,7 @@
 OpenVDB level set, so that a new Mesh or OpenVDB node shows something, and every kind's defaults
 render in the tests.
 
-    python -m addon.eval.sample_assets
+    python -m addon.studies.sample_assets
 """
 from __future__ import annotations
 

@@ -113,7 +113,7 @@ def flip_maps(maps: dict[str, np.ndarray], path: Path, title: str) -> None:
 def comparison(ref, test, path: Path, title: str) -> None:
     """One picture of a frame: the ground truth, the accelerated image, their FLIP error map (the
     evaluator's magma colours) and the accelerated primary rays' evaluations per pixel."""
-    from . import metrics
+    from ..eval import metrics
     plt = _plt()
     a, b = metrics.display(ref.rgba), metrics.display(test.rgba)
     flip_img = metrics.flip_error_image(np.ascontiguousarray(a[::-1]), np.ascontiguousarray(b[::-1]))
