@@ -9,6 +9,7 @@ import pytest
 
 from addon.core import codegen, preset, reference
 from addon.core.incremental import SceneCache
+from addon.core.preset import PAPER_SCENES
 from addon.core.scene import Light, Material, Transform, make_node
 from addon.studies.latency import grid_scene
 
@@ -49,7 +50,7 @@ def first_primitive(scene):
     return next(n for n in scene.walk() if n.spec.category == "primitive" and not n.material.has_checker)
 
 
-@pytest.mark.parametrize("name", ["primitives", "sponza", "columns", "temple"])
+@pytest.mark.parametrize("name", PAPER_SCENES)
 def test_a_value_edit_repacks_what_it_touched_and_matches_a_fresh_pack(name):
     scene = preset.load(name)
     cache = SceneCache()

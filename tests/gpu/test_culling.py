@@ -9,6 +9,7 @@ from addon.core.camera import pixel_rays
 from addon.core.catalog import DOMAIN, PRIMITIVE
 from addon.core.flatten import flatten
 from addon.core.mathutil import transform_points
+from addon.core.preset import PAPER_SCENES
 from addon.core.scene import Camera, Light, RenderSettings, Scene, make_node
 from addon.eval.metrics import compare_frames
 from addon.gpu.methods import CULL_TILE
@@ -106,7 +107,7 @@ def test_a_tiles_mask_holds_every_slot_its_rays_hit(renderer, scene):
 
 
 def test_culling_keeps_the_paper_scenes_and_cuts_primitive_evaluations(renderer):
-    for name in ("primitives", "columns", "temple", "sponza"):
+    for name in PAPER_SCENES:
         scene = preset.load(name)                                   # shadows on, as the presets have them
         size = (96, 54)
         for method in ("sphere", "skipping"):

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from addon.core.preset import PAPER_SCENES
 from addon.core.scene import Camera, Light, Material, RenderSettings, Scene, make_node
 from addon.eval.metrics import compare_frames
 from addon.gpu.renderer import Renderer, program_compiles
@@ -225,7 +226,7 @@ def test_auto_writes_small_scenes_and_instances_large_ones():
     r = Renderer()
     try:
         auto = method_defaults("skipping")
-        for name in ("primitives", "columns", "temple", "sponza"):
+        for name in PAPER_SCENES:
             assert not r.uses_instanced(preset.load(name), auto), name       # the paper's scenes stay written
         big = grid_scene(INSTANCED_FROM)
         assert r.uses_instanced(big, auto)
