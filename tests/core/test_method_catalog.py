@@ -92,7 +92,7 @@ def test_a_method_reads_exactly_the_settings_its_entry_names(method, state):
 
 
 def test_every_consumer_takes_the_methods_from_the_catalog():
-    from addon.eval import plots, stress
+    from addon.studies import plots, stress
     offered = tuple(e.name for e in methods.CATALOG if e.offered)
     assert METHODS == offered and set(BENCH_ONLY_METHODS) == {e.name for e in methods.CATALOG} - set(offered)
     assert TraceSettings.spec("method").choices == offered + BENCH_ONLY_METHODS

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from addon.core.preset import PAPER_SCENES
 from addon.core.scene import Camera, Light, Material, RenderSettings, Scene, make_node
 from addon.eval.metrics import compare_frames
 from addon.gpu.renderer import Renderer, program_compiles
@@ -189,7 +190,7 @@ def _tile_lists_by_name(cache):
 def test_moves_update_the_lists_they_touch_as_a_fresh_build_would(renderer):
     """Ten moves, each rewriting only the tiles and cells the moved member touches: the tiles' lists
     are a fresh build's, the cells' field is exact below their reach and a bound elsewhere."""
-    from addon.eval import scaling_scenes
+    from addon.studies import scaling_scenes
     fresh_renderer = Renderer()
     try:
         s = method_defaults("skipping").with_(layout="instanced")
@@ -225,7 +226,7 @@ def test_auto_writes_small_scenes_and_instances_large_ones():
     r = Renderer()
     try:
         auto = method_defaults("skipping")
-        for name in ("primitives", "columns", "temple", "sponza"):
+        for name in PAPER_SCENES:
             assert not r.uses_instanced(preset.load(name), auto), name       # the paper's scenes stay written
         big = grid_scene(INSTANCED_FROM)
         assert r.uses_instanced(big, auto)
@@ -243,7 +244,7 @@ def test_auto_writes_a_deep_tree_whatever_its_size():
     exponentially with the depth (the stress case deep_tree, 145 nodes 72 levels deep, compiled for
     minutes and took gigabytes), so auto writes a scene whose operators nest deeper than
     INSTANCED_MAX_DEPTH."""
-    from addon.eval import stress
+    from addon.studies import stress
     from addon.gpu.settings import INSTANCED_FROM, INSTANCED_MAX_DEPTH
     r = Renderer()
     try:
