@@ -10,8 +10,12 @@ import bpy
 from bpy.props import (BoolProperty, BoolVectorProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, IntVectorProperty, PointerProperty, StringProperty)
 
+import math
+from dataclasses import replace
+
 from ..core import catalog
-from ..core.catalog import Param
+from ..core.fields import Field
+from ..core.scene import SPP_CHOICES, Material, RenderSettings
 from ..gpu import methods
 from ..gpu.settings import HEAD_START_MODES, TraceSettings
 
@@ -26,7 +30,7 @@ SOFT_LENGTH = 10.0          # metres: the slider's range; typing goes to the har
 SOFT_COUNT = 64
 
 
-def _float_limits(kw: dict, p: Param, soft: bool):
+def _float_limits(kw: dict, p: Field, soft: bool):
     """A float property's unit and limits: the catalog's hard ones, and a slider range of
     SOFT_LENGTH either way within them."""
     if p.unit == "m":
@@ -44,34 +48,44 @@ def _float_limits(kw: dict, p: Param, soft: bool):
 BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
 
 
-def _blender_property(p: Param):
+def field_property(p: Field, **ui):
+    """The Blender property of a value a user sets, from its description (core/fields.py): its
+    default, hard range, unit, subtype, label and tooltip; `ui` adds what only the interface has
+    (soft limits, precision, enum items). Node parameters, materials, the render settings and the
+    tracer's settings all come through here."""
     desc = p.description[:1].upper() + p.description[1:] if p.description else p.display_name
     # (no update callbacks: with one registered, the bpy module of Blender 4.2 crashes when Python
     # exits; an empty's display follows its parameters from a depsgraph handler instead)
     kw = {"name": p.display_name, "description": desc}
     lo, hi = p.min, p.max
+    if p.choices:
+        items = ui.pop("items", None) or [(str(c), str(c).replace("_", " ").title(), "") for c in p.offered]
+        return EnumProperty(items=items, default=str(p.default), **kw, **ui)
     if p.type == "float":
-        subtype = "DISTANCE" if p.unit == "m" else "ANGLE" if p.unit == "rad" else "NONE"
+        subtype = "DISTANCE" if p.unit == "m" else "ANGLE" if p.unit == "rad" else (
+            "FACTOR" if (lo, hi) == (0.0, 1.0) else "NONE")
         kw.update(default=float(p.default), subtype=subtype, precision=4 if p.unit != "rad" else 3)
         if p.unit == "rad":
             kw["unit"] = "ROTATION"
-        _float_limits(kw, p, soft=p.unit in ("m", "rad/m", ""))
+        _float_limits(kw, p, soft=p.unit in ("m", "rad/m", "") and subtype != "FACTOR")
         if subtype == "ANGLE":
             kw["step"] = 100
-        return FloatProperty(**kw)
+        return FloatProperty(**{**kw, **ui})
     if p.type == "int":
         kw.update(default=int(p.default), min=int(lo) if lo is not None else -INT_MAX,
                   max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX,
                   soft_max=int(min(hi, SOFT_COUNT)) if hi is not None else SOFT_COUNT)
         kw["soft_min"] = kw["min"] if kw["min"] >= 0 else -SOFT_COUNT
-        return IntProperty(**kw)
+        if p.unit == "%":
+            kw["subtype"] = "PERCENTAGE"
+        return IntProperty(**{**kw, **ui})
     if p.type == "bool":
-        return BoolProperty(default=bool(p.default), **kw)
+        return BoolProperty(default=bool(p.default), **kw, **ui)
     if p.type == "vec3":
         kw.update(size=3, default=tuple(float(v) for v in p.default),
-                  subtype="XYZ_LENGTH" if p.unit == "m" else "XYZ")
-        _float_limits(kw, p, soft=True)
-        return FloatVectorProperty(**kw)
+                  subtype="COLOR" if p.unit == "color" else "XYZ_LENGTH" if p.unit == "m" else "XYZ")
+        _float_limits(kw, p, soft=p.unit != "color")
+        return FloatVectorProperty(**{**kw, **ui})
     if p.type == "ivec3":
         kw.update(size=3, default=tuple(int(v) for v in p.default), subtype="XYZ",
                   min=int(lo) if lo is not None else -INT_MAX, max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX,
@@ -88,7 +102,7 @@ def _blender_property(p: Param):
 
 
 def _make_param_group(kind: catalog.NodeKind):
-    annotations = {p.name: _blender_property(p) for p in kind.params}
+    annotations = {p.name: field_property(p) for p in kind.params}
     return type(f"SDF_PG_params_{kind.name}", (bpy.types.PropertyGroup,), {"__annotations__": annotations})
 
 
@@ -107,12 +121,9 @@ _object_annotations = {
     "order": IntProperty(name="Operand Order", default=0, min=0, soft_max=SOFT_COUNT,
                          description="Position among the operands of the parent operator (subtraction: 0 is the "
                                      "shape the others are cut from)"),
-    "color": FloatVectorProperty(name="Color", subtype="COLOR", size=3, default=(0.8, 0.8, 0.8), min=0.0, max=1.0,
-                                 description="Base colour of the surface (linear)"),
-    "roughness": FloatProperty(name="Roughness", default=0.5, min=0.0, max=1.0, subtype="FACTOR",
-                               description="0: a sharp highlight, 1: none (diffuse)"),
-    "checker_color": FloatVectorProperty(name="Checker Color", subtype="COLOR", size=3, default=(0.1, 0.1, 0.1),
-                                         min=0.0, max=1.0, description="Colour of every other checker square"),
+    # the material: core/scene.Material's fields
+    **{name: field_property(fd, **({"soft_max": SOFT_LENGTH} if fd.unit == "m" else {}))
+       for name, fd in Material.FIELDS.items()},
     # (no poll callback, as no update callback: with one registered the bpy module of Blender 4.2
     # crashes when Python exits; extract.mesh_source refuses an object without geometry)
     "mesh_object": PointerProperty(
@@ -122,9 +133,6 @@ _object_annotations = {
     "text_block": PointerProperty(
         name="Text", type=bpy.types.Text,
         description="A Custom GLSL node's code: this text block's ('float sdf(vec3 p, ...)'); empty: the node's file"),
-    "checker_size": FloatProperty(name="Checker Size", default=0.0, min=0.0, max=1e4, soft_max=SOFT_LENGTH,
-                                  subtype="DISTANCE", unit="LENGTH",
-                                  description="Size of a checker square in the node's local space; 0 turns it off"),
 }
 for _group, _kind in zip(PARAM_GROUPS, catalog.kinds()):
     _object_annotations[param_group_name(_kind.name)] = PointerProperty(type=_group)
@@ -132,8 +140,8 @@ for _group, _kind in zip(PARAM_GROUPS, catalog.kinds()):
 SDFObjectProps = type("SDFObjectProps", (bpy.types.PropertyGroup,), {"__annotations__": _object_annotations})
 
 
-_SPP_ITEMS = [("1", "1", "One sample per pixel"), ("4", "4", "4 samples per pixel (2x2)"),
-              ("16", "16", "16 samples per pixel (4x4)")]
+_SPP_ITEMS = [(str(n), str(n), f"{n} sample{'s' if n > 1 else ''} per pixel ({math.isqrt(n)}x{math.isqrt(n)})")
+              for n in SPP_CHOICES]
 _MODE_LABELS = {"conservative": ("Conservative", "Cone test: a head start never passes a surface its pixels see"),
                 "paper": ("Paper", "The paper's head start: inflated SDFs and a large epsilon (can miss thin "
                                    "features)")}
@@ -143,22 +151,32 @@ _METHOD_ITEMS = [(e.name, e.label, e.description[:1].upper() + e.description[1:]
 
 
 def _trace_property(setting: str, label: str, **ui):
-    """A panel property for one tracer setting: its default, range, unit and tooltip from the
-    setting's own description (gpu/settings.py); `ui` adds what only the interface has (soft
-    limits, precision, enum items)."""
-    spec, kind = TraceSettings.spec(setting), TraceSettings.type_of(setting)
-    kw = dict(name=label, default=getattr(TraceSettings(), setting),
-              description=spec.help[:1].upper() + spec.help[1:], **ui)
-    if kind is bool:
-        return BoolProperty(**kw)
-    if kind is str:
-        return EnumProperty(**kw)
-    kw.update(min=spec.min, max=spec.max)
-    if kind is int:
-        return IntProperty(**kw)
-    if spec.unit == "m":
-        kw.update(subtype="DISTANCE", unit="LENGTH")
-    return FloatProperty(**kw)
+    """A panel property for one tracer setting (gpu/settings.py's description, with the panel's label)."""
+    return field_property(replace(TraceSettings.FIELDS[setting], label=label), **ui)
+
+
+def _panel_value(setting: str, **changes) -> Field:
+    """A preview panel's value: the scene's render setting (its range and choices), with the
+    panel's own name, default, label or meaning where they differ."""
+    return replace(RenderSettings.FIELDS[setting], **changes)
+
+
+#: the preview panel's render values (what the artist reaches for first); the exports read the
+#: final render's samples, and the preview's size is a share of the scene's output resolution
+PANEL_VALUES = {
+    "spp": _panel_value("spp", description="samples per pixel: the live preview shows 1 at once, then accumulates "
+                                           "the rest while nothing changes"),
+    "render_spp": _panel_value("spp", name="render_spp", default=16, label="Render Samples",
+                               description="samples per pixel of Export SDF Render (a final render, at the scene's "
+                                           "output resolution)"),
+    "shadows": _panel_value("shadows"),
+    "ambient_occlusion": _panel_value("ambient_occlusion"),
+    "fog_density": _panel_value("fog_density"),
+    "resolution_percentage": _panel_value("resolution_percentage", max=100, label="Preview Resolution %",
+                                          description="preview size relative to the scene's render resolution"),
+}
+_PANEL_UI = {"spp": {"items": _SPP_ITEMS}, "render_spp": {"items": _SPP_ITEMS},
+             "fog_density": {"soft_max": 1.0}}
 
 
 # the panel's tracer properties and the setting each one sets (preview.trace_settings); the names
@@ -176,23 +194,13 @@ class SDFSceneSettings(bpy.types.PropertyGroup):
     head_start_mode: _trace_property("head_start", "Head Start", items=_MODE_ITEMS)
     cull: _trace_property("cull", "Cull per Tile")
     bounds: _trace_property("bounds", "Skip by Bounds")
-    spp: EnumProperty(name="Samples", items=_SPP_ITEMS, default="1",
-                      description="Samples per pixel: the live preview shows 1 at once, then accumulates the rest "
-                                  "while nothing changes")
-    render_spp: EnumProperty(name="Render Samples", items=_SPP_ITEMS, default="16",
-                             description="Samples per pixel of Export SDF Render (a final render, at the scene's "
-                                         "output resolution)")
-    shadows: BoolProperty(name="Shadows", default=True, description="Soft shadows from every light that casts them")
-    ambient_occlusion: BoolProperty(name="Ambient Occlusion", default=False,
-                                    description="Darken creases and contact points")
-    fog_density: FloatProperty(name="Fog Density", default=0.0, min=0.0, max=100.0, soft_max=1.0, precision=4,
-                               description="Exponential fog per metre; 0 turns it off")
-    resolution_percentage: IntProperty(name="Preview Resolution %", default=100, min=1, max=100, subtype="PERCENTAGE",
-                                       description="Preview size relative to the scene's render resolution")
     # the last failure, for the panels (the live preview's own state is not saved: blender/preview.py)
     last_error: StringProperty(name="Last Error", default="",
                                description="Why the last preview frame failed")
 
+
+SDFSceneSettings.__annotations__.update(
+    {name: field_property(fd, **_PANEL_UI.get(name, {})) for name, fd in PANEL_VALUES.items()})
 
 CLASSES = (*PARAM_GROUPS, SDFObjectProps, SDFSceneSettings)
 

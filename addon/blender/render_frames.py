@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..core.errors import OutputError
+from ..core.scene import SPP_CHOICES
 from ..core.frame_range import frame_path, parse_frames
 from ..gpu.sequence import needs_render
 from .export import check_path
@@ -34,8 +35,8 @@ class FrameRange:
             tuple(range(scene.frame_start, scene.frame_end + 1, max(1, scene.frame_step)))
         if method and method not in methods.available():
             raise OutputError(f"method '{method}' is not one of {', '.join(methods.available())}")
-        if spp not in (0, 1, 4, 16):
-            raise OutputError(f"spp {spp} is not one of 1, 4, 16 (or 0 for the scene's)")
+        if spp != 0 and spp not in SPP_CHOICES:
+            raise OutputError(f"spp {spp} is not one of {', '.join(map(str, SPP_CHOICES))} (or 0 for the scene's)")
         self.pattern = check_path(_made_folder(pattern))    # made once everything else is checked
         self.settings = trace_settings_for(scene, method or scene.sdf_preview.method)
         self.spp, self.overwrite = spp, overwrite

@@ -67,34 +67,52 @@ def check_output(path: str | None, exts: tuple[str, ...], what: str, folder_made
     return p
 
 
+def add_field_flag(group, fd, default_text: str, both_ways: bool = False) -> None:
+    """One described value (core/fields.py) as a flag: its type, choices, help, default, unit,
+    range and when it applies, all from its description. A true-or-false value is `--x` (or
+    `--no-x` where it is on by default); with `both_ways` (a preset's value overridden) both."""
+    flag = "--" + fd.name.replace("_", "-")
+    when = f" (with --{fd.applies.name.replace('_', '-')} {'/'.join(map(str, fd.applies.values))})" if fd.applies else ""
+    if fd.base == "bool":
+        if both_ways:
+            pair = group.add_mutually_exclusive_group()
+            pair.add_argument(flag, dest=fd.name, action="store_true", default=None, help=f"{fd.help}: on{when}")
+            pair.add_argument("--no-" + flag[2:], dest=fd.name, action="store_false", help=f"{fd.help}: off{when}")
+        elif fd.default:
+            group.add_argument("--no-" + flag[2:], dest=fd.name, action="store_false", default=None,
+                               help=f"turn off {fd.help}{when}")
+        else:
+            group.add_argument(flag, dest=fd.name, action="store_true", default=None, help=f"{fd.help}{when}")
+        return
+    rng = fd.range_text() if not fd.choices else ""
+    unit = f" {fd.unit}" if fd.unit and not rng and fd.unit not in ("path", "color") else ""
+    group.add_argument(flag, dest=fd.name, type={"int": int, "float": float, "str": str}[fd.base],
+                       choices=fd.offered or None,
+                       help=f"{fd.help}{when} (default {default_text}{unit}{', ' + rng if rng else ''})")
+
+
+def render_flags() -> tuple:
+    """The scene's render settings the command line overrides (their description says which)."""
+    from ..core.scene import RenderSettings
+    return tuple(fd for fd in RenderSettings.FIELDS.values() if fd.cli)
+
+
 def add_trace_options(ap: argparse.ArgumentParser) -> None:
     from ..gpu.settings import TraceSettings
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=methods.available(),
                     help=f"{TraceSettings.spec('method').help} (default: {DEFAULT_METHOD})")
-    ap.add_argument("--spp", type=int, choices=(1, 4, 16), help="samples per pixel (default: the preset's)")
-    sh = ap.add_mutually_exclusive_group()
-    sh.add_argument("--shadows", dest="shadows", action="store_true", default=None, help="soft shadows on")
-    sh.add_argument("--no-shadows", dest="shadows", action="store_false", help="soft shadows off")
+    for fd in render_flags():
+        add_field_flag(ap, fd, "the preset's", both_ways=True)
     groups = {"main": ap, "skipping": ap.add_argument_group("skipping (the paper's method)")}
     for name in cli_settings():
-        spec, kind = TraceSettings.spec(name), TraceSettings.type_of(name)
-        flag = "--" + name.replace("_", "-")
+        fd = TraceSettings.spec(name)
         default = getattr(TraceSettings(), name)
-        if kind is bool and default:
-            groups[spec.cli].add_argument("--no-" + flag[2:], dest=name, action="store_false", default=None,
-                                          help=f"turn off {spec.help}")
-        elif kind is bool:
-            groups[spec.cli].add_argument(flag, dest=name, action="store_true", default=None, help=spec.help)
-        else:
-            unit = f" {spec.unit}" if spec.unit else ""
-            num = lambda v: str(int(v)) if float(v).is_integer() and abs(v) < 1e7 else f"{v:g}"  # noqa: E731
-            rng = f", {num(spec.min)} to {num(spec.max)}" if spec.min is not None and spec.max is not None else ""
-            groups[spec.cli].add_argument(flag, dest=name, type=kind, choices=spec.choices or None,
-                                          help=f"{spec.help} (default {default}{unit}{rng})")
+        add_field_flag(groups[fd.cli], fd, str(int(default)) if isinstance(default, float) and default.is_integer()
+                       and abs(default) < 1e7 else f"{default:g}" if isinstance(default, float) else str(default))
 
 
 def cli_settings() -> tuple[str, ...]:
-    """The tracer settings the command line offers (their Spec says where)."""
+    """The tracer settings the command line offers (their description says where)."""
     from ..gpu.settings import TraceSettings
     return tuple(n for n in TraceSettings.field_names() if TraceSettings.spec(n).cli)
 
@@ -156,11 +174,9 @@ def scene_source(args) -> Source:
 
 
 def apply_overrides(scene, args):
-    changes = {}
-    if args.spp is not None:
-        changes["spp"] = args.spp
-    if args.shadows is not None:
-        changes["shadows"] = args.shadows
+    """The render settings the flags override, each checked by its description."""
+    changes = {fd.name: fd.validate(getattr(args, fd.name), "--" + fd.name.replace("_", "-"), UsageError)
+               for fd in render_flags() if getattr(args, fd.name, None) is not None}
     return scene.with_render(**changes) if changes else scene
 
 

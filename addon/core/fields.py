@@ -57,7 +57,8 @@ class Field:
     default: Any
     min: float | None = None
     max: float | None = None
-    unit: str = ""                 # "m", "rad", "rad/m", "path" (a file), "" (a count or a ratio)
+    unit: str = ""                 # "m", "rad", "rad/m", "mm", "%", "1/m", "path" (a file), "color" (linear RGB),
+                                   # "" (a count or a ratio)
     description: str = ""          # the command line's help and Blender's tooltip
     label: str = ""                # the name shown in the interface (default: from the name)
     # whether the GLSL reads it (a node parameter packed in the node's data); False: a value read in
@@ -99,7 +100,7 @@ class Field:
 
     def range_text(self) -> str:
         """'2 to 8 m', ', at least 0', or '' (the command line's help)."""
-        u = f" {self.unit}" if self.unit and self.unit != "path" else ""
+        u = self._unit()
         if self.min is not None and self.max is not None:
             return f"{_num(self.min)} to {_num(self.max)}{u}"
         if self.min is not None:
@@ -167,7 +168,7 @@ class Field:
         return v
 
     def _unit(self) -> str:
-        return f" {self.unit}" if self.unit and self.unit != "path" else ""
+        return f" {self.unit}" if self.unit and self.unit not in ("path", "color") else ""
 
     def parse(self, raw: str):
         """The value from text (the benchmark's SETTING=VALUE, a command-line flag): ValueError."""

@@ -30,17 +30,16 @@ PRESET_DIR = Path(__file__).resolve().parents[2] / "presets"
 PAPER_SCENES = ("primitives", "columns", "temple", "sponza")
 
 _TOP_KEYS = {"format", "version", "name", "description", "camera", "render", "world", "lights", "objects"}
-_CAMERA_KEYS = {"location", "rotation_euler", "type", "lens", "ortho_scale", "sensor_width",
-                "sensor_height", "sensor_fit", "shift_x", "shift_y", "clip_start", "clip_end", "animation"}
-_RENDER_KEYS = {"resolution", "resolution_percentage", "spp", "shadows", "ambient_occlusion", "fog_density",
-                "frame_start", "frame_end"}
-_WORLD_KEYS = {"color", "strength"}
+# a record's keys are its described fields (core/scene.py)
+_CAMERA_KEYS = {*Camera.FIELDS, "animation"}
+_RENDER_KEYS = set(RenderSettings.FIELDS)
+_WORLD_KEYS = set(World.FIELDS)
 # a sun may give a location too (unsaved: a sun has only a direction)
 _LIGHT_KEYS = {t: {"type", "name", "animation", *LIGHT_COMMON, *fields, *(("location",) if t == "SUN" else ())}
                for t, fields in LIGHT_FIELDS.items()}
 _OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent", "animation"}
 _CHANNEL_KEYS = {"keys", "interpolation"}
-_MATERIAL_KEYS = {"color", "roughness", "checker_color", "checker_size"}
+_MATERIAL_KEYS = set(Material.FIELDS)
 #: the largest float32: a finite float64 above it becomes inf in the renderer
 FLOAT32_MAX = catalog.FLOAT32_MAX
 #: bytes of UTF-8 an object or light name may have: Blender 4.2 keeps 63 (5.0: 255); more are cut

@@ -85,11 +85,12 @@ class Transform(_Float32Fields):
 @described
 @dataclass(frozen=True)
 class Material(_Float32Fields):
-    color: Vec3 = value((0.8, 0.8, 0.8), "base colour, linear", min=0.0, max=1.0, label="Color")
-    roughness: float = value(0.5, "0 is a sharp highlight, 1 a matte surface", min=0.0, max=1.0)
-    checker_color: Vec3 = value((0.1, 0.1, 0.1), "the checker's second colour", min=0.0, max=1.0,
-                                label="Checker Color")
-    checker_size: float = value(0.0, "checker squares of this size in the object's own space; 0 turns it off",
+    color: Vec3 = value((0.8, 0.8, 0.8), "base colour of the surface (linear)", min=0.0, max=1.0, unit="color",
+                        label="Color")
+    roughness: float = value(0.5, "0: a sharp highlight, 1: none (diffuse)", min=0.0, max=1.0)
+    checker_color: Vec3 = value((0.1, 0.1, 0.1), "colour of every other checker square", min=0.0, max=1.0,
+                                unit="color", label="Checker Color")
+    checker_size: float = value(0.0, "size of a checker square in the node's local space; 0 turns it off",
                                 min=0.0, max=1e4, unit="m")
 
     @property

@@ -22,6 +22,7 @@ from ..core.camera import camera_frame
 from ..core.catalog import PRIMITIVE
 from ..core.constants import CONE_MARGIN, MAX_PREPASS_SHADOW_LIGHTS, PIXEL_HALF_DIAGONAL, HeadStartMode
 from ..core.errors import RenderError
+from ..core.fields import applies
 from .passes import Counter, FrameInfo, Method, Output, Pass
 
 if TYPE_CHECKING:          # settings.py takes its method names from CATALOG: no import at run time
@@ -248,21 +249,16 @@ class MethodEntry:
     # tests/gpu/test_method_catalog.py checks its pass graph reads them and no other method's
     reads: tuple[str, ...]
     build: Callable[["TraceSettings | None"], Method]
-    # the reads a setting's value switches on: (setting, value, reads); a head start's paper mode
-    # reads the inflation and the early epsilon, the conservative one the cone's
-    reads_when: tuple[tuple[str, str, tuple[str, ...]], ...] = ()
 
     @property
     def offered(self) -> bool:
         return self.role is not Role.INSTRUMENT
 
     def reads_for(self, settings) -> tuple[str, ...]:
-        """The settings this method reads with these values (the Advanced panel's rows)."""
-        out = [n for n in self.reads if not any(n in r for _, _, r in self.reads_when)]
-        for name, value, reads in self.reads_when:
-            if getattr(settings, name) == value:
-                out += [n for n in reads if n not in out]
-        return tuple(out)
+        """The settings this method reads with these values (the Advanced panel's rows): those of
+        its reads that apply with them (a setting's own `applies`: the paper mode's inflation)."""
+        described = type(settings).FIELDS
+        return tuple(n for n in self.reads if applies(described[n], settings))
 
 
 CATALOG: tuple[MethodEntry, ...] = (
@@ -281,11 +277,7 @@ CATALOG: tuple[MethodEntry, ...] = (
                 ("prepass", "full_trace", "relax_b", "omega_max", "lowres_factor", "head_start", "scaling",
                  "scale_factor", "early_termination", "early_eps", "early_eps_footprint", "cone_eps",
                  "validate_start", "prepass_max_steps", "shadow_prepass", "shadow_cutoff"),
-                _skipping_for,
-                reads_when=(("head_start", "paper", ("scaling", "scale_factor", "early_termination", "early_eps",
-                                                     "early_eps_footprint")),
-                            ("head_start", "conservative", ("cone_eps",)),
-                            ("full_trace", "relaxed", ("relax_b", "omega_max")))),
+                _skipping_for),
     MethodEntry("oracle", "Oracle", "rays start just before the ground-truth hit: the floor for any head start",
                 "#ff7f0e", Role.INSTRUMENT, ("oracle_margin", "validate_start"), lambda s: _oracle()),
 )

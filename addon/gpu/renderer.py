@@ -7,6 +7,7 @@ tiles so that no single draw call runs long enough to trip a GPU driver's watchd
 from __future__ import annotations
 
 import hashlib
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -533,7 +534,7 @@ class Renderer:
             "uShadowTMax": shadow_tmax,
             "uShadowHardnessMax": float(s.shadow_hardness_max),
             "uAODistance": float(s.ao_distance),
-            "uSppSide": {1: 1, 4: 2, 16: 4}.get(scene.render.spp, 1),
+            "uSppSide": math.isqrt(scene.render.spp),
             "uZero": 0,
         }
 

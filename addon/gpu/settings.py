@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields, replace
 
 from ..core.errors import RenderError
-from ..core.fields import Field, described, value
+from ..core.fields import Applies, Field, described, value
 from . import methods as _methods
 
 METHODS = _methods.offered()                                          # in the catalog's order
@@ -23,6 +23,10 @@ INSTANCED_FROM = 48
 #: exponentially with the depth: 1.6 s at 6 levels of the stress case deep_tree, 8.4 s at 9)
 INSTANCED_MAX_DEPTH = 6
 LISTS = ("both", "tiles", "cells", "none")
+
+
+# the head start's two modes: what each one reads (the panel nests these, the command line says so)
+_PAPER, _CONSERVATIVE = Applies("head_start", ("paper",)), Applies("head_start", ("conservative",))
 
 
 def setting(default, help: str, lo=None, hi=None, **kw):
@@ -82,18 +86,21 @@ class TraceSettings:
     head_start: str = setting("conservative", "conservative: a cone test that never passes a surface; paper: "
                                               "inflated SDFs with early termination",
                               choices=HEAD_START_MODES, noun="head start mode", cli="skipping")
-    scaling: bool = setting(True, "SDF scaling in the pre-pass (paper mode; off for the ablation)", cli="skipping")
+    scaling: bool = setting(True, "SDF scaling in the pre-pass (paper mode; off for the ablation)", cli="skipping",
+                            applies=_PAPER)
     scale_factor: float = setting(1.005, "pre-pass inflation s of every primitive about its origin (paper mode; "
-                                         "deflation 1/s where the camera is inside)", lo=1.0, hi=2.0, cli="skipping")
+                                         "deflation 1/s where the camera is inside)", lo=1.0, hi=2.0, cli="skipping",
+                                 applies=_PAPER)
     early_termination: bool = setting(True, "early termination: the pre-pass stops at the early epsilon, "
-                                            "not the hit threshold (paper mode; off for the ablation)", cli="skipping")
+                                            "not the hit threshold (paper mode; off for the ablation)", cli="skipping",
+                                     applies=_PAPER)
     early_eps: float = setting(0.05, "early-termination distance (paper mode)", lo=1e-6, hi=1e3, unit="m",
-                               cli="skipping")
+                               cli="skipping", applies=_PAPER)
     early_eps_footprint: float = setting(0.0, "paper mode: early termination at this many low-res pixel "
                                               "footprints instead of the early epsilon (0: off)", lo=0.0, hi=1e3,
-                                         cli="skipping")
+                                         cli="skipping", applies=_PAPER)
     cone_eps: float = setting(0.5, "conservative mode: stop when the cone is this many pixels from a surface",
-                              lo=1e-3, hi=100.0)
+                              lo=1e-3, hi=100.0, applies=_CONSERVATIVE)
     validate_start: bool = setting(True, "a head start inside a surface restarts the ray from the camera")
     prepass_max_steps: int = setting(512, "pre-pass step limit", lo=1, hi=1_000_000)
     shadow_prepass: str = setting("auto", "shadow rays in the pre-pass give the full pass's shadow rays their start: "

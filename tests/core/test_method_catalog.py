@@ -55,10 +55,15 @@ def _another(name: str, value):
     return value + 0.25 * (hi - value) if hi > value else value - 0.25 * (value - (spec.min or 0.0))
 
 
-# the states a method's reads switch between (a head start's two modes, the full pass's two tracers)
-STATES = [(e.name, dict(st)) for e in methods.CATALOG
-          for st in ([()] if not e.reads_when else
-                     [((k, v),) for k, v in dict.fromkeys((k, v) for k, v, _ in e.reads_when)])]
+# the states a method's reads switch between: the values its settings' `applies` name (a head
+# start's two modes)
+def _states(entry):
+    switches = dict.fromkeys((fd.applies.name, v) for n in entry.reads
+                             for fd in [TraceSettings.FIELDS[n]] if fd.applies for v in fd.applies.values)
+    return [{k: v} for k, v in switches] or [{}]
+
+
+STATES = [(e.name, st) for e in methods.CATALOG for st in _states(e)]
 _CHANGED = {}
 
 
@@ -82,7 +87,7 @@ def _everyones() -> set[str]:
                                                        for m, s in STATES])
 def test_a_method_reads_exactly_the_settings_its_entry_names(method, state):
     """Beyond what every method reads, a setting changes what a method's graph hands the GPU exactly
-    when the method's entry names it (with the values its `reads_when` depends on)."""
+    when the method's entry names it and the setting applies (its `applies`: the head start's mode)."""
     base = dataclasses.replace(method_defaults(method), **state)
     reads = set(methods.entry(method).reads_for(base)) - set(state)
     everyones = _everyones()

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ...commands.common import UsageError, check_pages, frame_size, out_folder
 from ...core.preset import PAPER_SCENES
+from ...core.scene import SPP_CHOICES
 
 
 def add_parser(sub):
@@ -18,7 +19,7 @@ def add_parser(sub):
     b.add_argument("--methods", nargs="+", default=["sphere", "skipping"],
                    help="methods, each optionally with setting overrides: skipping:head_start=paper,lowres_factor=8")
     b.add_argument("--size", type=frame_size, default=None, help="frame size (default 960x540; --scaling: 480x270)")
-    b.add_argument("--spp", type=int, nargs="+", choices=(1, 4, 16), default=[1])
+    b.add_argument("--spp", type=int, nargs="+", choices=SPP_CHOICES, default=[1])
     b.add_argument("--shadows", nargs="+", choices=("off", "on"), default=["off", "on"])
     b.add_argument("--repeats", type=int, default=3, help="timed runs per frame (the median is reported)")
     b.add_argument("--warmup", type=int, default=1,

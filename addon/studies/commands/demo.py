@@ -5,7 +5,7 @@ import json
 import math
 from pathlib import Path
 
-from ...commands.common import DEFAULT_METHOD, frame_size, load_scene
+from ...commands.common import DEFAULT_METHOD, frame_size, load_scene, render_flags
 
 WARM_RUNS = 3
 
@@ -16,7 +16,7 @@ def add_parser(sub):
     d.add_argument("--size", type=frame_size)
     d.add_argument("--out-dir", default="out")
     d.add_argument("--method", default=DEFAULT_METHOD)
-    d.set_defaults(spp=None, shadows=None)
+    d.set_defaults(**{fd.name: None for fd in render_flags()})
     return d
 
 

@@ -5,6 +5,7 @@ import shlex
 
 from ...commands.common import UsageError, check_pages, frame_size, out_folder, require_bpy
 from ...core.preset import PAPER_SCENES
+from ...core.scene import SPP_CHOICES
 
 
 def add_parser(sub):
@@ -14,7 +15,7 @@ def add_parser(sub):
     la.add_argument("--size", type=frame_size, default=(960, 540))
     la.add_argument("--grid-size", type=frame_size, default=(240, 135),
                     help="frame size of grid1200 (its CPU time per edit does not depend on it)")
-    la.add_argument("--spp", type=int, choices=(1, 4, 16), default=4, help="the panel's samples (full quality)")
+    la.add_argument("--spp", type=int, choices=SPP_CHOICES, default=4, help="the panel's samples (full quality)")
     la.add_argument("--edits", type=int, default=10, help="edits per scene (the median is reported)")
     la.add_argument("--out", default="docs/latency")
     la.add_argument("--readme", nargs="+", metavar="PAGE",
