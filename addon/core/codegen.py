@@ -19,15 +19,11 @@ import numpy as np
 from . import shapes
 from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
 from .culling import CullPlan, cull_source, pack_boxes, plan as cull_plan
-from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, Group, flatten,
+from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, Group, UnionPlan, flatten,
                       pack_nodes)
 from .lights import pack_lights
 from .scene import Scene
 
-# a bound is tested before every subtree of at least this many primitives. Measured on
-# llvmpipe (README): 1 gives 3x fewer primitive evaluations on Sponza and Columns, and
-# still costs frame time there, as a masked SIMD branch saves nothing unless all lanes skip
-BOUND_MIN_PRIMITIVES = 1
 MAP_VARIANTS = ("map", "mapMat", "mapPre")
 
 
@@ -227,24 +223,21 @@ def _group_bits(em: _Emitter, g: Group) -> int | None:
     return bits[0]
 
 
-def _emit_union(em: _Emitter, kids: list[FlatNode], point: str, indent: int) -> str:
-    """Emit union-like kids into one running value (returned), so that bounds can skip what cannot
-    be nearer and culling can leave out what a region cannot reach."""
-    groups = [em.flat.groups[k.index] for k in kids if k.index in em.flat.groups]
-    grouped = {m.index for g in groups for m in g.members}
-    rest = [k for k in kids if k.index not in grouped]
+def _emit_union(em: _Emitter, plan: UnionPlan, point: str, indent: int) -> str:
+    """Emit a union's plan (flatten's plan_bounds) into one running value (returned), so that bounds
+    can skip what cannot be nearer and culling can leave out what a region cannot reach."""
     acc = em.var("u")
     em.line(f"{em.vtype} {acc} = {em.empty};", indent)
-    for g in groups:
+    for g in plan.groups:
         if em.bounds:      # a group's clusters need the running minimum of its union: with bounds, it is shared
             _emit_group(em, g, point, indent, acc)
         else:
             v = _emit_group(em, g, point, indent)
             em.line(f"{acc} = {em.union(acc, v)};", indent)
-    for i, k in enumerate(rest):
+    for k in plan.rest:
         bit = em.slot_of(k)
         inner_indent = em.open_guard(bit, indent)
-        if not em.bounds or k.bound is None or (i == 0 and not groups) or primitive_count(k) < BOUND_MIN_PRIMITIVES:
+        if not (em.bounds and k.bound_tested):
             v = _emit_node(em, k, point, inner_indent)
             em.line(f"{acc} = {em.union(acc, v)};", inner_indent)
         else:
@@ -262,7 +255,6 @@ def _emit_union(em: _Emitter, kids: list[FlatNode], point: str, indent: int) -> 
 
 
 def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
-    live = fn.live_children
     cat = fn.category
     if cat == PRIMITIVE:
         q = em.var("p")
@@ -275,9 +267,8 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
     params = em.param_exprs(fn, str(fn.base))
     if cat == COMBINE:
         if fn.spec.plain_union:
-            return _emit_union(em, live, point, indent)
+            return _emit_union(em, fn.union_plan, point, indent)
         template = fn.spec.glsl_material if em.material else fn.spec.glsl
-        cutters = fn.spec.cuts
         acc = em.var("c")
         # the canonical order (core/shapes.py): the instanced program folds in it too
         first, ordered = shapes.fold_operands(fn)
@@ -289,11 +280,13 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
             em.line(f"{em.vtype} {acc} = {_emit_node(em, first, point, indent)};", indent)
             rest = [k for k in ordered if k is not first]
         # with bounds, a cutter whose bound lies farther than the cut is already deep changes nothing
-        widen = f" - {params['k']}" if "k" in params else ""
+        # (a smooth cut reaches its blend beyond the cutter: the block's bound texel holds it in w)
+        tests = em.bounds and any(k.bound_tested for k in rest)
+        widen = f" - {em.N(fn.bound_texel)}.w" if tests and fn.blends else ""
         for k in rest:
             bit = em.slot_of(k)
             inner = em.open_guard(bit, indent)
-            tested = em.bounds and cutters and primitive_count(k) >= BOUND_MIN_PRIMITIVES
+            tested = em.bounds and k.bound_tested
             if tested:
                 em.line(f"if ({em.bound_distance(point, k.bound_texel)}{widen} < -{em.dist(acc)}) {{", inner)
             v = _emit_node(em, k, point, inner + tested)
@@ -311,7 +304,7 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         else:
             q = em.var("p")
             em.line(f"vec3 {q} = {fn.spec.glsl.format(p=local, **params)};", indent)
-            inner = _emit_union(em, live, q, indent)
+            inner = _emit_union(em, fn.union_plan, q, indent)
         d = f"{em.dist(inner)}{fac}"
         if fn.spec.warp:
             swizzle = "".join("xyz"[i] for i in fn.spec.warp_axes)
@@ -326,11 +319,11 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
         if fn.spec.has_space:        # a modifier with a frame of its own (flutes): operands in that frame
             q = em.var("p")
             em.line(f"vec3 {q} = {em.xf(point, fn, str(fn.base))};", indent)
-            inner = _emit_union(em, live, q, indent)
+            inner = _emit_union(em, fn.union_plan, q, indent)
             fac = em.factor(fn, str(fn.base))
         else:
             q, fac = point, ""
-            inner = _emit_union(em, live, point, indent)
+            inner = _emit_union(em, fn.union_plan, point, indent)
         v = em.var("d")
         expr = fn.spec.glsl.format(d=em.dist(inner), p=q, **params) + fac
         if em.material:
@@ -339,16 +332,6 @@ def _emit_node(em: _Emitter, fn: FlatNode, point: str, indent: int) -> str:
             em.line(f"float {v} = {expr};", indent)
         return v
     raise AssertionError(cat)
-
-
-def primitive_count(fn: FlatNode) -> int:
-    """Primitives evaluated for one evaluation of the subtree (a repetition's reach multiplies)."""
-    if fn.category == PRIMITIVE:
-        return 1
-    n = sum(primitive_count(c) for c in fn.live_children)
-    if any(fn.reach):
-        n *= (2 * fn.reach[0] + 1) * (2 * fn.reach[1] + 1) * (2 * fn.reach[2] + 1)
-    return n
 
 
 def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, indent: int) -> str:
@@ -365,7 +348,7 @@ def _emit_repeat_reach(em: _Emitter, fn: FlatNode, local: str, params: dict, ind
     q = em.var("p")
     em.line(f"vec3 {q} = opRepeatCell({local}, {params['spacing']}, {params['count']}, {off});", indent + 1)
     em.line("ITERS(1);", indent + 1)
-    inner = _emit_union(em, fn.live_children, q, indent + 1)
+    inner = _emit_union(em, fn.union_plan, q, indent + 1)
     em.line(f"{acc} = {em.union(acc, inner)};", indent + 1)
     em.line(f"}} while (++{cell} < {nx * ny * nz});", indent)
     # the cells beyond the reach: at least the cell bound away, and inside the repetition's own bound
@@ -383,7 +366,7 @@ def generate_function(flat: FlatScene, variant: str, bounds: bool = False,
     em = _Emitter(variant, flat, bounds, cull)
     ret = "SdfM" if em.material else "float"
     live = flat.live_roots
-    result = _emit_union(em, live, "p", 1) if live else em.empty
+    result = _emit_union(em, flat.root_plan, "p", 1) if live else em.empty
     body = "\n".join(em.lines)
     return f"{ret} {variant}(vec3 p) {{\n{body}\n    return {result};\n}}\n", dict(em.texels)
 

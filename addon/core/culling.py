@@ -119,7 +119,7 @@ def plan(flat: FlatScene, max_slots: int = MAX_SLOTS) -> CullPlan:
         if fn.category == PRIMITIVE:
             continue
         under_copies = copied or fn.spec.copies is not None
-        blend = "blend" if fn.spec.bound_grow is not None and fn.spec.category == "combine" else ""
+        blend = "blend" if fn.blends else ""
         for i, c in enumerate(fn.live_children):
             if _operand_role(fn, i):
                 queue.append((c, bit, under_copies, blend))
@@ -178,7 +178,7 @@ def _slot_box(fn: FlatNode, slot: Slot, flat: FlatScene, parents) -> Aabb | None
         box, tight = fn.bound, fn.tightness
     if slot.widen == "blend" and box is not None:
         parent = parents[fn.index]
-        box = expand(box, parent.spec.bound_grow(parent.node.param_dict) / max(tight, 1e-12))
+        box = expand(box, parent.blend / max(tight, 1e-12))
     return box
 
 

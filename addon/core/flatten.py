@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import catalog
-from .catalog import DOMAIN, MODIFIER, PRIMITIVE, NodeKind
+from .catalog import COMBINE, DOMAIN, MODIFIER, PRIMITIVE, NodeKind
 from .bounds import Aabb, expand, transform_aabb, union_bounds
 from .constants import FAR
 from .errors import SceneError
@@ -35,7 +35,13 @@ LAYOUT = {
 FRAME_TEXELS = 4          # transform rows + factor texel
 TRANSLATION_FRAME_TEXELS = 2   # a frame that only translates: translation + factor, then the factor texel
 MATERIAL_TEXELS = 2
-BOUND_TEXELS = 2          # last in every block: bound centre and half extents (parent's frame; unbounded: FAR)
+# last in every block: the bound's centre and half extents (in the parent's frame; unbounded: FAR), the
+# centre's w the node's blend (FlatNode.blend: how far the cut test of a smooth cut widens its cutters' bounds)
+BOUND_TEXELS = 2
+# a bound is tested before every subtree of at least this many primitives. Measured on
+# llvmpipe (README): 1 gives 3x fewer primitive evaluations on Sponza and Columns, and
+# still costs frame time there, as a masked SIMD branch saves nothing unless all lanes skip
+BOUND_MIN_PRIMITIVES = 1
 _EYE3 = np.eye(3)
 DEGENERATE_SCALE = 1e-12
 # A frame scaled unevenly, of a kind that cannot take the scale into its parameters (catalog's
@@ -87,6 +93,19 @@ class FlatNode:
     atlas_offset: tuple = (0, 0, 0)       # and its first texel in the scene's atlas
     custom: object = None                 # a custom kind's parsed function (core.customglsl)
     custom_index: int = 0                 # and its index among the scene's distinct functions
+    # the bound policy (map() with bounds skips what cannot be nearer), decided once here for the
+    # generated code and the numpy reference alike:
+    blend: float = 0.0                    # a blending combination: its kind's bound_grow, how far its fold
+                                          # reaches beyond its operands' fields (field units); 0: sharp
+    bound_tested: bool = False            # with bounds, map() tests the node's bound before it evaluates it
+    union_plan: "UnionPlan | None" = None   # operators that union their operands: how map() evaluates that
+
+    @property
+    def blends(self) -> bool:
+        """A combination whose fold lowers the field near its operands (smooth union, smooth subtraction):
+        a cutter's bound is tested widened by `blend`, and culling and the tile lists widen its
+        members' boxes by it."""
+        return self.category == COMBINE and self.spec.bound_grow is not None
 
     @property
     def param_values(self) -> dict:
@@ -276,6 +295,16 @@ class Group:
 
 
 @dataclass
+class UnionPlan:
+    """How map() evaluates the live operands of an operator that unions them (a plain union, a domain
+    operator, a modifier; the scene's roots): the loops over its same-kind groups first, then the rest
+    in order, each of those with its `bound_tested`. Decided once, by plan_bounds, for the generated
+    code and the numpy reference to read."""
+    groups: list[Group]
+    rest: list[FlatNode]
+
+
+@dataclass
 class FlatScene:
     roots: list[FlatNode]
     nodes: list[FlatNode]                 # pre-order
@@ -285,6 +314,7 @@ class FlatScene:
     instanced: bool = False               # laid out for an instanced program (flatten's `instanced`)
     atlas: object = None                  # the sampled kinds' grids in one texture (core.grids.Atlas)
     custom: tuple = ()                    # the distinct custom functions, in their index order
+    root_plan: UnionPlan | None = None    # the roots' union, as FlatNode.union_plan
 
     @property
     def live_roots(self) -> list[FlatNode]:
@@ -324,6 +354,8 @@ def flatten(scene: Scene, general_frames: frozenset[str] = frozenset(), instance
     _plan_custom(flat)
     if not instanced:
         layout(flat)
+    else:
+        plan_bounds(flat, tests=False)
     return flat
 
 
@@ -509,6 +541,54 @@ def layout(flat: FlatScene) -> None:
 
     visit_children(None, flat.roots)
     flat.data_texels = nxt
+    plan_bounds(flat)
+
+
+def primitive_counts(flat: FlatScene) -> dict[int, int]:
+    """Primitives evaluated for one evaluation of each node's subtree (a repetition's reach
+    multiplies): node index -> count, children before their parents."""
+    counts: dict[int, int] = {}
+    for fn in reversed(flat.nodes):          # (pre-order reversed: every node after its subtree)
+        if fn.category == PRIMITIVE:
+            counts[fn.index] = 1
+            continue
+        n = sum(counts[c.index] for c in fn.live_children)
+        if any(fn.reach):
+            n *= (2 * fn.reach[0] + 1) * (2 * fn.reach[1] + 1) * (2 * fn.reach[2] + 1)
+        counts[fn.index] = n
+    return counts
+
+
+def plan_bounds(flat: FlatScene, tests: bool = True) -> None:
+    """The bound policy, once for the generated map() and the numpy reference: each union's plan (its
+    groups' loops, then the rest), and which subtrees map() with bounds tests before it evaluates them.
+    A union's operand is tested where it has a bound, holds BOUND_MIN_PRIMITIVES or more and is not the
+    first thing the union evaluates (nothing is nearer yet); a cut's cutter where it has a bound and
+    holds as many (the minuend is always evaluated). Everything this reads is part of the structure
+    (shape(): liveness, reach, an unbounded node), so a refresh keeps it. `tests` False: an instanced
+    layout, whose program tests no bounds (its lists do that work)."""
+    for fn in flat.nodes:
+        fn.bound_tested = False
+    counts = primitive_counts(flat) if tests else {}
+
+    def worth(fn: FlatNode) -> bool:
+        return tests and fn.bound is not None and counts[fn.index] >= BOUND_MIN_PRIMITIVES
+
+    def union(kids: list[FlatNode]) -> UnionPlan:
+        groups = [flat.groups[k.index] for k in kids if k.index in flat.groups]
+        grouped = {m.index for g in groups for m in g.members}
+        rest = [k for k in kids if k.index not in grouped]
+        for i, k in enumerate(rest):
+            k.bound_tested = worth(k) and (i > 0 or bool(groups))
+        return UnionPlan(groups, rest)
+
+    for fn in flat.nodes:
+        live = fn.live_children
+        fn.union_plan = union(live) if _is_union_like(fn) else None
+        if fn.spec.cuts:
+            for c in live[1:]:             # the cutters (shapes.fold_operands: the first live operand is cut)
+                c.bound_tested = worth(c)
+    flat.root_plan = union(flat.live_roots)
 
 
 def _grouped_layout(fn: FlatNode) -> None:
@@ -543,6 +623,7 @@ def _own_bound_and_factor(fn: FlatNode, general_frames: frozenset[str]) -> None:
         fn.custom = fn.spec.custom(fn.node.param_dict)
         fn.params = {**fn.node.param_dict, "custom_id": float(fn.custom_index)}
     a = fn.param_values
+    fn.blend = float(fn.spec.bound_grow(a)) if fn.blends else 0.0
     if fn.spec.has_space:
         # (a kind traced as another reads its full frame from the start: a stretched sphere is
         # usually turned or rescaled next, and it stays the other kind)
@@ -728,7 +809,7 @@ def pack_node(data: np.ndarray, fn: FlatNode, inflation: dict[int, float]) -> No
     if fn.spec.cell_reach:
         block[fn.extra_texel - b] = (fn.cell_bound, *fn.reach)
         _pack_bound(block, fn.extra_texel - b + 1, fn.local_bound)     # the cells beyond lie inside it too
-    _pack_bound(block, fn.bound_texel - b, fn.bound)
+    _pack_bound(block, fn.bound_texel - b, fn.bound, fn.blend)
     a = fn.param_values
     for p in fn.spec.packed_params:
         texel, swz = fn.param_texels[p.name]
@@ -743,11 +824,11 @@ def pack_cluster(data: np.ndarray, group: Group, c: int) -> None:
     _pack_bound(data, group.cluster_base + BOUND_TEXELS * c, union_bounds([m.bound for m in cluster]))
 
 
-def _pack_bound(data: np.ndarray, texel: int, bound: Aabb | None) -> None:
+def _pack_bound(data: np.ndarray, texel: int, bound: Aabb | None, blend: float = 0.0) -> None:
     if bound is not None:
         lo, hi = bound
-        data[texel] = (*(0.5 * (lo + hi)), 0.0)
+        data[texel] = (*(0.5 * (lo + hi)), blend)
         data[texel + 1] = (*(0.5 * (hi - lo)), 0.0)
     else:
-        data[texel] = (0.0, 0.0, 0.0, 0.0)
+        data[texel] = (0.0, 0.0, 0.0, blend)
         data[texel + 1] = (FAR,) * 3 + (0.0,)

@@ -290,10 +290,8 @@ def layout(flat: FlatScene, asg: Assignment, lights: int) -> Layout:
             slot = Slot(s, members, texel + j, len(lists))
             lists.extend(m.base for m in members)
             slots.append(slot)
-        blend = 0.0
+        blend = owner.blend if owner is not None else 0.0     # (flatten's, as the written program reads it)
         cuts = owner is not None and owner.spec.operands == CUTTERS
-        if owner is not None and owner.spec.bound_grow is not None and owner.category == COMBINE:
-            blend = float(owner.spec.bound_grow(owner.param_values))
         listable_tiles = path and (ctx.fold == shapes.MIN or owner.spec.operands in (MEMBERS, CUTTERS))
         contexts.append(ContextLayout(owner, ctx.fold, ctx.first, slots, path, listable_tiles,
                                       path and ctx.fold == shapes.MIN and not cuts, blend))

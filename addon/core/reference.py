@@ -6,20 +6,16 @@ inflation), so it is the oracle for GLSL tests, bounds tests and the CPU-side ch
 """
 from __future__ import annotations
 
-import contextvars
-
 import numpy as np
 
 from . import shapes
 from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
 from .bounds import union_bounds
 from .constants import FAR
-from .flatten import FlatNode, FlatScene, flatten
+from .flatten import FlatNode, FlatScene, UnionPlan, flatten
 from .kinds.operators import op_warp_bound
 from .mathutil import transform_points
 from .scene import Scene
-
-_GROUPS: contextvars.ContextVar[dict] = contextvars.ContextVar("groups", default={})   # the scene's loop groups
 
 
 def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, float] | None = None,
@@ -31,11 +27,7 @@ def evaluate(scene_or_flat: Scene | FlatScene, points, inflation: dict[int, floa
     live = flat.live_roots
     if not live:
         return np.full(len(p), FAR)
-    token = _GROUPS.set(flat.groups)
-    try:
-        return _union_like(live, p, inflation, bounds)
-    finally:
-        _GROUPS.reset(token)
+    return _union_like(flat.root_plan, p, inflation, bounds)
 
 
 def _union(ds):
@@ -52,23 +44,16 @@ def box_distance(p: np.ndarray, bound) -> np.ndarray:
     return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(q.max(axis=-1), 0.0)
 
 
-def _ordered_union_like(flat_groups: dict, kids: list[FlatNode]):
-    """codegen's order: the groups (laid out as loops, in clusters) first, then the rest."""
-    groups = [flat_groups[k.index] for k in kids if k.index in flat_groups]
-    ids = {m.index for g in groups for m in g.members}
-    return groups, [k for k in kids if k.index not in ids]
-
-
-def _union_like(kids: list[FlatNode], p: np.ndarray, inflation, bounds: bool) -> np.ndarray:
-    groups, rest = _ordered_union_like(_GROUPS.get(), kids)
+def _union_like(plan: UnionPlan, p: np.ndarray, inflation, bounds: bool) -> np.ndarray:
+    """A union's plan (flatten's plan_bounds) as codegen emits it: the groups (laid out as loops, in
+    clusters) first, then the rest, with bounds each `bound_tested` one behind its bound's test."""
     if not bounds:        # each group's loop keeps its own running minimum, as the GLSL does
-        parts = [_groups_union([g], p, inflation, bounds, np.full(len(p), np.inf)) for g in groups]
-        return _union(parts + [evaluate_node(c, p, inflation, bounds) for c in rest])
-    acc = _groups_union(groups, p, inflation, bounds, np.full(len(p), np.inf))
-    from .codegen import BOUND_MIN_PRIMITIVES, primitive_count
-    for i, k in enumerate(rest):
+        parts = [_groups_union([g], p, inflation, bounds, np.full(len(p), np.inf)) for g in plan.groups]
+        return _union(parts + [evaluate_node(c, p, inflation, bounds) for c in plan.rest])
+    acc = _groups_union(plan.groups, p, inflation, bounds, np.full(len(p), np.inf))
+    for k in plan.rest:
         d = evaluate_node(k, p, inflation, bounds)
-        if k.bound is None or (i == 0 and not groups) or primitive_count(k) < BOUND_MIN_PRIMITIVES:
+        if not k.bound_tested:
             acc = np.minimum(acc, d)
             continue
         bd = box_distance(p, k.bound)
@@ -99,7 +84,6 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
                   bounds: bool = False) -> np.ndarray:
     a = fn.param_values
     cat = fn.category
-    live = fn.live_children
     if cat == PRIMITIVE:
         q = transform_points(fn.inv_composite, p)
         s = (inflation or {}).get(fn.index, 1.0)
@@ -108,19 +92,16 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
         return fn.spec.reference(q, **a) * fn.dist_factor
     if cat == COMBINE:
         if fn.spec.plain_union:
-            return _union_like(live, p, inflation, bounds)
+            return _union_like(fn.union_plan, p, inflation, bounds)
         # the canonical order (core/shapes.py), as codegen and the instanced program fold
         first, ordered = shapes.fold_operands(fn)
         if first is None and fn.spec.operands != MEMBERS:
             first, ordered = ordered[0], ordered[1:]
-        if bounds and fn.spec.cuts and len(live) > 1:
+        if bounds and fn.spec.cuts and len(ordered) > 0:
             out = evaluate_node(first, p, inflation, bounds)
-            widen = float(a.get("k", 0.0))          # a smooth cut reaches k beyond the cutter (as codegen)
-            from .codegen import BOUND_MIN_PRIMITIVES, primitive_count
-            for c in ordered:
+            for c in ordered:         # a smooth cut reaches its blend beyond the cutter (as codegen)
                 cut = fn.spec.reference(out, evaluate_node(c, p, inflation, bounds), **a)
-                tested = c.bound is not None and primitive_count(c) >= BOUND_MIN_PRIMITIVES
-                out = np.where(box_distance(p, c.bound) - widen < -out, cut, out) if tested else cut
+                out = np.where(box_distance(p, c.bound) - fn.blend < -out, cut, out) if c.bound_tested else cut
             return out
         if fn.spec.operands == MEMBERS:
             out = np.full(len(p), FAR)             # as the generated fold starts (exact: FAR is far)
@@ -135,16 +116,16 @@ def evaluate_node(fn: FlatNode, p: np.ndarray, inflation: dict[int, float] | Non
             d = _repeat_with_reach(fn, local, a, inflation, bounds) * fn.dist_factor
         else:
             q = fn.spec.reference(local, **a)
-            d = _union_like(live, q, inflation, bounds) * fn.dist_factor
+            d = _union_like(fn.union_plan, q, inflation, bounds) * fn.dist_factor
         if fn.warp_values is not None:
             d = op_warp_bound(d, local[:, list(fn.spec.warp_axes)], fn.warp_values)
         return d
     if cat == MODIFIER:
         if fn.spec.has_space:
             q = transform_points(fn.inv_composite, p)
-            d = _union_like(live, q, inflation, bounds)
+            d = _union_like(fn.union_plan, q, inflation, bounds)
             return fn.spec.reference(d, q, **a) * fn.dist_factor
-        return fn.spec.reference(_union_like(live, p, inflation, bounds), **a)
+        return fn.spec.reference(_union_like(fn.union_plan, p, inflation, bounds), **a)
     raise AssertionError(cat)
 
 
@@ -156,7 +137,7 @@ def _repeat_with_reach(fn: FlatNode, local: np.ndarray, a: dict, inflation, boun
         for oy in range(-ky, ky + 1):
             for oz in range(-kz, kz + 1):
                 q = op_repeat_cell(local, a["spacing"], a["count"], (ox, oy, oz))
-                best = np.minimum(best, _union_like(fn.live_children, q, inflation, bounds))
+                best = np.minimum(best, _union_like(fn.union_plan, q, inflation, bounds))
     beyond = np.full(len(local), fn.cell_bound)
     if fn.local_bound is not None:
         beyond = np.maximum(beyond, box_distance(local, fn.local_bound))
