@@ -18,13 +18,14 @@ import numpy as np
 
 from . import shapes
 from .catalog import COMBINE, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
+from .constants import ListMode, MapVariant
 from .culling import CullPlan, cull_source, pack_boxes, plan as cull_plan
 from .flatten import (BOUND_TEXELS, DATA_WIDTH, LAYOUT, LIGHT_TEXELS, FlatNode, FlatScene, Group, UnionPlan, flatten,
                       pack_nodes)
 from .lights import pack_lights
 from .scene import Scene
 
-MAP_VARIANTS = ("map", "mapMat", "mapPre")
+MAP_VARIANTS = tuple(v.function for v in MapVariant)
 
 
 class _Emitter:
@@ -35,8 +36,8 @@ class _Emitter:
         self.cull = cull
         self.lines: list[str] = []
         self.n = 0
-        self.material = variant == "mapMat"
-        self.inflated = variant == "mapPre"
+        self.material = MapVariant.of(variant) is MapVariant.MAP_MAT
+        self.inflated = MapVariant.of(variant) is MapVariant.MAP_PRE
         # node texels read at fixed offsets (preloaded, see node_source) -> the innermost slot whose
         # code reads them (-1: read outside every slot)
         self.texels: dict[int, int] = {}
@@ -421,7 +422,8 @@ class GeneratedScene:
 
     instanced = False
 
-    def source(self, variants=("map", "mapMat"), ray_mode: str = "G", sec_mode: str = "G") -> str:
+    def source(self, variants=("map", "mapMat"), ray_mode: ListMode = ListMode.ALL,
+               sec_mode: ListMode = ListMode.ALL) -> str:
         """The map functions a pass reads; a written program's primary rays read map() too (an
         instanced one's mapRay() may read the tile's lists: core/instanced.py)."""
         nodes = node_source(_merge_owners(self.preload.get(v, {}) for v in variants))

@@ -4,7 +4,7 @@ no number is written in two languages."""
 from __future__ import annotations
 
 import math
-from enum import IntEnum
+from enum import IntEnum, StrEnum
 
 FAR = 1e30              # farther than anything: an empty union's distance, an unbounded half extent, "no skip"
 NO_HIT_DEPTH = 1e10     # the depth (EXR Z, Frame.depth) where nothing was hit
@@ -44,6 +44,55 @@ class HeadStartMode(IntEnum):
     CONSERVATIVE = 1
 
 
+class MapVariant(IntEnum):
+    """The generated map functions of a program (core/codegen.py, core/instanced.py): the distance, the
+    distance with the material, the pre-pass's inflated distance; a probe picks one by its value
+    (the uVariant uniform of shaders/passes/probe.frag, tested against the SDF_VARIANT_* defines)."""
+    MAP = 0
+    MAP_MAT = 1
+    MAP_PRE = 2
+
+    @property
+    def function(self) -> str:
+        """The GLSL function's name (map, mapMat, mapPre), the name passes and probes ask for."""
+        head, *rest = self.name.lower().split("_")
+        return head + "".join(word.title() for word in rest)
+
+    @classmethod
+    def of(cls, function: str) -> "MapVariant":
+        for v in cls:
+            if v.function == function:
+                return v
+        raise ValueError(f"no map function {function!r} (one of {', '.join(v.function for v in cls)})")
+
+
+class ListMode(StrEnum):
+    """Where an instanced program's ranges take their members from (core/instanced.py; the letter ends
+    the names of the shape functions generated for the mode): all of them, the tile's lists, the
+    cells' lists, or a primary ray's tile's lists until RAY_CELLS_AFTER and the cells' after. The
+    lists' GLSL (shaders/lib/instanced.glsl) is compiled in by the LISTS_TILES and LISTS_CELLS
+    defines that list_defines() gives for the modes a pass traces with."""
+    ALL = "G"
+    TILE = "T"
+    CELL = "C"
+    TILE_THEN_CELL = "B"
+
+    @property
+    def reads_tiles(self) -> bool:
+        return self in (ListMode.TILE, ListMode.TILE_THEN_CELL)
+
+    @property
+    def reads_cells(self) -> bool:
+        return self in (ListMode.CELL, ListMode.TILE_THEN_CELL)
+
+
+def list_defines(*modes: ListMode) -> dict[str, int]:
+    """The defines that compile in the lists' GLSL that the modes read (shaders/lib/instanced.glsl)."""
+    modes = tuple(ListMode(m) for m in modes)
+    return {"LISTS_TILES": int(any(m.reads_tiles for m in modes)),
+            "LISTS_CELLS": int(any(m.reads_cells for m in modes))}
+
+
 class TraceStatus(IntEnum):
     """How a primary trace ended (the Trace struct of shaders/lib/common.glsl); frames report the
     STEP_LIMIT samples per pixel (Frame.step_limit)."""
@@ -72,4 +121,5 @@ def glsl_defines() -> dict[str, str]:
     out.update({f"SDF_LIGHT_{t.name}": t for t in LightType})
     out.update({f"SDF_TRACE_{s.name}": s for s in TraceStatus})
     out.update({f"SDF_HEAD_START_{m.name}": m for m in HeadStartMode})
+    out.update({f"SDF_VARIANT_{v.name}": v for v in MapVariant})
     return {k: glsl_literal(v) for k, v in out.items()}

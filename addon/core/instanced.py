@@ -34,6 +34,7 @@ import numpy as np
 
 from . import catalog, shapes
 from .catalog import COMBINE, CUTTERS, DOMAIN, MEMBERS, MODIFIER, PRIMITIVE
+from .constants import ListMode
 from .flatten import (BOUND_TEXELS, DATA_WIDTH, FRAME_TEXELS, LAYOUT, LIGHT_TEXELS, MATERIAL_TEXELS, FlatNode,
                       FlatScene, pack_node, param_slots, param_texel_count)
 from .lights import pack_lights
@@ -41,7 +42,6 @@ from .scene import Scene
 
 # range texels: first member in the member list, member count, tile slot, cell slot (-1: not listed)
 NO_SLOT = -1.0
-MODES = ("G", "T", "C")          # where a range's members come from: all of them, the tile's list, the cell's list
 
 
 # ---- shape sets ---------------------------------------------------------------------------------
@@ -396,12 +396,12 @@ class _Generator:
         self.mode_dep[sig] = dep
         return dep
 
-    def name(self, sig: str, value: str, mode: str) -> str:
+    def name(self, sig: str, value: str, mode: ListMode) -> str:
         mode = mode if self.mode_dep[sig] else ""
         return f"s{self.index[sig]}{value}{mode}"
 
-    def need(self, sig: str, value: str, mode: str) -> str:
-        mode = mode if self.mode_dep[sig] else "G"
+    def need(self, sig: str, value: str, mode: ListMode) -> str:
+        mode = mode if self.mode_dep[sig] else ListMode.ALL
         key = (sig, value, mode)
         if key not in self.done:
             self.done.add(key)
@@ -419,8 +419,8 @@ class _Generator:
             lines.append(f"    vec4 P{t} = D(base + {off.params + t});")
         return {name: f"P{t}.{sw}" for name, (t, sw) in slots.items()}
 
-    def _loops(self, lines, acc: str, fold, sigs, first_texel: str, value: str, mode: str, listable: str,
-               point: str, indent: int = 1, root: bool = False):
+    def _loops(self, lines, acc: str, fold, sigs, first_texel: str, value: str, mode: ListMode,
+               listable: ListMode, point: str, indent: int = 1, root: bool = False):
         """One loop per member shape: fold(acc, value) over the range's members."""
         pad = "    " * indent
         dist = f"{acc}.d" if value == "M" else acc
@@ -428,7 +428,7 @@ class _Generator:
             call = self.need(s, value, mode)
             texel = f"{first_texel} + {j}"
             lines.append(f"{pad}{{   // the members of shape {s}")
-            if listable == "B":
+            if listable is ListMode.TILE_THEN_CELL:
                 # a primary ray's function reads the tile's lists until its invocation has run
                 # RAY_CELLS_AFTER iterations (the renderer's define), the cells' lists after that
                 # (gRayCells): two loops, one of them empty
@@ -436,11 +436,12 @@ class _Generator:
                 self._range_loop(lines, pad, rng, acc, fold, call, point, "    r.y = gRayCells ? 0 : r.y;")
                 lines.append(f"{pad}}}")
                 lines.append(f"{pad}{{")
-            if listable in ("C", "B"):
+            if listable.reads_cells:
                 # a cell's entries come sorted by the lower bound of their field: none after the first
                 # whose bound is not below the minimum so far can lower it (an exact min context)
                 lines.append(f"{pad}    int stride;")
-                lines.append(f"{pad}    ivec2 r = range{'CB' if listable == 'B' else 'C'}(D({texel}), lex, stride);")
+                cells = "rangeCB" if listable is ListMode.TILE_THEN_CELL else "rangeC"
+                lines.append(f"{pad}    ivec2 r = {cells}(D({texel}), lex, stride);")
                 lines.append(f"{pad}    ITERS(r.y + 1);")
                 lines.append(f"{pad}    int k = r.x;")
                 lines.append(f"{pad}    int e = r.x + r.y * stride;")
@@ -450,9 +451,9 @@ class _Generator:
                 lines.append(f"{pad}    }} while ((k += stride) < e);")
             else:
                 if root:
-                    rng = f"gRoot{'T' if listable == 'T' else 'G'}[{j}]"
+                    rng = f"gRoot{'T' if listable is ListMode.TILE else 'G'}[{j}]"
                 else:
-                    rng = f"rangeT(D({texel}))" if listable == "T" else f"ivec2(D({texel}).xy)"
+                    rng = f"rangeT(D({texel}))" if listable is ListMode.TILE else f"ivec2(D({texel}).xy)"
                 self._range_loop(lines, pad, rng, acc, fold, call, point)
             lines.append(f"{pad}}}")
 
@@ -479,15 +480,15 @@ class _Generator:
         vtype, empty, _ = _VALUE[value]
         pad = "    " * indent
         lines.append(f"{pad}{vtype} {acc} = {empty};")
-        listable = mode if frameless else "G"
-        if listable in ("C", "B"):
+        listable = mode if frameless else ListMode.ALL
+        if listable.reads_cells:
             lines.append(f"{pad}float lex = SDF_FAR;")
-        self._loops(lines, acc, self._min(value), sigs, first_texel, value, mode if frameless else "G",
+        self._loops(lines, acc, self._min(value), sigs, first_texel, value, listable,
                     listable, point, indent, root)
-        if listable in ("C", "B"):
+        if listable.reads_cells:
             lines.append(f"{pad}{acc}{'.d' if value == 'M' else ''} = min({acc}{'.d' if value == 'M' else ''}, lex);")
 
-    def _function(self, d: ShapeDef, value: str, mode: str) -> str:
+    def _function(self, d: ShapeDef, value: str, mode: ListMode) -> str:
         spec = catalog.get(d.kind)
         vtype, empty, neg_empty = _VALUE[value]
         off = offsets(spec)
@@ -516,7 +517,8 @@ class _Generator:
                 self._min_context(lines, value, mode, d.members, f"base + {off.ranges}", "p", True)
             else:
                 template = spec.glsl_material if value == "M" else spec.glsl
-                listable = "T" if spec.operands in (MEMBERS, CUTTERS) and mode in ("T", "B") else "G"
+                listable = (ListMode.TILE if spec.operands in (MEMBERS, CUTTERS) and mode.reads_tiles
+                            else ListMode.ALL)
                 first_range = off.ranges
                 if spec.operands == CUTTERS:
                     call = self.need(d.first, value, mode)
@@ -544,7 +546,7 @@ class _Generator:
                              "float(cell / (nx * ny) - kz));")
                 lines.append(f"        vec3 q = opRepeatCell(local, {params['spacing']}, {params['count']}, off);")
                 inner: list[str] = []
-                self._min_context(inner, value, "G", d.members, f"base + {off.ranges}", "q", False, "c", 2)
+                self._min_context(inner, value, ListMode.ALL, d.members, f"base + {off.ranges}", "q", False, "c", 2)
                 lines += inner
                 lines.append(f"        acc = {self._min(value)('acc', 'c')};")
                 lines.append("    } while (++cell < ncells);")
@@ -552,7 +554,7 @@ class _Generator:
                 lines.append(f"    {dist('acc')} = min({dist('acc')}, {beyond});")
             else:
                 lines.append(f"    vec3 q = {spec.glsl.format(p='local', **params)};")
-                self._min_context(lines, value, "G", d.members, f"base + {off.ranges}", "q", False)
+                self._min_context(lines, value, ListMode.ALL, d.members, f"base + {off.ranges}", "q", False)
             dexpr = f"{dist('acc')} * D(base + {LAYOUT['NODE_FACTOR']}).x"
             if spec.warp:
                 swizzle = "".join("xyz"[i] for i in spec.warp_axes)
@@ -562,7 +564,7 @@ class _Generator:
             if spec.has_space:
                 lines.append("    vec3 q = xf(p, base);")
                 params = self._params(spec, lines)
-                self._min_context(lines, value, "G", d.members, f"base + {off.ranges}", "q", False)
+                self._min_context(lines, value, ListMode.ALL, d.members, f"base + {off.ranges}", "q", False)
                 expr = spec.glsl.format(d=dist("acc"), p="q", **params) + f" * D(base + {LAYOUT['NODE_FACTOR']}).x"
             else:
                 params = self._params(spec, lines)
@@ -574,12 +576,12 @@ class _Generator:
         lines.append("}")
         return "\n".join(lines) + "\n"
 
-    def root(self, fname: str, value: str, mode: str) -> str:
+    def root(self, fname: str, value: str, mode: ListMode) -> str:
         vtype, empty, _ = _VALUE[value]
         lines = [f"{vtype} {fname}(vec3 p) {{"]
-        if mode in ("C", "B"):
+        if mode.reads_cells:
             lines.append("    cellsAt(p);")
-        if mode == "B":
+        if mode is ListMode.TILE_THEN_CELL:
             lines.append("    gRayCells = ITERS_SPENT() > RAY_CELLS_AFTER;")
         # the ranges' loops inside a loop of one pass: Mesa's compile time grows exponentially with the
         # number of loops in sequence outside any loop (15 loops: 13 s), linearly inside one
@@ -615,7 +617,8 @@ def _root_ranges(n: int, tiles: bool) -> str:
     return "\n".join(lines) + "\n"
 
 
-def generate_source(shape_set: ShapeSet, variants, ray_mode: str = "G", sec_mode: str = "G") -> str:
+def generate_source(shape_set: ShapeSet, variants, ray_mode: ListMode = ListMode.ALL,
+                    sec_mode: ListMode = ListMode.ALL) -> str:
     """The map functions a pass reads (`variants`, of ROOT_FUNCTIONS; mapRay and map always) and the
     shape functions they need. mapRay traces primary rays and their normals (the tile's lists may
     serve it), map everything else (shadows, occlusion: the cells' lists, exact)."""
@@ -624,12 +627,13 @@ def generate_source(shape_set: ShapeSet, variants, ray_mode: str = "G", sec_mode
     wanted = ["mapRay", "map"] + [v for v in variants if v not in ("mapRay", "map")]
     for fname in wanted:
         value, which = ROOT_FUNCTIONS[fname]
-        mode = ray_mode if which == "ray" else sec_mode
+        mode = ListMode(ray_mode if which == "ray" else sec_mode)
         # the cells' lists bound the plain field: the pre-pass's inflated one and the materials (read
         # once per sample) keep the tile's
-        mode = "T" if mode == "B" and fname != "mapRay" else mode
+        mode = ListMode.TILE if mode is ListMode.TILE_THEN_CELL and fname != "mapRay" else mode
         roots.append(gen.root(fname, value, mode))
-    return _root_ranges(len(shape_set.root), bool({"T", "B"} & {ray_mode, sec_mode})) + "".join(gen.out) + "".join(roots)
+    tiles = ListMode(ray_mode).reads_tiles or ListMode(sec_mode).reads_tiles
+    return _root_ranges(len(shape_set.root), tiles) + "".join(gen.out) + "".join(roots)
 
 
 def libs_of(shape_set: ShapeSet) -> list[str]:
@@ -667,7 +671,8 @@ class InstancedScene:
     def texels(self) -> int:
         return self.layout.texels
 
-    def source(self, variants=("map", "mapMat"), ray_mode: str = "G", sec_mode: str = "G") -> str:
+    def source(self, variants=("map", "mapMat"), ray_mode: ListMode = ListMode.ALL,
+               sec_mode: ListMode = ListMode.ALL) -> str:
         return self.includes + generate_source(self.shape_set, variants, ray_mode, sec_mode)
 
     def pack(self, scene: Scene, inflation: dict[int, float] | None = None) -> np.ndarray:

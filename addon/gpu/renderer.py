@@ -16,7 +16,8 @@ from ..core import codegen
 from ..core.camera import camera_frame, view_plane
 from ..core.errors import RenderError
 from ..core.flatten import DATA_WIDTH
-from ..core.constants import CONE_MARGIN, DRIVER_LOOP_CAP, PIXEL_HALF_DIAGONAL, RAY_CELLS_AFTER
+from ..core.constants import (CONE_MARGIN, DRIVER_LOOP_CAP, PIXEL_HALF_DIAGONAL, RAY_CELLS_AFTER, ListMode, MapVariant,
+                              list_defines)
 from ..core.incremental import InstancedCache, NodeCounter, Regions, SceneCache
 from ..core.scene import Scene
 from . import methods
@@ -166,16 +167,19 @@ class Renderer:
             return float(np.linalg.norm(bound[1] - bound[0])) * 1.01 + 1e-3
         return float(scene.camera.clip_end)
 
-    def _ray_modes(self, p: Pass, settings: TraceSettings, gen) -> tuple[str, str]:
+    def _ray_modes(self, p: Pass, settings: TraceSettings, gen) -> tuple[ListMode, ListMode]:
         """Where an instanced program's ranges come from in this pass: primary rays from the tile's
         lists where the pass's invocations each lie in one tile, else (and for shadows, occlusion) the
         cells' lists, or every member."""
         if not getattr(gen, "instanced", False):
-            return "G", "G"
+            return ListMode.ALL, ListMode.ALL
         cells = settings.lists in ("both", "cells")
         tiles = settings.lists in ("both", "tiles") and p.tiles
-        ray = ("B" if cells else "T") if tiles else ("C" if cells else "G")
-        return ray, ("C" if cells else "G")
+        if tiles:
+            ray = ListMode.TILE_THEN_CELL if cells else ListMode.TILE
+        else:
+            ray = ListMode.CELL if cells else ListMode.ALL
+        return ray, (ListMode.CELL if cells else ListMode.ALL)
 
     def release(self) -> None:
         with self.ctx:
@@ -232,12 +236,11 @@ class Renderer:
 
     def _defines(self, p: Pass, settings: TraceSettings, gen: codegen.GeneratedScene, spp: int = 1) -> dict:
         ray, sec = self._ray_modes(p, settings, gen)
-        lists = {"LISTS_TILES": int(ray in ("T", "B")), "LISTS_CELLS": int(bool({"C", "B"} & {ray, sec}))} \
-            if getattr(gen, "instanced", False) else {}
+        lists = list_defines(ray, sec) if getattr(gen, "instanced", False) else {}
         return {**gen.defines, "DATA_UBO": self.ubo_texels(gen), "COUNT_PRIMITIVES": int(settings.count_primitives),
                 "PRELOAD_NODES": int(self.preload_nodes), "CULL": int(settings.cull), "CULL_TILE": methods.CULL_TILE,
                 "ITER_GUARD": int(self.needs_iteration_guard(settings, gen, spp)),
-                **({"RAY_CELLS_AFTER": int(self.ray_cells_after)} if ray == "B" else {}),
+                **({"RAY_CELLS_AFTER": int(self.ray_cells_after)} if ray is ListMode.TILE_THEN_CELL else {}),
                 **lists, **p.defines(settings, gen.defines)}
 
     @staticmethod
@@ -620,12 +623,12 @@ class Renderer:
         points_tex = self.ctx.texture((width, rows), 4, buf.tobytes(), dtype="f4")
         try:
             textures = {"points": points_tex}
-            common = {"uVariant": {"map": 0, "mapMat": 1, "mapPre": 2}[variant], "uZero": 0, **region_uniforms}
+            common = {"uVariant": int(MapVariant.of(variant)), "uZero": 0, **region_uniforms}
             self._execute(probe, prog, settings, common, textures, width, rows)
             out = self._read(textures["value"]).reshape(-1, 4)[:n]
         finally:
             points_tex.release()
-        return out if variant == "mapMat" else out[:, 0].copy()
+        return out if MapVariant.of(variant) is MapVariant.MAP_MAT else out[:, 0].copy()
 
     @staticmethod
     def _read(tex) -> np.ndarray:

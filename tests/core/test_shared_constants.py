@@ -11,7 +11,7 @@ import pytest
 
 from addon.core import codegen, constants
 from addon.core.constants import (CONE_MARGIN, FAR, ITER_BUDGET, MAX_PREPASS_SHADOW_LIGHTS, NO_HIT_DEPTH, PIXEL_HALF_DIAGONAL,
-                                  HeadStartMode, LightType, TraceStatus)
+                                  HeadStartMode, LightType, ListMode, MapVariant, TraceStatus)
 from addon.core.scene import Scene
 from addon.gpu.shaders import SHADER_DIR, build_source
 
@@ -25,6 +25,7 @@ FORBIDDEN = {
     "an unprefixed PI": r"\bPI\b",
     "a light type id as a number": r"\btype\s*[!=]=\s*\d|\.w\s*\+\s*0\.5\)\s*[!=]=\s*\d",
     "a trace status as a number": r"\bstatus\s*[!=]=\s*\d|Trace\([^;]*,\s*\d+\s*,\s*side\)|\?\s*\d\s*:\s*\d\s*,\s*side\)",
+    "a map variant as a number": r"\buVariant\s*[!=]=\s*\d",
 }
 
 
@@ -39,7 +40,7 @@ def test_the_scan_finds_each_copy_it_is_for():
            "    if (type == 2) {", "return int(D(LIGHT_BASE + i * LIGHT_TEXELS).w + 0.5) == 0; }",
            "if (tr.status == 1) tr.t = projectHit(r, tr.t, tr.side, tr.steps);",
            "return Trace(t, steps, 2, side);", "return Trace(t, steps, (t > r.tmax) ? 0 : 2, side);",
-           "bool skips = skipFrom < 1e29;"]
+           "bool skips = skipFrom < 1e29;", "    if (uVariant == 1) {"]
     assert [bool(_offences(line)) for line in old] == [True] * len(old)
     assert _offences("    t = SDF_FAR;\n    s.E = l2.rgb / (4.0 * SDF_PI * s.dist);") == []
 
@@ -64,7 +65,8 @@ def test_every_source_starts_with_the_shared_values():
                 "SDF_MAX_PREPASS_SHADOW_LIGHTS": MAX_PREPASS_SHADOW_LIGHTS, "SDF_ITER_BUDGET": ITER_BUDGET,
                 **{f"SDF_LIGHT_{t.name}": int(t) for t in LightType},
                 **{f"SDF_TRACE_{s.name}": int(s) for s in TraceStatus},
-                **{f"SDF_HEAD_START_{m.name}": int(m) for m in HeadStartMode}}
+                **{f"SDF_HEAD_START_{m.name}": int(m) for m in HeadStartMode},
+                **{f"SDF_VARIANT_{v.name}": int(v) for v in MapVariant}}
     for entry in ("passes/fullscreen.vert", "passes/probe.frag"):
         got = _defines(build_source(entry, {"CHECKER": 0}, virtual={"generated/map.glsl": ""}).text)
         assert got.keys() == expected.keys()
@@ -130,3 +132,59 @@ def test_the_head_start_modes_are_one_enum_in_both_languages():
         assert constants.glsl_defines()[f"SDF_HEAD_START_{m.name}"] == str(int(m))
     frag = (SHADER_DIR / "passes" / "prepass.frag").read_text()
     assert "#if HEAD_START_MODE == SDF_HEAD_START_PAPER" in frag and not re.search(r"HEAD_START_MODE\s*==\s*\d", frag)
+
+
+def test_the_map_variants_are_one_enum_in_both_languages():
+    """The written program generates one function per MapVariant, named as it says, and the probe picks
+    each by the shared #define of its value, in a branch that calls that function (issue 27, item 7)."""
+    gen = codegen.generate(Scene())
+    assert codegen.MAP_VARIANTS == tuple(v.function for v in MapVariant) == ("map", "mapMat", "mapPre")
+    for v in MapVariant:
+        assert gen.functions[v.function].split("(")[0].split()[-1] == v.function
+        assert MapVariant.of(v.function) is v
+        assert constants.glsl_defines()[f"SDF_VARIANT_{v.name}"] == str(int(v))
+    with pytest.raises(ValueError, match="mapRay"):
+        MapVariant.of("mapRay")
+    frag = (SHADER_DIR / "passes" / "probe.frag").read_text()
+    branches = dict(re.findall(r"uVariant == SDF_VARIANT_(\w+)\) \{\n[^\n]*?\b(map\w*)\(", frag))
+    assert branches == {"MAP_MAT": "mapMat", "MAP_PRE": "mapPre"}
+    assert "outValue = vec4(map(p)" in frag.split("} else {")[-1]       # and MAP otherwise
+
+
+# each list mode's GLSL: what the generated functions of a mode call, and the lists' define it needs
+LIST_CALLS = {"rangeT": "LISTS_TILES", "rangeC": "LISTS_CELLS", "cellsAt": "LISTS_CELLS", "rangeCB": "BOTH",
+              "gRayCells": "BOTH"}
+
+
+@pytest.mark.parametrize("ray", list(ListMode), ids=lambda m: m.name)
+@pytest.mark.parametrize("sec", [ListMode.ALL, ListMode.CELL], ids=lambda m: m.name)
+def test_the_list_modes_are_one_enum_in_both_languages(ray, sec):
+    """An instanced program's shape functions for a mode end in its letter and call the lists' GLSL
+    the mode reads, and list_defines() (the renderer's LISTS_TILES and LISTS_CELLS) compiles in just
+    that GLSL: every call of the generated code is defined in the preprocessed source, and a mode that
+    reads no list leaves the lists' GLSL out (issue 27, item 7)."""
+    from addon.core import instanced
+    from addon.core.scene import make_node
+    from addon.gpu.shaders import active_source
+    scene = Scene(objects=(make_node("u", "smooth_union", {"k": 0.1}, children=[
+        make_node("a", "sphere"), make_node("b", "box", location=(1.0, 0.0, 0.0))]), make_node("c", "torus")))
+    gen = instanced.generate(scene)
+    code = gen.source(("map", "mapMat", "mapPre"), ray, sec)
+    called = {name for name in LIST_CALLS if re.search(rf"\b{name}\b", code)}
+    assert ("rangeT" in called) == (ray.reads_tiles or sec.reads_tiles)
+    assert ("cellsAt" in called) == (ray.reads_cells or sec.reads_cells)
+    assert ("gRayCells" in called) == (ray is ListMode.TILE_THEN_CELL)
+    # the blend (frameless: its code differs by mode) has a function per mode its roots trace with
+    blend = next(i for i, d in enumerate(gen.shape_set.defs) if d.members)
+    functions = set(re.findall(r"^(?:float|SdfM) (s\d+[FMP]\w*)\(", code, re.M))
+    assert {f"s{blend}F{ray}", f"s{blend}F{sec}"} <= functions
+    defines = {**gen.defines, **constants.list_defines(ray, sec), "DATA_UBO": 0, "COUNT_PRIMITIVES": 0,
+               "PRELOAD_NODES": 0, "CULL": 0, "CULL_TILE": 8, "ITER_GUARD": 0, "RAY_CELLS_AFTER": 4096}
+    text = active_source(build_source("passes/probe.frag", defines, virtual={"generated/map.glsl": code}), defines)
+    for name in LIST_CALLS:
+        defined = re.search(rf"\b(?:ivec2|void|bool) {name}\b", text) is not None
+        needed = LIST_CALLS[name]
+        on = (defines["LISTS_TILES"] and defines["LISTS_CELLS"]) if needed == "BOTH" else defines[needed]
+        assert defined == bool(on), name
+        if name in called:
+            assert defined, f"{ray!r}/{sec!r} calls {name}, which its defines leave out"
