@@ -306,14 +306,20 @@ class Renderer:
                 self._data_ubo = self.ctx.buffer(reserve=flat.nbytes)
             self._data_ubo.write(flat.tobytes())
             return
-        rows = _pot_rows(data.shape[0])
-        if self._data_tex is None or self._data_tex.size != (DATA_WIDTH, rows):
-            if self._data_tex is not None:
-                self._data_tex.release()
-            self._data_tex = self.ctx.texture((DATA_WIDTH, rows), 4, dtype="f4")
-            self._data_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        self._data_tex, _ = self._sized_texture(self._data_tex, (DATA_WIDTH, _pot_rows(data.shape[0])), 4, "f4")
         self._data_tex.write(np.ascontiguousarray(data, dtype=np.float32).tobytes(),
                              viewport=(0, 0, DATA_WIDTH, data.shape[0]))
+
+    def _sized_texture(self, current, size, components: int, dtype: str):
+        """(`current`, False) while it has this size, else (a new nearest-filtered texture, True),
+        the old one released: the scene's data and the instanced lists grow in powers of two."""
+        if current is not None and current.size == size:
+            return current, False
+        if current is not None:
+            current.release()
+        tex = self.ctx.texture(size, components, dtype=dtype)
+        tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        return tex, True
 
     def _set_compiling(self, what: str) -> None:
         if what and not self.compiling:
@@ -336,14 +342,8 @@ class Renderer:
     def _upload_lists(self, lists: np.ndarray, changed: bool = True, rows_written=()) -> None:
         """An instanced program's member and region lists: an int32 texture, DATA_WIDTH per row (all
         of it when `changed`, else the rows an update wrote)."""
-        rows = _pot_rows(lists.shape[0])
-        if self._lists_tex is None or self._lists_tex.size != (DATA_WIDTH, rows):
-            if self._lists_tex is not None:
-                self._lists_tex.release()
-            self._lists_tex = self.ctx.texture((DATA_WIDTH, rows), 1, dtype="i4")
-            self._lists_tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
-            changed = True
-        if changed:
+        self._lists_tex, new = self._sized_texture(self._lists_tex, (DATA_WIDTH, _pot_rows(lists.shape[0])), 1, "i4")
+        if changed or new:
             self._lists_tex.write(np.ascontiguousarray(lists, dtype=np.int32).tobytes(),
                                   viewport=(0, 0, DATA_WIDTH, lists.shape[0]))
             return

@@ -54,6 +54,16 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+#: what the page says it measures (its table follows)
+PAGE_INTRO = " ".join("""
+Each bake runs in its own process; the program is compiled before the clock starts. *total* is sampling the
+narrow band coarse to fine, marching cubes, projection, sharpening, colours and writing; *field* is the part
+spent evaluating the generated map()/mapMat() on the GPU (here llvmpipe, on the CPU). Peak memory is the
+process's peak resident set. Scenes with a ground plane are baked inside the box around their bounded parts plus
+2.5 % (the plane becomes a slab).
+""".split())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m addon.studies.bake_bench")
     ap.add_argument("--scenes", nargs="+", default=list(PAPER_SCENES))
@@ -85,13 +95,7 @@ def main(argv=None) -> int:
     device = next((r["device"] for r in rows if "device" in r), "")
     command = f"python -m addon.studies.bake_bench {' '.join(argv or sys.argv[1:])}"
     from .page import publish_page
-    return publish_page("Baking the paper scenes",
-                        "Each bake runs in its own process; the program is compiled before the clock starts. *total* is "
-                        "sampling the narrow band coarse to fine, marching cubes, projection, sharpening, colours and "
-                        "writing; *field* is the part spent evaluating the generated map()/mapMat() on the GPU (here "
-                        "llvmpipe, on the CPU). Peak memory is the process's peak resident set. Scenes with a ground plane "
-                        "are baked inside the box around their bounded parts plus 2.5 % (the plane becomes a slab).",
-                        text, "bake", args.out, args.readme, device, command)
+    return publish_page("Baking the paper scenes", PAGE_INTRO, text, "bake", args.out, args.readme, device, command)
 
 
 if __name__ == "__main__":

@@ -80,6 +80,22 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def page_intro(args) -> str:
+    """What the page says it measures (its table follows)."""
+    return (
+        f"The {args.frames} frames of tests/fixtures/animation/moving_ball.json at {args.size} with "
+        f"`{args.method}`, rendered as a farm renders them: one process per task, each running `python -m "
+        "addon render --frames CHUNK` (the Open Job Description template's command). *Start-up* is a "
+        "task's wall time before its range's loop: starting Python, importing bpy, building the preset in "
+        "Blender (or reading it, `--no-blender`), the GL context. Per frame, *frame ms* is the stats' "
+        "frame_ms (upload to read-back; on llvmpipe a task's first frame also builds the shader variants) "
+        "and *rest of the loop* everything else in the loop: posing the scene at the frame, compiling the "
+        "programs (a task's first frame), reading back, the stats and writing the zip-compressed float EXR "
+        "(about 100 ms of it at 960x540 on this machine). *Share in the frames* is the frames' frame_ms "
+        "over the tasks' wall time. The templates' default chunk is 10 frames: the start-up is then a "
+        "third of a task here, less where frames take longer.")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m addon.studies.frames_bench")
     ap.add_argument("--frames", type=int, default=12)
@@ -94,19 +110,8 @@ def main(argv=None) -> int:
     device = rows[0]["device"]
     command = f"python -m addon.studies.frames_bench {' '.join(argv if argv is not None else sys.argv[1:])}"
     from .page import publish_page
-    return publish_page("Frame ranges on a farm: chunk size",
-                        f"The {args.frames} frames of tests/fixtures/animation/moving_ball.json at {args.size} with "
-                        f"`{args.method}`, rendered as a farm renders them: one process per task, each running `python -m "
-                        "addon render --frames CHUNK` (the Open Job Description template's command). *Start-up* is a "
-                        "task's wall time before its range's loop: starting Python, importing bpy, building the preset in "
-                        "Blender (or reading it, `--no-blender`), the GL context. Per frame, *frame ms* is the stats' "
-                        "frame_ms (upload to read-back; on llvmpipe a task's first frame also builds the shader variants) "
-                        "and *rest of the loop* everything else in the loop: posing the scene at the frame, compiling the "
-                        "programs (a task's first frame), reading back, the stats and writing the zip-compressed float EXR "
-                        "(about 100 ms of it at 960x540 on this machine). *Share in the frames* is the frames' frame_ms "
-                        "over the tasks' wall time. The templates' default chunk is 10 frames: the start-up is then a "
-                        "third of a task here, less where frames take longer.",
-                        text, "frames", args.out, args.readme, device, command)
+    return publish_page("Frame ranges on a farm: chunk size", page_intro(args), text, "frames", args.out, args.readme,
+                        device, command)
 
 
 if __name__ == "__main__":

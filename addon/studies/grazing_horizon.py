@@ -113,14 +113,17 @@ def report(rows, elsewhere=()) -> str:
     return "\n".join(lines)
 
 
+def page_body(args, size) -> str:
+    """The page's text: the measurement and its table (each study's page is alike in shape on purpose:
+    page.main does the rest)."""
+    return (f"llvmpipe (CPU times). The stress case sunk_spheres; *skipping adds* is sphere's PSNR against "
+            f"the converged image minus skipping's (negative: skipping is the nearer). {NOTE}\n\n"
+            f"{report(measure(size), cost_elsewhere())}\n")
+
+
 def main(argv=None) -> int:
     from . import page
-
-    def body(args, size):
-        return (f"llvmpipe (CPU times). The stress case sunk_spheres; *skipping adds* is sphere's PSNR against "
-                f"the converged image minus skipping's (negative: skipping is the nearer). {NOTE}\n\n"
-                f"{report(measure(size), cost_elsewhere())}\n")
-    return page.main("addon.studies.grazing_horizon", __doc__, "Grazing horizon (issue 24, item 7)", body, argv=argv)
+    return page.main("addon.studies.grazing_horizon", __doc__, "Grazing horizon (issue 24, item 7)", page_body, argv=argv)
 
 
 if __name__ == "__main__":

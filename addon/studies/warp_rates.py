@@ -62,16 +62,18 @@ def table(rows) -> str:
     return "\n".join(lines)
 
 
+def page_body(args, size) -> str:
+    """The page's text: the measurement and its table (each study's page is alike in shape on purpose:
+    page.main does the rest)."""
+    return (f"llvmpipe, {size[0]}x{size[1]}: a 0.6 x 0.6 x 1.6 m box under the warp; the share of sphere "
+            f"tracing's surface pixels each method misses, rendered past the limit (the rows marked refused "
+            f"are what the catalog's max_slope now refuses).\n\n{table(measure(size))}\n")
+
+
 def main(argv=None) -> int:
     from . import page
-
-    def body(args, size):
-        return (f"llvmpipe, {size[0]}x{size[1]}: a 0.6 x 0.6 x 1.6 m box under the warp; the share of sphere "
-                f"tracing's surface pixels each method misses, rendered past the limit (the rows marked refused "
-                f"are what the catalog's max_slope now refuses).\n\n{table(measure(size))}\n")
-    return page.main("addon.studies.warp_rates", __doc__, "Twist and bend rates (issue 24, item 8)", body, argv=argv,
-                     size="128x72")
-
+    return page.main("addon.studies.warp_rates", __doc__, "Twist and bend rates (issue 24, item 8)", page_body,
+                     argv=argv, size="128x72")
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -7,6 +7,8 @@
 
 #include "trace/start.glsl"
 
+// (the prologue, the start and its first hit test, is the same in every tracer on purpose: each
+// traceRay reads whole, as its algorithm, and a shared macro would hide its early returns)
 Trace traceRay(Ray r, float t0, float side, int validate) {
     if (t0 >= r.tmax) return provenEmpty(t0, side);
     float t = t0;
