@@ -5,9 +5,9 @@ import bpy
 
 from ..core import catalog
 from ..core.errors import SDFError
-from ..core.scene import Node, Scene
+from ..core.scene import Node, RenderSettings, Scene
 from .names import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
-from .properties import set_param_values
+from .properties import SCENE_RENDER_VALUES, set_param_values
 
 
 def _collection(name: str, scene) -> bpy.types.Collection:
@@ -210,7 +210,5 @@ def _apply_render(model: Scene, scene):
         scene.frame_start = r.frame_start
         scene.frame_current = r.frame_start
     s = scene.sdf_preview
-    s.spp = str(r.spp)
-    s.shadows = r.shadows
-    s.ambient_occlusion = r.ambient_occlusion
-    s.fog_density = r.fog_density
+    for name in SCENE_RENDER_VALUES:          # (an enum of numbers holds them as text)
+        setattr(s, name, str(getattr(r, name)) if RenderSettings.FIELDS[name].choices else getattr(r, name))

@@ -25,7 +25,7 @@ from ..core.errors import PresetError
 from ..core.mathutil import affine_inverse, decompose_trs, trs_matrix
 from ..core.scene import (Camera, Light, Material, Node, RenderSettings, Scene, Transform, World, f32, f32v)
 from .names import BPY_LIGHT_PROPS, ORDER_KEY, PRESET_NAME_KEY, light_data_fields, world_background
-from .properties import param_values
+from .properties import SCENE_RENDER_VALUES, param_values
 
 
 def operand_key(obj) -> tuple:
@@ -490,11 +490,14 @@ def _world(scene) -> World:
 def _render(scene) -> RenderSettings:
     r = scene.render
     s = scene.sdf_preview
+    panel = {}
+    for name in SCENE_RENDER_VALUES:          # (an enum of numbers holds them as text)
+        fd = RenderSettings.FIELDS[name]
+        raw = getattr(s, name)
+        panel[name] = {"int": int, "bool": bool, "float": f32}[fd.base](raw)
     return RenderSettings(resolution=(int(r.resolution_x), int(r.resolution_y)),
-                          resolution_percentage=int(r.resolution_percentage), spp=int(s.spp),
-                          shadows=bool(s.shadows), ambient_occlusion=bool(s.ambient_occlusion),
-                          fog_density=f32(s.fog_density), frame_start=int(scene.frame_start),
-                          frame_end=int(scene.frame_end))
+                          resolution_percentage=int(r.resolution_percentage), frame_start=int(scene.frame_start),
+                          frame_end=int(scene.frame_end), **panel)
 
 
 def viewport_view_matrix():

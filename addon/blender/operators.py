@@ -405,8 +405,8 @@ def _split_ext(path: str) -> tuple[str, str]:
 
 def _method_choices() -> list:
     """The Render Frames dialog's methods: the panel's, then each method."""
-    from .properties import _METHOD_ITEMS
-    return [("PANEL", "The Panel's", "The method the SDF panel uses"), *_METHOD_ITEMS]
+    from .properties import METHOD_ITEMS
+    return [("PANEL", "The Panel's", "The method the SDF panel uses"), *METHOD_ITEMS]
 
 
 class SDF_OT_render_frames(_NeedsScene, bpy.types.Operator):

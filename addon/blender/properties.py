@@ -146,7 +146,7 @@ _MODE_LABELS = {"conservative": ("Conservative", "Cone test: a head start never 
                 "paper": ("Paper", "The paper's head start: inflated SDFs and a large epsilon (can miss thin "
                                    "features)")}
 _MODE_ITEMS = [(m, *_MODE_LABELS[m]) for m in HEAD_START_MODES]
-_METHOD_ITEMS = [(e.name, e.label, e.description[:1].upper() + e.description[1:])
+METHOD_ITEMS = [(e.name, e.label, e.description[:1].upper() + e.description[1:])
                  for e in methods.CATALOG if e.offered]
 
 
@@ -175,6 +175,9 @@ PANEL_VALUES = {
     "resolution_percentage": _panel_value("resolution_percentage", max=100, label="Preview Resolution %",
                                           description="preview size relative to the scene's render resolution"),
 }
+#: the panel values that are the scene model's render settings (extract reads them, build writes them);
+#: the others are the panel's own (the final render's samples, the preview's share of the resolution)
+SCENE_RENDER_VALUES = ("spp", "shadows", "ambient_occlusion", "fog_density")
 _PANEL_UI = {"spp": {"items": _SPP_ITEMS}, "render_spp": {"items": _SPP_ITEMS},
              "fog_density": {"soft_max": 1.0}}
 
@@ -187,7 +190,7 @@ PANEL_SETTINGS = {"lowres_factor": "lowres_factor", "scale_factor": "scale_facto
 
 class SDFSceneSettings(bpy.types.PropertyGroup):
     method: EnumProperty(name="Method", default=methods.DEFAULT, description="How the preview traces its rays",
-                         items=_METHOD_ITEMS)
+                         items=METHOD_ITEMS)
     lowres_factor: _trace_property("lowres_factor", "Low-res Factor")
     scale_factor: _trace_property("scale_factor", "SDF Scale", soft_max=1.1, precision=4)
     early_eps: _trace_property("early_eps", "Early Epsilon", soft_max=0.5, precision=4)

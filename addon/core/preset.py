@@ -512,9 +512,9 @@ def to_dict(scene: Scene, folder: Path | None = None) -> dict:
         loc, rot, _ = decompose_trs(cam.matrix())
         camera["location"], camera["rotation_euler"] = list(loc), list(rot)
     r = scene.render
-    render = {"resolution": list(r.resolution), "resolution_percentage": r.resolution_percentage,
-              "spp": r.spp, "shadows": r.shadows, "ambient_occlusion": r.ambient_occlusion,
-              "fog_density": r.fog_density}
+    # every render setting (a still's default range left out)
+    render = {name: list(v) if isinstance(v, tuple) else v for name in RenderSettings.FIELDS
+              if name not in ("frame_start", "frame_end") for v in [getattr(r, name)]}
     if (r.frame_start, r.frame_end) != (1, 250):
         render.update(frame_start=r.frame_start, frame_end=r.frame_end)
     world = {"color": list(scene.world.color), "strength": scene.world.strength}

@@ -10,13 +10,14 @@ from pathlib import Path
 from ...commands.common import UsageError, check_pages, frame_size, out_folder
 from ...core.preset import PAPER_SCENES
 from ...core.scene import SPP_CHOICES
+from ...gpu import methods
 
 
 def add_parser(sub):
     # one add_argument per flag, as the contract (DESIGN.md) lists them: alike in shape, each its own flag
     b = sub.add_parser("bench", help="run time against error for every method, side by side")
     b.add_argument("--scenes", nargs="+", default=list(PAPER_SCENES))
-    b.add_argument("--methods", nargs="+", default=["sphere", "skipping"],
+    b.add_argument("--methods", nargs="+", default=[methods.GROUND_TRUTH, methods.DEFAULT],
                    help="methods, each optionally with setting overrides: skipping:head_start=paper,lowres_factor=8")
     b.add_argument("--size", type=frame_size, default=None, help="frame size (default 960x540; --scaling: 480x270)")
     b.add_argument("--spp", type=int, nargs="+", choices=SPP_CHOICES, default=[1])
