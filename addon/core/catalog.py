@@ -112,7 +112,7 @@ class NodeKind:
     aspect: Callable[[dict], float] | None = None
     # Warps: the steepest slope (the kind's lipschitz over its operands' bound) at which every tracer
     # still draws what plain sphere tracing does; flattening refuses a steeper one with the largest
-    # rate it allows (python -m addon.studies.warp_rates measures it: docs/warp_rates.md).
+    # rate it allows (python -m addon warp-rates measures it: docs/warp_rates.md).
     max_slope: float | None = None
     # Sampled kinds (a mesh, an OpenVDB level set): params -> the core.grids.DistanceGrid they sample,
     # and the values flattening derives from it (its box, its place in the scene's grid atlas), packed

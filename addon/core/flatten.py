@@ -51,7 +51,7 @@ DEGENERATE_SCALE = 1e-12
 # image; beyond it culling cuts the halo off at the bound's tiles and the methods disagree (at 1e8 a
 # squashed ball became an infinite plane), and an ellipsoid's own estimate (what a sphere scaled
 # unevenly becomes) draws a halo of its own: such a frame, and an ellipsoid that long, is refused
-# (python -m addon.studies.scale_ratio measures it: docs/scale_ratio.md).
+# (python -m addon scale-ratio measures it: docs/scale_ratio.md).
 MAX_SCALE_RATIO = 100.0
 # Warps steeper than their kind's max_slope are refused (studies/warp_rates.py turns it off to render past it).
 WARP_SLOPE_CHECK = True

@@ -1,11 +1,10 @@
 """Bake benchmark: time, peak memory and the share spent evaluating the field, per paper scene and
 resolution. Each bake runs in its own process, so its peak resident memory is its own.
 
-    python -m addon.studies.bake_bench --out docs/bake.md [--scenes ...] [--resolutions 256 512]
+    python -m addon bake-bench --out docs/bake.md [--scenes ...] [--resolutions 256 512]
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import resource
@@ -14,8 +13,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-from ..core.preset import PAPER_SCENES
 
 
 def one(scene_name: str, resolution: int, fmt: str) -> dict:
@@ -64,39 +61,27 @@ process's peak resident set. Scenes with a ground plane are baked inside the box
 """.split())
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m addon.studies.bake_bench")
-    ap.add_argument("--scenes", nargs="+", default=list(PAPER_SCENES))
-    ap.add_argument("--resolutions", nargs="+", type=int, default=[256, 512])
-    ap.add_argument("--formats", nargs="+", default=[".ply"], choices=[".ply", ".obj", ".vdb"])
-    ap.add_argument("--out", help="write the page here (.md)")
-    ap.add_argument("--readme", nargs="+", default=[], help="also rewrite the bake section of these pages")
-    ap.add_argument("--timeout", type=float, default=900, help="seconds per bake before it is given up")
-    ap.add_argument("--one", nargs=3, metavar=("SCENE", "RES", "FMT"), help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
-    if args.one:
-        print(json.dumps(one(args.one[0], int(args.one[1]), args.one[2])))
-        return 0
+#: a bake's own process: it imports what the bake needs and no more (not the command line's registry),
+#: so that its peak memory is the bake's
+_ONE = ("import json, sys; from addon.studies.bake_bench import one; "
+        "print(json.dumps(one(sys.argv[1], int(sys.argv[2]), sys.argv[3])))")
+
+
+def measure(scenes, resolutions, formats, timeout: float, progress=lambda row: None) -> list[dict]:
+    """Every bake, each in its own process (`one`): its stats, or the line it failed with, or that
+    it took longer than `timeout` seconds."""
     rows = []
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
-    for res in args.resolutions:
-        for fmt in args.formats:
-            for name in args.scenes:
+    for res in resolutions:
+        for fmt in formats:
+            for name in scenes:
                 try:
-                    p = subprocess.run([sys.executable, "-m", "addon.studies.bake_bench", "--one", name, str(res), fmt],
-                                       capture_output=True, text=True, env=env, timeout=args.timeout)
+                    p = subprocess.run([sys.executable, "-c", _ONE, name, str(res), fmt],
+                                       capture_output=True, text=True, env=env, timeout=timeout)
                     row = json.loads(p.stdout.strip().splitlines()[-1]) if p.returncode == 0 else \
                         {"scene": name, "resolution": res, "format": fmt, "error": p.stderr.strip().splitlines()[-1]}
                 except subprocess.TimeoutExpired:
-                    row = {"scene": name, "resolution": res, "format": fmt, "error": f"over {args.timeout:.0f} s"}
+                    row = {"scene": name, "resolution": res, "format": fmt, "error": f"over {timeout:.0f} s"}
                 rows.append(row)
-                print(table([row]).splitlines()[-1], flush=True)
-    text = table(rows)
-    device = next((r["device"] for r in rows if "device" in r), "")
-    command = f"python -m addon.studies.bake_bench {' '.join(argv or sys.argv[1:])}"
-    from .page import publish_page
-    return publish_page("Baking the paper scenes", PAGE_INTRO, text, "bake", args.out, args.readme, device, command)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+                progress(row)
+    return rows

@@ -4,7 +4,7 @@ Plain sphere tracing of the four paper scenes (shadows off, so only the patterns
 samples per pixel, each with the checker box-filtered over its sample's footprint, as shipped, and
 point-sampled (a filter width of almost nothing), both against the scene's converged image:
 
-    python -m addon.studies.filtering --size 480x270 --out docs/filtering.md
+    python -m addon filtering --size 480x270 --out docs/filtering.md
 """
 from __future__ import annotations
 
@@ -45,16 +45,8 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    from . import page
-
-    def body(args, size):
-        return (f"plain sphere tracing, shadows off, against the converged image of each frame\n\n"
-                f"{table(measure(size, Path(args.cache) if args.cache else None))}\n")
-    return page.main("addon.studies.filtering", __doc__, "The checker's footprint filter", body,
-                     lambda ap: ap.add_argument("--cache", help="a converged-image cache folder "
-                                                               "(e.g. docs/bench-480/converged)"), argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def page_body(args, size) -> str:
+    """The page's text: the measurement and its table (studies/commands/common.py's page_command does
+    the rest)."""
+    return (f"plain sphere tracing, shadows off, against the converged image of each frame\n\n"
+            f"{table(measure(size, Path(args.cache) if args.cache else None))}\n")

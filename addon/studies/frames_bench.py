@@ -8,11 +8,10 @@ everything before the range's loop, which the command reports), and per frame th
 shader variants) and the rest of the loop (posing the scene at the frame, compiling the
 programs in a task's first frame, reading back, writing the EXR and the stats).
 
-    python -m addon.studies.frames_bench --out docs/frames.md --readme README.md [--size 960x540]
+    python -m addon frames-bench --out docs/frames.md --readme README.md [--size 960x540]
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -22,8 +21,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-from ..gpu import methods
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = ROOT / "tests" / "fixtures" / "animation" / "moving_ball.json"
@@ -94,25 +91,3 @@ def page_intro(args) -> str:
         "(about 100 ms of it at 960x540 on this machine). *Share in the frames* is the frames' frame_ms "
         "over the tasks' wall time. The templates' default chunk is 10 frames: the start-up is then a "
         "third of a task here, less where frames take longer.")
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m addon.studies.frames_bench")
-    ap.add_argument("--frames", type=int, default=12)
-    ap.add_argument("--chunks", nargs="+", type=int, default=[1, 2, 4, 12])
-    ap.add_argument("--size", default="960x540")
-    ap.add_argument("--method", default=methods.DEFAULT)
-    ap.add_argument("--out", help="write the page here (.md)")
-    ap.add_argument("--readme", nargs="+", default=[], help="also rewrite the frames section of these pages")
-    args = ap.parse_args(argv)
-    rows = measure(args.frames, args.chunks, args.size, args.method, blender_rows=(True, False))
-    text = table(rows)
-    device = rows[0]["device"]
-    command = f"python -m addon.studies.frames_bench {' '.join(argv if argv is not None else sys.argv[1:])}"
-    from .page import publish_page
-    return publish_page("Frame ranges on a farm: chunk size", page_intro(args), text, "frames", args.out, args.readme,
-                        device, command)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

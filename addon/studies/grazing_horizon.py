@@ -3,7 +3,7 @@ seen level from 25 cm above it), measured as the issue measured it, with an inst
 primary rays on their tile's lists alone (as before) and leaving them for the cells' lists after
 RAY_CELLS_AFTER iterations (as now).
 
-    python -m addon.studies.grazing_horizon [--size 480x270] [--out docs/grazing_horizon.md]
+    python -m addon grazing-horizon [--size 480x270] [--out docs/grazing_horizon.md]
 
 What failed was not the head start: just below the horizon a ray creeps towards the plane in
 thousands of steps, and with the tile's lists every step walks every pebble whose bound meets the
@@ -115,16 +115,7 @@ def report(rows, elsewhere=()) -> str:
 
 def page_body(args, size) -> str:
     """The page's text: the measurement and its table (each study's page is alike in shape on purpose:
-    page.main does the rest)."""
+    studies/commands/common.py's page_command does the rest)."""
     return (f"llvmpipe (CPU times). The stress case sunk_spheres; *skipping adds* is sphere's PSNR against "
             f"the converged image minus skipping's (negative: skipping is the nearer). {NOTE}\n\n"
             f"{report(measure(size), cost_elsewhere())}\n")
-
-
-def main(argv=None) -> int:
-    from . import page
-    return page.main("addon.studies.grazing_horizon", __doc__, "Grazing horizon (issue 24, item 7)", page_body, argv=argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -8,7 +8,6 @@ Grid node beside them where bpy has it; and a frame of each against the analytic
 """
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -132,10 +131,3 @@ NOTES = ("The builder is chosen from these: OpenVDB's mesh to level set gives th
          "distances alone at about the speed of OpenVDB's module (the same library), but its grid cannot be read "
          "back as numpy without sampling it (0.5-1.4 s for 64-128 voxels in issue 26's measurement) and its sign "
          "is the flood fill that one hole defeats, so it is not used.")
-
-
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("docs/grid_costs.md"))
-    a = ap.parse_args()
-    run(a.out, f"python -m addon.studies.grid_costs --out {a.out}")      # (without Blender's node: see bench --grids)

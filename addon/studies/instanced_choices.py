@@ -8,7 +8,7 @@ fastest of the rounds (skipping, 480x270, shadows on):
   kinds would loop over one shape instead of four. It was not faster (what a frame pays on llvmpipe
   is each member's reads, not the loops of the shapes), so kinds keep their shapes.
 
-    python -m addon.studies.instanced_choices --out docs/instanced_choices.md
+    python -m addon instanced-choices --out docs/instanced_choices.md
 """
 from __future__ import annotations
 
@@ -82,13 +82,6 @@ def table(m: dict) -> str:
     return f"{m['device']}:\n\n**Which lists**\n\n{a}\n\n**Kinds of one family in one shape**\n\n{b}\n"
 
 
-def _body(args, size) -> str:
+def page_body(args, size) -> str:
+    """The page's text (studies/commands/common.py's page_command does the rest)."""
     return table(measure(size))
-
-
-if __name__ == "__main__":
-    import sys
-
-    from . import page
-    sys.exit(page.main("addon.studies.instanced_choices", __doc__, "Instanced programs: two choices measured", _body,
-                       with_doc=True))

@@ -2,7 +2,7 @@
 code, data and region lists (the first frame's `prepare_cpu_ms`), and a move of one object (the next
 frame's), for grids of 100 to 10,000 objects at 480x270, skipping with shadows.
 
-    python -m addon.studies.list_costs
+    python -m addon list-costs
 
 A move rewrites only the lists its object touches, so its CPU stays flat in the object count while
 the full build grows with it."""
@@ -38,7 +38,3 @@ def table(rows) -> str:
     lines += [f"| {x['objects']:,} | {x['layout']} | {x['build_cpu_ms']:.0f} ms | {x['move_cpu_ms']:.1f} ms |"
               for x in rows]
     return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    print(table(measure()))

@@ -1,33 +1,9 @@
-"""The command line of the one-table measurements (filtering, shadow_budget, ...): a size, an optional
-Markdown page to write, the command that made it quoted above the table."""
+"""A measurement's page: its title, the command that made it and the machine, what it measures and
+its table, written to a Markdown file and its table into the README's section (bake_bench,
+frames_bench; the one-table pages are studies/commands/common.py's page_command)."""
 from __future__ import annotations
 
-import argparse
-import shlex
-import sys
 from pathlib import Path
-from typing import Callable
-
-
-def main(prog: str, doc: str, title: str, body: Callable[[argparse.Namespace, tuple[int, int]], str],
-         add_arguments: Callable[[argparse.ArgumentParser], None] = lambda ap: None, argv=None,
-         with_doc: bool = False, size: str = "480x270") -> int:
-    """Parse `argv`, print `body(args, size)` under the command that made it and write it to --out
-    (with the title, and the module's explanation if `with_doc`)."""
-    ap = argparse.ArgumentParser(prog=f"python -m {prog}", description=doc.splitlines()[0])
-    ap.add_argument("--size", default=size)
-    add_arguments(ap)
-    ap.add_argument("--out", help="write the table to this Markdown file")
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = ap.parse_args(argv)
-    w, h = (int(v) for v in args.size.lower().split("x"))
-    text = f"`python -m {prog} {shlex.join(argv)}`: {body(args, (w, h))}"
-    print(text, end="")
-    if args.out:
-        from ..core.fileio import atomic_write_text
-        intro = doc.split("\n\n", 1)[1] + "\n" if with_doc else ""
-        atomic_write_text(Path(args.out), f"# {title}\n\n{intro}{text}")
-    return 0
 
 
 def publish_page(title: str, intro: str, text: str, section: str, out, readmes, device: str, command: str) -> int:

@@ -2,7 +2,7 @@
 OpenVDB level set, so that a new Mesh or OpenVDB node shows something, and every kind's defaults
 render in the tests.
 
-    python -m addon.studies.sample_assets
+    python -m addon sample-assets
 """
 from __future__ import annotations
 
@@ -67,8 +67,3 @@ def make(folder: Path = ASSETS) -> list[Path]:
     vdb.write(str(out), grids=[g])
     grids.read_level_set(out)                  # it reads back
     return [ply, out, folder / "rock.ply"]
-
-
-if __name__ == "__main__":
-    for p in make():
-        print(p, p.stat().st_size)

@@ -1,7 +1,7 @@
 """Uneven scale (issue 24, item 8): how far an object's scale may be stretched on one axis before
 its field stops being one a sphere tracer can render.
 
-    python -m addon.studies.scale_ratio [--size 160x90] [--out docs/scale_ratio.md]
+    python -m addon scale-ratio [--size 160x90] [--out docs/scale_ratio.md]
 
 A frame whose axes are scaled unevenly (and whose kind cannot take the scale into its parameters,
 `catalog`'s absorb_scale) is evaluated as the local field times the frame's smallest singular
@@ -17,9 +17,6 @@ kind that cannot absorb it is traced. `MAX_SCALE_RATIO` in core/flatten.py (100)
 methods still agree with one another; the ellipsoid's halo is still small there and the frame's is
 not, which the table says."""
 from __future__ import annotations
-
-import argparse
-from pathlib import Path
 
 import numpy as np
 
@@ -112,19 +109,9 @@ def table(rows, methods=METHODS) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", default="160x90")
-    ap.add_argument("--out", type=Path)
-    a = ap.parse_args()
-    w, h = (int(v) for v in a.size.split("x"))
-    text = table(measure((w, h)))
-    print(text)
-    if a.out:
-        from ..core.fileio import atomic_write_text
-        atomic_write_text(a.out, f"# Uneven scale (issue 24, item 8)\n\n`python -m addon.studies.scale_ratio --size "
-                          f"{a.size} --out {a.out}`, llvmpipe: a ball of radius 0.8 squashed by the ratio along "
-                          f"one axis, tilted over a ground plane. Per method, the pixels whose depth disagrees "
-                          f"by more than 1 % with the analytic one (or one hits where the other does not), "
-                          f"rendered past the limit (flatten.MAX_SCALE_RATIO = 100, which refuses the rows "
-                          f"beyond it).\n\n{text}\n")
+def page(command: str, text: str) -> str:
+    """The page: the command that made it (`command`), what it measures and the table `text`."""
+    return (f"# Uneven scale (issue 24, item 8)\n\n`{command}`, llvmpipe: a ball of radius 0.8 squashed by the ratio "
+            f"along one axis, tilted over a ground plane. Per method, the pixels whose depth disagrees by more than "
+            f"1 % with the analytic one (or one hits where the other does not), rendered past the limit "
+            f"(flatten.MAX_SCALE_RATIO = 100, which refuses the rows beyond it).\n\n{text}\n")

@@ -9,7 +9,7 @@ A ray whose texel proved nothing it can use traces all the way, as `sphere` does
 three kinds of evaluation separately (SHADOW_COUNT in shaders/lib/shadow.glsl), shadows on, one
 sample per pixel:
 
-    python -m addon.studies.shadow_budget --size 480x270 --lowres-factor 4 2 --out docs/shadow_budget.md
+    python -m addon shadow-budget --size 480x270 --lowres-factor 4 2 --out docs/shadow_budget.md
 
 The last column is what this pre-pass would save if everything but the own stretches cost nothing:
 if every evaluation after a skip, and every ray with nothing to skip, were free, the rays that
@@ -62,18 +62,9 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    from . import page
-
-    def body(args, size):
-        return "shadow-ray evaluations per pixel, shadows on, 1 sample per pixel\n" + "".join(
-            f"\n**Pre-pass at 1/{f} of the resolution**\n\n{table(measure(size, lowres_factor=f))}\n"
-            for f in args.lowres_factor)
-    return page.main("addon.studies.shadow_budget", __doc__, "Where the shadow evaluations go", body,
-                     lambda ap: ap.add_argument("--lowres-factor", type=int, nargs="+", default=[4],
-                                                help="the pre-pass's resolution divisors to measure (one table "
-                                                     "each)"), argv, with_doc=True)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def page_body(args, size) -> str:
+    """The page's text: a table per pre-pass resolution (studies/commands/common.py's page_command does
+    the rest)."""
+    return "shadow-ray evaluations per pixel, shadows on, 1 sample per pixel\n" + "".join(
+        f"\n**Pre-pass at 1/{f} of the resolution**\n\n{table(measure(size, lowres_factor=f))}\n"
+        for f in args.lowres_factor)

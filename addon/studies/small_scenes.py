@@ -7,7 +7,7 @@ off, and `skipping` without its pre-pass. What it showed decided `shadow_prepass
 llvmpipe the pre-pass's shadow rays made `skipping` slower than `sphere` with shadows on both,
 and without them it is faster.
 
-    python -m addon.studies.small_scenes --size 480x270 --out docs/small_scenes.md
+    python -m addon small-scenes --size 480x270 --out docs/small_scenes.md
 """
 from __future__ import annotations
 
@@ -84,14 +84,7 @@ def table(rows: list[dict]) -> str:
     return "\n\n".join(out)
 
 
-def _body(args, size) -> str:
+def page_body(args, size) -> str:
+    """The page's text (studies/commands/common.py's page_command does the rest)."""
     rows = measure(size)
     return f"{rows[0]['device']}, warm frames, the fastest of 7 rounds:\n\n{table(rows)}\n"
-
-
-if __name__ == "__main__":
-    import sys
-
-    from . import page
-    sys.exit(page.main("addon.studies.small_scenes", __doc__, "Small scenes: skipping against sphere", _body,
-                       with_doc=True))

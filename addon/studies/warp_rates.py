@@ -2,7 +2,7 @@
 under a twist or a bend, 128x72, the share of `sphere`'s surface pixels each method misses (pixels
 where `sphere` stopped at its step limit left out), rendered past the limit the kinds set.
 
-    python -m addon.studies.warp_rates [--out docs/warp_rates.md]
+    python -m addon warp-rates [--out docs/warp_rates.md]
 
 A warp's slope over its operands grows with its rate times their distance from its axis: the
 measure is the same for a box half the size at twice the rate (checked: 0.5 and 2 times the box
@@ -64,16 +64,7 @@ def table(rows) -> str:
 
 def page_body(args, size) -> str:
     """The page's text: the measurement and its table (each study's page is alike in shape on purpose:
-    page.main does the rest)."""
+    studies/commands/common.py's page_command does the rest)."""
     return (f"llvmpipe, {size[0]}x{size[1]}: a 0.6 x 0.6 x 1.6 m box under the warp; the share of sphere "
             f"tracing's surface pixels each method misses, rendered past the limit (the rows marked refused "
             f"are what the catalog's max_slope now refuses).\n\n{table(measure(size))}\n")
-
-
-def main(argv=None) -> int:
-    from . import page
-    return page.main("addon.studies.warp_rates", __doc__, "Twist and bend rates (issue 24, item 8)", page_body,
-                     argv=argv, size="128x72")
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -12,7 +12,7 @@ import numpy as np
 from .. import grids
 from ..catalog import PRIMITIVE, NodeKind, Param, register
 
-# the defaults: a pebble 1 m across, as a mesh and as a level set (python -m addon.studies.sample_assets)
+# the defaults: a pebble 1 m across, as a mesh and as a level set (python -m addon sample-assets)
 ASSETS = Path(__file__).resolve().parents[3] / "presets" / "assets"
 
 DERIVED = (Param("grid_origin", "vec3", (0.0, 0.0, 0.0), description="the grid's first node"),
