@@ -202,7 +202,7 @@ def _apply_render(model: Scene, scene):
     r = model.render
     scene.render.resolution_x, scene.render.resolution_y = r.resolution
     scene.render.resolution_percentage = r.resolution_percentage
-    if model.animation or (r.frame_start, r.frame_end) != (1, 250):
+    if model.animation or not r.default_range:
         # a preset that animates, or names its range (a still keeps the scene's own range and frame);
         # start, end, start: Blender moves the other end when one passes it
         scene.frame_start = r.frame_start

@@ -11,6 +11,7 @@ import numpy as np
 from ..core.errors import OutputError
 from ..core.fileio import atomic_write_text
 from ..core.imagefile import write_frame, write_image
+from ..gpu import methods
 from ..gpu.settings import ground_truth
 from . import glthread
 from .extract import read_scene
@@ -80,7 +81,7 @@ def export_model(model, settings, size, filepath, compare: bool, renderer, progr
     ref = renderer.render(model, ground_truth(), size=size)
     step(2)
     stem = path.with_suffix("")
-    written.append(write_frame(Path(f"{stem}_sphere{ext}"), ref))
+    written.append(write_frame(Path(f"{stem}_{methods.GROUND_TRUTH}{ext}"), ref))
     from ..eval import metrics
     a, b = metrics.display(ref.rgba), metrics.display(test.rgba)
     mean_flip = metrics.flip(a, b)
@@ -89,7 +90,7 @@ def export_model(model, settings, size, filepath, compare: bool, renderer, progr
     conv = ConvergedCache().rgba(renderer, model, size)
     step(3)
     c_test, c_ref = against(conv, test.rgba), against(conv, ref.rgba)
-    result = {"method": test.stats.method, "reference": "sphere", "width": size[0], "height": size[1],
+    result = {"method": test.stats.method, "reference": methods.GROUND_TRUTH, "width": size[0], "height": size[1],
               "converged": {"settings": "sphere, 16 spp, hit threshold 0.01 of the footprint, 4096 steps",
                             "psnr": _finite(c_test["psnr"]), "flip": c_test["flip"],
                             "reference_psnr": _finite(c_ref["psnr"]), "reference_flip": c_ref["flip"],

@@ -91,9 +91,9 @@ def field_property(p: Field, **ui):
                   min=int(lo) if lo is not None else -INT_MAX, max=int(min(hi, INT_MAX)) if hi is not None else INT_MAX,
                   soft_min=0 if (lo is not None and lo >= 0) else -SOFT_COUNT,
                   soft_max=int(min(hi, SOFT_COUNT)) if hi is not None else SOFT_COUNT)
-        return IntVectorProperty(**kw)
+        return IntVectorProperty(**{**kw, **ui})
     if p.type == "bvec3":
-        return BoolVectorProperty(size=3, default=tuple(bool(v) for v in p.default), subtype="XYZ", **kw)
+        return BoolVectorProperty(size=3, default=tuple(bool(v) for v in p.default), subtype="XYZ", **kw, **ui)
     if p.type == "str":
         if p.unit == "path":
             return StringProperty(default=str(p.default), subtype="FILE_PATH", options=BLEND_RELATIVE, **kw)

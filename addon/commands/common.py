@@ -102,7 +102,7 @@ def add_trace_options(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=methods.available(),
                     help=f"{TraceSettings.spec('method').help} (default: {DEFAULT_METHOD})")
     for fd in render_flags():
-        add_field_flag(ap, fd, "the preset's", both_ways=True)
+        add_field_flag(ap, fd, "from the preset", both_ways=True)
     groups = {"main": ap, "skipping": ap.add_argument_group("skipping (the paper's method)")}
     for name in cli_settings():
         fd = TraceSettings.spec(name)

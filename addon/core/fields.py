@@ -5,7 +5,7 @@ camera and lights (core/scene.py).
 A `Field` says a value's type, default, range or choices, unit, meaning (the help of the command
 line and Blender's tooltip), label, where the command line offers it and when it applies. Every
 consumer derives from it: the preset checks and the animation channels' ranges (core/preset.py),
-the settings' validation, the command line's flags (addon/__main__.py), Blender's properties
+the settings' validation, the command line's flags (addon/commands/common.py), Blender's properties
 (blender/properties.py), and the non-finite and range checks all of them share (`Field.validate`).
 
 A settings record declares its fields with `value(...)` and the `described` decorator, which
@@ -42,9 +42,9 @@ _ANNOTATIONS = {"float": "float", "int": "int", "bool": "bool", "str": "str", "V
 
 @dataclasses.dataclass(frozen=True)
 class Applies:
-    """When a value takes effect: while the record's field `name` is one of `values` (the shadow
-    hardness while shadows are on, the paper mode's inflation): the panel nests it under that
-    field, the command line's help says so."""
+    """When a value takes effect: while the record's field `name` is one of `values` (a camera's lens
+    while it is a perspective one, the paper mode's inflation): the Advanced panel shows it only
+    while it applies (gpu/methods.MethodEntry.reads_for), the command line's help says so."""
     name: str
     values: tuple
 

@@ -162,7 +162,7 @@ def from_mesh(vertices: np.ndarray, triangles: np.ndarray, resolution: int, half
     magnitude = None
     if use == "openvdb":
         def magnitude(origin, voxel, shape, half):
-            return _openvdb_unsigned(v, t, origin, voxel, shape, half)
+            return openvdb_unsigned(v, t, origin, voxel, shape, half)
     elif use != "numpy":
         raise ValueError(f"unknown mesh builder {use!r}")
     ext = float(np.max(v.max(axis=0) - v.min(axis=0))) if len(v) else 0.0
@@ -192,7 +192,7 @@ def openvdb_available() -> bool:
     return True
 
 
-def _openvdb_unsigned(v, t, origin, voxel, shape, half) -> np.ndarray:
+def openvdb_unsigned(v, t, origin, voxel, shape, half) -> np.ndarray:
     """OpenVDB's mesh to level set on the grid (origin, voxel, shape): |values| (its sign, from a
     flood fill of the outside, is not used: one hole lets the flood in)."""
     from .vdb import openvdb

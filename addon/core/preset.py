@@ -20,7 +20,7 @@ from .fileio import atomic_write_text
 from .held import MEMORY
 from .mathutil import decompose_trs
 from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, MAX_RESOLUTION, SPP_CHOICES, Camera,  # noqa: F401
-                    Light, Material, Node, RenderSettings, Scene, Transform, World, _f32_value, f32)
+                    Light, Material, Node, RenderSettings, Scene, Transform, World, f32_value, f32)
 
 FORMAT = "sdf-preview-preset"
 VERSION = 1
@@ -157,7 +157,7 @@ class _V:
     def field(self, fd, value, where):
         """A described value (core/fields.py), rounded to float32 as the scene stores it."""
         try:
-            return _f32_value(fd.validate(value, where))
+            return f32_value(fd.validate(value, where))
         except PresetError as e:
             raise PresetError(f"{self.source}: {e}") from None
 
@@ -515,7 +515,7 @@ def to_dict(scene: Scene, folder: Path | None = None) -> dict:
     # every render setting (a still's default range left out)
     render = {name: list(v) if isinstance(v, tuple) else v for name in RenderSettings.FIELDS
               if name not in ("frame_start", "frame_end") for v in [getattr(r, name)]}
-    if (r.frame_start, r.frame_end) != (1, 250):
+    if not r.default_range:
         render.update(frame_start=r.frame_start, frame_end=r.frame_end)
     world = {"color": list(scene.world.color), "strength": scene.world.strength}
     lights = [_light_dict(li) for li in scene.lights]

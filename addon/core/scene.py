@@ -31,13 +31,13 @@ def f32v(v) -> tuple[float, ...]:
     return tuple(f32(x) for x in v)
 
 
-def _f32_value(v):
+def f32_value(v):
     if isinstance(v, bool) or isinstance(v, int) or v is None or isinstance(v, str):
         return v
     if isinstance(v, float):
         return f32(v)
     if isinstance(v, (tuple, list)):
-        return tuple(_f32_value(x) for x in v)
+        return tuple(f32_value(x) for x in v)
     return v
 
 
@@ -58,7 +58,7 @@ class _Float32Fields:
             if name in self._exact_fields:
                 continue
             v = getattr(self, name)
-            r = _f32_value(v)
+            r = f32_value(v)
             if r is not v:
                 object.__setattr__(self, name, r)
 
@@ -110,7 +110,7 @@ class Node:
     children: tuple["Node", ...] = ()
 
     def __post_init__(self):
-        object.__setattr__(self, "params", tuple((k, _f32_value(v)) for k, v in self.params))
+        object.__setattr__(self, "params", tuple((k, f32_value(v)) for k, v in self.params))
         object.__setattr__(self, "children", tuple(self.children))
 
     @property
@@ -259,6 +259,12 @@ class RenderSettings(_Float32Fields):
                                cli="main")
     frame_start: int = value(1, "the scene's first frame", min=-MAX_FRAME, max=MAX_FRAME)
     frame_end: int = value(250, "the scene's last frame", min=-MAX_FRAME, max=MAX_FRAME)
+
+    @property
+    def default_range(self) -> bool:
+        """Whether the frame range is the default one (Blender's, 1 to 250): a still's, not saved."""
+        fields_ = type(self).FIELDS
+        return (self.frame_start, self.frame_end) == (fields_["frame_start"].default, fields_["frame_end"].default)
 
     @property
     def size(self) -> tuple[int, int]:

@@ -1,1 +1,2 @@
-"""Metrics, benchmark and stress suite. No bpy."""
+"""What the extension ships of the evaluation: the metrics and the converged reference (the
+export's comparison). No bpy. The benchmark and the measurements are addon/studies."""

@@ -246,7 +246,7 @@ class MethodEntry:
     role: Role
     # the settings only this method (or a few) reads, beyond those every method reads (the step
     # limits, thresholds, shadows, culling, layout): the Advanced panel shows these, and
-    # tests/gpu/test_method_catalog.py checks its pass graph reads them and no other method's
+    # tests/core/test_method_catalog.py checks its pass graph reads them and no other method's
     reads: tuple[str, ...]
     build: Callable[["TraceSettings | None"], Method]
 
@@ -256,9 +256,14 @@ class MethodEntry:
 
     def reads_for(self, settings) -> tuple[str, ...]:
         """The settings this method reads with these values (the Advanced panel's rows): those of
-        its reads that apply with them (a setting's own `applies`: the paper mode's inflation)."""
+        its reads that apply with them (a setting's own `applies`: the paper mode's inflation), where
+        the method reads the setting that switches them (ipr reads the cone's epsilon whatever the
+        head start's mode, which it does not read)."""
         described = type(settings).FIELDS
-        return tuple(n for n in self.reads if applies(described[n], settings))
+
+        def switched(fd):
+            return fd.applies is not None and fd.applies.name in self.reads
+        return tuple(n for n in self.reads if not switched(described[n]) or applies(described[n], settings))
 
 
 CATALOG: tuple[MethodEntry, ...] = (

@@ -25,13 +25,13 @@ INSTANCED_MAX_DEPTH = 6
 LISTS = ("both", "tiles", "cells", "none")
 
 
-# the head start's two modes: what each one reads (the panel nests these, the command line says so)
+# the head start's two modes: what each one reads (the panel shows these only then, the command line says so)
 _PAPER, _CONSERVATIVE = Applies("head_start", ("paper",)), Applies("head_start", ("conservative",))
 
 
 def setting(default, help: str, lo=None, hi=None, **kw):
     """A tracer setting: its default and its description (core/fields.py), from which validation,
-    the command line (addon/__main__.py), the benchmark's SETTING=VALUE overrides (studies/bench.py) and
+    the command line (addon/commands/common.py), the benchmark's SETTING=VALUE overrides (studies/bench.py) and
     Blender's panel properties (blender/properties.py) derive."""
     return value(default, help, min=lo, max=hi, **kw)
 

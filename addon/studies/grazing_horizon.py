@@ -53,7 +53,7 @@ def measure(size=(480, 270), spps=(1, 4), shadows=(False, True)) -> list[dict]:
                 for label, after in (("tile lists only", TILES_ONLY), ("cells after the budget", None)):
                     r.ray_cells_after = after if after is not None else _default_after()
                     ref, ref_ms = _warm(r, scene, TraceSettings(method="sphere"), size)
-                    f, ms = _warm(r, scene, stress._method_settings("skipping"), size)
+                    f, ms = _warm(r, scene, stress.method_settings("skipping"), size)
                     missed = missed_surface(ref.depth, f.depth, ref_limited=ref.step_limit)
                     a, b = against(conv, ref.rgba), against(conv, f.rgba)
                     rows.append({"shadows": sh, "spp": spp, "lists": label,

@@ -39,7 +39,7 @@ def measure(resolutions=RESOLUTIONS, numpy_up_to=NUMPY_UP_TO) -> list[dict]:
                        "nodes": list(g.shape), "MiB": g.values.nbytes / 2 ** 20, "build_ms": ms}
                 if builder == "openvdb":         # its distances alone, as Blender's node makes them
                     t0 = time.perf_counter()
-                    grids._openvdb_unsigned(v, f, g.origin, g.voxel, g.shape, g.band / g.voxel)
+                    grids.openvdb_unsigned(v, f, g.origin, g.voxel, g.shape, g.band / g.voxel)
                     row["distances_ms"] = (time.perf_counter() - t0) * 1e3
                 rows.append(row)
     return rows
@@ -107,7 +107,7 @@ def report(rows, frames, node_rows=()) -> str:
 def run(out: Path, command: str, blender_node=None) -> str:
     """Measure everything, in one process, and write the page `out` and results.json beside it;
     `blender_node(meshes, resolutions)` times Blender's own node (the command line passes
-    blender/grid_node.py's where bpy is: eval never imports Blender)."""
+    blender/studies/grid_node.py's where bpy is: eval never imports Blender)."""
     import json
 
     from ..core.fileio import atomic_write_text

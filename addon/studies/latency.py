@@ -1,5 +1,5 @@
 """Edit latency of the live preview: the many-primitive scene and the table (the measuring itself
-is blender/latency.py, given the scenes: it drives the interface's own code in headless Blender).
+is blender/studies/latency.py, given the scenes: it drives the interface's own code in headless Blender).
 
 For each scene: the preset built as empties, the live preview started on its GL thread (as
 Start Preview does), and once it has refined to the panel's samples, edits that move one empty
@@ -35,7 +35,7 @@ def grid_scene(count: int = 1200):
 
 
 def scenes(names, size, grid_size=None) -> list[tuple]:
-    """(key, scene model, frame size) for blender/latency.py's measure: each preset at `size`, the
+    """(key, scene model, frame size) for blender/studies/latency.py's measure: each preset at `size`, the
     many-primitive scene at `grid_size` (its frames take seconds on a CPU driver; what it is
     measured for is the CPU time per edit, which the size does not change)."""
     from ..core import preset

@@ -39,7 +39,7 @@ def scene(ratio: float, kind: str = "sphere"):
     else:
         disc = make_node("disc", "ellipsoid", {"size": (1.6, 1.6, 1.6 * s)}, location=(0, 0, 0.8),
                          rotation_euler=ROTATION)
-    return stress._scene([disc, make_node("ground", "plane")])
+    return stress.case_scene([disc, make_node("ground", "plane")])
 
 
 ROTATION = (0.5, 0.3, 0.0)
@@ -93,7 +93,7 @@ def measure(size=(160, 90), ratios=RATIOS, methods=METHODS, kinds=KINDS) -> list
                 ref = analytic_depth(ratio, size)
                 row = {"kind": kind, "ratio": ratio}
                 for m in methods:
-                    f = r.render(scene(ratio, kind), stress._method_settings(m), size=size)
+                    f = r.render(scene(ratio, kind), stress.method_settings(m), size=size)
                     row[m] = float(_disagree(ref, f.depth).mean())
                 rows.append(row)
     finally:

@@ -29,7 +29,7 @@ from .report import markdown_table
 STRESS_METHODS = (*methods.offered(), f"{methods.DEFAULT}:cull=true")
 
 
-def _method_settings(label: str):
+def method_settings(label: str):
     from .bench import parse_config
     return parse_config(label).settings
 SIZE = (128, 72)
@@ -50,7 +50,7 @@ def _sun():
     return (Light(type="SUN", rotation_euler=(0.6, 0.2, 0.4), energy=3.0, angle=0.05),)
 
 
-def _scene(objects, camera=None, lights=None, **render) -> Scene:
+def case_scene(objects, camera=None, lights=None, **render) -> Scene:
     return Scene(name="stress", camera=camera or Camera(location=(0, -6, 1.5), rotation_euler=(1.35, 0, 0)),
                  lights=_sun() if lights is None else lights, world=World(color=(0.3, 0.4, 0.5)),
                  render=RenderSettings(resolution=SIZE, **render), objects=tuple(objects))
@@ -62,7 +62,7 @@ def far_content():
             make_node("farther box", "box", {"size": (3000, 3000, 3000)}, location=(2500, 9e4, 0)),
             make_node("far torus", "torus", {"major_radius": 1500, "minor_radius": 400}, location=(0, 2e4, -1500),
                       rotation_euler=(1.2, 0, 0))]
-    return _scene(objs, cam)
+    return case_scene(objs, cam)
 
 
 def tiny_features():
@@ -71,7 +71,7 @@ def tiny_features():
             make_node("hair", "box_frame", {"size": (1e-3, 1e-3, 1e-3), "thickness": 1e-4}, location=(0.0004, 0.003, 0)),
             make_node("flake", "cylinder", {"radius": 2e-4, "height": 1e-4}, location=(-0.0004, 0.0025, 0.0002),
                       rotation_euler=(0.5, 0.2, 0))]
-    return _scene(objs, cam, shadows=False)
+    return case_scene(objs, cam, shadows=False)
 
 
 def tiny_shadowed():
@@ -83,14 +83,14 @@ def grazing_plane():
     cam = Camera(location=(0, 0, 0.02), rotation_euler=(math.radians(89.5), 0, 0.0), lens=35, clip_end=500.0)
     objs = [make_node("ground", "plane", material=Material(checker_size=0.5)),
             make_node("post", "cylinder", {"radius": 0.05, "height": 0.4}, location=(0.2, 3.0, 0.2))]
-    return _scene(objs, cam)
+    return case_scene(objs, cam)
 
 
 def inside_solid():
     cam = Camera(location=(0, 0, 0), rotation_euler=(1.4, 0, 0.3))
     objs = [make_node("solid", "sphere", {"radius": 5.0}),
             make_node("inner box", "box", {"size": (1, 1, 1)}, location=(0, 2, 0))]
-    return _scene(objs, cam)
+    return case_scene(objs, cam)
 
 
 def inside_hollow():
@@ -98,7 +98,7 @@ def inside_hollow():
     room = make_node("room", "onion", {"thickness": 0.3}, children=[make_node("shell", "box", {"size": (8, 8, 5)})])
     objs = [room, make_node("statue", "octahedron", {"radius": 0.5}, location=(0.5, 2.5, -0.5))]
     lights = (Light(type="POINT", location=(0, 0, 2), energy=800.0, radius=0.1),)
-    return _scene(objs, cam, lights)
+    return case_scene(objs, cam, lights)
 
 
 def nonuniform_scale():
@@ -107,7 +107,7 @@ def nonuniform_scale():
             # (a sphere scaled unevenly is traced as an ellipsoid, refused beyond 100:1: flatten.MAX_SCALE_RATIO)
             make_node("needle", "sphere", {"radius": 1.0}, location=(1, 1, 1), scale=(0.02, 2.0, 0.02)),
             make_node("ground", "plane", scale=(1000.0, 1.0, 1.0))]
-    return _scene(objs)
+    return case_scene(objs)
 
 
 def deep_tree(depth: int = 72):
@@ -123,7 +123,7 @@ def deep_tree(depth: int = 72):
     for i in range(depth):
         kind, params, partner = levels[i % 3]
         node = make_node(f"op{i}", kind, params, children=[node, partner(i)])
-    return _scene([node])
+    return case_scene([node])
 
 
 def many_primitives(n: int = 1200):
@@ -131,7 +131,7 @@ def many_primitives(n: int = 1200):
     kinds = ("sphere", "box", "torus", "capsule")
     objs = [make_node(f"n{i}", kinds[i % 4], location=tuple(rng.uniform(-4, 4, 3) + (0, 4, 0)),
                       rotation_euler=tuple(rng.uniform(-1, 1, 3)), scale=(0.15, 0.15, 0.15)) for i in range(n)]
-    return _scene(objs)
+    return case_scene(objs)
 
 
 def ten_thousand():
@@ -139,7 +139,7 @@ def ten_thousand():
     # may run into llvmpipe's loop cap (an instanced program with its lists: the auto layout)
     from .scaling_scenes import grid
     sc = grid(10000)
-    return _scene(sc.objects, sc.camera, sc.lights)
+    return case_scene(sc.objects, sc.camera, sc.lights)
 
 
 def repetition_crossing():
@@ -147,7 +147,7 @@ def repetition_crossing():
     rep = make_node("grid", "repeat", {"spacing": (1.0, 1.0, 0.0), "count": (0, 0, 0)}, children=[
         make_node("bar", "box", {"size": (1.6, 0.2, 0.2)}, rotation_euler=(0, 0, 0.4)),
         make_node("ball", "sphere", {"radius": 0.45}, location=(0.45, 0.3, 0.2))])
-    return _scene([rep], Camera(location=(0.3, -5, 3), rotation_euler=(0.9, 0, 0.2)))
+    return case_scene([rep], Camera(location=(0.3, -5, 3), rotation_euler=(0.9, 0, 0.2)))
 
 
 def smooth_extremes():
@@ -157,14 +157,14 @@ def smooth_extremes():
         make_node("b1", "sphere", {"radius": 0.5}), make_node("b2", "sphere", {"radius": 0.3}, location=(0.5, 0, 0.3))])
     c = make_node("huge cut", "smooth_subtraction", {"k": 50.0}, location=(0, 2, 1), children=[
         make_node("c1", "box", {"size": (1, 1, 1)}), make_node("c2", "sphere", {"radius": 0.4})])
-    return _scene([a, b, c])
+    return case_scene([a, b, c])
 
 
 def overshoot():
     # thin plates behind one another at a grazing angle: over-relaxed steps must not skip them
     plates = [make_node(f"plate{i}", "box", {"size": (4.0, 0.004, 3.0)}, location=(0, 1.0 + 0.25 * i, 1),
                         rotation_euler=(0, 0, 1.35)) for i in range(6)]
-    return _scene(plates + [make_node("ground", "plane")], Camera(location=(-3, -4, 1.2), rotation_euler=(1.5, 0, -0.9)))
+    return case_scene(plates + [make_node("ground", "plane")], Camera(location=(-3, -4, 1.2), rotation_euler=(1.5, 0, -0.9)))
 
 
 def zero_size():
@@ -173,7 +173,7 @@ def zero_size():
             make_node("no torus", "torus", {"major_radius": 0.0, "minor_radius": 0.0}, location=(-1, 0, 1)),
             make_node("null scale", "box", location=(0, 1, 1), scale=(0.0, 1.0, 1.0)),
             make_node("ground", "plane")]
-    return _scene(objs)
+    return case_scene(objs)
 
 
 def parameter_extremes():
@@ -193,7 +193,7 @@ def parameter_extremes():
             # range ends are huge (1e4 m): scale each node down so they stay in the frame
             objs.append(make_node(f"{k.name}_{end}", k.name, params, location=(i * 0.6 - 6, 4 + 3 * j, 1),
                                   scale=(1e-4,) * 3 if end == "max" else (1, 1, 1)))
-    return _scene(objs, Camera(location=(0, -8, 4), rotation_euler=(1.2, 0, 0), lens=20))
+    return case_scene(objs, Camera(location=(0, -8, 4), rotation_euler=(1.2, 0, 0), lens=20))
 
 
 def steep_warps():
@@ -205,7 +205,7 @@ def steep_warps():
         make_node("column", "cylinder", {"radius": 0.4, "height": 2})])
     tr = make_node("terrain", "terrain", {"amplitude": 3.0, "frequency": 0.5, "octaves": 6, "seed": 3},
                    location=(0, 0, -3))
-    return _scene([tw, bd, fl, tr])
+    return case_scene([tw, bd, fl, tr])
 
 
 def warps_at_limit():
@@ -215,7 +215,7 @@ def warps_at_limit():
         make_node("t bar", "box", {"size": (0.6, 0.6, 1.6)})])
     bd = make_node("bent", "bend", {"rate": 15.0}, location=(1, 0, 1), children=[
         make_node("b bar", "box", {"size": (0.6, 0.6, 1.6)})])
-    return _scene([tw, bd, make_node("ground", "plane")])
+    return case_scene([tw, bd, make_node("ground", "plane")])
 
 
 def squashed_at_limit():
@@ -225,7 +225,7 @@ def squashed_at_limit():
                      scale=(1.0, 1.0, 0.01))
     ring = make_node("flat ring", "torus", {"major_radius": 0.6, "minor_radius": 0.2}, location=(1, 0, 1),
                      rotation_euler=(0.5, -0.3, 0), scale=(1.0, 1.0, 0.01))
-    return _scene([ball, ring, make_node("ground", "plane")])
+    return case_scene([ball, ring, make_node("ground", "plane")])
 
 
 def thin_wires():
@@ -233,21 +233,21 @@ def thin_wires():
     wires = [make_node(f"wire{i}", "capsule", {"radius": 0.002, "height": 12.0}, location=(0, 6.0 + 0.8 * i, 0.4 + 0.35 * i),
                        rotation_euler=(0, 1.5708 - 0.05 * i, 0)) for i in range(6)]
     wall = make_node("wall", "box", {"size": (20, 0.2, 8)}, location=(0, 12, 2))
-    return _scene(wires + [wall, make_node("ground", "plane")])
+    return case_scene(wires + [wall, make_node("ground", "plane")])
 
 
 def far_hundreds_of_metres():
     # a street of posts out to 600 m: content hundreds of metres away, a few pixels wide
     posts = make_node("posts", "repeat", {"spacing": (0.0, 40.0, 0.0), "count": (0, 15, 0)}, location=(1.5, 320, 0),
                       children=[make_node("post", "cylinder", {"radius": 0.3, "height": 6.0}, location=(0, 0, 3))])
-    return _scene([posts, make_node("ground", "plane", material=Material(checker_size=2.0))],
+    return case_scene([posts, make_node("ground", "plane", material=Material(checker_size=2.0))],
                   Camera(location=(0, -10, 2.0), rotation_euler=(1.55, 0, 0), lens=60, clip_end=2000.0))
 
 
 def bumpy_grazing():
     # bumpy ground seen at a grazing angle from just above it
     ground = make_node("ground", "terrain", {"amplitude": 0.4, "frequency": 0.6, "octaves": 5, "seed": 7})
-    return _scene([ground], Camera(location=(0, 0, 0.9), rotation_euler=(math.radians(87.0), 0, 0.2), lens=35,
+    return case_scene([ground], Camera(location=(0, 0, 0.9), rotation_euler=(math.radians(87.0), 0, 0.2), lens=35,
                                    clip_end=300.0))
 
 
@@ -261,7 +261,7 @@ def sunk_spheres(n: int = 300, seed: int = 1):
     for i in range(n):
         x, y = (float(v) for v in rng.uniform(-5.0, 5.0, 2))
         objs.append(make_node(f"pebble {i}", "sphere", {"radius": float(rng.uniform(0.03, 0.12))}, location=(x, y, 0.0)))
-    return _scene(objs, Camera(location=(0, 0, 0.25), rotation_euler=(math.radians(89.0), 0, 0)))
+    return case_scene(objs, Camera(location=(0, 0, 0.25), rotation_euler=(math.radians(89.0), 0, 0)))
 
 
 def smooth_rows():
@@ -274,7 +274,7 @@ def smooth_rows():
         rows.append(make_node(f"row{i}", "smooth_subtraction", {"k": 0.05}, location=(-2.0 + i, 1.0 + 0.6 * i, 0),
                               children=[blend, make_node(f"bore{i}", "cylinder", {"radius": 0.12, "height": 2.0},
                                                          location=(0.1, 0, 0.3), rotation_euler=(1.5708, 0, 0))]))
-    return _scene(rows + [make_node("ground", "plane")])
+    return case_scene(rows + [make_node("ground", "plane")])
 
 
 # the cases, one line each: a table of data, alike in shape
@@ -323,7 +323,7 @@ def run_case(renderer: Renderer, case: Case, methods=STRESS_METHODS, size=SIZE) 
     passed = ref.stats.capped_pixels == 0
     nan_total = 0
     for m in methods:
-        frame = renderer.render(scene, _method_settings(m), size=size)
+        frame = renderer.render(scene, method_settings(m), size=size)
         nonfinite = int(np.count_nonzero(~np.isfinite(frame.rgba).all(axis=-1)) +
                         np.count_nonzero(~np.isfinite(frame.depth)))
         limited = float(np.count_nonzero(frame.step_limit)) / px

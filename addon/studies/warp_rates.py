@@ -35,7 +35,7 @@ def measure(size=(128, 72), rates=RATES, kinds=("twist", "bend"), scale: float =
             for rate in rates:
                 box = make_node("b", "box", {"size": (0.6 * scale, 0.6 * scale, 1.6 * scale)})
                 warp = make_node("w", kind, {"rate": float(rate) / scale}, children=[box])
-                scene = stress._scene([warp], Camera(location=(0, -4 * scale, 0.5 * scale), rotation_euler=(1.45, 0, 0)))
+                scene = stress.case_scene([warp], Camera(location=(0, -4 * scale, 0.5 * scale), rotation_euler=(1.45, 0, 0)))
                 fn = flatten.flatten(scene).roots[0]
                 spec = catalog.get(kind)
                 slope = float(spec.lipschitz(fn.param_values, fn.children[0].bound))

@@ -98,7 +98,7 @@ def test_one_zip_per_platform_with_its_wheels_and_only_what_the_extension_import
         assert not any(n.startswith(("addon/studies/", "addon/commands/")) for n in names), "the studies stay out"
         assert {n for n in names if n.startswith("addon/eval/")} == {
             "addon/eval/__init__.py", "addon/eval/metrics.py", "addon/eval/converged.py"}
-        assert not {"addon/blender/latency.py", "addon/blender/grid_node.py", "addon/blender/viewport_shot.py"} & set(names)
+        assert not any(n.startswith("addon/blender/studies/") for n in names)
         assert any(n.startswith("presets/") for n in names) and any(n.startswith("shaders/") for n in names)
         manifest = zipfile.ZipFile(path).read("blender_manifest.toml").decode()
         assert f'platforms = ["{plat.replace("_", "-")}"]' in manifest

@@ -62,7 +62,7 @@ def test_a_mesh_node_samples_a_blender_mesh_object_placed_by_its_empty(bpy_mod, 
 def test_blenders_own_mesh_to_sdf_node_is_measured_beside_the_builders_where_it_exists(bpy_mod, fresh):
     """The builder was chosen from measurements (docs/grid_costs.md): Blender's Mesh to SDF Grid node
     is timed in the same run, and leaves nothing behind in the file."""
-    from addon.blender.grid_node import mesh_to_sdf_node_ms
+    from addon.blender.studies.grid_node import mesh_to_sdf_node_ms
     from addon.studies import grid_costs
     before = (len(bpy_mod.data.objects), len(bpy_mod.data.meshes), len(bpy_mod.data.node_groups))
     rows = mesh_to_sdf_node_ms(grid_costs._meshes(), (16,))

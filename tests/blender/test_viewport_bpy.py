@@ -134,7 +134,7 @@ def test_the_viewport_picture_script_makes_its_picture(bpy_mod, tmp_path):
     if not _can_init_gpu():
         pytest.skip(f"bpy {bpy_mod.app.version_string} cannot draw in background mode (no gpu.init)")
     out = tmp_path / "v.png"
-    _in_own_process("-m", "addon.blender.viewport_shot", "--out", str(out), "--size", "96x54")
+    _in_own_process("-m", "addon.blender.studies.viewport_shot", "--out", str(out), "--size", "96x54")
     from addon.core.imagefile import read_image
     img = read_image(out)
     assert img["rgb"].shape[:2] == (54, 96) and img["rgb"].std() > 0.02

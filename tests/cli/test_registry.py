@@ -60,10 +60,11 @@ def test_every_page_names_a_registered_command():
     """The commands quoted in the README, docs/ and the studies' docstrings (the generated pages' "made
     by" lines among them) are commands of the registry, spelt as it spells them."""
     choices = set(_choices())
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "addon" / "studies").rglob("*.py"))]
+    pages = [ROOT / "README.md", ROOT / "farm" / "README.md", *sorted((ROOT / "docs").rglob("*.md")),
+             *sorted((ROOT / "addon" / "studies").rglob("*.py"))]
     unknown = []
     for page in pages:
-        for m in re.finditer(r"python -m addon(\.studies\.\w+| [a-z][a-z_-]*)", page.read_text()):
+        for m in re.finditer(r"python\s+-m\s+addon(\.studies\.\w+|\s+[a-z][a-z_-]*)", page.read_text()):
             name = m.group(1).strip()
             if name not in choices:
                 unknown.append(f"{page.relative_to(ROOT)}: python -m addon{m.group(1)}")

@@ -1,4 +1,4 @@
-"""Each tracer setting is described once (gpu/settings.py Spec): the command line, the benchmark's
+"""Each tracer setting is described once (a core/fields.py Field in gpu/settings.py): the command line, the benchmark's
 overrides and validation all take its range, choices and help from there."""
 import re
 

@@ -116,6 +116,8 @@ def test_the_command_line_offers_the_render_settings_their_descriptions_mark(tmp
                             "0.5", "--no-shadows", "--ambient-occlusion", "--stats", str(tmp_path / "s.json"),
                             "--out", str(tmp_path / "y.png"))
     assert code == 0, err
+    stats = json.loads((tmp_path / "s.json").read_text())
+    assert stats["shadows"] is False          # the preset casts shadows; the flag turned them off
 
 
 def test_a_new_value_is_one_line_and_every_consumer_has_it():

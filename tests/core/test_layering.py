@@ -85,3 +85,16 @@ def test_the_packages_import_only_those_below_them():
                 if target in ORDER and target not in allowed:
                     offenders.append(f"{f.relative_to(ROOT.parent)}:{line}: {pkg} imports {target}")
     assert not offenders, "\n".join(offenders)
+
+
+def test_nothing_the_extension_ships_imports_the_studies_blender_side():
+    """addon/blender/studies (what a measurement needs of bpy itself) is left out of the extension
+    as one folder: no other module of addon/blender imports it."""
+    offenders = []
+    for f in (ROOT / "blender").glob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and (
+                    (node.module or "").split(".")[0] == "studies" or any(a.name == "studies" for a in node.names)):
+                offenders.append(f"{f.relative_to(ROOT.parent)}:{node.lineno}")
+    assert not offenders, offenders
+    assert (ROOT / "blender" / "studies" / "latency.py").is_file()

@@ -55,15 +55,11 @@ def _another(name: str, value):
     return value + 0.25 * (hi - value) if hi > value else value - 0.25 * (value - (spec.min or 0.0))
 
 
-# the states a method's reads switch between: the values its settings' `applies` name (a head
-# start's two modes)
-def _states(entry):
-    switches = dict.fromkeys((fd.applies.name, v) for n in entry.reads
-                             for fd in [TraceSettings.FIELDS[n]] if fd.applies for v in fd.applies.values)
-    return [{k: v} for k, v in switches] or [{}]
-
-
-STATES = [(e.name, st) for e in methods.CATALOG for st in _states(e)]
+# the states reads switch between: every value that any setting's `applies` names (a head start's
+# two modes), for every method (one that does not read the switch must read the same in both)
+SWITCHES = list(dict.fromkeys((fd.applies.name, v) for fd in TraceSettings.FIELDS.values() if fd.applies
+                              for v in fd.applies.values))
+STATES = [(e.name, {k: v}) for e in methods.CATALOG for k, v in SWITCHES]
 _CHANGED = {}
 
 
@@ -125,8 +121,8 @@ def test_the_panel_shows_a_head_starts_knobs_only_for_the_mode_that_reads_them()
 
 def method_name_comparisons(source: str, names: set[str]) -> list[tuple[int, str]]:
     """(line, comparison) for each ==, !=, in, not in between a method name (a string, or a tuple,
-    list or set holding one) and an expression that mentions `method` (a variable or an attribute:
-    `s.method`, `method`, `cfg.method`) or is a variable `name`."""
+    list or set holding one) and an expression that mentions `method` (a variable, an attribute or
+    a key: `s.method`, `method`, `cfg.method`, `row["method"]`) or a variable `name`."""
     out = []
     for node in ast.walk(ast.parse(source)):
         if not isinstance(node, ast.Compare):
@@ -142,7 +138,9 @@ def method_name_comparisons(source: str, names: set[str]) -> list[tuple[int, str
             continue
         for side in sides:
             mentions = any((isinstance(x, ast.Name) and x.id in ("method", "name"))
-                           or (isinstance(x, ast.Attribute) and x.attr == "method") for x in ast.walk(side))
+                           or (isinstance(x, ast.Attribute) and x.attr == "method")
+                           or (isinstance(x, ast.Subscript) and isinstance(x.slice, ast.Constant)
+                               and x.slice.value == "method") for x in ast.walk(side))
             if mentions:
                 out.append((node.lineno, ast.unparse(node)))
                 break
@@ -150,18 +148,18 @@ def method_name_comparisons(source: str, names: set[str]) -> list[tuple[int, str
 
 
 def test_no_method_name_is_compared_outside_the_catalog():
-    """What a method does is its entry's (role, reads, pass graph), never `if s.method == "skipping"`.
-    The studies, which set up their own comparisons by name, are outside this rule only where they
-    name a configuration label, which the check does not see."""
+    """What a method does is its entry's (role, reads, pass graph), never `if s.method == "skipping"`:
+    in everything but the catalog and the studies (addon/studies), whose measurements choose the
+    methods they compare by name ("skipping against sphere")."""
     names = {e.name for e in methods.CATALOG}
     found = [f"{path.relative_to(ROOT.parent)}:{line}: {text}" for path in sorted(ROOT.rglob("*.py"))
-             if path != ROOT / "gpu" / "methods.py"
+             if path != ROOT / "gpu" / "methods.py" and ROOT / "studies" not in path.parents
              for line, text in method_name_comparisons(path.read_text(), names)]
     assert not found, "declare it on the method's catalog entry instead:\n" + "\n".join(found)
 
 
 @pytest.mark.parametrize("code", ['s.method == "skipping"', 'name == "sphere"', 'cfg.method in ("oracle", "ipr")',
-                                  'settings.method != "relaxed"'])
+                                  'settings.method != "relaxed"', 'r["method"] == "skipping"'])
 def test_the_method_check_catches_what_it_replaced(code):
     assert method_name_comparisons(code, {e.name for e in methods.CATALOG})
 

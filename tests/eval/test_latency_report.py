@@ -1,4 +1,4 @@
-"""The latency command's README line, from rows as blender/latency.py measures them (the measuring
+"""The latency command's README line, from rows as blender/studies/latency.py measures them (the measuring
 itself runs in Blender: `python -m addon latency`)."""
 from addon.studies import latency
 

@@ -159,7 +159,7 @@ def _grids(args) -> int:
     out = out_folder(args.out)
     node = None
     if importlib.util.find_spec("bpy") is not None:      # Blender's own node, timed beside the builders
-        from ...blender.grid_node import mesh_to_sdf_node_ms as node
+        from ...blender.studies.grid_node import mesh_to_sdf_node_ms as node
     grid_costs.run(out, "python -m addon " + shlex.join(args.argv), node)
     return 0
 

@@ -37,7 +37,7 @@ def run(args) -> int:
     out = out_folder(args.out)
     scenes = latency.scenes(args.scenes, args.size, args.grid_size)      # a bad name is one line, before bpy
     require_bpy()
-    from ...blender.latency import measure
+    from ...blender.studies.latency import measure
     rows = measure(scenes, args.spp, args.edits)
     out.mkdir(parents=True, exist_ok=True)
     command = f"python -m addon {shlex.join(args.argv)}"

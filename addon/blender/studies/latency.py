@@ -5,7 +5,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from ..core.catalog import PRIMITIVE
+from ...core.catalog import PRIMITIVE
 
 
 def _moved_object(bpy, model):
@@ -20,11 +20,11 @@ def measure(scenes, spp: int, edits: int, timeout_s: float = 900.0, progress=pri
     (studies/latency.py: the presets and its many-primitive scene, which it gives a smaller frame)."""
     import bpy
 
-    from ..core import codegen
-    from . import preview
-    from .build import build_scene
-    from .extract import SceneReader
-    from .headless import fresh_scene
+    from ...core import codegen
+    from .. import preview
+    from ..build import build_scene
+    from ..extract import SceneReader
+    from ..headless import fresh_scene
 
     rows = []
     for name, model, frame_size in scenes:

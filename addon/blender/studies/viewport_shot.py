@@ -1,6 +1,6 @@
 """A picture of the viewport preview composited by the add-on's own drawing code, without a window.
 
-    .venv-matrix/bpy-5.3.1/bin/python -m addon.blender.viewport_shot --out docs/images/viewport_preview.png
+    .venv-matrix/bpy-5.3.1/bin/python -m addon.blender.studies.viewport_shot --out docs/images/viewport_preview.png
 
 Needs a bpy that can draw in background mode (bpy 5.3's gpu.init(); `make matrix-venvs` makes
 one). A scene of SDF primitives is traced from a viewport-like view (a perspective window matrix,
@@ -19,7 +19,7 @@ import numpy as np
 
 
 def _scene():
-    from ..core.scene import Light, Material, RenderSettings, Scene, World, make_node
+    from ...core.scene import Light, Material, RenderSettings, Scene, World, make_node
     objs = (make_node("ball", "sphere", {"radius": 0.6}, location=(0.0, 0.0, 0.7),
                       material=Material(color=(0.8, 0.25, 0.15))),
             make_node("ring", "torus", {"major_radius": 0.5, "minor_radius": 0.15}, location=(-1.6, 0.4, 0.5),
@@ -31,7 +31,7 @@ def _scene():
 
 
 def _view(size):
-    from ..core.mathutil import affine_inverse, trs_matrix
+    from ...core.mathutil import affine_inverse, trs_matrix
     w, h = size
     view = affine_inverse(trs_matrix((0.6, -5.5, 2.6), (math.radians(66.0), 0.0, math.radians(6.0)), (1, 1, 1)))
     n, f, half_w = 0.1, 100.0, 0.5
@@ -49,10 +49,10 @@ def make(out, size=(960, 540)) -> Path:
     from gpu_extras.batch import batch_for_shader
     from mathutils import Matrix
 
-    from ..core.imagefile import srgb_decode, write_png
-    from ..core.viewcam import view_camera, window_depth
-    from ..gpu.renderer import Renderer
-    from . import viewport
+    from ...core.imagefile import srgb_decode, write_png
+    from ...core.viewcam import view_camera, window_depth
+    from ...gpu.renderer import Renderer
+    from .. import viewport
     w, h = size
     view, window = _view(size)
     cam, dm = view_camera(view, window)
