@@ -161,23 +161,25 @@ def _panel_value(setting: str, **changes) -> Field:
     return replace(RenderSettings.FIELDS[setting], **changes)
 
 
-#: the preview panel's render values (what the artist reaches for first); the exports read the
-#: final render's samples, and the preview's size is a share of the scene's output resolution
-PANEL_VALUES = {
-    "spp": _panel_value("spp", description="samples per pixel: the live preview shows 1 at once, then accumulates "
-                                           "the rest while nothing changes"),
-    "render_spp": _panel_value("spp", name="render_spp", default=16, label="Render Samples",
-                               description="samples per pixel of Export SDF Render (a final render, at the scene's "
-                                           "output resolution)"),
-    "shadows": _panel_value("shadows"),
-    "ambient_occlusion": _panel_value("ambient_occlusion"),
-    "fog_density": _panel_value("fog_density"),
-    "resolution_percentage": _panel_value("resolution_percentage", max=100, label="Preview Resolution %",
-                                          description="preview size relative to the scene's render resolution"),
-}
-#: the panel values that are the scene model's render settings (extract reads them, build writes them);
-#: the others are the panel's own (the final render's samples, the preview's share of the resolution)
-SCENE_RENDER_VALUES = ("spp", "shadows", "ambient_occlusion", "fog_density")
+#: the render settings a user sets per render (those the command line offers, `cli` in their
+#: description), which the panel holds too: extract reads them, build writes them. The resolution
+#: and the frame range are Blender's own (scene.render, the timeline).
+SCENE_RENDER_VALUES = tuple(fd.name for fd in RenderSettings.FIELDS.values() if fd.cli)
+#: where the panel's value differs from the scene's setting of that name
+_PANEL_CHANGES = {"spp": dict(description="samples per pixel: the live preview shows 1 at once, then accumulates "
+                                          "the rest while nothing changes")}
+#: the preview panel's render values, in the order the artist reaches for them: the scene's (a new
+#: render setting with `cli` is here with no more code), the final render's samples beside the
+#: preview's, and the preview's share of the scene's output resolution
+PANEL_VALUES = {name: _panel_value(name, **_PANEL_CHANGES.get(name, {})) for name in SCENE_RENDER_VALUES}
+PANEL_VALUES = {"spp": PANEL_VALUES.pop("spp"),
+                "render_spp": _panel_value("spp", name="render_spp", default=16, label="Render Samples",
+                                           description="samples per pixel of Export SDF Render (a final render, at "
+                                                       "the scene's output resolution)"),
+                **PANEL_VALUES,
+                "resolution_percentage": _panel_value("resolution_percentage", max=100, label="Preview Resolution %",
+                                                      description="preview size relative to the scene's render "
+                                                                  "resolution")}
 _PANEL_UI = {"spp": {"items": _SPP_ITEMS}, "render_spp": {"items": _SPP_ITEMS},
              "fog_density": {"soft_max": 1.0}}
 

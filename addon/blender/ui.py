@@ -4,7 +4,7 @@ from __future__ import annotations
 import bpy
 
 from ..core import catalog
-from .properties import param_group_name
+from .properties import PANEL_VALUES, param_group_name
 
 CATEGORY_LABELS = (("primitive", "Primitives", "MESH_UVSPHERE"), ("combine", "Combine", "MOD_BOOLEAN"),
                    ("domain", "Domain", "MOD_ARRAY"), ("modifier", "Modifiers", "MODIFIER"))
@@ -219,7 +219,7 @@ def draw_viewport_toggle(layout, context) -> None:
 
 
 # the N-panel's settings, in the order an artist reaches for them
-ARTIST_SETTINGS = ("spp", "render_spp", "shadows", "ambient_occlusion", "fog_density", "resolution_percentage")
+ARTIST_SETTINGS = tuple(PANEL_VALUES)
 
 
 #: the Advanced sub-panel's tracer rows, in order; a method-specific one shows only while the method

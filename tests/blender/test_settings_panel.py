@@ -57,3 +57,31 @@ def test_the_status_names_what_an_artist_can_act_on():
                            "capped_pixels": 2})
     assert lines == ["3 pixels are not numbers (NaN)", "5.00 % of the rays ran out of steps",
                      "2 pixels stopped at the driver's loop budget"]
+
+
+def test_the_panels_render_values_and_the_materials_follow_their_descriptions(bpy_mod, fresh):
+    """The panel's render values (core/scene.RenderSettings' fields, with the panel's own default or
+    meaning where it differs) and an object's material (Material's fields) are properties made from
+    the descriptions; the scene's render settings among them are read and written by them."""
+    from addon.blender.extract import read_scene
+    from addon.blender.properties import PANEL_VALUES, SCENE_RENDER_VALUES
+    from addon.core.scene import Material, RenderSettings
+    assert set(SCENE_RENDER_VALUES) == {fd.name for fd in RenderSettings.FIELDS.values() if fd.cli}
+    scene_props = bpy_mod.types.Scene.bl_rna.properties["sdf_preview"].fixed_type.properties
+    object_props = bpy_mod.types.Object.bl_rna.properties["sdf"].fixed_type.properties
+    for props, described in ((scene_props, PANEL_VALUES), (object_props, Material.FIELDS)):
+        for name, fd in described.items():
+            rna = props[name]
+            if fd.choices:
+                assert [i.identifier for i in rna.enum_items] == [str(c) for c in fd.choices], name
+                assert rna.default == str(fd.default), name
+            elif fd.base in ("int", "float"):
+                assert (rna.hard_min, rna.hard_max) == pytest.approx((fd.min, fd.max)), name
+                default = rna.default_array[:] if fd.is_vector else rna.default
+                assert default == pytest.approx(fd.default), name
+            else:
+                assert rna.default == fd.default, name
+    p = fresh.sdf_preview
+    p.spp, p.shadows, p.ambient_occlusion, p.fog_density = "4", False, True, 0.25
+    r = read_scene(fresh).render
+    assert (r.spp, r.shadows, r.ambient_occlusion, r.fog_density) == (4, False, True, pytest.approx(0.25))
