@@ -171,12 +171,12 @@ _PANEL_CHANGES = {"spp": dict(description="samples per pixel: the live preview s
 #: the preview panel's render values, in the order the artist reaches for them: the scene's (a new
 #: render setting with `cli` is here with no more code), the final render's samples beside the
 #: preview's, and the preview's share of the scene's output resolution
-PANEL_VALUES = {name: _panel_value(name, **_PANEL_CHANGES.get(name, {})) for name in SCENE_RENDER_VALUES}
-PANEL_VALUES = {"spp": PANEL_VALUES.pop("spp"),
+_SCENE_PANEL = {name: _panel_value(name, **_PANEL_CHANGES.get(name, {})) for name in SCENE_RENDER_VALUES}
+PANEL_VALUES = {"spp": _SCENE_PANEL["spp"],                   # (the scene's samples first, the render's beside)
                 "render_spp": _panel_value("spp", name="render_spp", default=16, label="Render Samples",
                                            description="samples per pixel of Export SDF Render (a final render, at "
                                                        "the scene's output resolution)"),
-                **PANEL_VALUES,
+                **_SCENE_PANEL,
                 "resolution_percentage": _panel_value("resolution_percentage", max=100, label="Preview Resolution %",
                                                       description="preview size relative to the scene's render "
                                                                   "resolution")}

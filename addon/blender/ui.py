@@ -238,9 +238,8 @@ def advanced_settings(s) -> list[str]:
     method = methods.entry(s.method)
     reads = method.reads_for(replace(method_defaults(s.method),
                                      **{setting: getattr(s, prop) for prop, setting in PANEL_SETTINGS.items()}))
-    specific = {n for e in methods.CATALOG for n in e.reads}
     return ["method"] + [prop for prop in TRACER_ROWS
-                         if PANEL_SETTINGS[prop] not in specific or PANEL_SETTINGS[prop] in reads]
+                         if PANEL_SETTINGS[prop] not in methods.SPECIFIC or PANEL_SETTINGS[prop] in reads]
 
 
 def trouble_lines(stats: dict) -> list[str]:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..core.errors import SDFError
+from ..core.fields import number_text
 from ..gpu import methods
 
 EXIT_USAGE = 2
@@ -76,19 +77,19 @@ def add_field_flag(group, fd, default_text: str, both_ways: bool = False) -> Non
     if fd.base == "bool":
         if both_ways:
             pair = group.add_mutually_exclusive_group()
-            pair.add_argument(flag, dest=fd.name, action="store_true", default=None, help=f"{fd.help}: on{when}")
-            pair.add_argument("--no-" + flag[2:], dest=fd.name, action="store_false", help=f"{fd.help}: off{when}")
+            pair.add_argument(flag, dest=fd.name, action="store_true", default=None, help=f"{fd.description}: on{when}")
+            pair.add_argument("--no-" + flag[2:], dest=fd.name, action="store_false", help=f"{fd.description}: off{when}")
         elif fd.default:
             group.add_argument("--no-" + flag[2:], dest=fd.name, action="store_false", default=None,
-                               help=f"turn off {fd.help}{when}")
+                               help=f"turn off {fd.description}{when}")
         else:
-            group.add_argument(flag, dest=fd.name, action="store_true", default=None, help=f"{fd.help}{when}")
+            group.add_argument(flag, dest=fd.name, action="store_true", default=None, help=f"{fd.description}{when}")
         return
     rng = fd.range_text() if not fd.choices else ""
     unit = f" {fd.unit}" if fd.unit and not rng and fd.unit not in ("path", "color") else ""
     group.add_argument(flag, dest=fd.name, type={"int": int, "float": float, "str": str}[fd.base],
                        choices=fd.offered or None,
-                       help=f"{fd.help}{when} (default {default_text}{unit}{', ' + rng if rng else ''})")
+                       help=f"{fd.description}{when} (default {default_text}{unit}{', ' + rng if rng else ''})")
 
 
 def render_flags() -> tuple:
@@ -100,15 +101,13 @@ def render_flags() -> tuple:
 def add_trace_options(ap: argparse.ArgumentParser) -> None:
     from ..gpu.settings import TraceSettings
     ap.add_argument("--method", default=DEFAULT_METHOD, choices=methods.available(),
-                    help=f"{TraceSettings.spec('method').help} (default: {DEFAULT_METHOD})")
+                    help=f"{TraceSettings.spec('method').description} (default: {DEFAULT_METHOD})")
     for fd in render_flags():
         add_field_flag(ap, fd, "from the preset", both_ways=True)
     groups = {"main": ap, "skipping": ap.add_argument_group("skipping (the paper's method)")}
     for name in cli_settings():
         fd = TraceSettings.spec(name)
-        default = getattr(TraceSettings(), name)
-        add_field_flag(groups[fd.cli], fd, str(int(default)) if isinstance(default, float) and default.is_integer()
-                       and abs(default) < 1e7 else f"{default:g}" if isinstance(default, float) else str(default))
+        add_field_flag(groups[fd.cli], fd, number_text(fd.default))
 
 
 def cli_settings() -> tuple[str, ...]:

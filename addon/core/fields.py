@@ -79,10 +79,6 @@ class Field:
         return self.label or self.name.replace("_", " ").title()
 
     @property
-    def help(self) -> str:
-        return self.description
-
-    @property
     def size(self) -> int:
         return SIZES[self.type]
 
@@ -102,11 +98,11 @@ class Field:
         """'2 to 8 m', ', at least 0', or '' (the command line's help)."""
         u = self._unit()
         if self.min is not None and self.max is not None:
-            return f"{_num(self.min)} to {_num(self.max)}{u}"
+            return f"{number_text(self.min)} to {number_text(self.max)}{u}"
         if self.min is not None:
-            return f"at least {_num(self.min)}{u}"
+            return f"at least {number_text(self.min)}{u}"
         if self.max is not None:
-            return f"at most {_num(self.max)}{u}"
+            return f"at most {number_text(self.max)}{u}"
         return ""
 
     # ---- validation ----------------------------------------------------------------------
@@ -153,9 +149,9 @@ class Field:
             return self._choice(v, where, error)
         # written so that NaN fails too (it cannot reach here, but a range check must not pass it)
         if self.min is not None and not v >= self.min:
-            raise error(f"{where} is {short(v)}, below its minimum {_num(self.min)}{self._unit()}")
+            raise error(f"{where} is {short(v)}, below its minimum {number_text(self.min)}{self._unit()}")
         if self.max is not None and not v <= self.max:
-            raise error(f"{where} is {short(v)}, above its maximum {_num(self.max)}{self._unit()}")
+            raise error(f"{where} is {short(v)}, above its maximum {number_text(self.max)}{self._unit()}")
         return v
 
     def _choice(self, v, where, error):
@@ -186,7 +182,8 @@ class Field:
         return [float(value)]
 
 
-def _num(x) -> str:
+def number_text(x) -> str:
+    """A value as the help and the messages write it: 4, 0.05, 1e-06, 1000000, True, paper."""
     return f"{x:g}" if isinstance(x, float) else str(x)
 
 
@@ -224,11 +221,6 @@ def described(cls):
         out[f.name] = Field(f.name, kind, default, description=description, **kw)
     cls.FIELDS = out
     return cls
-
-
-def fields_of(record) -> dict[str, Field]:
-    """The described fields of a record class or instance."""
-    return getattr(record, "FIELDS", {})
 
 
 def applies(field_: Field, record) -> bool:

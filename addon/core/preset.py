@@ -16,11 +16,12 @@ import numpy as np
 
 from . import animation, catalog, customglsl
 from .errors import PresetError
+from .fields import Field, short, validate_record
 from .fileio import atomic_write_text
 from .held import MEMORY
 from .mathutil import decompose_trs
-from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, MAX_RESOLUTION, SPP_CHOICES, Camera,  # noqa: F401
-                    Light, Material, Node, RenderSettings, Scene, Transform, World, f32_value, f32)
+from .scene import (LIGHT_COMMON, LIGHT_FIELDS, LIGHT_TYPES, MAX_FRAME, MAX_RESOLUTION, SPP_CHOICES, Camera,  # noqa: F401
+                    Light, Material, Node, RenderSettings, Scene, Transform, World, f32_value)
 
 FORMAT = "sdf-preview-preset"
 VERSION = 1
@@ -40,8 +41,9 @@ _LIGHT_KEYS = {t: {"type", "name", "animation", *LIGHT_COMMON, *fields, *(("loca
 _OBJECT_KEYS = {"name", "kind", "params", "location", "rotation_euler", "scale", "material", "parent", "animation"}
 _CHANNEL_KEYS = {"keys", "interpolation"}
 _MATERIAL_KEYS = set(Material.FIELDS)
-#: the largest float32: a finite float64 above it becomes inf in the renderer
-FLOAT32_MAX = catalog.FLOAT32_MAX
+# the numbers a preset holds that are no record's field: an animation key's frame, a matrix entry
+_KEY_FRAME = Field("frame", "float", 0.0, -MAX_FRAME, MAX_FRAME, description="a key's frame")
+_MATRIX_ENTRY = Field("matrix", "float", 0.0, description="an entry of a 4x4 matrix")
 #: bytes of UTF-8 an object or light name may have: Blender 4.2 keeps 63 (5.0: 255); more are cut
 MAX_NAME_BYTES = 63
 #: operators nested deeper than this are refused (the GLSL compiler, flatten and the loaders recurse)
@@ -127,7 +129,7 @@ class _V:
 
     def obj(self, value, where, allowed: set[str], required=()):
         if not isinstance(value, dict):
-            self.fail(where, f"must be an object, got {_short(value)}")
+            self.fail(where, f"must be an object, got {short(value)}")
         unknown = sorted(set(value) - allowed)
         if unknown:
             self.fail(where, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
@@ -135,24 +137,6 @@ class _V:
             if r not in value:
                 self.fail(where, f"missing key '{r}'")
         return value
-
-    def num(self, value, where, lo=None, hi=None, integer=False):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(where, f"must be a number, got {_short(value)}")
-        if not math.isfinite(value):
-            self.fail(where, f"must be finite, got {value!r}")
-        if integer:
-            if float(value) != int(value):
-                self.fail(where, f"must be a whole number, got {value!r}")
-            value = int(value)
-        if not integer and abs(value) > FLOAT32_MAX:
-            self.fail(where, f"is {_short(value)}, too large for the renderer's 32-bit floats (at most "
-                             f"{FLOAT32_MAX:.4g} in size); write a smaller number")
-        if lo is not None and not value >= lo:
-            self.fail(where, f"is {_short(value)}, below its minimum {lo!r}")
-        if hi is not None and not value <= hi:
-            self.fail(where, f"is {_short(value)}, above its maximum {hi!r}")
-        return value if integer else f32(value)
 
     def field(self, fd, value, where):
         """A described value (core/fields.py), rounded to float32 as the scene stores it."""
@@ -163,19 +147,11 @@ class _V:
 
     def record(self, cls, raw: dict, where: str, keys=None) -> dict:
         """The described fields of a record (camera, render, world, light, material) that `raw`
-        gives, validated: keyword arguments for `cls`."""
-        return {name: self.field(fd, raw[name], f"{where}.{name}") for name, fd in cls.FIELDS.items()
-                if name in raw and (keys is None or name in keys)}
-
-    def vec(self, value, where, n=3, lo=None, hi=None):
-        if not isinstance(value, (list, tuple)) or len(value) != n:
-            self.fail(where, f"must be a list of {n} numbers, got {_short(value)}")
-        return tuple(self.num(v, f"{where}[{i}]", lo, hi) for i, v in enumerate(value))
-
-    def boolean(self, value, where):
-        if not isinstance(value, bool):
-            self.fail(where, f"must be true or false, got {_short(value)}")
-        return value
+        gives, validated and rounded to float32: keyword arguments for `cls`."""
+        try:
+            return {name: f32_value(v) for name, v in validate_record(cls, raw, where, keys).items()}
+        except PresetError as e:
+            raise PresetError(f"{self.source}: {e}") from None
 
     def name(self, value, where):
         """A name Blender can hold as it is: an ID name of at most MAX_NAME_BYTES bytes of UTF-8
@@ -185,7 +161,7 @@ class _V:
         try:
             size = len(value.encode("utf-8"))
         except UnicodeEncodeError:
-            self.fail(where, f"{_short(value)} is not valid Unicode (a lone surrogate); write the name in UTF-8")
+            self.fail(where, f"{short(value)} is not valid Unicode (a lone surrogate); write the name in UTF-8")
         if size > MAX_NAME_BYTES:
             self.fail(where, f"is {size} bytes of UTF-8; Blender keeps at most {MAX_NAME_BYTES}: use a shorter name")
         bad = next((c for c in value if ord(c) < 32 or ord(c) == 127), None)
@@ -195,7 +171,7 @@ class _V:
 
     def string(self, value, where, choices=None):
         if not isinstance(value, str) or not value:
-            self.fail(where, f"must be a non-empty string, got {_short(value)}")
+            self.fail(where, f"must be a non-empty string, got {short(value)}")
         if choices is not None and value not in choices:
             self.fail(where, f"is {value!r}, expected one of {', '.join(choices)}")
         return value
@@ -225,25 +201,20 @@ def _default_name(stem: str) -> str:
     return clean.encode("utf-8")[:MAX_NAME_BYTES].decode("utf-8", "ignore") or "Untitled"
 
 
-def _short(v) -> str:
-    s = json.dumps(v) if not isinstance(v, float) or math.isfinite(v) else repr(v)
-    return s if len(s) <= 40 else s[:37] + "..."
-
-
 def from_dict(data: Any, source: str = "<preset>") -> Scene:
     v = _V(source)
     v.obj(data, "top level", _TOP_KEYS, required=("format", "version", "camera", "objects"))
     if data["format"] != FORMAT:
-        v.fail("format", f"is {_short(data['format'])}, expected \"{FORMAT}\"")
+        v.fail("format", f"is {short(data['format'])}, expected \"{FORMAT}\"")
     if data["version"] != VERSION:
-        v.fail("version", f"is {_short(data['version'])}; this add-on reads version {VERSION}")
+        v.fail("version", f"is {short(data['version'])}; this add-on reads version {VERSION}")
     name = v.name(data["name"], "name") if "name" in data else _default_name(Path(source).stem)
     camera = _camera(v, data["camera"])
     render = _render(v, data.get("render", {}))
     world = _world(v, data.get("world", {}))
     lights_raw = data.get("lights", [])
     if not isinstance(lights_raw, list):
-        v.fail("lights", f"must be a list, got {_short(lights_raw)}")
+        v.fail("lights", f"must be a list, got {short(lights_raw)}")
     lights = tuple(_light(v, raw, i) for i, raw in enumerate(lights_raw))
     objects = _objects(v, data["objects"])
     lights = _unique_light_names(v, lights_raw, lights, objects)
@@ -291,7 +262,7 @@ def _param_value(spec, name, value, where):
 
 def _tracks(v: _V, raw, where: str, target: str, name: str, channels: dict) -> list:
     if not isinstance(raw, dict):
-        v.fail(where, f"must be an object of channels ({', '.join(channels)}), got {_short(raw)}")
+        v.fail(where, f"must be an object of channels ({', '.join(channels)}), got {short(raw)}")
     out = []
     for path, chan in raw.items():
         w = f"{where}.{path}"
@@ -302,12 +273,12 @@ def _tracks(v: _V, raw, where: str, target: str, name: str, channels: dict) -> l
                                  animation.INTERPOLATIONS)
         keys = chan["keys"]
         if not isinstance(keys, list) or not keys:
-            v.fail(f"{w}.keys", f"must be a non-empty list of [frame, value], got {_short(keys)}")
+            v.fail(f"{w}.keys", f"must be a non-empty list of [frame, value], got {short(keys)}")
         parsed, last = [], None
         for k, key in enumerate(keys):
             if not isinstance(key, list) or len(key) != 2:
-                v.fail(f"{w}.keys[{k}]", f"must be [frame, value], got {_short(key)}")
-            frame = v.num(key[0], f"{w}.keys[{k}][0]", -1048574, 1048574)
+                v.fail(f"{w}.keys[{k}]", f"must be [frame, value], got {short(key)}")
+            frame = v.field(_KEY_FRAME, key[0], f"{w}.keys[{k}][0]")
             if last is not None and frame <= last:
                 v.fail(f"{w}.keys[{k}][0]", f"frame {frame:g} is not after the key before it ({last:g}); "
                                             f"list keys in frame order, one per frame")
@@ -372,7 +343,7 @@ def _unique_light_names(v: _V, lights_raw, lights, objects) -> tuple:
 def _light(v: _V, raw, i: int) -> Light:
     where = f"lights[{i}]"
     if not isinstance(raw, dict):
-        v.fail(where, f"must be an object, got {_short(raw)}")
+        v.fail(where, f"must be an object, got {short(raw)}")
     if "type" not in raw:
         v.fail(where, "missing key 'type'")
     ltype = v.field(Light.FIELDS["type"], raw["type"], f"{where}.type")
@@ -390,7 +361,7 @@ def _material(v: _V, raw, where) -> Material:
 
 def _objects(v: _V, raw) -> tuple[Node, ...]:
     if not isinstance(raw, list):
-        v.fail("objects", f"must be a list, got {_short(raw)}")
+        v.fail("objects", f"must be a list, got {short(raw)}")
     entries = []
     names: dict[str, int] = {}
     for i, o in enumerate(raw):
@@ -610,7 +581,7 @@ def check_transform(values: dict, where: str) -> None:
             v.field(Transform.FIELDS[key], list(values[key]), key)
     if "matrix" in values:
         for i, x in enumerate(np.asarray(values["matrix"], dtype=np.float64).ravel()):
-            v.num(float(x), f"matrix[{i}]")
+            v.field(_MATRIX_ENTRY, float(x), f"matrix[{i}]")
 
 
 def dumps(scene: Scene, folder: Path | None = None) -> str:

@@ -287,6 +287,8 @@ CATALOG: tuple[MethodEntry, ...] = (
                 "#ff7f0e", Role.INSTRUMENT, ("oracle_margin", "validate_start"), lambda s: _oracle()),
 )
 _ENTRIES = {e.name: e for e in CATALOG}
+#: the settings some method reads and not every one (the Advanced panel's method-specific rows)
+SPECIFIC = frozenset(n for e in CATALOG for n in e.reads)
 
 
 def entry(name: str) -> MethodEntry:

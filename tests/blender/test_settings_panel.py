@@ -12,7 +12,7 @@ def test_each_panel_property_has_its_settings_range_default_and_help(bpy_mod):
         spec, rna = TraceSettings.spec(setting), props[prop]
         default = getattr(TraceSettings(), setting)
         assert rna.default == pytest.approx(default) if not isinstance(default, str) else rna.default == default
-        assert rna.description.lower().startswith(spec.help[:30].lower()), prop
+        assert rna.description.lower().startswith(spec.description[:30].lower()), prop
         if spec.min is not None:
             assert (rna.hard_min, rna.hard_max) == pytest.approx((spec.min, spec.max)), prop
         if spec.choices:

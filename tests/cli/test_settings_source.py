@@ -35,7 +35,7 @@ def test_the_command_line_offers_what_the_descriptions_say_with_their_help_and_r
             + name.replace("_", "-")
         assert (flag + " " in text) == bool(spec.cli), name
         if spec.cli:
-            assert " ".join(spec.help.split())[:40] in text, name
+            assert " ".join(spec.description.split())[:40] in text, name
     assert "(default 4, 2 to 8)" in text                  # lowres_factor's range, from its description
 
 

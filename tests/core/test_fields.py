@@ -14,7 +14,7 @@ import pytest
 from addon.commands.common import add_field_flag, render_flags
 from addon.core import catalog, preset
 from addon.core.errors import PresetError, RenderError
-from addon.core.fields import Applies, Field, described, fields_of, validate_record, value
+from addon.core.fields import Applies, Field, described, validate_record, value
 from addon.core.scene import Camera, Light, Material, RenderSettings, Transform, World
 from addon.gpu.settings import TraceSettings
 from tests.helpers import run_main
@@ -126,7 +126,7 @@ def test_a_new_value_is_one_line_and_every_consumer_has_it():
     @dataclasses.dataclass(frozen=True)
     class Options:
         exposure: float = value(0.0, "exposure in stops", min=-10.0, max=10.0, cli="main")
-    fd = fields_of(Options)["exposure"]
+    fd = Options.FIELDS["exposure"]
     assert (fd.name, fd.type, fd.default, fd.display_name) == ("exposure", "float", 0.0, "Exposure")
     assert validate_record(Options, {"exposure": 2.0}, "render") == {"exposure": 2.0}
     with pytest.raises(PresetError, match=r"render\.exposure is 11\.0, above its maximum 10"):

@@ -87,7 +87,7 @@ def test_a_method_reads_exactly_the_settings_its_entry_names(method, state):
     base = dataclasses.replace(method_defaults(method), **state)
     reads = set(methods.entry(method).reads_for(base)) - set(state)
     everyones = _everyones()
-    assert not everyones & {n for e in methods.CATALOG for n in e.reads}, everyones
+    assert not everyones & methods.SPECIFIC, everyones
     changed = changed_settings(method, state) - everyones
     assert changed == reads, (sorted(changed - reads), sorted(reads - changed))
 
