@@ -3,9 +3,10 @@ from __future__ import annotations
 
 from collections import OrderedDict
 
+from ..core.preset import PAPER_SCENES
 from .report import markdown_table
 
-SCENE_TITLES = {"primitives": "Primitives", "columns": "Columns", "temple": "Temple", "sponza": "Sponza"}
+SCENE_TITLES = {name: name.title() for name in PAPER_SCENES}
 
 
 def _key(r):

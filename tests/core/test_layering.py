@@ -98,3 +98,57 @@ def test_nothing_the_extension_ships_imports_the_studies_blender_side():
                 offenders.append(f"{f.relative_to(ROOT.parent)}:{node.lineno}")
     assert not offenders, offenders
     assert (ROOT / "blender" / "studies" / "latency.py").is_file()
+
+
+# ---- the Blender wing: one job per room (issue 27, item 4) -------------------------------------
+
+def _blender_imports():
+    """{module: {(sibling module, name or None)}} for every import between addon/blender's modules,
+    those inside functions too."""
+    out = {}
+    for f in (ROOT / "blender").glob("*.py"):
+        edges = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                if node.module:
+                    edges |= {(node.module.split(".")[0], a.name) for a in node.names}
+                else:
+                    edges |= {(a.name, None) for a in node.names}
+        out[f.stem] = edges
+    return out
+
+
+#: the one circle left (through imports inside functions): the viewports share the live preview's GL
+#: worker (preview.live), and the preview turns the viewports' drawing on and off
+KNOWN_CIRCLE = {"prefs", "preview", "viewport"}
+
+
+def test_the_blender_wing_has_no_import_circle_but_the_one_named():
+    graph = {m: {t for t, _ in edges if t != m} for m, edges in _blender_imports().items()}
+
+    def reach(start):
+        seen, todo = set(), [start]
+        while todo:
+            for t in graph.get(todo.pop(), ()):
+                if t not in seen:
+                    seen.add(t)
+                    todo.append(t)
+        return seen
+    circular = {m for m in graph if m in reach(m)}
+    assert circular <= KNOWN_CIRCLE, sorted(circular - KNOWN_CIRCLE)
+    assert not {"animation", "extract", "build"} & circular
+
+
+def test_no_blender_module_takes_another_ones_private_names():
+    taken = [f"{m} imports {t}.{name}" for m, edges in _blender_imports().items() for t, name in edges
+             if name is not None and name.startswith("_") and t != m]
+    assert not taken, taken
+
+
+def test_the_scene_model_is_made_in_one_room():
+    """Only extract.py (read_scene and the live preview's SceneReader) builds a Scene from Blender (the
+    studies' own pictures, blender/studies, make theirs from scratch)."""
+    makers = sorted(f.stem for f in (ROOT / "blender").glob("*.py")
+                    if any(isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "Scene"
+                           for n in ast.walk(ast.parse(f.read_text()))))
+    assert makers == ["extract"], makers
